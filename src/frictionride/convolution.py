@@ -79,7 +79,7 @@ def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "t
 
 METHODS = ("recursive", "direct", "full")
 #: history weights c_1..c_EXACT_STEPS kept exact; the tail beyond is fitted
-EXACT_STEPS = 16
+EXACT_STEPS = 8
 #: largest number of complex exponentials tried for the tail
 MAX_TERMS = 48
 FIT_VERSION = "pencil-1"

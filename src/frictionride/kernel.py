@@ -27,6 +27,11 @@ Stick and slip switch inside the step: slip -> stick where the relative velocity
 (located on the step's quadratic velocity), stick -> slip where |F_req| reaches Fs (F_req is
 linear over the step), and the rest of the step is integrated in the new state; the contact
 force is then solved again with the corrected wheel position.
+
+A step is :func:`_predict`, the step as if nothing switched (branch-free, so that LLVM
+vectorises it across lanes), and, only for the lanes where it reports a switch,
+:func:`_advance`: the same prediction, then the switch. These two functions are the only
+statement of the model's equations in the package.
 """
 
 from __future__ import annotations
@@ -63,83 +68,93 @@ def _zero_crossing(v0, a0, a1, dt):
     return 0.5 * (lo + hi)
 
 
+@kernel(inline=True)
+def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
+             cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction):
+    """One step of one oscillator as if it neither sticks nor slips anew (arguments as for
+    :func:`_advance`, without q_prev).
+
+    Branch-free (stick and slip selected by s^2), so that a loop over lanes vectorises.
+    ``event`` is 1.0 where the step switches (stick -> slip or slip -> stick) and its result
+    must be replaced by :func:`_advance`'s; vr_s, ar_s are the slip prediction, which the
+    switch starts from.
+    """
+    slip = s * s  # 1.0 in slip, 0.0 in stick
+    zg_n = zg + dt * vg + 0.5 * dt * dt * ag
+    zr_n = zr + dt * vr + 0.5 * dt * dt * ar  # vr = ar = 0 in stick
+    q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
+    p1 = cw * q
+    vr_s = (vr + 0.5 * dt * (ar + (-ko * zr_n - s * fk + p1) * inv_mu)) * inv_damp
+    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu
+    f_req = ko * zr_n - p1
+    ev_stick = np.float64(abs(f_req) > fs)
+    ev_slip = friction * np.float64(s * vr_s <= 0.0)
+    event = (1.0 - slip) * ev_stick + slip * ev_slip
+    vr_n = slip * vr_s
+    ar_n = slip * ar_s
+    ff = (1.0 - slip) * f_req - s * fk
+    ag_n = -q * inv_mtot
+    vg_n = vg + 0.5 * dt * (ag + ag_n)
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s
+
+
 @kernel
 def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt,
              cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction):
-    """One time step of one oscillator: the model's equations (module docstring).
+    """One time step of one oscillator, switches included: the model's equations (module
+    docstring).
 
     State in: centre of mass (zg, vg, ag), relative motion (zr, vr, ar) and s (0 stick, +-1
     slip with the sign of v_rel) at step n-1, dQ_{n-1}; ``hist`` the part of the
     convolution known before step n (m), ``rn`` the profile at step n. Constants of the
     vehicle: cw = Mc/M, inv_mtot = 1/M, inv_mu = M/(Mc Mw), inv_denom = 1/(1 + kH c0),
-    inv_damp = 1/(1 + dt co / (2 mu)) (the damper taken trapezoidally over a whole step).
-    Returns the state at step n, dQ_n and the friction force Ff_n.
+    inv_damp = 1/(1 + dt co / (2 mu)) (the damper taken trapezoidally over a whole step),
+    friction 1.0 or 0.0. Returns the state at step n, dQ_n and the friction force Ff_n.
     """
-    zg_n = zg + dt * vg + 0.5 * dt * dt * ag
-    if s == 0.0:
-        zr_n = zr
-    else:
-        zr_n = zr + dt * vr + 0.5 * dt * dt * ar
-    q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
+    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
+        zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
+        cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction)
+    if event == 0.0:
+        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff
     p0 = cw * q_prev
     p1 = cw * q
-
-    changed = False
-    a_start = 0.0
     h = dt
-    vr_n = 0.0
-    ar_n = 0.0
+    a_start = 0.0
     if s == 0.0:
+        # stick -> slip where F_req (linear over the step) reaches +-Fs
         f1 = ko * zr - p1
-        if abs(f1) > fs:
-            # stick -> slip where F_req (linear over the step) reaches +-Fs
-            f0 = ko * zr - p0
-            s_new = -1.0 if f1 > 0.0 else 1.0
-            lim = fs if f1 > 0.0 else -fs
-            th = (lim - f0) / (f1 - f0) if f1 != f0 else 0.0
-            th = min(max(th, 0.0), 1.0)
-            p_th = p0 + th * (p1 - p0)
-            h = dt * (1.0 - th)
-            a_start = (-ko * zr - s_new * fk + p_th) * inv_mu
-            zr_n = zr + 0.5 * a_start * h * h
-            s = s_new
-            changed = True
+        f0 = ko * zr - p0
+        s_new = -1.0 if f1 > 0.0 else 1.0
+        lim = fs if f1 > 0.0 else -fs
+        th = (lim - f0) / (f1 - f0) if f1 != f0 else 0.0
+        th = min(max(th, 0.0), 1.0)
+        p_th = p0 + th * (p1 - p0)
+        h = dt * (1.0 - th)
+        a_start = (-ko * zr - s_new * fk + p_th) * inv_mu
+        zr_n = zr + 0.5 * a_start * h * h
+        s = s_new
     else:
-        vr_n = (vr + 0.5 * dt * (ar + (-ko * zr_n - s * fk + p1) * inv_mu)) * inv_damp
-        ar_n = (-ko * zr_n - co * vr_n - s * fk + p1) * inv_mu
-        if friction and s * vr_n <= 0.0:
-            # slip -> stick where v_rel crosses zero inside the step
-            tau = _zero_crossing(vr, ar, ar_n, dt)
-            zr_t = (zr + vr * tau + 0.5 * ar * tau * tau
-                    + (ar_n - ar) * tau * tau * tau / (6.0 * dt))
-            p_t = p0 + (tau / dt) * (p1 - p0)
-            f_t = ko * zr_t - p_t
-            if abs(f_t) <= fs:
-                s = 0.0
-                zr_n = zr_t
-            else:
-                s = -1.0 if f_t > 0.0 else 1.0
-                h = dt - tau
-                a_start = (-ko * zr_t - s * fk + p_t) * inv_mu
-                zr_n = zr_t + 0.5 * a_start * h * h
-            changed = True
-
-    if changed:
-        # the wheel moved within the step: solve the contact equation again
-        q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
-        p1 = cw * q
-        if s == 0.0:
-            vr_n = 0.0
-            ar_n = 0.0
+        # slip -> stick where v_rel crosses zero inside the step
+        tau = _zero_crossing(vr, ar, ar_s, dt)
+        zr_t = (zr + vr * tau + 0.5 * ar * tau * tau
+                + (ar_s - ar) * tau * tau * tau / (6.0 * dt))
+        p_t = p0 + (tau / dt) * (p1 - p0)
+        f_t = ko * zr_t - p_t
+        if abs(f_t) <= fs:
+            s = 0.0
+            zr_n = zr_t
         else:
-            # every switch restarts the slip from v_rel = 0
-            vr_n = ((0.5 * h * (a_start + (-ko * zr_n - s * fk + p1) * inv_mu))
-                    / (1.0 + 0.5 * h * co * inv_mu))
-            if s * vr_n < 0.0:
-                vr_n = 0.0
-            ar_n = (-ko * zr_n - co * vr_n - s * fk + p1) * inv_mu
+            s = -1.0 if f_t > 0.0 else 1.0
+            h = dt - tau
+            a_start = (-ko * zr_t - s * fk + p_t) * inv_mu
+            zr_n = zr_t + 0.5 * a_start * h * h
 
+    # the wheel moved within the step: solve the contact equation again
+    q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
+    p1 = cw * q
     if s == 0.0:
+        vr_n = 0.0
+        ar_n = 0.0
         ff = ko * zr_n - p1
         if abs(ff) > fs:
             # a join inside this step that cannot hold to its end: slip from rest
@@ -147,8 +162,13 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
             ar_n = (-ko * zr_n - s * fk + p1) * inv_mu
             ff = -s * fk
     else:
+        # every switch restarts the slip from v_rel = 0
+        vr_n = ((0.5 * h * (a_start + (-ko * zr_n - s * fk + p1) * inv_mu))
+                / (1.0 + 0.5 * h * co * inv_mu))
+        if s * vr_n < 0.0:
+            vr_n = 0.0
+        ar_n = (-ko * zr_n - co * vr_n - s * fk + p1) * inv_mu
         ff = -s * fk
-
     ag_n = -q * inv_mtot
     vg_n = vg + 0.5 * dt * (ag + ag_n)
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff
@@ -156,79 +176,96 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
 
 #: Columns of the vehicle array, one row per lane.
 LANE_FIELDS = ("mc", "mw", "ko", "co", "fs", "fk", "kh", "friction")
-#: Lanes integrated together by one thread, the inner (vectorised) loop of the history sums.
-#: Fixed, so that which lanes share a chunk never depends on the number of threads.
+#: Lanes integrated together by one thread. Fixed, so that which lanes share a chunk never
+#: depends on the number of threads (a lane's arithmetic does not depend on its chunk anyway).
 LANE_WIDTH = 8
+#: The vector loops run a chunk's lanes rounded up to a multiple of this (the padding lanes
+#: repeat the first lane and are discarded); a runtime trip count, so that LLVM's loop
+#: vectoriser, not its unroller, takes these loops.
+LANE_GRAIN = 4
+#: Exponential terms are padded with zero terms to a multiple of this.
+TERM_PAD = 8
+#: Most exponential terms the kernel takes (its per-lane tail rows have this stride).
+TERMS_CAP = 64
+
+# Rows of a chunk's work array ``x[row, lane]``: one allocation with a constant row stride, so
+# that LLVM proves the rows apart and vectorises the loops over lanes without alias checks.
+# State at step n-1, constants, the step's inputs, the predicted step n, its switch flag.
+(ZG, VG, AG, ZR, VR, AR, SS,
+ KO, CO, FS, FK, KH, CW, CC, IMT, IMU, IDEN, IDAMP, FRIC,
+ HIST, QP,
+ NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(30)
+N_ROWS = 30
+
+
+@kernel(inline=True)
+def _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff):
+    """Lane ``w``'s step n into the work array's predicted rows."""
+    x[NZG, w] = zg_n
+    x[NVG, w] = vg_n
+    x[NAG, w] = ag_n
+    x[NZR, w] = zr_n
+    x[NVR, w] = vr_n
+    x[NAR, w] = ar_n
+    x[NQ, w] = q
+    x[NFF, w] = ff
 
 
 @kernel
 def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, stick_out,
                dq_out, series):
     n_lanes = vehicle.shape[0]
+    n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
     n_steps = r.shape[0] - 1
     n_head = head.shape[0]
     n_poles = poles.shape[0]
-    rows = n_head + 2  # ring buffer of dQ: the head's lags and the tail's entry lag
     record = series.shape[1] > 0
 
-    buf = np.zeros((rows, n_lanes))
-    tr = np.zeros((n_poles, n_lanes))
-    ti = np.zeros((n_poles, n_lanes))
-    hist = np.zeros(n_lanes)
-    z_re = np.empty(n_poles)
-    z_im = np.empty(n_poles)
-    a_re = np.empty(n_poles)
-    a_im = np.empty(n_poles)
-    for k in range(n_poles):
-        z_re[k] = poles[k].real
-        z_im[k] = poles[k].imag
-        a_re[k] = residues[k].real
-        a_im[k] = residues[k].imag
-
-    mc = np.empty(n_lanes)
-    mw = np.empty(n_lanes)
-    ko = np.empty(n_lanes)
-    co = np.empty(n_lanes)
-    fs = np.empty(n_lanes)
-    fk = np.empty(n_lanes)
-    kh = np.empty(n_lanes)
-    fr = np.empty(n_lanes, dtype=np.bool_)
-    cw = np.empty(n_lanes)
-    cc = np.empty(n_lanes)
-    inv_mtot = np.empty(n_lanes)
-    inv_mu = np.empty(n_lanes)
-    inv_denom = np.empty(n_lanes)
-    inv_damp = np.empty(n_lanes)
-    zg = np.empty(n_lanes)
-    vg = np.empty(n_lanes)
-    ag = np.zeros(n_lanes)
-    zr = np.zeros(n_lanes)
-    vr = np.zeros(n_lanes)
-    ar = np.zeros(n_lanes)
-    s = np.empty(n_lanes)
-    for w in range(n_lanes):
-        mc[w] = vehicle[w, 0]
-        mw[w] = vehicle[w, 1]
-        ko[w] = vehicle[w, 2]
-        co[w] = vehicle[w, 3]
-        fr[w] = vehicle[w, 7] != 0.0
-        fs[w] = vehicle[w, 4] if fr[w] else 0.0
-        fk[w] = vehicle[w, 5] if fr[w] else 0.0
-        kh[w] = vehicle[w, 6]
-        m_tot = mc[w] + mw[w]
-        cw[w] = mc[w] / m_tot
-        cc[w] = mw[w] / m_tot
-        inv_mtot[w] = 1.0 / m_tot
-        inv_mu[w] = m_tot / (mc[w] * mw[w])
-        inv_denom[w] = 1.0 / (1.0 + kh[w] * c0)
-        inv_damp[w] = 1.0 / (1.0 + 0.5 * dt * co[w] * inv_mu[w])
+    x = np.zeros((N_ROWS, LANE_WIDTH))
+    for w in range(LANE_WIDTH):
+        src = w if w < n_lanes else 0
+        mc = vehicle[src, 0]
+        mw = vehicle[src, 1]
+        fr = vehicle[src, 7] != 0.0
+        x[KO, w] = vehicle[src, 2]
+        x[CO, w] = vehicle[src, 3]
+        x[FS, w] = vehicle[src, 4] if fr else 0.0
+        x[FK, w] = vehicle[src, 5] if fr else 0.0
+        x[KH, w] = vehicle[src, 6]
+        x[FRIC, w] = 1.0 if fr else 0.0
+        m_tot = mc + mw
+        x[CW, w] = mc / m_tot
+        x[CC, w] = mw / m_tot
+        x[IMT, w] = 1.0 / m_tot
+        x[IMU, w] = m_tot / (mc * mw)
+        x[IDEN, w] = 1.0 / (1.0 + x[KH, w] * c0)
+        x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])
         # start in equilibrium on the profile (PHYSICS.md, "Start of a run")
-        zg[w] = r[0]
-        vg[w] = v0
-        s[w] = 0.0 if (fr[w] and fs[w] > 0.0) else 1.0
-        if n_lead == 0:
+        x[ZG, w] = r[0]
+        x[VG, w] = v0
+        x[SS, w] = 0.0 if (fr and x[FS, w] > 0.0) else 1.0
+
+    # The convolution, per lane. Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring
+    # (ring[w, j % R] = ring[w, j % R + R] = dQ_j, R = H + 1), so that the head's window is
+    # one contiguous dot product; the slot about to take dQ_n holds dQ_{n-H-1}, the tail's
+    # entry. Tail: per lane, the terms' states (rows 0, 1) beside their coefficients (rows
+    # 2-5), a constant stride apart so that the loop over terms needs no alias checks;
+    # padded with zero terms to a multiple of TERM_PAD.
+    n_ring = n_head + 1
+    ring = np.zeros((n_lanes, 2 * n_ring))
+    n_terms = ((n_poles + TERM_PAD - 1) // TERM_PAD) * TERM_PAD
+    tail = np.zeros((n_lanes, 6, TERMS_CAP))
+    for w in range(n_lanes):
+        for k in range(n_poles):
+            tail[w, 2, k] = poles[k].real
+            tail[w, 3, k] = poles[k].imag
+            tail[w, 4, k] = residues[k].real
+            tail[w, 5, k] = residues[k].imag
+
+    if n_lead == 0:
+        for w in range(n_lanes):
             ac_out[w, 0] = 0.0
-            stick_out[w, 0] = 1 if s[w] == 0.0 else 0
+            stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
             dq_out[w, 0] = 0.0
     if record:
         for i in range(N_SERIES):
@@ -237,71 +274,84 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
         series[ZW, 0] = r[0]
         series[VC, 0] = v0
         series[VW, 0] = v0
-        series[STICK, 0] = 1.0 if s[0] == 0.0 else 0.0
+        series[STICK, 0] = 1.0 if x[SS, 0] == 0.0 else 0.0
 
+    slot = 0  # n % n_ring
     for n in range(1, n_steps + 1):
-        # the convolution's known part, all lanes at once (lanes contiguous)
+        slot = slot + 1 if slot + 1 < n_ring else 0
+        start = slot + 1 if slot + 1 < n_ring else 0  # (n - H) % R
         for w in range(n_lanes):
-            hist[w] = 0.0
-        mm = n if n < n_head else n_head
-        row_n = n % rows
-        row = row_n
-        for m in range(1, mm + 1):
-            cm = head[n_head - m]
-            row = row - 1 if row > 0 else rows - 1  # (n - m) mod rows
-            for w in range(n_lanes):
-                hist[w] += cm * buf[row, w]
-        if n_poles > 0:
-            j = n - n_head - 1
-            if j >= 0:
-                # T_k(n) = z_k T_k(n-1) + dQ_{n-H-1}; (n - H - 1) mod rows, rows = H + 2
-                row = row_n + 1 if row_n + 1 < rows else 0
-                for k in range(n_poles):
-                    zre = z_re[k]
-                    zim = z_im[k]
-                    for w in range(n_lanes):
-                        a = tr[k, w]
-                        b = ti[k, w]
-                        tr[k, w] = zre * a - zim * b + buf[row, w]
-                        ti[k, w] = zre * b + zim * a
-            for k in range(n_poles):
-                are = a_re[k]
-                aim = a_im[k]
-                for w in range(n_lanes):
-                    hist[w] += are * tr[k, w] - aim * ti[k, w]
+            h = 0.0
+            for i in range(n_head):
+                h += head[i] * ring[w, start + i]
+            if n_terms > 0:
+                # T_k(n) = z_k T_k(n-1) + dQ_{n-H-1}
+                entry = ring[w, slot]
+                for k in range(n_terms):
+                    a = tail[w, 0, k]
+                    b = tail[w, 1, k]
+                    t_re = tail[w, 2, k] * a - tail[w, 3, k] * b + entry
+                    t_im = tail[w, 2, k] * b + tail[w, 3, k] * a
+                    tail[w, 0, k] = t_re
+                    tail[w, 1, k] = t_im
+                    h += tail[w, 4, k] * t_re - tail[w, 5, k] * t_im
+            x[HIST, w] = h
 
+        # every lane's step as if nothing switched, vectorised; then the switching lanes
         rn = r[n]
-        row_p = row_n - 1 if row_n > 0 else rows - 1
+        for w in range(n_w):
+            x[QP, w] = x[NQ, w]
+            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict(
+                x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w],
+                x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w], dt,
+                x[CW, w], x[IMT, w], x[IMU, w], x[IDEN, w], x[IDAMP, w], x[FRIC, w])
+            _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
+            x[EV, w] = event
+        events = 0.0
+        for w in range(n_lanes):  # padding lanes are never corrected: nobody reads them
+            events += x[EV, w]
+        if events > 0.0:
+            for w in range(n_lanes):
+                if x[EV, w] != 0.0:
+                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff = _advance(
+                        x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w],
+                        x[SS, w], x[QP, w], x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w],
+                        x[FK, w], x[KH, w], dt, x[CW, w], x[IMT, w], x[IMU, w],
+                        x[IDEN, w], x[IDAMP, w], x[FRIC, w])
+                    _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
+                    x[SS, w] = s_n
+        for w in range(n_w):
+            x[ZG, w] = x[NZG, w]
+            x[VG, w] = x[NVG, w]
+            x[AG, w] = x[NAG, w]
+            x[ZR, w] = x[NZR, w]
+            x[VR, w] = x[NVR, w]
+            x[AR, w] = x[NAR, w]
         for w in range(n_lanes):
-            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff = _advance(
-                zg[w], vg[w], ag[w], zr[w], vr[w], ar[w], s[w], buf[row_p, w], hist[w], rn,
-                ko[w], co[w], fs[w], fk[w], kh[w], dt, cw[w], inv_mtot[w], inv_mu[w],
-                inv_denom[w], inv_damp[w], fr[w])
-            zg[w] = zg_n
-            vg[w] = vg_n
-            ag[w] = ag_n
-            zr[w] = zr_n
-            vr[w] = vr_n
-            ar[w] = ar_n
-            s[w] = s_n
-            buf[row_n, w] = q
-            if n >= n_lead:
-                i = n - n_lead
-                ac_out[w, i] = ag_n + cc[w] * ar_n
-                stick_out[w, i] = 1 if s_n == 0.0 else 0
-                dq_out[w, i] = q
-            if record and w == 0:
-                series[ZC, n] = zg_n + cc[0] * zr_n
-                series[ZW, n] = zg_n - cw[0] * zr_n
-                series[VC, n] = vg_n + cc[0] * vr_n
-                series[VW, n] = vg_n - cw[0] * vr_n
-                series[AC, n] = ag_n + cc[0] * ar_n
-                series[AW, n] = ag_n - cw[0] * ar_n
-                series[FF, n] = ff
-                series[FE, n] = -ko[0] * zr_n - co[0] * vr_n
-                series[DQ, n] = q
-                series[W, n] = c0 * q + hist[0]
-                series[STICK, n] = 1.0 if s_n == 0.0 else 0.0
+            ring[w, slot] = x[NQ, w]
+            ring[w, slot + n_ring] = x[NQ, w]
+
+        if n >= n_lead:
+            i = n - n_lead
+            for w in range(n_lanes):
+                ac_out[w, i] = x[AG, w] + x[CC, w] * x[AR, w]
+                stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
+                dq_out[w, i] = x[NQ, w]
+        if record:
+            zg_n = x[ZG, 0]
+            zr_n = x[ZR, 0]
+            vr_n = x[VR, 0]
+            series[ZC, n] = zg_n + x[CC, 0] * zr_n
+            series[ZW, n] = zg_n - x[CW, 0] * zr_n
+            series[VC, n] = x[VG, 0] + x[CC, 0] * vr_n
+            series[VW, n] = x[VG, 0] - x[CW, 0] * vr_n
+            series[AC, n] = x[AG, 0] + x[CC, 0] * x[AR, 0]
+            series[AW, n] = x[AG, 0] - x[CW, 0] * x[AR, 0]
+            series[FF, n] = x[NFF, 0]
+            series[FE, n] = -x[KO, 0] * zr_n - x[CO, 0] * vr_n
+            series[DQ, n] = x[NQ, 0]
+            series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
+            series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
 
 
 @kernel(parallel=True)
@@ -311,17 +361,20 @@ def run_lanes(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, sti
 
     head: reversed exact history weights c_H..c_1 (m/N); c0: weight of dQ_n (m/N); poles,
     residues: the recursive tail c_m = Re(Sum_k residues_k poles_k^(m-H-1)), m > H (empty
-    for the direct sum), each term's state T_k(n) = Sum_{m>H} poles_k^(m-H-1) dQ_{n-m}
-    following T_k(n) = poles_k T_k(n-1) + dQ_{n-H-1}: O(terms) a step. r: the profile under
-    the contact point at every step (m); v0 = V r'(0) (m/s); vehicle[lane]: LANE_FIELDS
-    (kg, N/m, N s/m, N, N, N/m, flag). The evaluated section n_lead..n of the car body
-    acceleration (m/s^2, float64), stick flag (uint8) and dQ (N, float64) goes to row
-    ``lane`` of ac_out, stick_out, dq_out: all a sweep keeps of a lane; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives every series of
-    lane 0.
+    for the direct sum; at most :data:`TERMS_CAP` terms), each term's state
+    T_k(n) = Sum_{m>H} poles_k^(m-H-1) dQ_{n-m} following T_k(n) = poles_k T_k(n-1) +
+    dQ_{n-H-1}: O(terms) a step. r: the profile under the contact point at every step (m);
+    v0 = V r'(0) (m/s); vehicle[lane]: LANE_FIELDS (kg, N/m, N s/m, N, N, N/m, flag). The
+    evaluated section n_lead..n of the car body acceleration (m/s^2, float64), stick flag
+    (uint8) and dQ (N, float64) goes to row ``lane`` of ac_out, stick_out, dq_out: all a
+    sweep keeps of a lane; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
+    every series of lane 0.
 
-    Lanes are integrated LANE_WIDTH at a time, the history sums vectorised across them;
-    chunks run in parallel, each writing only its own rows, and a lane's arithmetic does not
-    depend on its chunk: the result is the same whatever the number of threads.
+    Lanes are integrated LANE_WIDTH at a time: each lane's convolution is a vectorised loop
+    over its history terms, and the oscillator step a vectorised loop over the lanes, with
+    the lanes that switch redone one by one. Chunks run in parallel, each writing only its
+    own rows; a lane's arithmetic does not depend on its chunk or its place in it, so the
+    result is the same whatever the number of threads or the lanes beside it.
     """
     n_lanes = vehicle.shape[0]
     n_chunks = (n_lanes + LANE_WIDTH - 1) // LANE_WIDTH
