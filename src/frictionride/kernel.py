@@ -280,10 +280,13 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
     for n in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
         start = slot + 1 if slot + 1 < n_ring else 0  # (n - H) % R
+        # the window as a view, so that its indices count from 0: LLVM then knows them
+        # non-negative and loads the window as vectors, not element by element
+        window = ring[:, start:start + n_head]
         for w in range(n_lanes):
             h = 0.0
             for i in range(n_head):
-                h += head[i] * ring[w, start + i]
+                h += head[i] * window[w, i]
             if n_terms > 0:
                 # T_k(n) = z_k T_k(n-1) + dQ_{n-H-1}
                 entry = ring[w, slot]
