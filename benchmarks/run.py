@@ -66,40 +66,65 @@ def _time_run(overrides, method, repeat=3):
     return best, grid.n_steps, out
 
 
-def sweep_kernel(quick):
-    """The lanes kernel alone, as a sweep group runs it: ns per step-run, 1 and 2 threads."""
-    import numba
-
-    dist = 50.0 if quick else 200.0
-    n_lanes = 40
-    params, grid, green, r, v0 = _prepared({**PAPER_120, "run.distance_m": dist})
+def _lanes_timing(overrides, method, n_lanes, repeat=5):
+    """Best of ``repeat`` kernel calls on ``n_lanes`` friction lanes of one group, after a
+    warm-up: (seconds, steps, convolution)."""
+    params, grid, green, r, v0 = _prepared({**overrides, "run.convolution": method})
     conv = simulation.convolution_for(params, green, grid.n_steps)
     vehicle = np.array([simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
                         for f in np.linspace(0.25, 10.0, n_lanes)])
     n = grid.n_steps + 1
     bufs = [np.empty((n_lanes, n)), np.empty((n_lanes, n), dtype=np.uint8),
             np.empty((n_lanes, n))]
+
+    def call(rr):
+        kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, vehicle,
+                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], _NO_SERIES)
+
+    call(np.ascontiguousarray(r[:50]))
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        call(r)
+        best = min(best, time.perf_counter() - t0)
+    return best, grid.n_steps, conv
+
+
+def sweep_kernel(quick):
+    """The lanes kernel alone, as a sweep group runs it: ns per step-run for each method on
+    the same lanes, at 1 and 2 threads (recursive)."""
+    import numba
+
+    dist = 50.0 if quick else 200.0
+    full_dist = 10.0 if quick else 50.0
+    n_lanes = 48  # six chunks of kernel.LANE_WIDTH: two threads get equal shares
     rows = []
     previous = numba.get_num_threads()
     try:
         for threads in (1, 2):
             numba.set_num_threads(threads)
-            kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r[:50].copy(), v0,
-                             vehicle, params["run.dt_s"], 0, *[b[:, :50] for b in bufs],
-                             _NO_SERIES)
-            best = np.inf
-            for _ in range(3):
-                t0 = time.perf_counter()
-                kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, vehicle,
-                                 params["run.dt_s"], 0, *bufs, _NO_SERIES)
-                best = min(best, time.perf_counter() - t0)
-            per = best / (n_lanes * grid.n_steps) * 1e9
-            rows.append({"threads": threads, "lanes": n_lanes, "steps": grid.n_steps,
-                         "ns_per_step_run": per, "ns_per_step_run_per_core": per * threads,
+            t, n, conv = _lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive",
+                                       n_lanes)
+            per = t / (n_lanes * n) * 1e9
+            rows.append({"method": "recursive", "threads": threads, "lanes": n_lanes,
+                         "distance_m": dist, "steps": n, "ns_per_step_run": per,
+                         "ns_per_step_run_per_core": per * threads,
+                         "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
+        numba.set_num_threads(1)
+        for method, d in (("direct", dist), ("full", full_dist), ("recursive", full_dist)):
+            t, n, conv = _lanes_timing({**PAPER_120, "run.distance_m": d}, method, n_lanes,
+                                       repeat=1 if method == "full" else 5)
+            per = t / (n_lanes * n) * 1e9
+            rows.append({"method": method, "threads": 1, "lanes": n_lanes, "distance_m": d,
+                         "steps": n, "ns_per_step_run": per, "ns_per_step_run_per_core": per,
                          "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
     finally:
         numba.set_num_threads(previous)
-    return rows
+    by = {(r["method"], r["distance_m"], r["threads"]): r["ns_per_step_run"] for r in rows}
+    ratios = {"direct_over_recursive": by[("direct", dist, 1)] / by[("recursive", dist, 1)],
+              "full_over_recursive": by[("full", full_dist, 1)]
+              / by[("recursive", full_dist, 1)]}
+    return {"rows": rows, "ratios": ratios}
 
 
 def per_step(quick):
@@ -109,22 +134,23 @@ def per_step(quick):
     for method in ("recursive", "direct"):
         t, n, _ = _time_run({**PAPER_120, "run.distance_m": dist}, method, repeat=2 if quick else 3)
         rows[method] = {"distance_m": dist, "steps": n, "seconds": t, "ns_per_step": t / n * 1e9}
-    # full history is O(n^2): measured on a shorter section and said so
-    full_dist = 25.0 if quick else 50.0
+    # full history is O(n^2): in quick mode measured on a shorter section, and said so
+    full_dist = 25.0 if quick else dist
     t, n, _ = _time_run({**PAPER_120, "run.distance_m": full_dist}, "full", repeat=1)
-    rows["full"] = {"distance_m": full_dist, "steps": n, "seconds": t, "ns_per_step": t / n * 1e9,
-                    "note": f"on {full_dist:g} m only: its cost per step grows with the distance"}
-    for method in ("recursive", "direct"):
+    rows["full"] = {"distance_m": full_dist, "steps": n, "seconds": t, "ns_per_step": t / n * 1e9}
+    if full_dist != dist:
+        rows["full"]["note"] = f"on {full_dist:g} m only: its cost per step grows with distance"
+    for method in ("recursive", "direct") if full_dist != dist else ():
         t, n, _ = _time_run({**PAPER_120, "run.distance_m": full_dist}, method, repeat=3)
         rows[f"{method}_on_full_section"] = {"distance_m": full_dist, "steps": n, "seconds": t,
                                              "ns_per_step": t / n * 1e9}
     rec = rows["recursive"]["ns_per_step"]
+    same = "" if full_dist == dist else "_on_full_section"
     ratios = {
         "direct_over_recursive": rows["direct"]["ns_per_step"] / rec,
-        "full_over_recursive_same_section": rows["full"]["ns_per_step"]
-        / rows["recursive_on_full_section"]["ns_per_step"],
-        "full_over_direct_same_section": rows["full"]["ns_per_step"]
-        / rows["direct_on_full_section"]["ns_per_step"],
+        "full_over_recursive": rows["full"]["ns_per_step"]
+        / rows[f"recursive{same}"]["ns_per_step"],
+        "full_over_direct": rows["full"]["ns_per_step"] / rows[f"direct{same}"]["ns_per_step"],
     }
     return {"methods": rows, "ratios": ratios}
 
@@ -136,7 +162,7 @@ def growth(quick):
     for d in dists:
         row = {"distance_m": d}
         for method in ("recursive", "full"):
-            if method == "full" and d > (100.0 if quick else 200.0):
+            if method == "full" and d > (100.0 if quick else 500.0):
                 continue  # minutes, and the trend is clear
             t, n, _ = _time_run({**PAPER_120, "run.distance_m": d}, method, repeat=1)
             row[f"{method}_s"] = t
@@ -204,6 +230,32 @@ def throughput(quick):
         rows.append({"jobs": jobs, "runs": s.n_runs, "wall_s": wall, "runs_per_s": s.n_runs / wall,
                      "ns_per_step_run": wall / steps * 1e9,
                      "ns_per_step_run_per_core": wall * jobs / steps * 1e9})
+    # the target's small grid: fig12's speeds x 61 friction values x 1 seed, warm
+    axes = dict(s.axes)
+    axes["irregularity.seed"] = [0]
+    axes["static_friction_kn"] = [float(v) for v in np.linspace(0.25, 10.0, 61)]
+    small = spec_mod.SweepSpec("fig12-61x1", s.preset, s.fixed, axes)
+    small_rows = []
+    for jobs in (1, 2):
+        best = np.inf
+        for _ in range(2):  # the first call of a job count starts its workers
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                sweep.run_sweep(small, Path(d) / "out", jobs=jobs, progress=False)
+                best = min(best, time.perf_counter() - t0)
+        small_rows.append({"jobs": jobs, "runs": small.n_runs, "wall_s": best})
+    # the whole command in a fresh process, compiled code cached but the Green's functions
+    # and fits computed afresh
+    command_s = None
+    if not quick:
+        with tempfile.TemporaryDirectory() as d:
+            exe = [sys.executable, "-m", "frictionride.cli", "sweep",
+                   str(ROOT / "examples" / "fig12.toml"), "--out", str(Path(d) / "out"),
+                   "--jobs", "2", "--quiet"]
+            env = {**os.environ, "FRICTIONRIDE_CACHE_DIR": str(Path(d) / "fr")}
+            t0 = time.perf_counter()
+            subprocess.run(exe, env=env, check=True, capture_output=True)
+            command_s = time.perf_counter() - t0
     # where the time goes in one group: kernel against the rest
     t0 = time.perf_counter()
     import cProfile
@@ -218,7 +270,8 @@ def throughput(quick):
     kernel_s = sum(v[3] for k, v in stats.stats.items() if k[2] == "run_lanes")
     return {"grid": s.to_dict()["axes"] if quick else "examples/fig12.toml", "rows": rows,
             "one_group_s": total, "one_group_kernel_share": kernel_s / total,
-            "step_runs": steps}
+            "step_runs": steps, "small_grid": small_rows,
+            "command_s": command_s}
 
 
 def cold_warm():
@@ -247,25 +300,41 @@ def markdown(res):
         lines.append(f"| {name} | {row['distance_m']:g} m | {row['steps']} | "
                      f"{row['ns_per_step']:.0f} |")
     r = res["per_step"]["ratios"]
-    lines += ["", f"Ratios: direct / recursive {r['direct_over_recursive']:.0f}x; full / "
-              f"recursive {r['full_over_recursive_same_section']:.0f}x and full / direct "
-              f"{r['full_over_direct_same_section']:.1f}x on the full-history section.", "",
+    lines += ["", f"Ratios, one run: direct / recursive {r['direct_over_recursive']:.0f}x; full / "
+              f"recursive {r['full_over_recursive']:.0f}x and full / direct "
+              f"{r['full_over_direct']:.1f}x on the full history's section.", "",
               "| distance | steps | recursive [s] | full history [s] |", "| --- | --- | --- | --- |"]
     for row in res["growth"]:
         full = f"{row['full_s']:.3f}" if "full_s" in row else "–"
         lines.append(f"| {row['distance_m']:g} m | {row['steps']} | {row['recursive_s']:.3f} | {full} |")
-    lines += ["", "| lanes kernel (sweep mode, recursive) | threads | lanes | ns per step·run "
-              "| per core |", "| --- | --- | --- | --- | --- |"]
-    for row in res["sweep_kernel"]:
-        lines.append(f"| {row['exponential_terms']} terms + {row['exact_steps']} exact | "
-                     f"{row['threads']} | {row['lanes']} | {row['ns_per_step_run']:.1f} | "
+    lines += ["", "| lanes kernel (sweep mode) | history terms | threads | lanes | distance "
+              "| ns per step·run | per core |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for row in res["sweep_kernel"]["rows"]:
+        terms = (f"{row['exact_steps']} exact + {row['exponential_terms']} exponential"
+                 if row["exponential_terms"] else "every step of the history" if
+                 row["method"] == "full" else f"{row['exact_steps']} exact")
+        lines.append(f"| {row['method']} | {terms} | {row['threads']} | {row['lanes']} | "
+                     f"{row['distance_m']:g} m | {row['ns_per_step_run']:.1f} | "
                      f"{row['ns_per_step_run_per_core']:.1f} |")
+    k = res["sweep_kernel"]["ratios"]
+    lines += ["", f"Ratios, sweep mode on the same lanes: direct / recursive "
+              f"{k['direct_over_recursive']:.0f}x, full / recursive {k['full_over_recursive']:.0f}x "
+              f"(full on its section)."]
     lines += ["", "| Fig. 12 grid | runs | wall [s] | runs/s | ns per step·run | per core |",
               "| --- | --- | --- | --- | --- | --- |"]
     for row in res["throughput"]["rows"]:
         lines.append(f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.1f} | "
                      f"{row['runs_per_s']:.1f} | {row['ns_per_step_run']:.1f} | "
                      f"{row['ns_per_step_run_per_core']:.1f} |")
+    tp = res["throughput"]
+    if tp.get("command_s") is not None:
+        lines += ["", f"The whole command `frictionride sweep examples/fig12.toml --jobs 2` in a "
+                  f"fresh process (compiled code cached, Green's functions and fits computed "
+                  f"afresh): {tp['command_s']:.1f} s."]
+    lines += ["", "| fig12's speeds x 61 friction values x 1 seed, warm | runs | wall [s] |",
+              "| --- | --- | --- |"]
+    for row in tp["small_grid"]:
+        lines.append(f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.2f} |")
     lines += ["", f"Kernel share of one group's time: "
               f"{100 * res['throughput']['one_group_kernel_share']:.0f} %.", "",
               "| accuracy against full history | largest rel. diff of dQ | of car body acc. |",

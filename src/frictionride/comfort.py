@@ -209,10 +209,17 @@ def wb_weighted(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
     return _wb_weighted(*_resampled(a, fs))
 
 
+@lru_cache(maxsize=16)
+def _wb_zi(fs_work: float) -> np.ndarray:
+    # the filter's steady state for a unit constant input; a sweep asks for it per run
+    zi = scipy.signal.sosfilt_zi(_wb_sos(fs_work))
+    zi.setflags(write=False)
+    return zi
+
+
 def _wb_weighted(a: np.ndarray, fs_work: float) -> tuple[np.ndarray, float]:
     sos = _wb_sos(fs_work)
-    zi = scipy.signal.sosfilt_zi(sos) * a[0]
-    return scipy.signal.sosfilt(sos, a, zi=zi)[0], fs_work
+    return scipy.signal.sosfilt(sos, a, zi=_wb_zi(fs_work) * a[0])[0], fs_work
 
 
 def _wb_rms(a: np.ndarray, fs_work: float) -> float:

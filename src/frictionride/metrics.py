@@ -11,6 +11,7 @@ import numpy as np
 import scipy.fft
 
 from . import comfort
+from ._jit import kernel
 
 
 @lru_cache(maxsize=8)
@@ -83,7 +84,36 @@ def mean_power_below(signal: np.ndarray, dt_s: float, f_hz: float) -> float:
     return float(2.0 * p[(freq > 0) & (freq <= f_hz)].sum() / (nfft * x.size))
 
 
-def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float) -> dict:
+@kernel
+def _section_stats(ac, stick, dq, static_load_n):
+    """The section's sums and counts, in loops that vectorise: ``(sum_sq, variance,
+    stick_steps, slip_events, loss_steps)``; stick > 0.5 counts as stuck. A NaN or an
+    infinity in ac makes sum_sq non-finite. (Floating-point min and max do not vectorise
+    with NaN kept, so the caller takes those from numpy.)"""
+    n = ac.shape[0]
+    total = 0.0
+    sum_sq = 0.0
+    for i in range(n):
+        total += ac[i]
+        sum_sq += ac[i] * ac[i]
+    mean = total / n
+    var = 0.0
+    for i in range(n):
+        var += (ac[i] - mean) * (ac[i] - mean)
+    stick_steps = 0
+    for i in range(n):
+        stick_steps += 1 if stick[i] > 0.5 else 0
+    slip_events = 0  # stick -> slip transitions
+    for i in range(1, n):
+        slip_events += 1 if (stick[i - 1] > 0.5) & (stick[i] <= 0.5) else 0
+    loss_steps = 0
+    for i in range(n):
+        loss_steps += 1 if static_load_n + dq[i] < 0.0 else 0
+    return sum_sq, var / n, stick_steps, slip_events, loss_steps
+
+
+def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float, variance=None,
+              finite=None) -> dict:
     """Peak frequency, high-frequency energy share and comfort indices of one section.
 
     All three come from the acceleration resampled once to about 1 kHz
@@ -93,13 +123,17 @@ def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float) -> dict:
     samples make this the cheap part of a sweep's run.
     """
     fs = 1.0 / dt_s
-    if ac.size < 8 or fs < comfort.MIN_RATE_HZ or not np.all(np.isfinite(ac)):
+    if finite is None:
+        finite = bool(np.all(np.isfinite(ac)))
+    if ac.size < 8 or fs < comfort.MIN_RATE_HZ or not finite:
         return {"peak_frequency_hz": peak_frequency_hz(ac, dt_s, f_min_hz=0.1),
                 "hf_energy_fraction": energy_fraction_above(ac, dt_s, hf_cutoff_hz),
                 **comfort.indices(ac, dt_s)}
     y, fs_work = comfort.resampled(ac, fs)
-    x = ac - ac.mean()
-    total = float(np.mean(x * x))
+    if variance is None:
+        x = ac - ac.mean()
+        variance = float(np.mean(x * x))
+    total = variance
     if total > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
         low = mean_power_below(y, 1.0 / fs_work, hf_cutoff_hz)
         hf = min(max(1.0 - low / total, 0.0), 1.0)
@@ -120,23 +154,27 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz) -
     highest frequency the irregularity excites, V / wavelength_min. ``a_wb_rms_ms2`` and
     ``sperling_wz`` are those of :func:`frictionride.comfort.indices`.
     """
-    ac = np.asarray(ac, dtype=np.float64)
-    stick = np.asarray(stick) > 0.5
-    dq = np.asarray(dq, dtype=np.float64)
+    ac = np.ascontiguousarray(ac, dtype=np.float64)
+    stick = np.ascontiguousarray(stick)
+    dq = np.ascontiguousarray(dq, dtype=np.float64)
     n = ac.size
-    stick_fraction = float(stick.mean()) if n else 0.0
-    # a slip event is a stick -> slip transition inside the section
-    slip_events = int(np.count_nonzero(stick[:-1] & ~stick[1:]))
-    loss = (static_load_n + dq) < 0.0
+    if n == 0 or stick.size != n or dq.size != n:
+        raise ValueError(f"a section of ac, stick and dq of one length >= 1, not {n}, "
+                         f"{stick.size}, {dq.size}")
+    sum_sq, variance, stick_steps, slip_events, loss_steps = _section_stats(
+        ac, stick, dq, float(static_load_n))
+    finite = bool(np.isfinite(sum_sq))
+    stick_fraction = stick_steps / n
     return {
-        "a_eff_ms2": float(np.sqrt(np.mean(ac * ac))),
-        "a_max_ms2": float(np.max(np.abs(ac))),
+        "a_eff_ms2": float(np.sqrt(sum_sq / n)),
+        "a_max_ms2": float(max(ac.max(), -ac.min())),  # NaN if ac has one
         "stick_fraction": stick_fraction,
         "stick_distance_m": stick_fraction * distance_m,
-        "slip_events": slip_events,
+        # a slip event is a stick -> slip transition inside the section
+        "slip_events": int(slip_events),
         "dq_min_n": float(dq.min()),
         "dq_max_n": float(dq.max()),
-        "contact_loss": bool(loss.any()),
-        "contact_loss_steps": int(np.count_nonzero(loss)),
-        **_spectral(ac, dt_s, hf_cutoff_hz),
+        "contact_loss": bool(loss_steps > 0),
+        "contact_loss_steps": int(loss_steps),
+        **_spectral(ac, dt_s, hf_cutoff_hz, variance=float(variance), finite=finite),
     }

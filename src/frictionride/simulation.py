@@ -151,10 +151,19 @@ def _kn(force_n: float) -> float:
     return float(f"{force_n / 1e3:.12g}")
 
 
-def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.ndarray,
-               dq: np.ndarray, profile: irregularity.Profile) -> dict:
-    """The run's summary dict from its evaluated section's series."""
+def profile_summary(params: Parameters, profile: irregularity.Profile) -> dict:
+    """RMS and peak of the irregularity over the evaluated section (mm): the same for every
+    run of a sweep group, so a group computes it once."""
     x0, x1 = params["run.lead_in_m"], params.total_length_m
+    return {"irregularity_rms_mm": profile.rms_m(x0, x1) * 1e3,
+            "irregularity_peak_mm": profile.peak_m(x0, x1) * 1e3}
+
+
+def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.ndarray,
+               dq: np.ndarray, profile: irregularity.Profile,
+               profile_stats: dict | None = None) -> dict:
+    """The run's summary dict from its evaluated section's series; ``profile_stats`` is
+    :func:`profile_summary` of the run's profile, if already known."""
     summary = {
         "speed_kmh": params["run.speed_kmh"],
         "static_friction_kn": _kn(params.static_friction_n),
@@ -168,8 +177,7 @@ def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.nda
         static_load_n=params["vehicle.static_load_n"],
         hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
     ))
-    summary["irregularity_rms_mm"] = profile.rms_m(x0, x1) * 1e3
-    summary["irregularity_peak_mm"] = profile.peak_m(x0, x1) * 1e3
+    summary.update(profile_summary(params, profile) if profile_stats is None else profile_stats)
     return summary
 
 

@@ -26,7 +26,7 @@ import numpy as np
 from . import kernel, storage
 from .parameters import Parameters
 from .simulation import (convolution_for, green_for, lane_vehicle, profile_for, profile_samples,
-                         summary_of, time_grid)
+                         profile_summary, summary_of, time_grid)
 from .spec import SpecError, SweepSpec, column_name, is_vehicle_key, resolve_points
 
 RUNS = "runs"
@@ -88,6 +88,7 @@ def compute_group(task: GroupTask, threads: int | None = None):
         conv = convolution_for(p0, green, grid.n_steps)
         vehicle = np.array([lane_vehicle(p) for p in params], dtype=np.float64)
         n_sec = grid.n_steps + 1 - grid.n_lead
+        stats = profile_summary(p0, profile)  # the lanes share the profile and the section
         rows = []
         for start in range(0, len(params), LANE_BATCH):
             stop = min(start + LANE_BATCH, len(params))
@@ -98,7 +99,8 @@ def compute_group(task: GroupTask, threads: int | None = None):
                              np.ascontiguousarray(vehicle[start:stop]),
                              p0["run.dt_s"], grid.n_lead, ac, stick, dq, _NO_SERIES)
             for j, lane in enumerate(range(start, stop)):
-                summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile)
+                summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile,
+                                     stats)
                 rows.append(_row(task, lane, params[lane], summary))
         return pd.DataFrame(rows)
     finally:
