@@ -66,16 +66,18 @@ def _time_run(overrides, method, repeat=3):
     return best, grid.n_steps, out
 
 
-def _lanes_timing(overrides, method, n_lanes, repeat=5):
-    """Best of ``repeat`` kernel calls on ``n_lanes`` friction lanes of one group, after a
-    warm-up: (seconds, steps, convolution)."""
+def _lanes_timing(overrides, method, n_lanes, repeat=5, only=None):
+    """Best of ``repeat`` kernel calls on ``n_lanes`` friction lanes of one group (or the
+    lanes ``only`` of them), after a warm-up: (seconds, lanes, steps, convolution)."""
     params, grid, green, r, v0 = _prepared({**overrides, "run.convolution": method})
     conv = simulation.convolution_for(params, green, grid.n_steps)
     vehicle = np.array([simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
                         for f in np.linspace(0.25, 10.0, n_lanes)])
+    if only is not None:
+        vehicle = np.ascontiguousarray(vehicle[list(only)])
     n = grid.n_steps + 1
-    bufs = [np.empty((n_lanes, n)), np.empty((n_lanes, n), dtype=np.uint8),
-            np.empty((n_lanes, n))]
+    m = vehicle.shape[0]
+    bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
 
     def call(rr):
         kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, vehicle,
@@ -87,43 +89,51 @@ def _lanes_timing(overrides, method, n_lanes, repeat=5):
         t0 = time.perf_counter()
         call(r)
         best = min(best, time.perf_counter() - t0)
-    return best, grid.n_steps, conv
+    return best, m, grid.n_steps, conv
 
 
 def sweep_kernel(quick):
     """The lanes kernel alone, as a sweep group runs it: ns per step-run for each method on
-    the same lanes, at 1 and 2 threads (recursive)."""
+    the same lanes, at 1 and 2 threads (recursive). The full history, O(n^2), runs four of
+    the lanes (on a shorter section in quick mode)."""
     import numba
 
     dist = 50.0 if quick else 200.0
-    full_dist = 10.0 if quick else 50.0
+    full_dist = 10.0 if quick else 500.0
     n_lanes = 48  # six chunks of kernel.LANE_WIDTH: two threads get equal shares
     rows = []
+
+    def row(method, threads, d, t, m, n, conv):
+        per = t / (m * n) * 1e9
+        rows.append({"method": method, "threads": threads, "lanes": m, "distance_m": d,
+                     "steps": n, "ns_per_step_run": per,
+                     "ns_per_step_run_per_core": per * threads,
+                     "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
+
     previous = numba.get_num_threads()
     try:
         for threads in (1, 2):
             numba.set_num_threads(threads)
-            t, n, conv = _lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive",
-                                       n_lanes)
-            per = t / (n_lanes * n) * 1e9
-            rows.append({"method": "recursive", "threads": threads, "lanes": n_lanes,
-                         "distance_m": dist, "steps": n, "ns_per_step_run": per,
-                         "ns_per_step_run_per_core": per * threads,
-                         "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
+            row("recursive", threads, dist,
+                *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive", n_lanes))
         numba.set_num_threads(1)
-        for method, d in (("direct", dist), ("full", full_dist), ("recursive", full_dist)):
-            t, n, conv = _lanes_timing({**PAPER_120, "run.distance_m": d}, method, n_lanes,
-                                       repeat=1 if method == "full" else 5)
-            per = t / (n_lanes * n) * 1e9
-            rows.append({"method": method, "threads": 1, "lanes": n_lanes, "distance_m": d,
-                         "steps": n, "ns_per_step_run": per, "ns_per_step_run_per_core": per,
-                         "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
+        row("direct", 1, dist,
+            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "direct", n_lanes))
+        four = (0, 16, 32, 47)
+        row("full", 1, full_dist, *_lanes_timing({**PAPER_120, "run.distance_m": full_dist},
+                                                 "full", n_lanes, repeat=1, only=four))
+        row("recursive", 1, full_dist, *_lanes_timing(
+            {**PAPER_120, "run.distance_m": full_dist}, "recursive", n_lanes, only=four))
     finally:
         numba.set_num_threads(previous)
-    by = {(r["method"], r["distance_m"], r["threads"]): r["ns_per_step_run"] for r in rows}
-    ratios = {"direct_over_recursive": by[("direct", dist, 1)] / by[("recursive", dist, 1)],
-              "full_over_recursive": by[("full", full_dist, 1)]
-              / by[("recursive", full_dist, 1)]}
+    by = {(r["method"], r["distance_m"], r["lanes"], r["threads"]): r["ns_per_step_run"]
+          for r in rows}
+    ratios = {"direct_over_recursive": by[("direct", dist, n_lanes, 1)]
+              / by[("recursive", dist, n_lanes, 1)],
+              "full_over_recursive": by[("full", full_dist, 4, 1)]
+              / by[("recursive", full_dist, 4, 1)],
+              "full_over_recursive_48_lanes": by[("full", full_dist, 4, 1)]
+              / by[("recursive", dist, n_lanes, 1)]}
     return {"rows": rows, "ratios": ratios}
 
 
@@ -132,7 +142,7 @@ def per_step(quick):
     rows = {}
     dist = 100.0 if quick else 500.0
     for method in ("recursive", "direct"):
-        t, n, _ = _time_run({**PAPER_120, "run.distance_m": dist}, method, repeat=2 if quick else 3)
+        t, n, _ = _time_run({**PAPER_120, "run.distance_m": dist}, method, repeat=2 if quick else 5)
         rows[method] = {"distance_m": dist, "steps": n, "seconds": t, "ns_per_step": t / n * 1e9}
     # full history is O(n^2): in quick mode measured on a shorter section, and said so
     full_dist = 25.0 if quick else dist
@@ -164,7 +174,8 @@ def growth(quick):
         for method in ("recursive", "full"):
             if method == "full" and d > (100.0 if quick else 500.0):
                 continue  # minutes, and the trend is clear
-            t, n, _ = _time_run({**PAPER_120, "run.distance_m": d}, method, repeat=1)
+            t, n, _ = _time_run({**PAPER_120, "run.distance_m": d}, method,
+                                repeat=1 if method == "full" else 3)
             row[f"{method}_s"] = t
             row["steps"] = n
         out.append(row)
@@ -223,12 +234,15 @@ def throughput(quick):
                                         tasks[0].axis_values[:1]))  # warm-up
     rows = []
     for jobs in (1, 2):
-        with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            sweep.run_sweep(s, Path(d) / "out", jobs=jobs, progress=False)
-            wall = time.perf_counter() - t0
-        rows.append({"jobs": jobs, "runs": s.n_runs, "wall_s": wall, "runs_per_s": s.n_runs / wall,
-                     "ns_per_step_run": wall / steps * 1e9,
+        walls = []
+        for _ in range(2):  # --jobs 2: the first sweep starts the worker processes
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                sweep.run_sweep(s, Path(d) / "out", jobs=jobs, progress=False)
+                walls.append(time.perf_counter() - t0)
+        wall = walls[1]
+        rows.append({"jobs": jobs, "runs": s.n_runs, "wall_s": wall, "first_wall_s": walls[0],
+                     "runs_per_s": s.n_runs / wall, "ns_per_step_run": wall / steps * 1e9,
                      "ns_per_step_run_per_core": wall * jobs / steps * 1e9})
     # the target's small grid: fig12's speeds x 61 friction values x 1 seed, warm
     axes = dict(s.axes)
@@ -318,12 +332,15 @@ def markdown(res):
                      f"{row['ns_per_step_run_per_core']:.1f} |")
     k = res["sweep_kernel"]["ratios"]
     lines += ["", f"Ratios, sweep mode on the same lanes: direct / recursive "
-              f"{k['direct_over_recursive']:.0f}x, full / recursive {k['full_over_recursive']:.0f}x "
-              f"(full on its section)."]
-    lines += ["", "| Fig. 12 grid | runs | wall [s] | runs/s | ns per step·run | per core |",
-              "| --- | --- | --- | --- | --- | --- |"]
+              f"{k['direct_over_recursive']:.0f}x; full / recursive "
+              f"{k['full_over_recursive']:.0f}x on the four lanes full history runs, "
+              f"{k['full_over_recursive_48_lanes']:.0f}x against recursive on 48 lanes."]
+    lines += ["", "| Fig. 12 grid, second sweep of the process | runs | wall [s] | first sweep [s] "
+              "| runs/s | ns per step·run | per core |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
     for row in res["throughput"]["rows"]:
         lines.append(f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.1f} | "
+                     f"{row['first_wall_s']:.1f} | "
                      f"{row['runs_per_s']:.1f} | {row['ns_per_step_run']:.1f} | "
                      f"{row['ns_per_step_run_per_core']:.1f} |")
     tp = res["throughput"]

@@ -104,3 +104,12 @@ def test_exponential_tail_equals_the_direct_sum_of_its_weights(case, n_terms):
 
 def test_the_fit_never_asks_for_more_terms_than_the_kernel_takes():
     assert convolution.MAX_TERMS <= kernel.TERMS_CAP
+
+
+def test_more_terms_than_the_kernel_holds_are_refused(case):
+    conv = case[3]
+    poles = np.full(kernel.TERMS_CAP + 1, 0.5 + 0j)
+    too_many = convolution.Convolution("recursive", conv.c0, conv.head, poles, poles,
+                                       10 ** 4)
+    with pytest.raises(ValueError, match="TERMS_CAP"):
+        _run(case, case[4][:1], too_many)

@@ -214,6 +214,7 @@ def _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff):
 @kernel
 def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, stick_out,
                dq_out, series):
+    """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
     n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
     n_steps = r.shape[0] - 1
@@ -379,6 +380,8 @@ def run_lanes(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, sti
     own rows; a lane's arithmetic does not depend on its chunk or its place in it, so the
     result is the same whatever the number of threads or the lanes beside it.
     """
+    if poles.shape[0] > TERMS_CAP:
+        raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")
     n_lanes = vehicle.shape[0]
     n_chunks = (n_lanes + LANE_WIDTH - 1) // LANE_WIDTH
     for c in prange(n_chunks):
