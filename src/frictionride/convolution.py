@@ -78,7 +78,10 @@ def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "t
 # recursive convolution: exact head, tail as a sum of damped complex exponentials
 
 METHODS = ("recursive", "direct", "full")
-#: history weights c_1..c_EXACT_STEPS kept exact; the tail beyond is fitted
+#: history weights c_1..c_EXACT_STEPS kept exact; the tail beyond is fitted. On the paper's
+#: track, at 60-200 km/h, 4, 8 and 16 exact steps need 17, 15 and 15 terms for 1e-10; 8
+#: ran the lanes kernel fastest of the three, side by side (13.4 against 14.6 and 16.4 ns a
+#: step-run).
 EXACT_STEPS = 8
 #: largest number of complex exponentials tried for the tail
 MAX_TERMS = 48
