@@ -43,19 +43,21 @@ def _prepared(overrides):
 _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 
-def _time_run(overrides, method, repeat=3):
-    """Best of ``repeat`` of one run's kernel call (its convolution weights and fit prepared
-    beforehand, as a sweep does once per group), after a warm-up call."""
+def _timed_kernel(overrides, method, vehicle_of, series=False, repeat=3):
+    """Best of ``repeat`` kernel calls, after a warm-up call, on the lanes
+    ``vehicle_of(params)`` (the convolution's weights and fit prepared beforehand, as a
+    sweep does once per group): (seconds, lanes, steps, convolution, series of lane 0)."""
     params, grid, green, r, v0 = _prepared({**overrides, "run.convolution": method})
     conv = simulation.convolution_for(params, green, grid.n_steps)
-    vehicle = np.array([simulation.lane_vehicle(params)])
+    vehicle = np.ascontiguousarray(vehicle_of(params), dtype=np.float64)
     n = grid.n_steps + 1
-    out = np.empty((kernel.N_SERIES, n))
-    sec = [np.empty((1, n)), np.empty((1, n), dtype=np.uint8), np.empty((1, n))]
+    m = vehicle.shape[0]
+    bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
+    out = np.empty((kernel.N_SERIES, n)) if series else _NO_SERIES
 
-    def call(rr, series):
+    def call(rr, rows):
         kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, vehicle,
-                         params["run.dt_s"], 0, *[a[:, :rr.size] for a in sec], series)
+                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], rows)
 
     call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled and cached
     best = np.inf
@@ -63,33 +65,25 @@ def _time_run(overrides, method, repeat=3):
         t0 = time.perf_counter()
         call(r, out)
         best = min(best, time.perf_counter() - t0)
-    return best, grid.n_steps, out
+    return best, m, grid.n_steps, conv, out
+
+
+def _time_run(overrides, method, repeat=3):
+    """One run, every series recorded: (seconds, steps, series)."""
+    t, _, n, _, out = _timed_kernel(overrides, method,
+                                    lambda p: [simulation.lane_vehicle(p)], True, repeat)
+    return t, n, out
 
 
 def _lanes_timing(overrides, method, n_lanes, repeat=5, only=None):
-    """Best of ``repeat`` kernel calls on ``n_lanes`` friction lanes of one group (or the
-    lanes ``only`` of them), after a warm-up: (seconds, lanes, steps, convolution)."""
-    params, grid, green, r, v0 = _prepared({**overrides, "run.convolution": method})
-    conv = simulation.convolution_for(params, green, grid.n_steps)
-    vehicle = np.array([simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
-                        for f in np.linspace(0.25, 10.0, n_lanes)])
-    if only is not None:
-        vehicle = np.ascontiguousarray(vehicle[list(only)])
-    n = grid.n_steps + 1
-    m = vehicle.shape[0]
-    bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
+    """``n_lanes`` friction lanes of one group (or the lanes ``only`` of them), no series:
+    (seconds, lanes, steps, convolution)."""
+    def vehicle_of(params):
+        rows = [simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
+                for f in np.linspace(0.25, 10.0, n_lanes)]
+        return rows if only is None else [rows[i] for i in only]
 
-    def call(rr):
-        kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, vehicle,
-                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], _NO_SERIES)
-
-    call(np.ascontiguousarray(r[:50]))
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        call(r)
-        best = min(best, time.perf_counter() - t0)
-    return best, m, grid.n_steps, conv
+    return _timed_kernel(overrides, method, vehicle_of, False, repeat)[:4]
 
 
 def sweep_kernel(quick):
@@ -224,6 +218,18 @@ def _fig12_spec(quick):
     return s
 
 
+def _sweep_walls(spec, jobs, times=2):
+    """Wall times of ``times`` sweeps of ``spec`` in this process, each into a fresh folder
+    (with --jobs 2 the first one starts the worker processes)."""
+    walls = []
+    for _ in range(times):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            sweep.run_sweep(spec, Path(d) / "out", jobs=jobs, progress=False)
+            walls.append(time.perf_counter() - t0)
+    return walls
+
+
 def throughput(quick):
     """The Fig. 12 grid at 1 and 2 jobs: wall time, runs per second, ns per step-run."""
     s = _fig12_spec(quick)
@@ -234,12 +240,7 @@ def throughput(quick):
                                         tasks[0].axis_values[:1]))  # warm-up
     rows = []
     for jobs in (1, 2):
-        walls = []
-        for _ in range(2):  # --jobs 2: the first sweep starts the worker processes
-            with tempfile.TemporaryDirectory() as d:
-                t0 = time.perf_counter()
-                sweep.run_sweep(s, Path(d) / "out", jobs=jobs, progress=False)
-                walls.append(time.perf_counter() - t0)
+        walls = _sweep_walls(s, jobs)
         wall = walls[1]
         rows.append({"jobs": jobs, "runs": s.n_runs, "wall_s": wall, "first_wall_s": walls[0],
                      "runs_per_s": s.n_runs / wall, "ns_per_step_run": wall / steps * 1e9,
@@ -249,15 +250,8 @@ def throughput(quick):
     axes["irregularity.seed"] = [0]
     axes["static_friction_kn"] = [float(v) for v in np.linspace(0.25, 10.0, 61)]
     small = spec_mod.SweepSpec("fig12-61x1", s.preset, s.fixed, axes)
-    small_rows = []
-    for jobs in (1, 2):
-        best = np.inf
-        for _ in range(2):  # the first call of a job count starts its workers
-            with tempfile.TemporaryDirectory() as d:
-                t0 = time.perf_counter()
-                sweep.run_sweep(small, Path(d) / "out", jobs=jobs, progress=False)
-                best = min(best, time.perf_counter() - t0)
-        small_rows.append({"jobs": jobs, "runs": small.n_runs, "wall_s": best})
+    small_rows = [{"jobs": jobs, "runs": small.n_runs, "wall_s": min(_sweep_walls(small, jobs))}
+                  for jobs in (1, 2)]
     # the whole command in a fresh process, compiled code cached but the Green's functions
     # and fits computed afresh
     command_s = None

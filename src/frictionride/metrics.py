@@ -60,13 +60,19 @@ def peak_frequency_hz(signal: np.ndarray, dt_s: float, f_min_hz: float = 0.0,
     return float(freq[i])
 
 
-def energy_fraction_above(signal: np.ndarray, dt_s: float, f_hz: float) -> float:
-    """Share of the (mean-removed) signal's energy at frequencies above ``f_hz`` (Parseval)."""
+def _power(signal: np.ndarray, dt_s: float):
+    """``(frequency_hz, |X|^2, nfft, n)`` of the mean-removed signal, zero-padded to a fast
+    FFT length (zeros add no energy)."""
     x = np.asarray(signal, dtype=np.float64)
     x = x - x.mean()
-    nfft = scipy.fft.next_fast_len(x.size, real=True)  # zeros add no energy
+    nfft = scipy.fft.next_fast_len(x.size, real=True)
     p = np.abs(scipy.fft.rfft(x, n=nfft)) ** 2
-    freq = scipy.fft.rfftfreq(nfft, dt_s)
+    return scipy.fft.rfftfreq(nfft, dt_s), p, nfft, x.size
+
+
+def energy_fraction_above(signal: np.ndarray, dt_s: float, f_hz: float) -> float:
+    """Share of the (mean-removed) signal's energy at frequencies above ``f_hz`` (Parseval)."""
+    freq, p, _, _ = _power(signal, dt_s)
     total = p[1:].sum()
     if total == 0:
         return 0.0
@@ -76,12 +82,8 @@ def energy_fraction_above(signal: np.ndarray, dt_s: float, f_hz: float) -> float
 def mean_power_below(signal: np.ndarray, dt_s: float, f_hz: float) -> float:
     """Mean square of the (mean-removed) signal's content in (0, ``f_hz``] (Parseval on the
     one-sided spectrum; zero padding adds no energy)."""
-    x = np.asarray(signal, dtype=np.float64)
-    x = x - x.mean()
-    nfft = scipy.fft.next_fast_len(x.size, real=True)
-    p = np.abs(scipy.fft.rfft(x, n=nfft)) ** 2
-    freq = scipy.fft.rfftfreq(nfft, dt_s)
-    return float(2.0 * p[(freq > 0) & (freq <= f_hz)].sum() / (nfft * x.size))
+    freq, p, nfft, n = _power(signal, dt_s)
+    return float(2.0 * p[(freq > 0) & (freq <= f_hz)].sum() / (nfft * n))
 
 
 @kernel
@@ -112,31 +114,26 @@ def _section_stats(ac, stick, dq, static_load_n):
     return sum_sq, var / n, stick_steps, slip_events, loss_steps
 
 
-def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float, variance=None,
-              finite=None) -> dict:
+def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float, variance: float,
+              finite: bool) -> dict:
     """Peak frequency, high-frequency energy share and comfort indices of one section.
 
     All three come from the acceleration resampled once to about 1 kHz
     (:func:`frictionride.comfort.resampled`, flat to 150 Hz): the peak is searched up to
     150 Hz (the car body's spectrum lives far below), and the energy above V/wavelength_min
     is the full-rate mean square less the resampled content below it. Twenty times fewer
-    samples make this the cheap part of a sweep's run.
+    samples make this the cheap part of a sweep's run. ``variance`` is the full-rate mean
+    square about the mean, ``finite`` whether every sample is finite (both known already).
     """
     fs = 1.0 / dt_s
-    if finite is None:
-        finite = bool(np.all(np.isfinite(ac)))
     if ac.size < 8 or fs < comfort.MIN_RATE_HZ or not finite:
         return {"peak_frequency_hz": peak_frequency_hz(ac, dt_s, f_min_hz=0.1),
                 "hf_energy_fraction": energy_fraction_above(ac, dt_s, hf_cutoff_hz),
                 **comfort.indices(ac, dt_s)}
     y, fs_work = comfort.resampled(ac, fs)
-    if variance is None:
-        x = ac - ac.mean()
-        variance = float(np.mean(x * x))
-    total = variance
-    if total > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
+    if variance > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
         low = mean_power_below(y, 1.0 / fs_work, hf_cutoff_hz)
-        hf = min(max(1.0 - low / total, 0.0), 1.0)
+        hf = min(max(1.0 - low / variance, 0.0), 1.0)
     else:
         hf = energy_fraction_above(ac, dt_s, hf_cutoff_hz)
     return {"peak_frequency_hz": peak_frequency_hz(y, 1.0 / fs_work, f_min_hz=0.1,
