@@ -237,12 +237,24 @@ def optima(runs: pd.DataFrame, axes: Sequence[str],
     return table
 
 
+def runs_files(directory: str | os.PathLike) -> list[Path]:
+    """The files of the ``DIR/runs`` Parquet dataset, sorted (hidden and ``_`` files, such
+    as an interrupted write's temporary, are not part of it)."""
+    folder = Path(directory) / RUNS_FOLDER
+    return sorted(p for p in folder.iterdir() if p.is_file() and not p.name.startswith((".", "_"))) \
+        if folder.is_dir() else []
+
+
+def runs_axes(directory: str | os.PathLike) -> list[str] | None:
+    """The axes the sweep recorded in the metadata of its first runs file, if any."""
+    files = runs_files(directory)
+    return stored_axes(files[0]) if files else None
+
+
 def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
     """The runs table of the sweep in ``directory`` (all Parquet files of ``DIR/runs``)."""
     folder = Path(directory) / RUNS_FOLDER
-    files = [p for p in folder.glob("*") if p.is_file() and not p.name.startswith((".", "_"))] \
-        if folder.is_dir() else []
-    if not files:
+    if not runs_files(directory):
         raise ParameterError("directory", str(directory),
                              f"must hold a non-empty {RUNS_FOLDER}/ Parquet dataset written by a sweep")
     runs = pd.read_parquet(folder)
@@ -252,7 +264,8 @@ def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
 
 
 def stored_axes(path: str | os.PathLike) -> list[str] | None:
-    """Axes recorded in the metadata of an aggregate file written by :func:`write_aggregates`."""
+    """Axes recorded in the metadata of a runs file (the sweep writes them) or of an
+    aggregate file written by :func:`write_aggregates`."""
     axes = storage.read_metadata(path).get("axes")
     return list(axes) if axes is not None else None
 

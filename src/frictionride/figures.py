@@ -146,7 +146,9 @@ def time_step_of(series: pd.DataFrame) -> float:
 # figures
 
 
-def _new_figure(width_in: float = 7.5, height_in: float = 3.8) -> Figure:
+def new_figure(width_in: float = 7.5, height_in: float = 3.8) -> Figure:
+    """The package's figure: constrained layout (room for outside legends and colourbars),
+    an Agg canvas, :data:`DPI`. The sweep figures of :mod:`frictionride.plotting` use it too."""
     fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -166,7 +168,7 @@ def irregularity_figure(series: pd.DataFrame, title: str | None = None) -> Figur
     """Irregularity r (mm) against distance (m), with its RMS and peak over the series."""
     x = series["x_m"].to_numpy()
     r_mm = series["r_m"].to_numpy() * 1e3
-    fig = _new_figure()
+    fig = new_figure()
     ax = _axes(fig, "distance x [m]", "irregularity r [mm]", title)
     ax.plot(x, r_mm, linewidth=0.7, color="tab:blue")
     ax.axhline(0.0, color="black", linewidth=0.5)
@@ -181,7 +183,7 @@ def acceleration_figure(series: pd.DataFrame, title: str | None = None) -> Figur
     """Car body acceleration (m/s²) against time (s), with its RMS (effective acceleration)."""
     t = series["t_s"].to_numpy()
     ac = series["ac_ms2"].to_numpy()
-    fig = _new_figure()
+    fig = new_figure()
     ax = _axes(fig, _T_LABEL, "car body acceleration [m/s²]", title)
     ax.plot(t, ac, linewidth=0.6, color="tab:blue")
     ax.text(0.01, 0.97, f"RMS {np.sqrt(np.mean(ac**2)):.3g} m/s², peak {np.max(np.abs(ac)):.3g} m/s²",
@@ -200,7 +202,7 @@ def spectrum_figure(runs: Sequence[tuple[str, pd.DataFrame]], wavelength_min_m: 
     """
     cutoffs = [speed_ms_of(s) / wavelength_min_m for _, s in runs]
     f_max = f_max_hz if f_max_hz is not None else 3.0 * max(cutoffs)
-    fig = _new_figure()
+    fig = new_figure()
     ax = _axes(fig, "frequency [Hz]", "amplitude of car body acceleration [m/s²]", title)
     for i, ((name, series), cutoff) in enumerate(zip(runs, cutoffs)):
         colour = f"C{i}"
@@ -221,7 +223,7 @@ def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
     kN, against time (s), with the static (±Fs) and kinetic (±Fk) friction levels where
     given."""
     t = series["t_s"].to_numpy()
-    fig = _new_figure(7.5, 5.0)
+    fig = new_figure(7.5, 5.0)
     top, bottom = fig.subplots(2, 1, sharex=True)
     for ax, column, name, colour in ((top, "friction_n", "friction force Ff [kN]", "tab:red"),
                                      (bottom, "elastic_n", "elastic force Fe [kN]", "tab:blue")):
@@ -266,7 +268,7 @@ def relative_velocity_figure(series: pd.DataFrame, title: str | None = None) -> 
     (:func:`stick_intervals` of the ``stick`` column, one collection with gid ``"stick"``)."""
     t = series["t_s"].to_numpy()
     spans = stick_intervals(t, series["stick"].to_numpy())
-    fig = _new_figure()
+    fig = new_figure()
     ax = _axes(fig, _T_LABEL, "relative velocity zc' − zw' [m/s]", title)
     if len(spans):
         bars = ax.broken_barh([(a, b - a) for a, b in spans], (0.0, 1.0),

@@ -14,16 +14,15 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from . import aggregate, storage
+from . import aggregate
 from .aggregate import FRICTION_AXIS, SEED_AXIS, optimum_columns, split_unit, stat_column
 from .errors import ParameterError
+from .figures import new_figure, save_png
 
 SPEED_AXIS = "speed_kmh"
-DPI = 150
 #: (figure file stem, metric) of the figures plot_sweep draws.
 FIGURE_METRICS = (("a_eff", "a_eff_ms2"), ("stick_fraction", "stick_fraction"))
 
@@ -58,13 +57,6 @@ def _value_text(column: str, value) -> str:
 
 def _combination_text(keys: Sequence[str], values: Sequence) -> str:
     return ", ".join(_value_text(k, v) for k, v in zip(keys, values)) or "all runs"
-
-
-def _new_figure(width_in: float = 7.5, height_in: float = 4.5) -> Figure:
-    """The shared look: constrained layout (room for outside legends and colourbars)."""
-    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def _style(ax, xlabel: str, ylabel: str) -> None:
@@ -104,7 +96,7 @@ def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[st
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]
     names = optimum_columns(metric)
     marked = names["opt"] in optimum.columns and not optimum.empty
-    fig = _new_figure()
+    fig = new_figure(7.5, 4.5)
     ax = fig.add_subplot()
     groups = _groups(surface, keys)
     for colour, (values, rows) in zip(_colours(len(groups)), groups):
@@ -147,7 +139,7 @@ def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[
     panels = _groups(surface, keys)
     ncols = min(len(panels), 3)
     nrows = -(-len(panels) // ncols)
-    fig = _new_figure(4.2 * ncols + 1.5, 3.6 * nrows + 0.6)
+    fig = new_figure(4.2 * ncols + 1.5, 3.6 * nrows + 0.6)
     grid = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
     norm = Normalize(np.nanmin(surface[column]), np.nanmax(surface[column]))
     names = optimum_columns("a_eff_ms2")
@@ -190,7 +182,7 @@ def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
     drawn = [m for m in metrics if optimum_columns(m)["opt"] in optimum.columns
              and optimum[optimum_columns(m)["opt"]].notna().any()]
     groups = _groups(optimum, keys)
-    fig = _new_figure()
+    fig = new_figure(7.5, 4.5)
     ax = fig.add_subplot()
     speeds = optimum[SPEED_AXIS].to_numpy(dtype=float)
     # bars of the measures side by side instead of on top of each other
@@ -219,11 +211,6 @@ def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
     return fig
 
 
-def save_figure(fig: Figure, path: str | os.PathLike) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically (temporary file beside it, then rename)."""
-    return storage.write_atomically(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
-
-
 def load_aggregates(directory: str | os.PathLike, axes: Sequence[str] | None = None
                     ) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     """``(surface, optimum, axes)`` of the sweep in ``directory``.
@@ -237,7 +224,7 @@ def load_aggregates(directory: str | os.PathLike, axes: Sequence[str] | None = N
     optimum_path = directory / aggregate.OPTIMUM_FILE
     present = surface_path.is_file() and optimum_path.is_file()
     recorded = aggregate.stored_axes(surface_path) if present else None
-    axes = list(axes) if axes is not None else recorded or _runs_axes(directory)
+    axes = list(axes) if axes is not None else recorded or aggregate.runs_axes(directory)
     if axes is None:
         raise ParameterError(
             "axes", None, "pass the sweep's axis columns: neither the aggregates nor the runs "
@@ -247,21 +234,9 @@ def load_aggregates(directory: str | os.PathLike, axes: Sequence[str] | None = N
     return pd.read_parquet(surface_path), pd.read_parquet(optimum_path), axes
 
 
-def _runs_files(directory: Path) -> list[Path]:
-    folder = directory / aggregate.RUNS_FOLDER
-    return sorted(p for p in folder.iterdir() if p.is_file() and not p.name.startswith((".", "_"))) \
-        if folder.is_dir() else []
-
-
-def _runs_axes(directory: Path) -> list[str] | None:
-    """Axes recorded by the sweep in the metadata of its first runs file, if any."""
-    files = _runs_files(directory)
-    return aggregate.stored_axes(files[0]) if files else None
-
-
 def _runs_newer(directory: Path, *outputs: Path) -> bool:
     written = min(p.stat().st_mtime for p in outputs)
-    return any(p.stat().st_mtime > written for p in _runs_files(directory))
+    return any(p.stat().st_mtime > written for p in aggregate.runs_files(directory))
 
 
 def plot_sweep(directory: str | os.PathLike, out_folder: str | os.PathLike | None = None,
@@ -281,14 +256,14 @@ def plot_sweep(directory: str | os.PathLike, out_folder: str | os.PathLike | Non
     if FRICTION_AXIS not in axes:
         return []
     drawn = [m for m in FIGURE_METRICS if stat_column(m[1], "mean") in surf.columns]
-    written = [save_figure(fig12_figure(surf, opt, axes, metric), out / f"fig12_{stem}.png")
+    written = [save_png(fig12_figure(surf, opt, axes, metric), out / f"fig12_{stem}.png")
                for stem, metric in drawn]
     if (SPEED_AXIS in axes and surf[SPEED_AXIS].nunique() >= 3
             and surf[FRICTION_AXIS].nunique() >= 2):
-        written += [save_figure(surface_figure(surf, opt, axes, metric),
+        written += [save_png(surface_figure(surf, opt, axes, metric),
                                 out / f"surface_{stem}.png") for stem, metric in drawn]
     weighted = [optimum_columns(m)["opt"] for m in aggregate.OPTIMUM_METRICS[1:]]
     if (SPEED_AXIS in axes and opt[SPEED_AXIS].nunique() >= 2
             and any(c in opt.columns and opt[c].notna().any() for c in weighted)):
-        written.append(save_figure(optima_figure(opt, axes), out / "optima_vs_speed.png"))
+        written.append(save_png(optima_figure(opt, axes), out / "optima_vs_speed.png"))
     return written

@@ -268,11 +268,10 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
 
 def read_runs(directory: str | Path):
     """The runs table of a sweep folder (every finished group), sorted by the spec's axes."""
-    from .aggregate import read_runs as read_all
+    from .aggregate import read_runs as read_all, runs_axes
 
     frame = read_all(directory)
-    files = sorted((Path(directory) / RUNS).glob("group-*.parquet"))
-    axes = storage.read_metadata(files[0]).get("axes", []) if files else []
+    axes = runs_axes(directory)
     return frame.sort_values(axes).reset_index(drop=True) if axes else frame
 
 
