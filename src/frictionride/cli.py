@@ -83,12 +83,7 @@ def _cmd_simulate(args) -> int:
     from .simulation import simulate
 
     out = _check_out(args.out)
-    try:
-        every = int(args.every)
-    except ValueError:
-        raise ParameterError("--every", args.every, "must be an integer >= 1") from None
-    if every < 1:
-        raise ParameterError("--every", args.every, "must be an integer >= 1")
+    every = _positive_int("--every", args.every)
     run = simulate(args.preset, _overrides(args), series=out is not None)
     if out is not None:
         storage.write_table(run.series.iloc[::every].reset_index(drop=True), out, {
