@@ -43,29 +43,38 @@ def _prepared(overrides):
 _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 
-def _timed_kernel(overrides, method, vehicle_of, series=False, repeat=3):
-    """Best of ``repeat`` kernel calls, after a warm-up call, on the lanes
-    ``vehicle_of(params)`` (the convolution's weights and fit prepared beforehand, as a
-    sweep does once per group): (seconds, lanes, steps, convolution, series of lane 0)."""
+def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
+    """The lanes ``vehicle_of(params)`` ready to run, the convolution's weights and fit
+    prepared beforehand as a sweep does once per group: (call(r, rows), r, lanes, steps,
+    convolution, series buffer, output buffers). ``module`` is :mod:`frictionride.kernel` or
+    a copy compiled under other flags (:func:`_kernel_compiled_with`)."""
     params, grid, green, r, v0 = _prepared({**overrides, "run.convolution": method})
     conv = simulation.convolution_for(params, green, grid.n_steps)
     vehicle = np.ascontiguousarray(vehicle_of(params), dtype=np.float64)
     n = grid.n_steps + 1
     m = vehicle.shape[0]
     bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
+    a2 = np.empty(m)
     out = np.empty((kernel.N_SERIES, n)) if series else _NO_SERIES
 
     def call(rr, rows):
-        kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, vehicle,
-                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], rows)
+        module.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, 0.0, vehicle,
+                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], a2, rows)
 
+    return call, r, m, grid.n_steps, conv, out, bufs
+
+
+def _timed_kernel(overrides, method, vehicle_of, series=False, repeat=3):
+    """Best of ``repeat`` kernel calls, after a warm-up call, on the lanes
+    ``vehicle_of(params)``: (seconds, lanes, steps, convolution, series of lane 0)."""
+    call, r, m, n_steps, conv, out, _ = _kernel_case(overrides, method, vehicle_of, series)
     call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled and cached
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
         call(r, out)
         best = min(best, time.perf_counter() - t0)
-    return best, m, grid.n_steps, conv, out
+    return best, m, n_steps, conv, out
 
 
 def _time_run(overrides, method, repeat=3):
@@ -75,15 +84,106 @@ def _time_run(overrides, method, repeat=3):
     return t, n, out
 
 
-def _lanes_timing(overrides, method, n_lanes, repeat=5, only=None):
-    """``n_lanes`` friction lanes of one group (or the lanes ``only`` of them), no series:
-    (seconds, lanes, steps, convolution)."""
+def _friction_lanes(n_lanes, only=None):
+    """``vehicle_of`` for ``n_lanes`` friction lanes of one group (or the lanes ``only``)."""
     def vehicle_of(params):
         rows = [simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
                 for f in np.linspace(0.25, 10.0, n_lanes)]
         return rows if only is None else [rows[i] for i in only]
 
-    return _timed_kernel(overrides, method, vehicle_of, False, repeat)[:4]
+    return vehicle_of
+
+
+def _lanes_timing(overrides, method, n_lanes, repeat=5, only=None):
+    """``n_lanes`` friction lanes of one group (or the lanes ``only`` of them), no series:
+    (seconds, lanes, steps, convolution)."""
+    return _timed_kernel(overrides, method, _friction_lanes(n_lanes, only), False, repeat)[:4]
+
+
+def _kernel_compiled_with(mode):
+    """A second :mod:`frictionride.kernel`, compiled under ``FRICTIONRIDE_FASTMATH=mode``,
+    beside the imported one, so that both contracts run side by side in one process (the
+    imported module itself if that is its mode). numba caches the two apart: _jit keys its
+    cache on the flags."""
+    import importlib.util
+
+    from frictionride import _jit
+
+    if mode == _jit.FASTMATH_MODE:
+        return kernel
+
+    def load(name, path):
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        return module
+
+    saved_env, saved_jit = os.environ.get("FRICTIONRIDE_FASTMATH"), sys.modules[_jit.__name__]
+    os.environ["FRICTIONRIDE_FASTMATH"] = mode
+    try:
+        load(_jit.__name__, _jit.__file__)  # the copy's `from ._jit import kernel` takes it
+        return load(f"frictionride._kernel_{mode}", kernel.__file__)
+    finally:
+        sys.modules[_jit.__name__] = saved_jit
+        if saved_env is None:
+            os.environ.pop("FRICTIONRIDE_FASTMATH")
+        else:
+            os.environ["FRICTIONRIDE_FASTMATH"] = saved_env
+
+
+def fastmath(quick):
+    """The lanes kernel compiled under each floating-point contract of
+    :mod:`frictionride._jit`, side by side on the same lanes, one core: the default
+    (deterministic: history sums across the lanes, in the code's order) and
+    ``FRICTIONRIDE_FASTMATH=reassoc`` (the former per-lane sums, re-associated), on a sweep
+    group's 48 friction lanes and on one run (one lane, every series recorded). The machine
+    is shared, so each time is the best of many short calls, the two interleaved and timed
+    in this process's CPU time; ``same_bits`` says whether the two gave the same numbers."""
+    import numba
+
+    modes = ("deterministic", "reassoc")
+    modules = {mode: _kernel_compiled_with(mode) for mode in modes}
+    one_lane = lambda p: [simulation.lane_vehicle(p)]  # noqa: E731
+    # (method, lanes, vehicle_of, series, steps, rounds)
+    cases = [("recursive", 48, _friction_lanes(48), False, 2000 if quick else 6000,
+              40 if quick else 150),
+             ("direct", 48, _friction_lanes(48), False, 400, 5 if quick else 20),
+             ("recursive", 1, one_lane, True, 2000 if quick else 6000, 60 if quick else 300),
+             ("direct", 1, one_lane, True, 1000, 10 if quick else 40)]
+    rows = []
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for method, n_lanes, vehicle_of, series, steps, rounds in cases:
+            over = {**PAPER_120, "run.distance_m": 50.0}
+            runs = {mode: _kernel_case(over, method, vehicle_of, series, mod)
+                    for mode, mod in modules.items()}
+            # a stretch from the middle of the run, where the lanes stick and slip (the
+            # kernel starts it in equilibrium on its first sample)
+            whole = runs[modes[0]][1]
+            mid = max(0, (whole.size - steps - 1) // 2)
+            r = np.ascontiguousarray(whole[mid:mid + steps + 1])
+            for call, *_ in runs.values():
+                call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled, cached
+            rows_out = np.empty((kernel.N_SERIES, r.size)) if series else _NO_SERIES
+            best = dict.fromkeys(modes, np.inf)
+            for _ in range(rounds):
+                for mode, (call, *_) in runs.items():
+                    t0 = time.process_time()
+                    call(r, rows_out)
+                    best[mode] = min(best[mode], time.process_time() - t0)
+            outputs = [[b[:, :r.size] for b in runs[mode][6]] for mode in modes]
+            row = {"method": method, "lanes": n_lanes, "series": series, "steps": steps,
+                   "rounds": rounds,
+                   "same_bits": all(np.array_equal(a, b) for a, b in zip(*outputs))}
+            for mode in modes:
+                row[f"{mode}_ns_per_step_run"] = best[mode] / (n_lanes * steps) * 1e9
+            row["reassoc_over_deterministic"] = best["reassoc"] / best["deterministic"]
+            rows.append(row)
+    finally:
+        numba.set_num_threads(previous)
+    return rows
 
 
 def sweep_kernel(quick):
@@ -297,6 +397,21 @@ def cold_warm():
     return {"cold_s": times[0], "warm_s": times[1]}
 
 
+def convergence(quick):
+    """The default method at paper x 2 ... paper / 8 on a locked and a stick-slip 20 m case
+    (tests/test_numerics.py asserts the orders): dt, fit error, a_eff, observed orders."""
+    from frictionride import convergence as study
+
+    base = {"run.speed_kmh": 80.0, "run.distance_m": 20.0, "irregularity.seed": 3}
+    cases = {"locked": {"static_friction_kn": 1e9}, "stick-slip, Fs 2.6 kN":
+             {"static_friction_kn": 2.6}}
+    out = {}
+    for name, over in cases.items():
+        table = study.study("paper", {**base, **over})
+        out[name] = json.loads(table.to_json(orient="records"))
+    return out
+
+
 def markdown(res):
     m = res["per_step"]["methods"]
     lines = [f"Machine: {res['machine']}; frictionride {res['version']}; "
@@ -357,6 +472,28 @@ def markdown(res):
     for name, row in res["accuracy"]["stick_slip_a_eff"].items():
         lines.append(f"| {name} | {row['runs']} | {row['max_abs_rel']:.1e} | "
                      f"{row['mean_abs_rel']:.1e} |")
+    for name, rows in res.get("convergence", {}).items():
+        lines += ["", f"Convergence in dt, {name}, 80 km/h, 20 m, seed 3 (default method):", "",
+                  "| dt [s] | exact + exponential terms | fit error | a_eff [m/s²] | "
+                  "order z_c | order dQ | order a_eff |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        for row in rows:
+            orders = " | ".join("–" if row.get(k) is None else f"{row[k]:.3f}"
+                                for k in ("order_zc", "order_dq", "order_a_eff"))
+            lines.append(f"| {row['dt_s']:.4g} | {row['exact_steps']} + "
+                         f"{row['exponential_terms']} | {row['fit_error']:.1e} | "
+                         f"{row['a_eff_ms2']:.9f} | {orders} |")
+    if res.get("fastmath"):
+        lines += ["", "| floating-point contract, one core, paper case at 120 km/h | lanes | "
+                  "steps | deterministic (default) ns per step·run | reassoc (per-lane sums) "
+                  "| reassoc / deterministic | same bits |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        for row in res["fastmath"]:
+            what = "one run, every series" if row["series"] else "sweep group"
+            lines.append(f"| {row['method']}, {what} | {row['lanes']} | {row['steps']} | "
+                         f"{row['deterministic_ns_per_step_run']:.1f} | "
+                         f"{row['reassoc_ns_per_step_run']:.1f} | "
+                         f"{row['reassoc_over_deterministic']:.2f} | "
+                         f"{'yes' if row['same_bits'] else 'no'} |")
     cw = res["cold_warm"]
     lines += ["", f"`frictionride simulate` (paper preset): cold {cw['cold_s']:.1f} s "
               f"(empty numba and Green's function caches), warm {cw['warm_s']:.1f} s."]
@@ -371,8 +508,10 @@ def main(argv=None):
     res = {"version": frictionride.__version__, "quick": args.quick,
            "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                       f"Python {platform.python_version()}"}
-    for name, fn in (("per_step", per_step), ("sweep_kernel", sweep_kernel), ("growth", growth),
-                     ("accuracy", accuracy), ("throughput", throughput)):
+    for name, fn in (("per_step", per_step), ("sweep_kernel", sweep_kernel),
+                     ("fastmath", fastmath), ("growth", growth),
+                     ("accuracy", accuracy), ("convergence", convergence),
+                     ("throughput", throughput)):
         t0 = time.perf_counter()
         res[name] = fn(args.quick)
         print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

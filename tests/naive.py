@@ -3,7 +3,7 @@
 It shares no code with the package's kernel: absolute coordinates zc, zw instead of centre
 of mass and relative motion; the contact equation (15) written with the paper's two sums
 over j and g_j = g(t_n - t_j), recomputed from scratch at every step (full history, O(n^2));
-stick and slip switched at step boundaries only (PHYSICS.md's rules, no location inside the
+stick and slip switched at step boundaries only (the rules of docs/model.md, "Oscillator and friction", no location inside the
 step). On linear cases (locked suspension, no friction) it uses the same time discretisation
 as the kernel (velocity Verlet, damper trapezoidal), so the two must agree to rounding.
 """
@@ -107,3 +107,71 @@ def run(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False, his
             out[k][n] = v
         out["stick"][n] = 1.0 if stuck else 0.0
     return out
+
+
+def _sign(x):
+    """np.sign of a Python float, without the numpy scalar round trip (run_rigid's loop)."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def run_rigid(dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction):
+    """:func:`run` on a rail that does not deflect (w = 0, so no history sum), written with
+    Python floats so that a run of 10^5 steps takes about a second: the same rules
+    (velocity Verlet, damper trapezoidal, stick and slip switched at step boundaries only)
+    and the same dict of arrays. For the order-of-convergence tests, which need small
+    steps."""
+    r = [float(x) for x in r]
+    n_steps = len(r) - 1
+    big_m = mc + mw
+    zc = zw = r[0]
+    vc = vw = float(v0)
+    ac = aw = 0.0
+    ff = fe = dq_n = 0.0
+    stuck = bool(friction and fs > 0)
+    sdir = 0.0
+    rows = [(zc, zw, vc, vw, ac, aw, ff, fe, dq_n, 0.0, 1.0 if stuck else 0.0)]
+    # the trapezoidal velocities of the free bodies solve
+    # [[1 + h co/mc, -h co/mc], [-h co/mw, 1 + h co/mw]] (vc_n, vw_n) = (bc, bw), h = dt/2
+    h = 0.5 * dt
+    a11, a12, a21, a22 = 1 + h * co / mc, -h * co / mc, -h * co / mw, 1 + h * co / mw
+    det = a11 * a22 - a12 * a21
+    for n in range(1, n_steps + 1):
+        zc_n = zc + dt * vc + 0.5 * dt * dt * ac
+        zw_n = zw + dt * vw + 0.5 * dt * dt * aw
+        dq_n = kh * (zw_n - r[n])
+        fe_el = -ko * (zc_n - zw_n)
+        if stuck:
+            a_n = -dq_n / big_m
+            vc_n = vc + h * (ac + a_n)
+            vw_n = vw + h * (aw + a_n)
+        else:
+            ff = -sdir * fk if friction else 0.0
+            bc = vc + h * (ac + (fe_el + ff) / mc)
+            bw = vw + h * (aw + (-dq_n - fe_el - ff) / mw)
+            vc_n = (bc * a22 - a12 * bw) / det
+            vw_n = (a11 * bw - a21 * bc) / det
+            fe = fe_el - co * (vc_n - vw_n)
+            ac_n = (fe + ff) / mc
+            aw_n = (-dq_n - fe - ff) / mw
+            if friction and _sign(vc_n - vw_n) != sdir:
+                # v_rel changed sign within the step: join at the step's end
+                vc_n = vw_n = (mc * vc_n + mw * vw_n) / big_m
+                stuck = True
+        if stuck:
+            fe = fe_el
+            f_req = -fe - mc * dq_n / big_m
+            if abs(f_req) <= fs:
+                ff = f_req
+                ac_n = aw_n = -dq_n / big_m
+            else:
+                # breakaway at the step's end
+                stuck = False
+                sdir = -_sign(f_req)
+                ff = fk * _sign(f_req)
+                ac_n = (fe + ff) / mc
+                aw_n = (-dq_n - fe - ff) / mw
+        zc, zw, vc, vw, ac, aw = zc_n, zw_n, vc_n, vw_n, ac_n, aw_n
+        rows.append((zc, zw, vc, vw, ac, aw, ff, fe, dq_n, 0.0, 1.0 if stuck else 0.0))
+    cols = np.array(rows).T
+    names = ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick")
+    return dict(zip(names, cols))

@@ -15,7 +15,7 @@ import pytest
 import frictionride
 from frictionride import storage
 
-SHORT = ["--distance-m", "5"]
+SHORT = ["--distance-m", "5", "--set", "run.lead_in_m=0"]
 
 SUMMARY_KEYS = (
     "speed_kmh", "static_friction_kn", "kinetic_friction_kn", "seed", "distance_m", "steps",
@@ -98,8 +98,10 @@ def test_simulate_prints_the_summary_and_the_flags_take_effect():
     expected = as_printed(without(run.summary, "elapsed_s"))
     nulls = {k for k, v in expected.items() if v is None}
     assert {k for k, v in s.items() if v is None} == nulls
-    assert without(s, "elapsed_s", *nulls) == pytest.approx(without(expected, *nulls),
-                                                            rel=1e-12, abs=1e-15)
+    words = {k for k, v in expected.items() if isinstance(v, str)}  # the numerics' names
+    assert {k: s[k] for k in words} == {k: expected[k] for k in words}
+    assert without(s, "elapsed_s", *nulls, *words) == pytest.approx(
+        without(expected, *nulls, *words), rel=1e-12, abs=1e-15)
 
 
 def test_simulate_no_friction_and_profile(ramp_profile):
@@ -133,7 +135,7 @@ def test_simulate_out_round_trip(tmp_path):
     assert meta["kind"] == "run_series"
     assert meta["every"] == every
     overrides = {"run.speed_kmh": "120", "static_friction_kn": "2.6", "irregularity.seed": "2",
-                 "run.distance_m": "5"}
+                 "run.distance_m": "5", "run.lead_in_m": "0"}
     assert meta["parameters"] == frictionride.resolve("paper", overrides).to_dict()
     assert meta["summary"] == without(s, "out")
 

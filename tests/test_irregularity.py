@@ -175,7 +175,7 @@ def test_mean_square_over_seeds_matches_band_variance():
 
     # one window per seed: unbiased too, within 4 standard errors
     se_single = first_window.std(ddof=1) / np.sqrt(first_window.size)
-    assert 0.1 < first_window.std() < 0.5  # it does scatter, as PHYSICS.md says
+    assert 0.1 < first_window.std() < 0.5  # it does scatter (docs/model.md, "Irregularity")
     assert abs(first_window.mean() - 1) < 4 * se_single
 
 
@@ -244,7 +244,8 @@ def test_long_runs_get_a_longer_period():
 
 
 def test_physics_md_rms_of_a_500_m_low_level_sample():
-    """PHYSICS.md: a 500 m low-level 3-120 m sample has an RMS scattering around 2.6 mm.
+    """A 500 m low-level 3-120 m sample has an RMS scattering around 2.6 mm (docs/model.md,
+    "Irregularity").
 
     The ensemble RMS is sqrt(band variance) = 2.568 mm; a 500 m sample sees the 120 m waves
     only ~4 times, so its RMS scatters by ~13 % and its mean sits slightly below 2.568 mm
@@ -266,19 +267,20 @@ def test_physics_md_rms_of_a_500_m_low_level_sample():
         ((-1e-7, 3, 120, 0, 500), "irregularity.amplitude_m_rad"),
         ((math.nan, 3, 120, 0, 500), "irregularity.amplitude_m_rad"),
         ((math.inf, 3, 120, 0, 500), "irregularity.amplitude_m_rad"),
-        (("4e-7", 3, 120, 0, 500), "irregularity.amplitude_m_rad"),
         ((A_LOW, 0.0, 120, 0, 500), "irregularity.wavelength_min_m"),
         ((A_LOW, -3, 120, 0, 500), "irregularity.wavelength_min_m"),
         ((A_LOW, math.nan, 120, 0, 500), "irregularity.wavelength_min_m"),
         ((A_LOW, 1e-4, 120, 0, 500), "irregularity.wavelength_min_m"),  # grid too large
-        ((A_LOW, 3, 3, 0, 500), "irregularity.wavelength_max_m"),
-        ((A_LOW, 3, 2, 0, 500), "irregularity.wavelength_max_m"),
+        # the band's order is one rule of the parameters module, which names the shorter end
+        ((A_LOW, 3, 3, 0, 500), "irregularity.wavelength_min_m"),
+        ((A_LOW, 3, 2, 0, 500), "irregularity.wavelength_min_m"),
         ((A_LOW, 3, math.inf, 0, 500), "irregularity.wavelength_max_m"),
         ((A_LOW, 3, 10000.0, 0, 500), "irregularity.wavelength_max_m"),  # beyond the period
         ((A_LOW, 3, 120, -1, 500), "irregularity.seed"),
-        ((A_LOW, 3, 120, 1.0, 500), "irregularity.seed"),
+        ((A_LOW, 3, 120, 1.5, 500), "irregularity.seed"),
+        ((A_LOW, 3, 120, 2**63, 500), "irregularity.seed"),
         ((A_LOW, 3, 120, True, 500), "irregularity.seed"),
-        ((A_LOW, 3, 120, "3", 500), "irregularity.seed"),
+        ((A_LOW, 3, 120, "three", 500), "irregularity.seed"),
         ((A_LOW, 3, 120, 0, 0.0), "length_m"),
         ((A_LOW, 3, 120, 0, -5.0), "length_m"),
         ((A_LOW, 3, 120, 0, math.inf), "length_m"),

@@ -14,7 +14,8 @@ PAIRS = (("zc", kernel.ZC), ("zw", kernel.ZW), ("ac", kernel.AC), ("aw", kernel.
 
 def _setup(overrides, tolerance=None):
     # the naive reference writes the paper's eq. (15), i.e. the trapezoid weights
-    params = resolve("paper", {"run.convolution_quadrature": "trapezoid", **overrides})
+    params = resolve("paper", {"run.convolution_quadrature": "trapezoid", "run.lead_in_m": 0.0,
+                               **overrides})
     grid = simulation.time_grid(params)
     tol = params["track.green_tolerance"] if tolerance is None else tolerance
     green = compute_green_function(
@@ -120,7 +121,8 @@ def test_friction_invariants_on_every_step(speed_kmh, fs_kn):
 
 
 def test_equations_of_motion_hold_on_every_step():
-    """Newton's laws of PHYSICS.md recovered from the kernel's recorded series:
+    """Newton's laws (docs/model.md, "Oscillator and friction") recovered from the kernel's
+    recorded series:
     Mc ac = Fe + Ff and Mw aw = -dQ - Fe - Ff, and the contact equation."""
     params, grid, green, r, v0 = _setup({"run.speed_kmh": 120.0, "run.distance_m": 100.0})
     out = simulation.run_kernel(params, green, r, v0)
@@ -134,10 +136,9 @@ def test_equations_of_motion_hold_on_every_step():
 
 
 def test_stick_slip_agrees_statistically_with_naive():
-    """Stick-slip runs are chaotic in their switching instants (PHYSICS.md): compare the
-    effective acceleration over seeds, not series. The naive switches at step boundaries
-    only; PHYSICS.md expects two correct implementations to agree to about 1e-3 run by
-    run (measured here: under 1e-4)."""
+    """The naive switches at step boundaries only, which moves every switching instant by up
+    to a step: compare the effective acceleration over seeds, not series (docs/model.md,
+    "Stick-slip sensitivity"). The bound is 1e-3 run by run (measured here: under 1e-4)."""
     rel = []
     for seed in range(4):
         params, grid, green, r, v0 = _setup({"run.speed_kmh": 120.0, "run.distance_m": 40.0,

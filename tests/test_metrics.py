@@ -9,7 +9,9 @@ from frictionride import metrics
 def _numpy_reference(ac, stick, dq, static_load_n):
     st = np.asarray(stick) > 0.5
     return {
-        "a_eff_ms2": np.sqrt(np.mean(ac * ac)),
+        # sqrt(1/T Int a^2 dt) by the trapezoid rule (numpy's), the time mean over the section
+        "a_eff_ms2": (np.sqrt(np.trapezoid(ac * ac) / (ac.size - 1)) if ac.size > 1
+                      else abs(ac[0])),
         "a_max_ms2": np.max(np.abs(ac)),
         "stick_fraction": st.mean(),
         "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
@@ -60,3 +62,70 @@ def test_sections_of_different_lengths_are_refused():
     with pytest.raises(ValueError, match="one length"):
         metrics.summarize(ac=np.ones(10), stick=np.ones(9), dq=np.ones(10), dt_s=5e-5,
                           distance_m=1.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+
+
+# --- the stick counts on sections whose flags sit at the edges --------------------------------
+
+def _stick_reference(stick, distance_m):
+    """Stick fraction, stick -> slip transitions and stick distance, restated with numpy."""
+    st = np.asarray(stick) > 0.5
+    fraction = np.count_nonzero(st) / st.size
+    return {"stick_fraction": fraction,
+            "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
+            "stick_distance_m": fraction * distance_m}
+
+
+def _flags(n, stuck):
+    """n flags, 1 at the indices ``stuck``."""
+    flags = np.zeros(n)
+    flags[list(stuck)] = 1.0
+    return flags
+
+
+EDGE_FLAGS = {
+    # name: (flags, stick steps, slip events) with the counts written out by hand
+    "first_sample_only": (_flags(9, [0]), 1, 1),
+    "first_two_samples": (_flags(9, [0, 1]), 2, 1),
+    "last_sample_only": (_flags(9, [8]), 1, 0),
+    "first_and_last": (_flags(9, [0, 8]), 2, 1),
+    "all_stick": (np.ones(9), 9, 0),
+    "all_slip": (np.zeros(9), 0, 0),
+    "alternating_from_stick": (_flags(9, [0, 2, 4, 6, 8]), 5, 4),
+    "alternating_from_slip": (_flags(9, [1, 3, 5, 7]), 4, 4),
+    "one_sample_stuck": (np.ones(1), 1, 0),
+    "one_sample_slipping": (np.zeros(1), 0, 0),
+}
+
+
+@pytest.mark.parametrize("stick_dtype", [np.uint8, np.float64, np.bool_])
+@pytest.mark.parametrize("case", sorted(EDGE_FLAGS))
+def test_stick_counts_at_the_section_edges(case, stick_dtype):
+    flags, stick_steps, slip_events = EDGE_FLAGS[case]
+    stick = flags.astype(stick_dtype)
+    n = stick.size
+    ac = np.linspace(-1.0, 2.0, n)
+    dq = np.zeros(n)
+    distance = 12.5
+    _, _, steps, events, _ = metrics._section_stats(ac, stick, dq, 1.0)
+    assert (steps, events) == (stick_steps, slip_events)
+    got = metrics.summarize(ac=ac, stick=stick, dq=dq, dt_s=5e-5, distance_m=distance,
+                            static_load_n=1.0, hf_cutoff_hz=33.0)
+    ref = _stick_reference(stick, distance)
+    assert ref["slip_events"] == slip_events and ref["stick_fraction"] == stick_steps / n
+    assert got["slip_events"] == ref["slip_events"]
+    assert got["stick_fraction"] == pytest.approx(ref["stick_fraction"], rel=1e-15, abs=0)
+    assert got["stick_distance_m"] == pytest.approx(ref["stick_distance_m"], rel=1e-15, abs=0)
+
+
+def test_a_long_section_stuck_at_its_first_sample_only():
+    """One stuck sample in 100 003 (SIMD loops have remainders: the first sample is in the
+    vector body, not in a scalar remainder)."""
+    n = 100_003
+    for stuck in ([0], [0, n - 1], list(range(0, n, 7))):
+        stick = _flags(n, stuck).astype(np.uint8)
+        got = metrics.summarize(ac=np.full(n, 0.1), stick=stick, dq=np.zeros(n), dt_s=5e-5,
+                                distance_m=500.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+        ref = _stick_reference(stick, 500.0)
+        assert got["stick_fraction"] == ref["stick_fraction"] == len(stuck) / n
+        assert got["slip_events"] == ref["slip_events"]
+        assert got["stick_distance_m"] == pytest.approx(ref["stick_distance_m"], rel=1e-15)

@@ -12,7 +12,7 @@ from frictionride import ParameterError, ProfileError, resolve, simulate
 from frictionride.track import critical_speed_ms
 
 #: A run long enough to exercise the whole chain and short enough to be cheap.
-SHORT = {"run.distance_m": 5.0}
+SHORT = {"run.distance_m": 5.0, "run.lead_in_m": 0.0}
 
 PAPER_VALUES = {
     "vehicle.carbody_mass_kg": 9350.0,
@@ -23,7 +23,8 @@ PAPER_VALUES = {
     "vehicle.mu_static": 0.18,
     "vehicle.mu_kinetic": 0.15,
     "vehicle.contact_stiffness_n_per_m": 1.68e9,
-    "vehicle.static_load_n": 100e3,
+    "vehicle.static_load_n": None,  # derived: (Mc + Mw) g, the paper's "Qo 100 kN" rounded
+    "vehicle.preload_n": 0.0,
     "track.bending_stiffness_nm2": 6.4e6,
     "track.mass_per_length_kg_per_m": 268.0,
     "track.foundation_stiffness_n_per_m2": 70e6,
@@ -34,7 +35,7 @@ PAPER_VALUES = {
     "irregularity.seed": 0,
     "run.speed_kmh": 60.0,
     "run.distance_m": 500.0,
-    "run.lead_in_m": 0.0,
+    "run.lead_in_m": "auto",
     "run.dt_s": 5e-5,
 }
 
@@ -78,7 +79,12 @@ def test_paper_preset_holds_the_seed_papers_values():
     assert p.speed_ms == pytest.approx(60 / 3.6, rel=1e-15)
     assert p.static_friction_n == pytest.approx(0.18 * 36699.0, rel=1e-15)
     assert p.kinetic_friction_n == pytest.approx(0.15 * 36699.0, rel=1e-15)
-    assert p.total_length_m == 500.0
+    assert p.static_load_n == pytest.approx(10000.0 * 9.81, rel=1e-15)
+    # the auto lead-in: the Wb filter's 0.4 Hz high pass (poles at -w1/sqrt2 +- i w1/sqrt2)
+    # decays to 1e-3 in ln(1000) sqrt2 / (2 pi 0.4 Hz) = 3.887 s, covered at 60 km/h
+    settle_s = math.log(1000.0) * math.sqrt(2.0) / (2.0 * math.pi * 0.4)
+    assert p.lead_in_m == pytest.approx(60 / 3.6 * settle_s, rel=1e-12)
+    assert p.total_length_m == pytest.approx(500.0 + 60 / 3.6 * settle_s, rel=1e-12)
     # the paper track's critical speed, about 1430 km/h
     assert PAPER_CRITICAL_KMH == pytest.approx(1430.77, abs=0.01)
 

@@ -12,7 +12,7 @@ from util import harmonic_amplitude
 def _harmonic_run(overrides, wavelength_m, amplitude_m=1e-4, duration_s=6.0, ramp_s=2.0):
     """A cosine profile whose amplitude rises smoothly over ``ramp_s``, so that the lightly
     damped wheel-on-track mode is barely excited and the steady state is reached."""
-    params = simulation.resolve("paper", {**overrides,
+    params = simulation.resolve("paper", {"run.lead_in_m": 0.0, **overrides,
                                           "run.distance_m": overrides["run.speed_kmh"] / 3.6 * duration_s})
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
@@ -27,7 +27,8 @@ def _harmonic_run(overrides, wavelength_m, amplitude_m=1e-4, duration_s=6.0, ram
 
 def _vehicle_receptance(omega, mc, mw, ko, co, locked):
     """Wheel displacement per unit dQ (the force pressing the rail), N -> m, complex:
-    Zw = beta dQ (PHYSICS.md's oscillator with e^{i omega t})."""
+    Zw = beta dQ (the oscillator of docs/model.md, "Oscillator and friction", with
+    e^{i omega t})."""
     if locked:
         return 1.0 / ((mc + mw) * omega**2)
     kc = ko + 1j * omega * co
@@ -85,7 +86,7 @@ def _dq_at(dt_s, quadrature, t_common):
 def test_time_step_convergence_of_a_linear_case(quadrature, order):
     """Halving dt shrinks the error by 2^order: about four with the sqrt-start quadrature;
     the paper's trapezoid keeps an O(dt^1.5) bias of the track compliance from g ~ sqrt(t)
-    (PHYSICS.md), so it converges more slowly."""
+    (docs/model.md, "The sqrt(s) start"), so it converges more slowly."""
     dts = [2e-4, 1e-4, 5e-5, 2.5e-5]
     t = np.arange(0.05, 0.4, 2e-4)
     sols = [_dq_at(dt, quadrature, t) for dt in dts]
@@ -99,7 +100,7 @@ def test_stick_slip_effective_acceleration_converges_in_dt():
     rel = []
     for seed in range(3):
         base = {"run.speed_kmh": 120.0, "run.distance_m": 40.0, "irregularity.seed": seed,
-                "track.green_tolerance": 1e-7}
+                "track.green_tolerance": 1e-7, "run.lead_in_m": 0.0}
         a = simulate("paper", {**base, "run.dt_s": 5e-5}, series=False).summary["a_eff_ms2"]
         b = simulate("paper", {**base, "run.dt_s": 5e-5 / 8}, series=False).summary["a_eff_ms2"]
         rel.append((a - b) / b)
@@ -144,7 +145,7 @@ def test_contact_loss_reported_for_harsh_profile(tmp_path):
     path = tmp_path / "harsh.csv"
     np.savetxt(path, np.column_stack([x, 2e-3 * np.sin(2 * np.pi * x)]), delimiter=",",
                header="x_m,r_m", comments="")
-    s = simulate("paper", {"run.speed_kmh": 120.0, "run.distance_m": 50.0,
+    s = simulate("paper", {"run.speed_kmh": 120.0, "run.distance_m": 50.0, "run.lead_in_m": 0.0,
                            "irregularity.profile_path": str(path)}, series=False).summary
     assert s["contact_loss"] is True
     assert s["contact_loss_steps"] > 0

@@ -1,11 +1,24 @@
-"""Ride comfort indices of a vertical car body acceleration: the EN 12299 / ISO 2631-4 Wb
-frequency-weighted RMS and the Sperling ride index Wz.
+"""Ride comfort indices of a vertical car body acceleration: the Wb frequency-weighted RMS
+and the Sperling ride index Wz.
 
-Both work on the acceleration resampled to a working rate of 1000-2000 Hz (an integer
-decimation or interpolation factor, anti-alias FIR of :func:`resampling_filter`): 1000 Hz
-exactly for the kernel's 20 kHz. Nothing the two weightings let through lies above a few
-hundred hertz, and the cost of an index is then set by the resampling, a few milliseconds
-for a run of 10^6 samples.
+Wb comes in the two parameter sets published under that name (:data:`WB_WEIGHTINGS`):
+``"en12299"`` (the default), the railway comfort standard's set as railway comfort codes
+implement it, and ``"iso2631"``, the set of ISO 2631-4 and ISO 8041. They share their corner
+frequencies and step gains and differ in the Q of the acceleration-velocity transition and
+of the upward step: the EN 12299 magnitude is up to 8 % below the ISO one (at 4 Hz) and 13 %
+above it (at 17 Hz).
+
+Both indices work on the acceleration resampled to a working rate of 1000-2000 Hz (an
+integer decimation or interpolation factor, anti-alias FIR of :func:`resampling_filter`):
+1000 Hz exactly for the kernel's 20 kHz. Nothing the two weightings let through lies above a
+few hundred hertz, and the cost of an index is then set by the resampling, a few
+milliseconds for a run of 10^6 samples.
+
+The Wb filter needs :func:`wb_settling_s` (3.89 s) to forget its start. A simulation runs a
+lead-in before the evaluated section and hands over both (:func:`indices` with
+``evaluate_from``): the filter settles on the lead-in and the RMS covers exactly the
+section. A measured signal without a lead-in (:func:`a_wb_rms_ms2` without ``lead_in_s``)
+has its first 3.89 s discarded instead.
 
 ``fs_hz`` is a sampling rate in Hz, accelerations are in m/s^2. Inputs that cannot give an
 index (rate below :data:`MIN_RATE_HZ`, a signal shorter than an index needs) raise
@@ -16,7 +29,10 @@ NaN for them instead, as the run summary wants.
 from __future__ import annotations
 
 import math
+import operator
+from dataclasses import dataclass
 from functools import lru_cache
+from types import MappingProxyType
 
 import numpy as np
 import scipy.fft
@@ -32,16 +48,71 @@ WORK_RATE_HZ = 1000.0
 KEPT_BAND_HZ = 150.0
 _ALIAS_ATTENUATION_DB = 60.0
 
-# --- Wb (EN 12299:2009 Annex, ISO 2631-4:2001): vertical acceleration on the floor --------
-#: Band limiting: second-order Butterworth high pass f1 and low pass f2 (Hz).
-WB_F1_HZ, WB_F2_HZ = 0.4, 100.0
-#: Acceleration-velocity transition (Hz, -).
-WB_F3_HZ, WB_F4_HZ, WB_Q4 = 16.0, 16.0, 0.63
-#: Upward step (Hz, -) and its low-frequency gain K.
-WB_F5_HZ, WB_Q5, WB_F6_HZ, WB_Q6, WB_K = 2.5, 0.8, 4.0, 0.8, 0.4
+
+# --- Wb: vertical acceleration on the floor ---------------------------------------------
+@dataclass(frozen=True)
+class WbWeighting:
+    """One published parameter set of the Wb weighting, as its source writes it: ``name``
+    (the key of :data:`WB_WEIGHTINGS`), the ``standard`` it is the Wb of, the ``source`` of
+    the values.
+
+    Frequencies in Hz, Q and K dimensionless. The band limits f1 (high pass) and f2 (low
+    pass) are second-order Butterworth (Q = 1/sqrt 2); f3, f4, q4 the acceleration-velocity
+    transition; f5, q5, f6, q6 the upward step, whose gain goes from ``step_gain_low`` below
+    f5 to ``step_gain_low (f6/f5)^2`` above f6 (0.4 to 1.024 in both sets). ``k`` is the gain
+    K as the source prints it: the step's low-frequency gain when ``k_is_high_frequency_gain``
+    is false (step ``K (1 + s/(q5 w5) + s^2/w5^2) / (1 + s/(q6 w6) + s^2/w6^2)``), its
+    high-frequency gain when true (step ``K (w5^2/w6^2) (1 + ...) / (1 + ...)``, i.e. K times
+    the ratio of the monic polynomials ``(s^2 + w5 s/q5 + w5^2) / (s^2 + w6 s/q6 + w6^2)``).
+    """
+
+    name: str
+    standard: str
+    source: str
+    f1_hz: float
+    f2_hz: float
+    f3_hz: float
+    f4_hz: float
+    q4: float
+    f5_hz: float
+    q5: float
+    f6_hz: float
+    q6: float
+    k: float
+    k_is_high_frequency_gain: bool
+
+    @property
+    def step_gain_low(self) -> float:
+        """Gain of the upward step below f5 (dimensionless)."""
+        if self.k_is_high_frequency_gain:
+            return self.k * (self.f5_hz / self.f6_hz) ** 2
+        return self.k
+
+
+#: Wb of EN 12299 as the railway comfort codes implement it (PyRidy
+#: ``pyridy/processing/comfort.py``, comfpy ``comfpy/filters.py``); the default.
+WB_EN12299 = WbWeighting(
+    name="en12299", standard="EN 12299",
+    source="EN 12299 as coded by PyRidy (pyridy/processing/comfort.py) and comfpy "
+           "(comfpy/filters.py)",
+    f1_hz=0.4, f2_hz=100.0, f3_hz=16.0, f4_hz=16.0, q4=0.63,
+    f5_hz=2.5, q5=0.8, f6_hz=4.0, q6=0.8, k=0.4, k_is_high_frequency_gain=False)
+#: Wb of ISO 2631-4:2001 and ISO 8041 (parameters of ISO 8041 as tabulated in the Larson Davis
+#: HVM200 manual, Table 3.1; ISO 2631-4 Table A.1 differs only in rounding Q1 to 0.71).
+WB_ISO2631 = WbWeighting(
+    name="iso2631", standard="ISO 2631-4 / ISO 8041",
+    source="ISO 8041 as tabulated in the Larson Davis HVM200 manual, Table 3.1",
+    f1_hz=0.4, f2_hz=100.0, f3_hz=16.0, f4_hz=16.0, q4=0.55,
+    f5_hz=2.5, q5=0.90, f6_hz=4.0, q6=0.95, k=1.024, k_is_high_frequency_gain=True)
+#: The Wb weightings by name.
+WB_WEIGHTINGS = MappingProxyType({w.name: w for w in (WB_EN12299, WB_ISO2631)})
+#: The weighting used unless another is asked for.
+WB_DEFAULT = WB_EN12299.name
+#: Q of the Butterworth band limits.
+WB_BUTTERWORTH_Q = 1.0 / math.sqrt(2.0)
 #: Envelope left of the slowest mode of the Wb filter when the transient is discarded.
 WB_SETTLING_TOLERANCE = 1e-3
-#: Shortest stretch evaluated after the discarded transient: one period at 0.5 Hz.
+#: Shortest evaluated stretch of the Wb-weighted signal: one period at 0.5 Hz.
 WB_MIN_EVALUATED_S = 2.0
 
 # --- Sperling (vertical) ----------------------------------------------------------------
@@ -58,58 +129,79 @@ def _omega(f_hz: float) -> float:
     return 2.0 * math.pi * f_hz
 
 
-def wb_sections() -> list[tuple[np.ndarray, np.ndarray, float, float]]:
-    """The analogue Wb weighting as four second-order factors ``(zeros, poles, gain,
-    f_prewarp_hz)`` in s (rad/s): high pass, low pass, transition, step. The product of
-    their transfer functions is
+def wb_parameters(weighting: str = WB_DEFAULT) -> WbWeighting:
+    """The parameter set of the Wb weighting named ``weighting`` (a key of
+    :data:`WB_WEIGHTINGS`: ``"en12299"`` or ``"iso2631"``)."""
+    try:
+        return WB_WEIGHTINGS[weighting]
+    except (KeyError, TypeError):
+        raise ParameterError("comfort.wb_weighting", weighting,
+                             "must be one of " + ", ".join(WB_WEIGHTINGS)) from None
+
+
+def wb_sections(weighting: str = WB_DEFAULT) -> list[tuple[np.ndarray, np.ndarray, float,
+                                                              float]]:
+    """The analogue Wb weighting (see :func:`wb_parameters`) as four second-order factors
+    ``(zeros, poles, gain, f_prewarp_hz)`` in s (rad/s): high pass, low pass, transition,
+    step. The product of their transfer functions is
 
     ``Hh = s^2 / (s^2 + sqrt2 w1 s + w1^2)``, ``Hl = w2^2 / (s^2 + sqrt2 w2 s + w2^2)``,
     ``Ht = (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)``,
-    ``Hs = K (1 + s/(Q5 w5) + s^2/w5^2) / (1 + s/(Q6 w6) + s^2/w6^2)``.
+    ``Hs = Ks (1 + s/(Q5 w5) + s^2/w5^2) / (1 + s/(Q6 w6) + s^2/w6^2)``,
+
+    Ks the step's low-frequency gain :attr:`WbWeighting.step_gain_low` (K for EN 12299,
+    K w5^2/w6^2 for ISO 2631-4 / ISO 8041; 0.4 in both).
     """
-    w1, w2, w3, w4, w5, w6 = map(_omega, (WB_F1_HZ, WB_F2_HZ, WB_F3_HZ, WB_F4_HZ, WB_F5_HZ,
-                                          WB_F6_HZ))
-    sqrt2 = math.sqrt(2.0)
+    p = wb_parameters(weighting)
+    w1, w2, w3, w4, w5, w6 = map(_omega, (p.f1_hz, p.f2_hz, p.f3_hz, p.f4_hz, p.f5_hz,
+                                          p.f6_hz))
+    q1 = WB_BUTTERWORTH_Q
     return [
-        (np.zeros(2), np.roots([1.0, sqrt2 * w1, w1 * w1]), 1.0, WB_F1_HZ),
-        (np.zeros(0), np.roots([1.0, sqrt2 * w2, w2 * w2]), w2 * w2, WB_F2_HZ),
-        (np.array([-w3]), np.roots([1.0, w4 / WB_Q4, w4 * w4]), w4 * w4 / w3, WB_F4_HZ),
-        (np.roots([1.0, w5 / WB_Q5, w5 * w5]), np.roots([1.0, w6 / WB_Q6, w6 * w6]),
-         WB_K * (w6 / w5) ** 2, WB_F6_HZ),
+        (np.zeros(2), np.roots([1.0, w1 / q1, w1 * w1]), 1.0, p.f1_hz),
+        (np.zeros(0), np.roots([1.0, w2 / q1, w2 * w2]), w2 * w2, p.f2_hz),
+        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),
+        (np.roots([1.0, w5 / p.q5, w5 * w5]), np.roots([1.0, w6 / p.q6, w6 * w6]),
+         p.step_gain_low * (w6 / w5) ** 2, p.f6_hz),
     ]
 
 
-def wb_response(f_hz) -> np.ndarray:
+def wb_response(f_hz, weighting: str = WB_DEFAULT) -> np.ndarray:
     """The analogue Wb weighting H(j 2 pi f) (complex, dimensionless) at ``f_hz``."""
+    sections = wb_sections(weighting)
     s = 1j * 2.0 * np.pi * np.asarray(f_hz, dtype=np.float64)
     h = np.ones_like(s)
-    for zeros, poles, gain, _ in wb_sections():
+    for zeros, poles, gain, _ in sections:
         h = (h * gain * np.prod([s - z for z in zeros], axis=0)
              / np.prod([s - p for p in poles], axis=0))
     return h
 
 
-@lru_cache(maxsize=1)
-def wb_settling_s() -> float:
-    """Transient discarded from the Wb-weighted signal (s): the time in which the envelope
-    exp(-sigma t) of the slowest analogue mode (the 0.4 Hz high pass, sigma = w1/sqrt2)
-    falls to :data:`WB_SETTLING_TOLERANCE`; 3.89 s."""
-    sigma = min(float(np.min(-poles.real)) for _, poles, _, _ in wb_sections())
+def wb_settling_s(weighting: str = WB_DEFAULT) -> float:
+    """Settling time of the Wb filter (s): the time in which the envelope exp(-sigma t) of
+    its slowest analogue mode (the 0.4 Hz high pass, sigma = w1/sqrt2, in both weightings)
+    falls to :data:`WB_SETTLING_TOLERANCE`; 3.89 s. A weighted signal is evaluated from
+    this time on."""
+    return _wb_settling_s(wb_parameters(weighting).name)
+
+
+@lru_cache(maxsize=None)
+def _wb_settling_s(name: str) -> float:
+    sigma = min(float(np.min(-poles.real)) for _, poles, _, _ in wb_sections(name))
     return math.log(1.0 / WB_SETTLING_TOLERANCE) / sigma
 
 
-def wb_sos(fs_hz: float) -> np.ndarray:
+def wb_sos(fs_hz: float, weighting: str = WB_DEFAULT) -> np.ndarray:
     """The Wb weighting at sampling rate ``fs_hz`` as second-order sections: every analogue
     factor by the bilinear transform, prewarped at its own corner frequency (f1, f2, f4, f6).
     At 1000 Hz the magnitude is within 0.72 % of :func:`wb_response` up to 63 Hz (within
-    0.01 % up to 16 Hz); the error falls as 1/fs^2."""
-    return _wb_sos(float(fs_hz)).copy()
+    0.01 % up to 16 Hz), for either weighting; the error falls as 1/fs^2."""
+    return _wb_sos(float(fs_hz), wb_parameters(weighting).name).copy()
 
 
-@lru_cache(maxsize=16)
-def _wb_sos(fs_hz: float) -> np.ndarray:
+@lru_cache(maxsize=32)
+def _wb_sos(fs_hz: float, name: str) -> np.ndarray:
     sos = []
-    for zeros, poles, gain, f_warp in wb_sections():
+    for zeros, poles, gain, f_warp in wb_sections(name):
         f_warp = min(f_warp, 0.4 * fs_hz)
         # bilinear with s = c (z-1)/(z+1), c chosen so that f_warp maps onto itself
         c = _omega(f_warp) / math.tan(math.pi * f_warp / fs_hz)
@@ -154,7 +246,8 @@ def _resampling_filter(fs_hz: float) -> np.ndarray:
 
 
 def resampled(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
-    """``(a, fs_work_hz)``: ``a_ms2`` at its working rate (see :func:`working_rate`)."""
+    """``(a, fs_work_hz)``: ``a_ms2`` at its working rate (see :func:`working_rate`). Sample
+    k of the result is at time k / fs_work_hz, as sample n of ``a_ms2`` is at n / fs_hz."""
     a, fs_hz = _checked(a_ms2, fs_hz, 0.0)
     return _resampled(a, fs_hz)
 
@@ -189,56 +282,80 @@ def _checked(a_ms2, fs_hz, min_duration_s: float, what: str = "") -> tuple[np.nd
     return a, fs
 
 
-def _wb_min_duration_s() -> float:
-    return wb_settling_s() + WB_MIN_EVALUATED_S
-
-
-def _wb_checked(a_ms2, fs_hz):
-    settle = wb_settling_s()
-    return _checked(a_ms2, fs_hz, _wb_min_duration_s(),
+def _wb_checked(a_ms2, fs_hz, name: str):
+    settle = wb_settling_s(name)
+    return _checked(a_ms2, fs_hz, settle + WB_MIN_EVALUATED_S,
                     f": the Wb filter's settling time {settle:.3g} s (discarded) plus "
                     f"{WB_MIN_EVALUATED_S:g} s evaluated")
 
 
-def wb_weighted(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
+def wb_weighted(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT) -> tuple[np.ndarray, float]:
     """``(a_wb, fs_work_hz)``: ``a_ms2`` (m/s^2 at ``fs_hz``) resampled to its working rate
-    and Wb-weighted, the initial transient included. The filter starts in the steady state
-    of a constant input equal to the first sample, so an offset at the start rings no step.
+    and Wb-weighted (``weighting``, see :func:`wb_parameters`), the initial transient
+    included. The filter starts in the steady state of a constant input equal to the first
+    sample, so an offset at the start rings no step. The signal must last at least
+    :func:`wb_settling_s` plus :data:`WB_MIN_EVALUATED_S`.
     """
-    a, fs = _wb_checked(a_ms2, fs_hz)
-    return _wb_weighted(*_resampled(a, fs))
+    name = wb_parameters(weighting).name
+    a, fs = _wb_checked(a_ms2, fs_hz, name)
+    return _wb_weighted(*_resampled(a, fs), name)
 
 
-@lru_cache(maxsize=16)
-def _wb_zi(fs_work: float) -> np.ndarray:
+@lru_cache(maxsize=32)
+def _wb_zi(fs_work: float, name: str) -> np.ndarray:
     # the filter's steady state for a unit constant input; a sweep asks for it per run
-    zi = scipy.signal.sosfilt_zi(_wb_sos(fs_work))
+    zi = scipy.signal.sosfilt_zi(_wb_sos(fs_work, name))
     zi.setflags(write=False)
     return zi
 
 
-def _wb_weighted(a: np.ndarray, fs_work: float) -> tuple[np.ndarray, float]:
-    sos = _wb_sos(fs_work)
-    return scipy.signal.sosfilt(sos, a, zi=_wb_zi(fs_work) * a[0])[0], fs_work
+def _wb_weighted(a: np.ndarray, fs_work: float, name: str) -> tuple[np.ndarray, float]:
+    sos = _wb_sos(fs_work, name)
+    return scipy.signal.sosfilt(sos, a, zi=_wb_zi(fs_work, name) * a[0])[0], fs_work
 
 
-def _wb_rms(a: np.ndarray, fs_work: float) -> float:
-    weighted, _ = _wb_weighted(a, fs_work)
-    skip = math.ceil(wb_settling_s() * fs_work)
-    tail = weighted[skip:]
+def _wb_rms(a: np.ndarray, fs_work: float, name: str, start: int) -> float:
+    """RMS of the Wb-weighted working-rate signal from sample ``start`` to the end."""
+    weighted, _ = _wb_weighted(a, fs_work, name)
+    tail = weighted[start:]
     return float(np.sqrt(np.mean(tail * tail)))
 
 
-def a_wb_rms_ms2(a_ms2, fs_hz: float) -> float:
-    """RMS of the Wb-weighted vertical acceleration (m/s^2), EN 12299 / ISO 2631-4 (not the
-    BS 6841 Wb, which has other Q values).
+def a_wb_rms_ms2(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT, *,
+                 lead_in_s: float | None = None) -> float:
+    """RMS of the Wb-weighted vertical acceleration (m/s^2) of ``a_ms2`` (m/s^2 at
+    ``fs_hz``). ``weighting``: ``"en12299"`` (default) or ``"iso2631"`` (ISO 2631-4 /
+    ISO 8041), see :data:`WB_WEIGHTINGS`; neither is the older BS 6841 Wb.
 
-    The first :func:`wb_settling_s` (3.89 s) of the weighted signal are discarded and the RMS
-    is taken over the rest, so the signal must last that plus :data:`WB_MIN_EVALUATED_S`;
-    a sine of amplitude A at f gives |H(f)| A / sqrt 2 (:func:`wb_response`).
+    The filter runs over the whole signal, starting in the steady state of its first
+    sample. Without ``lead_in_s`` (a measured signal) the first :func:`wb_settling_s`
+    (3.89 s) of the weighted signal are discarded and the RMS is taken over the rest, so
+    the signal must last that plus :data:`WB_MIN_EVALUATED_S`. With ``lead_in_s`` (s) the
+    first ``lead_in_s`` are a lead-in on which the filter settles, and the RMS is taken from
+    the working-rate sample nearest to ``lead_in_s`` to the end: ``lead_in_s`` must be at
+    least the settling time (before it the filter still remembers its start) and at least
+    :data:`WB_MIN_EVALUATED_S` must follow it.
+
+    A sine of amplitude A at f gives |H(f)| A / sqrt 2 (:func:`wb_response`).
     """
-    a, fs = _wb_checked(a_ms2, fs_hz)
-    return _wb_rms(*_resampled(a, fs))
+    name = wb_parameters(weighting).name
+    settle = wb_settling_s(name)
+    if lead_in_s is None:
+        a, fs = _wb_checked(a_ms2, fs_hz, name)
+        x, fs_work = _resampled(a, fs)
+        return _wb_rms(x, fs_work, name, math.ceil(settle * fs_work))
+    try:
+        lead_s = float(lead_in_s)
+    except (TypeError, ValueError):
+        raise ParameterError("lead_in_s", lead_in_s, "a duration in s") from None
+    if not (math.isfinite(lead_s) and lead_s >= settle):
+        raise ParameterError("lead_in_s", lead_in_s,
+                             f"at least the Wb filter's settling time {settle:.3g} s (the "
+                             "filter has not settled on a shorter lead-in)")
+    a, fs = _checked(a_ms2, fs_hz, lead_s + WB_MIN_EVALUATED_S,
+                     f": the lead-in {lead_s:.4g} s plus {WB_MIN_EVALUATED_S:g} s evaluated")
+    x, fs_work = _resampled(a, fs)
+    return _wb_rms(x, fs_work, name, round(lead_s * fs_work))
 
 
 def sperling_weighting(f_hz) -> np.ndarray:
@@ -316,23 +433,68 @@ def sperling_wz(a_ms2, fs_hz: float) -> float:
     return _sperling(*_resampled(a, fs))
 
 
-def indices(a_ms2, dt_s: float, resampled_signal=None) -> dict:
-    """``{"a_wb_rms_ms2": ..., "sperling_wz": ...}`` of a car body acceleration (m/s^2) sampled
-    every ``dt_s`` seconds, resampled once for both (or given already resampled as
-    ``(a, fs_work_hz)`` from :func:`resampled`). An index the signal is too short or too
-    coarsely sampled for is NaN (see :func:`a_wb_rms_ms2`, :func:`sperling_wz`)."""
+def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
+            wb_weighting: str = WB_DEFAULT, resampled_signal=None) -> dict:
+    """``{"a_wb_rms_ms2": ..., "sperling_wz": ...}`` of a car body acceleration (m/s^2)
+    sampled every ``dt_s`` seconds, resampled once for both (or given already resampled, the
+    whole of ``a_ms2``, as ``(a, fs_work_hz)`` from :func:`resampled`). ``wb_weighting`` names
+    the Wb weighting (:data:`WB_WEIGHTINGS`; an unknown name raises
+    :class:`~frictionride.errors.ParameterError`).
+
+    ``evaluate_from`` (an integer sample index): ``a_ms2`` holds that many lead-in samples
+    followed by the evaluated section. The Wb filter runs over the whole signal, starting in
+    the steady state of its first sample, and its RMS is taken over exactly the section: from
+    the working-rate sample nearest to the section's start time ``evaluate_from * dt_s`` to
+    the end, nothing discarded. Wz is computed over the same working-rate samples. The Wb
+    value is NaN when the lead-in is shorter than :func:`wb_settling_s` (the filter has not
+    settled: its start would still show in the section; ``evaluate_from = 0`` included) or
+    the section shorter than :data:`WB_MIN_EVALUATED_S`; Wz is NaN for a section shorter
+    than :data:`SPERLING_MIN_DURATION_S`.
+
+    ``evaluate_from = None`` (the default): the whole signal is the section and the Wb
+    filter settles on its first :func:`wb_settling_s`, which are discarded from the Wb RMS
+    (as :func:`a_wb_rms_ms2` without a lead-in); Wb is NaN for a signal shorter than that
+    plus :data:`WB_MIN_EVALUATED_S`.
+
+    Either index is NaN, too, for a rate below :data:`MIN_RATE_HZ` or a non-finite sample.
+    """
+    name = wb_parameters(wb_weighting).name
     # math.nan, one object: summaries of equal runs compare equal as dicts
     out = {"a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
     fs = 1.0 / dt_s
     a = np.asarray(a_ms2, dtype=np.float64)
-    duration = a.size * dt_s
-    wb_ok = duration >= _wb_min_duration_s()
-    wz_ok = duration >= SPERLING_MIN_DURATION_S
+    settle = wb_settling_s(name)
+    if evaluate_from is None:
+        n_lead = 0
+    else:
+        try:
+            if isinstance(evaluate_from, bool):
+                raise TypeError
+            n_lead = operator.index(evaluate_from)
+        except TypeError:
+            raise ParameterError("evaluate_from", evaluate_from,
+                                 "a whole number of samples") from None
+        if not 0 <= n_lead <= a.size:
+            raise ParameterError("evaluate_from", evaluate_from,
+                                 f"a sample index from 0 to the signal's {a.size} samples")
+    section_s = (a.size - n_lead) * dt_s
+    if evaluate_from is None:
+        wb_ok = section_s >= settle + WB_MIN_EVALUATED_S
+    else:
+        wb_ok = n_lead * dt_s >= settle and section_s >= WB_MIN_EVALUATED_S
+    wz_ok = section_s >= SPERLING_MIN_DURATION_S
     if fs < MIN_RATE_HZ or not (wb_ok or wz_ok) or not np.all(np.isfinite(a)):
         return out
     x, fs_work = _resampled(a, fs) if resampled_signal is None else resampled_signal
+    if evaluate_from is None:
+        start, wb_start = 0, math.ceil(settle * fs_work)
+    else:
+        # the working-rate sample nearest to n_lead / fs (a tie to the even one), from the
+        # integer factors rather than rounded times
+        up, down, _ = working_rate(fs)
+        start = wb_start = round(n_lead * up / down)
     if wb_ok:
-        out["a_wb_rms_ms2"] = _wb_rms(x, fs_work)
+        out["a_wb_rms_ms2"] = _wb_rms(x, fs_work, name, wb_start)
     if wz_ok:
-        out["sperling_wz"] = _sperling(x, fs_work)
+        out["sperling_wz"] = _sperling(x[start:], fs_work)
     return out

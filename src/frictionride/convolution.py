@@ -5,9 +5,10 @@ product with g exactly on each step; they differ in how g is taken between its s
 
 ``trapezoid``  (the paper's eq. 13) g linear on each step:
                c_0 = (dt/6) G[1],  c_m = (dt/6) (G[m-1] + 4 G[m] + G[m+1]).
-               Near s = 0, g ~ sqrt(s) (PHYSICS.md), so the first steps are under-counted by
-               about g(dt) dt / 6 in all: a bias of the track compliance that shrinks as
-               dt^1.5 (0.08 % of the integral at dt = 5e-5 s on the paper's track).
+               Near s = 0, g ~ sqrt(s) (docs/model.md, "The sqrt(s) start"), so the first
+               steps are under-counted by about 0.2079 g(dt) dt in all: a bias of the track
+               compliance that shrinks as dt^1.5 (0.1 % of the integral at dt = 5e-5 s on the
+               paper's track).
 ``sqrt``       g = sqrt(s) h(s) with h linear on each step (h = g/sqrt(s) is smooth, see
                :mod:`frictionride.track`), h(0) extrapolated linearly from h(dt), h(2 dt).
                Exact for the free-beam start; the error is O(dt^2).
@@ -17,6 +18,7 @@ The weights are m/N (m per N s of g times the step in s).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,15 +79,31 @@ def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "t
 # --------------------------------------------------------------------------------------------
 # recursive convolution: exact head, tail as a sum of damped complex exponentials
 
-METHODS = ("recursive", "direct", "full")
-#: history weights c_1..c_EXACT_STEPS kept exact; the tail beyond is fitted. On the paper's
-#: track, at 60-200 km/h, 4, 8 and 16 exact steps need 17, 15 and 15 terms for 1e-10; 8
-#: ran the lanes kernel fastest of the three, side by side (13.4 against 14.6 and 16.4 ns a
-#: step-run).
+METHODS = ("recursive", "direct", "full")  # and "rigid", for track.model = rigid
+#: history weights kept exact, counted in steps of the fit's grid (below); the tail beyond is
+#: fitted. On the paper's track at its dt, 60-200 km/h, 4, 8 and 16 exact steps need 17, 15
+#: and 15 terms for 1e-10; 8 ran the lanes kernel fastest of the three, side by side (13.4
+#: against 14.6 and 16.4 ns a step-run).
 EXACT_STEPS = 8
 #: largest number of complex exponentials tried for the tail
 MAX_TERMS = 48
-FIT_VERSION = "pencil-1"
+#: the matrix pencil's window (its SVD costs samples x window^2)
+PENCIL_WINDOW = 600
+#: most tail samples the pencil is given: PENCIL_WINDOW times this. A window much shorter
+#: than the tail sees the slowly decaying terms (poles near z = 1) over too little of their
+#: period to separate them: at the paper's dt the 600-sample window spans 1/7.5 of the tail
+#: and the fit reaches 5e-11; at dt/2, undecimated, it spans 1/15 and stops at 1.7e-9.
+FIT_SAMPLES_PER_WINDOW = 8
+FIT_VERSION = "pencil-3"
+
+
+class ConvolutionFitError(ValueError):
+    """The recursive tail cannot meet its tolerance (the caller names the parameters);
+    ``error`` is the best fit's error (relative to the largest weight), NaN if none."""
+
+    def __init__(self, message: str, error: float = math.nan):
+        super().__init__(message)
+        self.error = error
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,8 +113,9 @@ class Convolution:
     ``c0`` weight of dQ_n (m/N); ``head`` the exact history weights c_H..c_1 (reversed);
     ``poles``/``residues`` the tail c_m ~ Re(Sum_k residues_k poles_k^(m-H-1)) for m > H
     (empty for the direct method, whose head is the whole truncated history);
-    ``fit_error`` the largest error of the tail over the sampled weights, relative to the
-    largest weight.
+    ``fit_error`` the largest error of the tail over every sampled weight, relative to the
+    largest weight; ``fit_decimation`` the step of the grid the tail was fitted on, in time
+    steps (the poles are mapped back to the run's step).
     """
 
     method: str
@@ -106,33 +125,64 @@ class Convolution:
     residues: np.ndarray
     history_steps: int
     fit_error: float = 0.0
+    fit_decimation: int = 1
 
     @property
     def n_terms(self) -> int:
         return int(self.poles.size)
 
     def summary(self) -> dict:
+        """The numerics of the convolution, for every run's summary and row."""
         return {"convolution": self.method, "history_steps": self.history_steps,
                 "exact_steps": int(self.head.size), "exponential_terms": self.n_terms,
-                "fit_error": self.fit_error}
+                "fit_error": self.fit_error, "fit_decimation": self.fit_decimation}
+
+
+def rigid() -> Convolution:
+    """The convolution of a rail that does not deflect: every weight zero, w = 0."""
+    empty = np.zeros(0, dtype=np.complex128)
+    return Convolution("rigid", 0.0, np.zeros(0), empty, empty, 0)
 
 
 def _pencil_poles(y: np.ndarray, n_terms_max: int):
     """Matrix-pencil singular vectors of the Hankel matrix of ``y``."""
-    pencil = int(min(600, max(n_terms_max + 2, y.size // 3)))
+    pencil = int(min(PENCIL_WINDOW, max(n_terms_max + 2, y.size // 3)))
     hankel = np.lib.stride_tricks.sliding_window_view(y, pencil + 1)
     _, sing, vt = np.linalg.svd(hankel, full_matrices=False)
     return sing, vt
 
 
+def _folded(z: np.ndarray, a: np.ndarray):
+    """Keep the poles with Im z >= 0, each conjugate pair's residue doubled."""
+    keep = z.imag >= -1e-14 * np.abs(z)
+    upper = z.imag > 1e-14 * np.abs(z)
+    return z[keep], np.where(upper[keep], 2.0, 1.0) * a[keep]
+
+
+def _evaluate(z: np.ndarray, a: np.ndarray, n: int) -> np.ndarray:
+    """Re(Sum_k a_k z_k^j), j = 0..n-1."""
+    j = np.arange(n)
+    return (a[None, :] * z[None, :] ** j[:, None]).sum(axis=1).real
+
+
+def beyond_cut(z: np.ndarray, a: np.ndarray, n: int) -> float:
+    """A bound on what the fitted terms add past the last of ``n`` fitted samples, summed to
+    infinity: Sum_k |a_k| |z_k|^n / (1 - |z_k|) (each term falls monotonically). The true
+    weights end at the Green's function's cut; the recursion never stops."""
+    r = np.abs(z)
+    return float(np.sum(np.abs(a) * r ** n / (1.0 - r)))
+
+
 def fit_exponentials(y: np.ndarray, rel_tol: float, max_terms: int = MAX_TERMS,
-                     version: str = FIT_VERSION):
+                     version: str = FIT_VERSION, beyond_tol: float = 0.0):
     """Fit y[j] ~ Re(Sum_k a_k z_k^j), j = 0..N-1, by the matrix pencil method, with the
     fewest terms (conjugate pairs counted once) whose largest error is <= rel_tol * max|y|.
 
-    Returns ``(z, a, error)``: only poles with Im z >= 0 are kept, the conjugates folded into
-    a factor 2 of the residue. Every pole lies inside the unit circle. ``version`` only keys
-    the cache.
+    Returns ``(z, a, error)``, the best fit found whatever its error: only poles with
+    Im z >= 0 are kept, the conjugates folded into a factor 2 of the residue. Every pole lies
+    inside the unit circle. ``error`` is the largest of the fit's error and, if
+    ``beyond_tol`` > 0, what the terms add past the data (:func:`beyond_cut`, relative to
+    Sum |y|) scaled by rel_tol / beyond_tol. ``version`` only keys the cache.
     """
     y = np.asarray(y, dtype=np.float64)
     scale = np.max(np.abs(y))
@@ -146,50 +196,133 @@ def fit_exponentials(y: np.ndarray, rel_tol: float, max_terms: int = MAX_TERMS,
             continue
         vander = z[None, :] ** j[:, None]
         a, *_ = np.linalg.lstsq(vander, y.astype(np.complex128), rcond=None)
-        keep = z.imag >= -1e-14 * np.abs(z)
-        upper = z.imag > 1e-14 * np.abs(z)
-        zk = z[keep]
-        ak = np.where(upper[keep], 2.0, 1.0) * a[keep]
-        fit = (ak[None, :] * zk[None, :] ** j[:, None]).sum(axis=1).real
-        err = float(np.max(np.abs(fit - y)) / scale)
+        zk, ak = _folded(z, a)
+        err = float(np.max(np.abs(_evaluate(zk, ak, y.size) - y)) / scale)
+        if beyond_tol > 0.0:
+            err = max(err, beyond_cut(zk, ak, y.size) / float(np.sum(np.abs(y)))
+                      * rel_tol / beyond_tol)
         if best is None or err < best[2]:
             best = (zk, ak, err)
         if err <= rel_tol:
             break
     if best is None:
-        raise ValueError("no stable exponential fit of the convolution tail")
+        raise ConvolutionFitError("no stable exponential fit of the convolution tail")
     return best
 
 
-def _fit_cached(tail: np.ndarray, rel_tol: float):
+def _tail_fit(c: np.ndarray, head_steps: int, k: int, rel_tol: float, version: str,
+              beyond_tol: float):
+    """One attempt of :func:`fit_tail`: ``(z, a, error)`` on the grid of every k-th step."""
+    scale = float(np.max(np.abs(c)))
+    tail = c[head_steps:]
+    coarse = tail[::k]
+    z, a, _ = fit_exponentials(coarse, rel_tol * scale / np.max(np.abs(coarse)),
+                               version=version, beyond_tol=beyond_tol)
+    if k > 1:
+        z = np.exp(np.log(z.astype(np.complex128)) / k)
+        # residues against every weight, not just the coarse grid's
+        zz = np.concatenate([z, np.conj(z[z.imag > 1e-14 * np.abs(z)])])
+        vander = zz[None, :] ** np.arange(tail.size)[:, None]
+        aa, *_ = np.linalg.lstsq(vander, tail.astype(np.complex128), rcond=None)
+        z, a = _folded(zz, aa)
+    err = float(np.max(np.abs(_evaluate(z, a, tail.size) - tail)) / scale)
+    if beyond_tol > 0.0:
+        err = max(err, beyond_cut(z, a, tail.size) / float(np.sum(np.abs(c)))
+                  * rel_tol / beyond_tol)
+    return z, a, err
+
+
+def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
+             version: str = FIT_VERSION):
+    """The recursive form of the history weights ``c`` = c_1..c_L: ``(head_steps, z, a,
+    error, decimation)`` with c_m = Re(Sum_k a_k z_k^(m - head_steps - 1)) for m > head_steps
+    and ``error`` the largest error over every weight, relative to max|c|.
+
+    The tail is a smooth function of time sampled every dt; as dt shrinks its samples grow
+    in number and its poles crowd towards z = 1, where the pencil cannot separate them. So
+    the tail is fitted on a grid of every k-th step, k0 = ceil(N / (FIT_SAMPLES_PER_WINDOW *
+    PENCIL_WINDOW)) for a tail of N weights (1 at the paper's dt), and the coarse grid's poles
+    z' give the run's as z = z'^(1/k) (principal root: nothing in the tail lies near the
+    coarse grid's Nyquist frequency once the head keeps the sharp sqrt(t) start exact, at
+    least EXACT_STEPS coarse steps); the residues are then fitted again by least squares to
+    every weight and the error is measured on every weight. Attempts, in order, until one
+    meets ``rel_tol``: (k0, 8 k0 exact weights), a head twice as long, the grid twice as
+    coarse, both, four times as coarse, a head eight times as long (EXACT_STEPS = 8).
+    With ``beyond_tol`` > 0 (``c`` ends at the Green's function's cut) the fit must also keep
+    what its terms add past the cut, where the true weights end and the recursion goes on
+    (:func:`beyond_cut`, relative to Sum |c|), within ``beyond_tol``; ``error`` is the larger
+    of the fit's error and that bound scaled by rel_tol / beyond_tol. With 0 (``c`` ends
+    with the run, whose history is no longer) nothing lies past the end. ``version`` only
+    keys the cache.
+    """
+    c = np.asarray(c, dtype=np.float64)
+    n_tail = c.size - EXACT_STEPS
+    k0 = max(1, math.ceil(n_tail / (FIT_SAMPLES_PER_WINDOW * PENCIL_WINDOW)))
+    attempts = [(k0, 1), (k0, 2), (2 * k0, 2), (2 * k0, 4), (4 * k0, 4), (k0, 8)]
+    best = None
+    for k, head_factor in attempts:
+        head_steps = EXACT_STEPS * k0 * head_factor
+        if (c.size - head_steps) // k < 3 * MAX_TERMS:
+            continue
+        try:
+            z, a, err = _tail_fit(c, head_steps, k, rel_tol, version, beyond_tol)
+        except ConvolutionFitError:
+            continue
+        if best is None or err < best[3]:
+            best = (head_steps, z, a, err, k)
+        if err <= rel_tol:
+            break
+    if best is None:
+        raise ConvolutionFitError("the convolution tail is too short to fit")
+    return best
+
+
+def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float):
     from .track import cached_function
 
-    fn = cached_function(fit_exponentials)
+    fn = cached_function(fit_tail)
     if fn is not None:
         try:
-            return fn(tail, rel_tol)
+            return fn(c, rel_tol, beyond_tol)
         except OSError:
             pass
-    return fit_exponentials(tail, rel_tol)
+    return fit_tail(c, rel_tol, beyond_tol)
+
+
+#: below this many history weights the direct sum is as cheap as a fitted tail
+DIRECT_BELOW_STEPS = 4 * EXACT_STEPS + MAX_TERMS
 
 
 def build(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str, method: str,
-          fit_tolerance: float = 1e-10) -> Convolution:
+          fit_tolerance: float = 1e-10, run_steps: int | None = None,
+          cut_tolerance: float = 0.0) -> Convolution:
     """The run's convolution by ``method``: ``direct`` (and ``full``, whose caller passes a
-    history as long as the run) sums the history (O(L) a step); ``recursive`` keeps :data:`EXACT_STEPS` weights exact and fits the rest by
-    exponentials updated recursively (O(terms) a step), to ``fit_tolerance`` of the largest
-    weight. Falls back to direct when the history is too short to be worth fitting."""
+    history as long as the run) sums the history (O(L) a step); ``recursive`` keeps the head
+    exact and fits the rest by exponentials updated recursively (O(terms) a step), to
+    ``fit_tolerance`` of the largest weight (:func:`fit_tail`); ``run_steps``, the run's
+    steps, tells whether the history ends at g's cut (the recursion's terms past it count in
+    the error, against the larger of ``fit_tolerance`` and ``cut_tolerance``, the level where
+    g was cut) or with the run (nothing lies past it). Falls back to direct when the history
+    is too short to be worth fitting.
+
+    Raises :class:`ConvolutionFitError` when the fit misses ``fit_tolerance``: a run with a
+    tail less accurate than asked is never made.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
     c0, krev = weights(g, dt_s, history_steps, quadrature)
     empty = np.zeros(0, dtype=np.complex128)
-    if method in ("direct", "full") or history_steps <= 4 * EXACT_STEPS + MAX_TERMS:
+    if method in ("direct", "full") or history_steps <= DIRECT_BELOW_STEPS:
         return Convolution("direct" if method != "full" else "full", c0, krev, empty, empty,
                            history_steps)
-    if method != "recursive":
-        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
-    c = krev[::-1]  # c_1..c_L
-    head = np.ascontiguousarray(c[:EXACT_STEPS][::-1])
-    tail = np.ascontiguousarray(c[EXACT_STEPS:])
-    z, a, err = _fit_cached(tail, fit_tolerance * np.max(np.abs(c)) / np.max(np.abs(tail)))
-    err = err * np.max(np.abs(tail)) / np.max(np.abs(c))
+    c = np.ascontiguousarray(krev[::-1])  # c_1..c_L
+    past_end = run_steps is None or run_steps > history_steps
+    beyond_tol = max(fit_tolerance, cut_tolerance) if past_end else 0.0
+    head_steps, z, a, err, k = _fit_cached(c, fit_tolerance, beyond_tol)
+    if not err <= fit_tolerance:
+        raise ConvolutionFitError(
+            f"the recursive tail's best fit has error {err:.3g} (relative to the largest "
+            f"weight), above the tolerance {fit_tolerance:.3g}", err)
+    head = np.ascontiguousarray(c[:head_steps][::-1])
     return Convolution("recursive", c0, head, np.ascontiguousarray(z),
-                       np.ascontiguousarray(a), history_steps, float(err))
+                       np.ascontiguousarray(a), history_steps, float(err), int(k))

@@ -106,11 +106,13 @@ def read_run(path: str | os.PathLike) -> RunSeries:
                              f"is a Parquet file of kind {meta.get('kind')!r}, not a run series "
                              "written by `frictionride simulate --out`")
     parameters = meta.get("parameters", {})
-    series = section_of(pd.read_parquet(path), parameters.get("run.lead_in_m", 0.0))
+    summary = meta.get("summary", {})
+    start_m = summary.get("section_start_m", parameters.get("run.lead_in_m", 0.0))
+    series = section_of(pd.read_parquet(path), start_m)
     if len(series) < 2:
         raise ParameterError("TARGET", str(path),
                              "holds fewer than two samples of the evaluated section")
-    return RunSeries(series, parameters, meta.get("summary", {}), path)
+    return RunSeries(series, parameters, summary, path)
 
 
 def _metadata(path: Path) -> dict:

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
 from frictionride.errors import ParameterError, ProfileError
+from frictionride.parameters import check_amplitude, check_band, check_seed
 
 __all__ = [
     "OMEGA_C_RAD_PER_M",
@@ -49,7 +50,7 @@ SYNTHESIS_PERIOD_M = 8192.0
 _BASE_STEP_M = 0.1
 _SAMPLES_PER_WAVELENGTH = 30.0
 # Largest real FFT the synthesis will allocate (~64 MiB of float64 plus the spectrum).
-_MAX_SAMPLES = 2**23
+MAX_SYNTHESIS_SAMPLES = 2**23
 # Gauss-Legendre nodes on [-1, 1]: 4 nodes integrate r^2 (degree 6 per piece) exactly.
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(4)
 # Relative slack on the profile's x range: x = V*n*dt may overshoot the end by rounding.
@@ -65,17 +66,7 @@ def _is_real_number(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _check_amplitude(amplitude_m_rad) -> float:
-    if not _is_real_number(amplitude_m_rad) or not (
-        math.isfinite(amplitude_m_rad) and amplitude_m_rad > 0
-    ):
-        raise ParameterError(
-            "irregularity.amplitude_m_rad",
-            amplitude_m_rad,
-            "must be a finite number > 0 in m*rad (vertical ORE B176: low 4.032e-7, "
-            "high 1.080e-6)",
-        )
-    return float(amplitude_m_rad)
+_check_amplitude = check_amplitude  # the rule is the parameters module's
 
 
 def level_amplitude_m_rad(level: str) -> float:
@@ -114,7 +105,7 @@ def _atan_difference(w1, w2, w0):
 def band_variance_m2(amplitude_m_rad, omega_1, omega_2):
     """Variance in m^2 of the ORE B176 spectrum between Omega_1 and Omega_2 (rad/m).
 
-    The closed form of PHYSICS.md, Int_{Omega_1}^{Omega_2} S dOmega =
+    The closed form of docs/model.md, "Irregularity", Int_{Omega_1}^{Omega_2} S dOmega =
     A*Omega_c^2/(Omega_c^2 - Omega_r^2) * [atan(W/Omega_r)/Omega_r - atan(W/Omega_c)/Omega_c],
     with the arctangent differences taken in a form that keeps full relative precision even
     for very narrow bands. Array-like omegas broadcast; 0 <= omega_1 <= omega_2 <= inf.
@@ -285,7 +276,7 @@ class Profile:
 # --------------------------------------------------------------------------------------
 
 
-def _synthesis_grid(length_m: float, wavelength_min_m: float) -> tuple[float, float]:
+def synthesis_grid(length_m: float, wavelength_min_m: float) -> tuple[float, float]:
     """(period_m, step_m) of the synthesis; both depend only on their stated inputs."""
     if length_m <= SYNTHESIS_PERIOD_M:
         period_m = SYNTHESIS_PERIOD_M
@@ -329,44 +320,14 @@ def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length
     Inputs: amplitude_m_rad > 0 (m*rad), 0 < wavelength_min_m < wavelength_max_m (m), seed an
     integer >= 0, length_m > 0 (m). Raises ParameterError naming the key.
     """
+    # the rules are the parameters module's (the same functions resolve() applies)
     amplitude = _check_amplitude(amplitude_m_rad)
-    if not _is_real_number(length_m) or not (math.isfinite(length_m) and length_m > 0):
-        raise ParameterError("length_m", length_m, "must be a finite number > 0 in m")
-    length_m = float(length_m)
-    if not _is_real_number(wavelength_min_m) or not (
-        math.isfinite(wavelength_min_m) and wavelength_min_m > 0
-    ):
-        raise ParameterError(
-            "irregularity.wavelength_min_m", wavelength_min_m, "must be a finite number > 0 in m"
-        )
-    if not _is_real_number(wavelength_max_m) or not (
-        math.isfinite(wavelength_max_m) and wavelength_max_m > wavelength_min_m
-    ):
-        raise ParameterError(
-            "irregularity.wavelength_max_m",
-            wavelength_max_m,
-            f"must be finite and > irregularity.wavelength_min_m = {wavelength_min_m!r} (m)",
-        )
-    if not isinstance(seed, numbers.Integral) or isinstance(seed, bool) or seed < 0:
-        raise ParameterError("irregularity.seed", seed, "must be an integer >= 0")
-    wavelength_min_m, wavelength_max_m = float(wavelength_min_m), float(wavelength_max_m)
-
-    period_m, step_m = _synthesis_grid(length_m, wavelength_min_m)
-    if wavelength_max_m > period_m:
-        raise ParameterError(
-            "irregularity.wavelength_max_m",
-            wavelength_max_m,
-            f"must not exceed the synthesis period {period_m:g} m",
-        )
+    seed = check_seed(seed)
+    check_band(wavelength_min_m, wavelength_max_m, length_m)
+    length_m, wavelength_min_m = float(length_m), float(wavelength_min_m)
+    wavelength_max_m = float(wavelength_max_m)
+    period_m, step_m = synthesis_grid(length_m, wavelength_min_m)
     n_samples = round(period_m / step_m)
-    if n_samples > _MAX_SAMPLES:
-        raise ParameterError(
-            "irregularity.wavelength_min_m",
-            wavelength_min_m,
-            f"with length_m = {length_m:g} the synthesis grid (period {period_m:g} m, step "
-            f"{step_m:g} m) would need {n_samples} > {_MAX_SAMPLES} samples; use a longer "
-            "shortest wavelength or a shorter run",
-        )
 
     d_omega = 2 * math.pi / period_m
     omega_lo = 2 * math.pi / wavelength_max_m

@@ -2,7 +2,7 @@
 
 Imports numpy and numba (through :mod:`frictionride._jit`) only; it checks nothing (the
 callers validate) and works in SI units, every quantity a dynamic part measured from static
-equilibrium, positive downward (PHYSICS.md).
+equilibrium, positive downward (docs/model.md, "Conventions and units").
 
 Oscillator, in centre-of-mass and relative coordinates (M = Mc + Mw, mu = Mc Mw / M):
 
@@ -12,16 +12,18 @@ Oscillator, in centre-of-mass and relative coordinates (M = Mc + Mw, mu = Mc Mw 
 The centre of mass never feels the friction, so only the relative coordinate sticks and
 slips. In stick zr'' = 0 and the friction force that holds it is
 ``F_req = ko zr - (Mc/M) dQ`` (= -Fe - Mc dQ/M), which holds while |F_req| <= Fs. Joining
-the bodies at zr' = 0 keeps zg' unchanged: it is the momentum-conserving join of PHYSICS.md.
+the bodies at zr' = 0 keeps zg' unchanged: it is the momentum-conserving join of
+docs/model.md, "Switching rules".
 
 Time step: velocity Verlet (second order) for zg and zr; the contact force at step n comes
-from the contact equation (15) with the product-trapezoid convolution (13), implicit in dQ_n:
+from the contact equation (15) with the discrete convolution (13), implicit in dQ_n:
 
     dQ_n = kH (zw_n - H_n - r_n) / (1 + kH c_0),   w_n = c_0 dQ_n + H_n
     H_n  = Sum_{m>=1} c_m dQ_{n-m}
 
-where c_m are the convolution weights of :mod:`frictionride.convolution` (the paper's
-product trapezoid: c_0 = (dt/6) G[1], c_m = (dt/6)(G[m-1] + 4 G[m] + G[m+1])).
+where c_m are the convolution weights of :mod:`frictionride.convolution` (by default exact
+for the sqrt(t) start of g; or the paper's product trapezoid, c_0 = (dt/6) G[1],
+c_m = (dt/6)(G[m-1] + 4 G[m] + G[m+1])).
 
 Stick and slip switch inside the step: slip -> stick where the relative velocity crosses zero
 (located on the step's quadratic velocity), stick -> slip where |F_req| reaches Fs (F_req is
@@ -38,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel, prange
+from ._jit import FASTMATH_MODE, kernel, prange
 
 #: Rows of the kernel's output array, one per series.
 SERIES = (
@@ -109,13 +111,17 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
     convolution known before step n (m), ``rn`` the profile at step n. Constants of the
     vehicle: cw = Mc/M, inv_mtot = 1/M, inv_mu = M/(Mc Mw), inv_denom = 1/(1 + kH c0),
     inv_damp = 1/(1 + dt co / (2 mu)) (the damper taken trapezoidally over a whole step),
-    friction 1.0 or 0.0. Returns the state at step n, dQ_n and the friction force Ff_n.
+    friction 1.0 or 0.0. Returns the state at step n, dQ_n, the friction force Ff_n and
+    ``a2`` (m^2/s^4): what the step adds to the trapezoid sum of the car body's squared
+    acceleration, in units of dt, when the trapezoid is split at the switch (the acceleration
+    jumps there), less the plain trapezoid over the step; 0 where nothing switches.
     """
     zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
         zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
         cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction)
     if event == 0.0:
-        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff
+        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0
+    ar_in = ar
     p0 = cw * q_prev
     p1 = cw * q
     h = dt
@@ -126,8 +132,11 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
         f0 = ko * zr - p0
         s_new = -1.0 if f1 > 0.0 else 1.0
         lim = fs if f1 > 0.0 else -fs
-        th = (lim - f0) / (f1 - f0) if f1 != f0 else 0.0
+        # already past the limit at the step's start (a release from zr0): slip from its start
+        th = 0.0 if abs(f0) > fs else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
         th = min(max(th, 0.0), 1.0)
+        u = th
+        ar_before = 0.0
         p_th = p0 + th * (p1 - p0)
         h = dt * (1.0 - th)
         a_start = (-ko * zr - s_new * fk + p_th) * inv_mu
@@ -136,6 +145,8 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
     else:
         # slip -> stick where v_rel crosses zero inside the step
         tau = _zero_crossing(vr, ar, ar_s, dt)
+        u = tau / dt
+        ar_before = ar + (ar_s - ar) * u
         zr_t = (zr + vr * tau + 0.5 * ar * tau * tau
                 + (ar_s - ar) * tau * tau * tau / (6.0 * dt))
         p_t = p0 + (tau / dt) * (p1 - p0)
@@ -143,6 +154,7 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
         if abs(f_t) <= fs:
             s = 0.0
             zr_n = zr_t
+            a_start = 0.0
         else:
             s = -1.0 if f_t > 0.0 else 1.0
             h = dt - tau
@@ -171,7 +183,18 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
         ff = -s * fk
     ag_n = -q * inv_mtot
     vg_n = vg + 0.5 * dt * (ag + ag_n)
-    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff
+    # the car body's acceleration ag + (Mw/M) ar jumps with ar at the switch, u dt into the
+    # step: the trapezoid of its square split there stays second order across the jump
+    cc = 1.0 - cw
+    ag_u = ag + u * (ag_n - ag)
+    a_prev = ag + cc * ar_in
+    a_minus = ag_u + cc * ar_before
+    a_plus = ag_u + cc * a_start
+    a_end = ag_n + cc * ar_n
+    a2 = 0.5 * (u * (a_prev * a_prev + a_minus * a_minus)
+                + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
+                - (a_prev * a_prev + a_end * a_end))
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2
 
 
 #: Columns of the vehicle array, one row per lane.
@@ -183,10 +206,17 @@ LANE_WIDTH = 8
 #: repeat the first lane and are discarded); a runtime trip count, so that LLVM's loop
 #: vectoriser, not its unroller, takes these loops.
 LANE_GRAIN = 4
-#: Exponential terms are padded with zero terms to a multiple of this.
+#: Exponential terms are padded with zero terms to a multiple of this, and the history sum
+#: takes them, and the exact weights, in blocks of this many (written out for 8).
 TERM_PAD = 8
-#: Most exponential terms the kernel takes (its per-lane tail rows have this stride).
+#: Most exponential terms the kernel takes (the size of its terms' state array).
 TERMS_CAP = 64
+#: The history sums' form, fixed when :mod:`frictionride._jit` is imported. By default they
+#: run across the lanes, each lane's in the order the code writes it. Under
+#: ``FRICTIONRIDE_FASTMATH=reassoc`` they take the former form: per lane, vectorised over
+#: the lane's history and re-associated, so that their last bits depend on the CPU's vector
+#: width. That is faster for one lane, and slower for a sweep's many.
+PER_LANE_SUMS = FASTMATH_MODE == "reassoc"
 
 # Rows of a chunk's work array ``x[row, lane]``: one allocation with a constant row stride, so
 # that LLVM proves the rows apart and vectorises the loops over lanes without alias checks.
@@ -211,9 +241,91 @@ def _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff):
     x[NFF, w] = ff
 
 
+@kernel(inline=True)
+def _term(terms, coef, k, w, entry):
+    """Exponential term k of lane w one step on, T_k(n) = z_k T_k(n-1) + dQ_{n-H-1}; returns
+    (Re, Im) T_k(n)."""
+    a = terms[0, k, w]
+    b = terms[1, k, w]
+    t_re = (coef[0, k] * a + entry) - coef[1, k] * b
+    t_im = coef[0, k] * b + coef[1, k] * a
+    terms[0, k, w] = t_re
+    terms[1, k, w] = t_im
+    return t_re, t_im
+
+
+@kernel(inline=True)
+def _two_terms(terms, coef, k, w, entry):
+    """Terms k and k + 1 of lane w one step on; returns their share of H_n,
+    Re(a_k T_k(n)) + Re(a_k+1 T_k+1(n)) (m), summed left to right."""
+    p_re, p_im = _term(terms, coef, k, w, entry)
+    q_re, q_im = _term(terms, coef, k + 1, w, entry)
+    return (((coef[2, k] * p_re - coef[3, k] * p_im) + coef[2, k + 1] * q_re)
+            - coef[3, k + 1] * q_im)
+
+
+@kernel(inline=True)
+def _history_across_lanes(x, ring, terms, coef, head, n_terms, n_w, slot, start):
+    """H_n of every lane into x[HIST], always in this order: the terms eight at a time, then
+    the head eight at a time from the oldest weight, so that dQ_{n-1}, the one value the sum
+    waits for, comes last. Every loop runs across the lanes."""
+    n_head = head.shape[0]
+    n_head_blocks = n_head // TERM_PAD
+    window = ring[start:start + n_head]
+    for w in range(n_w):
+        x[HIST, w] = 0.0
+    for kb in range(n_terms // TERM_PAD):
+        k = kb * TERM_PAD
+        for w in range(n_w):
+            entry = ring[slot, w]
+            x[HIST, w] += ((_two_terms(terms, coef, k, w, entry)
+                            + _two_terms(terms, coef, k + 2, w, entry))
+                           + (_two_terms(terms, coef, k + 4, w, entry)
+                              + _two_terms(terms, coef, k + 6, w, entry)))
+    for ib in range(n_head_blocks):
+        i = ib * TERM_PAD
+        for w in range(n_w):
+            x[HIST, w] += ((((head[i] * window[i, w] + head[i + 1] * window[i + 1, w])
+                             + head[i + 2] * window[i + 2, w])
+                            + head[i + 3] * window[i + 3, w])
+                           + (((head[i + 4] * window[i + 4, w]
+                                + head[i + 5] * window[i + 5, w])
+                               + head[i + 6] * window[i + 6, w])
+                              + head[i + 7] * window[i + 7, w]))
+    for i in range(n_head_blocks * TERM_PAD, n_head):
+        for w in range(n_w):
+            x[HIST, w] += head[i] * window[i, w]
+
+
+@kernel(inline=True)
+def _history_per_lane(x, ring, tail, head, n_terms, n_lanes, slot, start):
+    """H_n of every lane into x[HIST], the former way (:data:`PER_LANE_SUMS`): per lane, a
+    dot product over its ring row's window, then the terms, T_k(n) = z_k T_k(n-1) +
+    dQ_{n-H-1}; both loops vectorise over the history only by re-association."""
+    n_head = head.shape[0]
+    # the window as a view, so that its indices count from 0: LLVM then knows them
+    # non-negative and loads the window as vectors, not element by element
+    window = ring[:, start:start + n_head]
+    for w in range(n_lanes):
+        h = 0.0
+        for i in range(n_head):
+            h += head[i] * window[w, i]
+        if n_terms > 0:
+            entry = ring[w, slot]
+            for k in range(n_terms):
+                a = tail[w, 0, k]
+                b = tail[w, 1, k]
+                t_re = tail[w, 2, k] * a - tail[w, 3, k] * b + entry
+                t_im = tail[w, 2, k] * b + tail[w, 3, k] * a
+                tail[w, 0, k] = t_re
+                tail[w, 1, k] = t_im
+                h += tail[w, 4, k] * t_re - tail[w, 5, k] * t_im
+        x[HIST, w] = h
+
+
 @kernel
-def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, stick_out,
-               dq_out, series):
+def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
+               dq_out, a2_out, series):
     """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
     n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
@@ -241,29 +353,44 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
         x[IMU, w] = m_tot / (mc * mw)
         x[IDEN, w] = 1.0 / (1.0 + x[KH, w] * c0)
         x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])
-        # start in equilibrium on the profile (PHYSICS.md, "Start of a run")
-        x[ZG, w] = r[0]
+        # start in equilibrium on the profile ("Start of a run" in docs/model.md), or with
+        # the car body released at zr0 above the wheel, the wheel on the profile unloaded
+        x[ZG, w] = r[0] + x[CW, w] * zr0
         x[VG, w] = v0
+        x[ZR, w] = zr0
         x[SS, w] = 0.0 if (fr and x[FS, w] > 0.0) else 1.0
 
-    # The convolution, per lane. Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring
-    # (ring[w, j % R] = ring[w, j % R + R] = dQ_j, R = H + 1), so that the head's window is
-    # one contiguous dot product; the slot about to take dQ_n holds dQ_{n-H-1}, the tail's
-    # entry. Tail: per lane, the terms' states (rows 0, 1) beside their coefficients (rows
-    # 2-5), a constant stride apart so that the loop over terms needs no alias checks;
-    # padded with zero terms to a multiple of TERM_PAD.
+    # The convolution. Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring (slot j % R and
+    # j % R + R hold dQ_j, R = H + 1), so that the head's window is H consecutive slots; the
+    # slot about to take dQ_n holds dQ_{n-H-1}, the tail's entry. Tail: each term's state
+    # T_k per lane, beside the poles z_k and residues a_k; padded with zero terms to a
+    # multiple of TERM_PAD. By default the lanes sit side by side (columns, as in the work
+    # array): the ring has a row per slot, the terms' states a column per lane, and the
+    # poles and residues are one row for all lanes; the padding lanes' ring stays zero, and
+    # so does their history. The per-lane form (PER_LANE_SUMS) keeps a ring row per lane and
+    # each lane's terms' states (rows 0, 1) beside copies of the coefficients (rows 2-5), a
+    # constant stride apart so that its loop over terms needs no alias checks.
     n_ring = n_head + 1
-    ring = np.zeros((n_lanes, 2 * n_ring))
     n_terms = ((n_poles + TERM_PAD - 1) // TERM_PAD) * TERM_PAD
-    tail = np.zeros((n_lanes, 6, TERMS_CAP))
-    for w in range(n_lanes):
+    if PER_LANE_SUMS:
+        ring = np.zeros((n_lanes, 2 * n_ring))
+    else:
+        ring = np.zeros((2 * n_ring, LANE_WIDTH))
+    terms = np.zeros((0 if PER_LANE_SUMS else 2, TERMS_CAP, LANE_WIDTH))
+    coef = np.zeros((4, TERMS_CAP))
+    tail = np.zeros((n_lanes if PER_LANE_SUMS else 0, 6, TERMS_CAP))
+    for k in range(n_poles):
+        coef[0, k] = poles[k].real
+        coef[1, k] = poles[k].imag
+        coef[2, k] = residues[k].real
+        coef[3, k] = residues[k].imag
+    for w in range(tail.shape[0]):
         for k in range(n_poles):
-            tail[w, 2, k] = poles[k].real
-            tail[w, 3, k] = poles[k].imag
-            tail[w, 4, k] = residues[k].real
-            tail[w, 5, k] = residues[k].imag
+            for row in range(4):
+                tail[w, 2 + row, k] = coef[row, k]
 
-    if n_lead == 0:
+    first = n_steps + 1 - ac_out.shape[1]  # the first step the outputs hold
+    if first == 0:
         for w in range(n_lanes):
             ac_out[w, 0] = 0.0
             stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
@@ -271,35 +398,21 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
     if record:
         for i in range(N_SERIES):
             series[i, 0] = 0.0
-        series[ZC, 0] = r[0]
+        series[ZC, 0] = r[0] + zr0
         series[ZW, 0] = r[0]
         series[VC, 0] = v0
         series[VW, 0] = v0
         series[STICK, 0] = 1.0 if x[SS, 0] == 0.0 else 0.0
 
+    a2_sum = np.zeros(n_lanes)
     slot = 0  # n % n_ring
     for n in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
         start = slot + 1 if slot + 1 < n_ring else 0  # (n - H) % R
-        # the window as a view, so that its indices count from 0: LLVM then knows them
-        # non-negative and loads the window as vectors, not element by element
-        window = ring[:, start:start + n_head]
-        for w in range(n_lanes):
-            h = 0.0
-            for i in range(n_head):
-                h += head[i] * window[w, i]
-            if n_terms > 0:
-                # T_k(n) = z_k T_k(n-1) + dQ_{n-H-1}
-                entry = ring[w, slot]
-                for k in range(n_terms):
-                    a = tail[w, 0, k]
-                    b = tail[w, 1, k]
-                    t_re = tail[w, 2, k] * a - tail[w, 3, k] * b + entry
-                    t_im = tail[w, 2, k] * b + tail[w, 3, k] * a
-                    tail[w, 0, k] = t_re
-                    tail[w, 1, k] = t_im
-                    h += tail[w, 4, k] * t_re - tail[w, 5, k] * t_im
-            x[HIST, w] = h
+        if PER_LANE_SUMS:
+            _history_per_lane(x, ring, tail, head, n_terms, n_lanes, slot, start)
+        else:
+            _history_across_lanes(x, ring, terms, coef, head, n_terms, n_w, slot, start)
 
         # every lane's step as if nothing switched, vectorised; then the switching lanes
         rn = r[n]
@@ -317,13 +430,15 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
         if events > 0.0:
             for w in range(n_lanes):
                 if x[EV, w] != 0.0:
-                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff = _advance(
+                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2 = _advance(
                         x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w],
                         x[SS, w], x[QP, w], x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w],
                         x[FK, w], x[KH, w], dt, x[CW, w], x[IMT, w], x[IMU, w],
                         x[IDEN, w], x[IDAMP, w], x[FRIC, w])
                     _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
                     x[SS, w] = s_n
+                    if n > n_lead:
+                        a2_sum[w] += a2
         for w in range(n_w):
             x[ZG, w] = x[NZG, w]
             x[VG, w] = x[NVG, w]
@@ -332,11 +447,15 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
             x[VR, w] = x[NVR, w]
             x[AR, w] = x[NAR, w]
         for w in range(n_lanes):
-            ring[w, slot] = x[NQ, w]
-            ring[w, slot + n_ring] = x[NQ, w]
+            if PER_LANE_SUMS:
+                ring[w, slot] = x[NQ, w]
+                ring[w, slot + n_ring] = x[NQ, w]
+            else:
+                ring[slot, w] = x[NQ, w]
+                ring[slot + n_ring, w] = x[NQ, w]
 
-        if n >= n_lead:
-            i = n - n_lead
+        if n >= first:
+            i = n - first
             for w in range(n_lanes):
                 ac_out[w, i] = x[AG, w] + x[CC, w] * x[AR, w]
                 stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
@@ -356,11 +475,13 @@ def _run_chunk(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, st
             series[DQ, n] = x[NQ, 0]
             series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
             series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
+    for w in range(n_lanes):
+        a2_out[w] = a2_sum[w]
 
 
 @kernel(parallel=True)
-def run_lanes(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, stick_out, dq_out,
-              series):
+def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
+              dq_out, a2_out, series):
     """Run vehicles over one track and profile: the lanes of a sweep group, or one run.
 
     head: reversed exact history weights c_H..c_1 (m/N); c0: weight of dQ_n (m/N); poles,
@@ -368,17 +489,24 @@ def run_lanes(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, sti
     for the direct sum; at most :data:`TERMS_CAP` terms), each term's state
     T_k(n) = Sum_{m>H} poles_k^(m-H-1) dQ_{n-m} following T_k(n) = poles_k T_k(n-1) +
     dQ_{n-H-1}: O(terms) a step. r: the profile under the contact point at every step (m);
-    v0 = V r'(0) (m/s); vehicle[lane]: LANE_FIELDS (kg, N/m, N s/m, N, N, N/m, flag). The
-    evaluated section n_lead..n of the car body acceleration (m/s^2, float64), stick flag
-    (uint8) and dQ (N, float64) goes to row ``lane`` of ac_out, stick_out, dq_out: all a
-    sweep keeps of a lane; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
+    v0 = V r'(0) (m/s); zr0 the car body's start relative to the wheel, zc - zw (m; 0 for the
+    model's start in equilibrium, other values release the body, as the friction tests do);
+    vehicle[lane]: LANE_FIELDS (kg, N/m, N s/m, N, N, N/m, flag). The last
+    ac_out.shape[1] steps of the car body acceleration (m/s^2, float64), stick flag (uint8)
+    and dQ (N, float64) go to row ``lane`` of ac_out, stick_out, dq_out (the three have one
+    width): all a sweep keeps of a lane; a2_out[lane] the switch correction to the trapezoid
+    sum of the car body's squared acceleration over the section, the steps after n_lead
+    (m^2/s^4, in units of dt; see :func:`_advance`), which makes its RMS second order in dt
+    through stick and slip; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
     every series of lane 0.
 
-    Lanes are integrated LANE_WIDTH at a time: each lane's convolution is a vectorised loop
-    over its history terms, and the oscillator step a vectorised loop over the lanes, with
-    the lanes that switch redone one by one. Chunks run in parallel, each writing only its
-    own rows; a lane's arithmetic does not depend on its chunk or its place in it, so the
-    result is the same whatever the number of threads or the lanes beside it.
+    Lanes are integrated LANE_WIDTH at a time: the convolution and the oscillator step are
+    vectorised loops over the lanes, with the lanes that switch redone one by one. Chunks
+    run in parallel, each writing only its own rows; a lane's arithmetic does not depend on
+    its chunk or its place in it, so the result is the same whatever the number of threads
+    or the lanes beside it. Every sum is taken in the order the code writes it (no loop
+    reduces across a vector), so the result is also the same whatever the CPU's vector
+    width (:mod:`frictionride._jit`).
     """
     if poles.shape[0] > TERMS_CAP:
         raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")
@@ -387,5 +515,5 @@ def run_lanes(head, c0, poles, residues, r, v0, vehicle, dt, n_lead, ac_out, sti
     for c in prange(n_chunks):
         lo = c * LANE_WIDTH
         hi = min(lo + LANE_WIDTH, n_lanes)
-        _run_chunk(head, c0, poles, residues, r, v0, vehicle[lo:hi], dt, n_lead,
-                   ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], series)
+        _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle[lo:hi], dt, n_lead,
+                   ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi], series)

@@ -88,19 +88,44 @@ def mean_power_below(signal: np.ndarray, dt_s: float, f_hz: float) -> float:
 
 @kernel
 def _section_stats(ac, stick, dq, static_load_n):
-    """The section's sums and counts, in loops that vectorise: ``(sum_sq, variance,
-    stick_steps, slip_events, loss_steps)``; stick > 0.5 counts as stuck. A NaN or an
-    infinity in ac makes sum_sq non-finite. (Floating-point min and max do not vectorise
-    with NaN kept, so the caller takes those from numpy.)"""
+    """The section's sums and counts: ``(sum_sq, variance, stick_steps, slip_events,
+    loss_steps)``; stick > 0.5 counts as stuck. A NaN or an infinity in ac makes sum_sq
+    non-finite. (Floating-point min and max do not vectorise with NaN kept, so the caller
+    takes those from numpy.)
+
+    Each sum over the section runs in four partial sums, sample i into partial i % 4 and
+    the last n % 4 samples after, the partials added pairwise: four chains of additions
+    instead of one, in an order the code fixes, so that the bits do not depend on the CPU
+    (:mod:`frictionride._jit`). The counts are exact in any order."""
     n = ac.shape[0]
-    total = 0.0
-    sum_sq = 0.0
-    for i in range(n):
+    n_quads = n // 4
+    t0 = t1 = t2 = t3 = 0.0  # sums of ac
+    s0 = s1 = s2 = s3 = 0.0  # sums of ac^2
+    for b in range(n_quads):
+        i = 4 * b
+        t0 += ac[i]
+        t1 += ac[i + 1]
+        t2 += ac[i + 2]
+        t3 += ac[i + 3]
+        s0 += ac[i] * ac[i]
+        s1 += ac[i + 1] * ac[i + 1]
+        s2 += ac[i + 2] * ac[i + 2]
+        s3 += ac[i + 3] * ac[i + 3]
+    total = (t0 + t1) + (t2 + t3)
+    sum_sq = (s0 + s1) + (s2 + s3)
+    for i in range(4 * n_quads, n):
         total += ac[i]
         sum_sq += ac[i] * ac[i]
     mean = total / n
-    var = 0.0
-    for i in range(n):
+    v0 = v1 = v2 = v3 = 0.0
+    for b in range(n_quads):
+        i = 4 * b
+        v0 += (ac[i] - mean) * (ac[i] - mean)
+        v1 += (ac[i + 1] - mean) * (ac[i + 1] - mean)
+        v2 += (ac[i + 2] - mean) * (ac[i + 2] - mean)
+        v3 += (ac[i + 3] - mean) * (ac[i + 3] - mean)
+    var = (v0 + v1) + (v2 + v3)
+    for i in range(4 * n_quads, n):
         var += (ac[i] - mean) * (ac[i] - mean)
     stick_steps = 0
     for i in range(n):
@@ -114,56 +139,79 @@ def _section_stats(ac, stick, dq, static_load_n):
     return sum_sq, var / n, stick_steps, slip_events, loss_steps
 
 
-def _spectral(ac: np.ndarray, dt_s: float, hf_cutoff_hz: float, variance: float,
-              finite: bool) -> dict:
-    """Peak frequency, high-frequency energy share and comfort indices of one section.
+def _spectral(ac: np.ndarray, n_lead: int, dt_s: float, hf_cutoff_hz: float,
+              variance: float, finite: bool, wb_weighting: str) -> dict:
+    """Peak frequency, high-frequency energy share and comfort indices of one section, the
+    last ``ac.size - n_lead`` samples of ``ac`` (the first ``n_lead`` are the lead-in, on which
+    the Wb filter settles).
 
     All three come from the acceleration resampled once to about 1 kHz
     (:func:`frictionride.comfort.resampled`, flat to 150 Hz): the peak is searched up to
     150 Hz (the car body's spectrum lives far below), and the energy above V/wavelength_min
     is the full-rate mean square less the resampled content below it. Twenty times fewer
-    samples make this the cheap part of a sweep's run. ``variance`` is the full-rate mean
-    square about the mean, ``finite`` whether every sample is finite (both known already).
+    samples make this the cheap part of a sweep's run. ``variance`` is the section's
+    full-rate mean square about its mean, ``finite`` whether every sample is finite.
     """
     fs = 1.0 / dt_s
-    if ac.size < 8 or fs < comfort.MIN_RATE_HZ or not finite:
-        return {"peak_frequency_hz": peak_frequency_hz(ac, dt_s, f_min_hz=0.1),
-                "hf_energy_fraction": energy_fraction_above(ac, dt_s, hf_cutoff_hz),
-                **comfort.indices(ac, dt_s)}
+    section = ac[n_lead:]
+    if section.size < 8 or fs < comfort.MIN_RATE_HZ or not finite:
+        return {"peak_frequency_hz": peak_frequency_hz(section, dt_s, f_min_hz=0.1),
+                "hf_energy_fraction": energy_fraction_above(section, dt_s, hf_cutoff_hz),
+                **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting)}
     y, fs_work = comfort.resampled(ac, fs)
+    up, down, _ = comfort.working_rate(fs)
+    y_section = y[round(n_lead * up / down):]  # as comfort.indices places the section
     if variance > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
-        low = mean_power_below(y, 1.0 / fs_work, hf_cutoff_hz)
+        low = mean_power_below(y_section, 1.0 / fs_work, hf_cutoff_hz)
         hf = min(max(1.0 - low / variance, 0.0), 1.0)
     else:
-        hf = energy_fraction_above(ac, dt_s, hf_cutoff_hz)
-    return {"peak_frequency_hz": peak_frequency_hz(y, 1.0 / fs_work, f_min_hz=0.1,
+        hf = energy_fraction_above(section, dt_s, hf_cutoff_hz)
+    return {"peak_frequency_hz": peak_frequency_hz(y_section, 1.0 / fs_work, f_min_hz=0.1,
                                                    f_max_hz=comfort.KEPT_BAND_HZ),
             "hf_energy_fraction": hf,
-            # EN 12299 Wb RMS and Sperling Wz; NaN for a section too short for them
-            **comfort.indices(ac, dt_s, resampled_signal=(y, fs_work))}
+            # Wb RMS and Sperling Wz over the same section; NaN where it is too short
+            **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting,
+                              resampled_signal=(y, fs_work))}
 
 
-def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz) -> dict:
-    """The metrics of one evaluated section.
+def _trapezoid_rms(sum_sq: float, ac: np.ndarray) -> float:
+    """sqrt(1/T Int a^2 dt) over the section by the trapezoid rule (the end samples weigh
+    half): second order in dt, where the plain mean of the samples' squares is first order
+    (it counts both ends whole). ``sum_sq`` is the sum of the squares of ``ac``."""
+    if ac.size < 2:
+        return float(np.sqrt(sum_sq))
+    ends = 0.5 * (ac[0] * ac[0] + ac[-1] * ac[-1])
+    return float(np.sqrt(max(sum_sq - ends, 0.0) / (ac.size - 1)))
+
+
+def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n_lead=0,
+              wb_weighting=comfort.WB_DEFAULT, a2_correction=0.0) -> dict:
+    """The metrics of one evaluated section: every one of them over exactly the same samples.
 
     ``ac`` car body acceleration (m/s^2), ``stick`` 1 where the suspension sticks, ``dq``
-    dynamic contact force (N); all restricted to the section. ``hf_cutoff_hz`` is the
-    highest frequency the irregularity excites, V / wavelength_min. ``a_wb_rms_ms2`` and
-    ``sperling_wz`` are those of :func:`frictionride.comfort.indices`.
+    dynamic contact force (N), each of the whole run: ``n_lead`` lead-in samples (run, not
+    evaluated; the Wb filter settles on them) followed by the section. ``hf_cutoff_hz`` is
+    the highest frequency the irregularity excites, V / wavelength_min. ``a_wb_rms_ms2`` and
+    ``sperling_wz`` are those of :func:`frictionride.comfort.indices` with ``wb_weighting``.
+    ``a_eff_ms2`` is the RMS by the trapezoid rule, plus ``a2_correction`` (m^2/s^4 in units
+    of dt: the kernel's split of the trapezoid at each switch inside a step, where the
+    acceleration jumps), so that it is second order in dt through stick and slip.
     """
-    ac = np.ascontiguousarray(ac, dtype=np.float64)
-    stick = np.ascontiguousarray(stick)
-    dq = np.ascontiguousarray(dq, dtype=np.float64)
+    ac_all = np.ascontiguousarray(ac, dtype=np.float64)
+    n_all = ac_all.size
+    if np.size(stick) != n_all or np.size(dq) != n_all or not 0 <= n_lead < n_all:
+        raise ValueError(f"ac, stick and dq of one length > n_lead = {n_lead}, not {n_all}, "
+                         f"{np.size(stick)}, {np.size(dq)}")
+    ac = ac_all[n_lead:]
+    stick = np.ascontiguousarray(np.asarray(stick)[n_lead:])
+    dq = np.ascontiguousarray(np.asarray(dq, dtype=np.float64)[n_lead:])
     n = ac.size
-    if n == 0 or stick.size != n or dq.size != n:
-        raise ValueError(f"a section of ac, stick and dq of one length >= 1, not {n}, "
-                         f"{stick.size}, {dq.size}")
     sum_sq, variance, stick_steps, slip_events, loss_steps = _section_stats(
         ac, stick, dq, float(static_load_n))
     finite = bool(np.isfinite(sum_sq))
     stick_fraction = stick_steps / n
     return {
-        "a_eff_ms2": float(np.sqrt(sum_sq / n)),
+        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),
         "a_max_ms2": float(max(ac.max(), -ac.min())),  # NaN if ac has one
         "stick_fraction": stick_fraction,
         "stick_distance_m": stick_fraction * distance_m,
@@ -173,5 +221,6 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz) -
         "dq_max_n": float(dq.max()),
         "contact_loss": bool(loss_steps > 0),
         "contact_loss_steps": int(loss_steps),
-        **_spectral(ac, dt_s, hf_cutoff_hz, variance=float(variance), finite=finite),
+        **_spectral(ac_all, n_lead, dt_s, hf_cutoff_hz, variance=float(variance),
+                    finite=finite, wb_weighting=wb_weighting),
     }

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import convolution, irregularity, kernel, metrics, track
+from .errors import ParameterError
 from .parameters import Parameters, resolve
 
 
@@ -30,12 +31,15 @@ class RunResult:
 _FULL_HISTORY_TOLERANCE = 1e-300
 
 
-def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenFunction:
-    """The track's moving-frame Green's function for ``params`` (disk-cached).
+def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenFunction | None:
+    """The track's moving-frame Green's function for ``params`` (disk-cached); None for a
+    rigid track.
 
     For ``run.convolution = full`` it is sampled over the whole run (up to where its
     envelope leaves the range of doubles), not cut at ``track.green_tolerance``.
     """
+    if params["track.model"] == "rigid" and speed_ms is None:
+        return None
     tolerance = params["track.green_tolerance"]
     if params["run.convolution"] == "full":
         sigma = track.decay_rate_per_s(params["track.mass_per_length_kg_per_m"],
@@ -71,7 +75,7 @@ def profile_for(params: Parameters) -> irregularity.Profile:
         )
     rms_mm = params["irregularity.rms_mm"]
     if rms_mm is not None:
-        prof = irregularity.rescaled_to_rms(prof, rms_mm * 1e-3, params["run.lead_in_m"],
+        prof = irregularity.rescaled_to_rms(prof, rms_mm * 1e-3, params.lead_in_m,
                                             params.total_length_m)
     return prof
 
@@ -93,7 +97,8 @@ class TimeGrid:
 
 def time_grid(params: Parameters) -> TimeGrid:
     step_m = params.speed_ms * params["run.dt_s"]
-    n_lead = int(round(params["run.lead_in_m"] / step_m))
+    # never half a step short: the auto lead-in is exactly the Wb filter's settling time
+    n_lead = math.ceil(params.lead_in_m / step_m - 1e-9)
     n_steps = n_lead + max(int(round(params["run.distance_m"] / step_m)), 2)
     return TimeGrid(params["run.dt_s"], n_steps, n_lead)
 
@@ -109,14 +114,24 @@ def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int
                     history_steps: int | None = None,
                     method: str | None = None) -> convolution.Convolution:
     """The run's convolution (``run.convolution`` unless ``method``), the history cut at
-    the Green's function's length."""
+    the Green's function's length; none at all on a rigid track."""
+    if green is None:
+        return convolution.rigid()
     available = green.g_m_per_ns.size - 2
     length = available if history_steps is None else min(history_steps, available)
     length = max(1, min(length, n_steps))
-    return convolution.build(green.g_m_per_ns, params["run.dt_s"], length,
-                             params["run.convolution_quadrature"],
-                             method or params["run.convolution"],
-                             params["run.convolution_tolerance"])
+    tolerance = params["run.convolution_tolerance"]
+    try:
+        return convolution.build(green.g_m_per_ns, params["run.dt_s"], length,
+                                 params["run.convolution_quadrature"],
+                                 method or params["run.convolution"], tolerance, n_steps,
+                                 green.tolerance)
+    except convolution.ConvolutionFitError as exc:
+        raise ParameterError(
+            "run.convolution_tolerance", tolerance,
+            f"cannot be met by the recursive convolution at run.dt_s = {params['run.dt_s']:g} s "
+            f"and run.speed_kmh = {params['run.speed_kmh']:g} on this track (best fit error "
+            f"{exc.error:.3g}); use a larger tolerance or run.convolution = direct") from None
 
 
 def lane_vehicle(params: Parameters) -> list[float]:
@@ -129,20 +144,27 @@ def lane_vehicle(params: Parameters) -> list[float]:
 
 
 def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, v0_ms: float,
-               history_steps: int | None = None, method: str | None = None) -> np.ndarray:
+               history_steps: int | None = None, method: str | None = None,
+               zr0_m: float = 0.0, conv: convolution.Convolution | None = None,
+               n_lead: int = 0, a2_out: np.ndarray | None = None) -> np.ndarray:
     """Run the compiled kernel on one vehicle (one lane, the same code a sweep runs); returns
     the ``(len(kernel.SERIES), n + 1)`` series array.
 
     ``history_steps`` caps the convolution (default: the Green's function's truncation).
+    ``zr0_m`` releases the car body from zc - zw = zr0_m instead of starting in equilibrium
+    (for free-decay checks). ``conv`` is the run's convolution if already built.
+    ``a2_out`` (an array of one) receives the switch correction of the car body's mean square
+    over the steps after ``n_lead`` (:func:`frictionride.kernel.run_lanes`).
     """
     n_steps = r_m.size - 1
-    conv = convolution_for(params, green, n_steps, history_steps, method)
+    if conv is None:
+        conv = convolution_for(params, green, n_steps, history_steps, method)
     out = np.empty((kernel.N_SERIES, n_steps + 1))
     section = [np.empty((1, n_steps + 1)), np.empty((1, n_steps + 1), dtype=np.uint8),
-               np.empty((1, n_steps + 1))]
+               np.empty((1, n_steps + 1)), np.zeros(1) if a2_out is None else a2_out]
     kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues,
-                     np.ascontiguousarray(r_m, dtype=np.float64), float(v0_ms),
-                     np.array([lane_vehicle(params)]), params["run.dt_s"], 0, *section, out)
+                     np.ascontiguousarray(r_m, dtype=np.float64), float(v0_ms), float(zr0_m),
+                     np.array([lane_vehicle(params)]), params["run.dt_s"], n_lead, *section, out)
     return out
 
 
@@ -154,28 +176,53 @@ def _kn(force_n: float) -> float:
 def profile_summary(params: Parameters, profile: irregularity.Profile) -> dict:
     """RMS and peak of the irregularity over the evaluated section (mm): the same for every
     run of a sweep group, so a group computes it once."""
-    x0, x1 = params["run.lead_in_m"], params.total_length_m
+    x0, x1 = params.lead_in_m, params.total_length_m
     return {"irregularity_rms_mm": profile.rms_m(x0, x1) * 1e3,
             "irregularity_peak_mm": profile.peak_m(x0, x1) * 1e3}
 
 
+def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunction | None,
+                     conv: convolution.Convolution) -> dict:
+    """The numerics that produced a run, for its summary and its row: time step and steps,
+    the evaluated section's place, the convolution (method, exact head, exponential terms,
+    achieved fit error) and the Green's function's cut time."""
+    return {
+        "dt_s": grid.dt_s,
+        "steps": grid.n_steps,
+        "lead_in_steps": grid.n_lead,
+        "section_start_m": grid.n_lead * grid.dt_s * params.speed_ms,
+        "convolution_method": conv.method,
+        "convolution_quadrature": params["run.convolution_quadrature"],
+        "exact_steps": int(conv.head.size),
+        "exponential_terms": conv.n_terms,
+        "fit_error": conv.fit_error,
+        "fit_decimation": conv.fit_decimation,
+        "green_cut_time_s": green.truncation_time_s if green is not None else 0.0,
+    }
+
+
 def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.ndarray,
-               dq: np.ndarray, profile: irregularity.Profile,
-               profile_stats: dict | None = None) -> dict:
-    """The run's summary dict from its evaluated section's series; ``profile_stats`` is
-    :func:`profile_summary` of the run's profile, if already known."""
+               dq: np.ndarray, profile: irregularity.Profile, numerics: dict,
+               profile_stats: dict | None = None, a2_correction: float = 0.0) -> dict:
+    """The run's summary dict from its series over the whole run (lead-in and section; every
+    metric is taken over the section, the Wb filter settling on the lead-in); ``numerics`` is
+    :func:`numerics_summary`, ``profile_stats`` :func:`profile_summary` of the run's profile,
+    if already known; ``a2_correction`` the kernel's switch correction of the section's mean
+    square (:func:`frictionride.kernel.run_lanes`)."""
     summary = {
         "speed_kmh": params["run.speed_kmh"],
         "static_friction_kn": _kn(params.static_friction_n),
         "kinetic_friction_kn": _kn(params.kinetic_friction_n),
         "seed": params["irregularity.seed"],
         "distance_m": params["run.distance_m"],
-        "steps": grid.n_steps,
+        "static_load_kn": _kn(params.static_load_n),
+        **numerics,
     }
     summary.update(metrics.summarize(
         ac=ac, stick=stick, dq=dq, dt_s=grid.dt_s, distance_m=params["run.distance_m"],
-        static_load_n=params["vehicle.static_load_n"],
+        static_load_n=params.static_load_n, n_lead=grid.n_lead, a2_correction=a2_correction,
         hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+        wb_weighting=params["comfort.wb_weighting"],
     ))
     summary.update(profile_summary(params, profile) if profile_stats is None else profile_stats)
     return summary
@@ -208,10 +255,12 @@ def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, 
     green = green_for(params)
     profile = profile_for(params)
     r, v0 = profile_samples(params, grid, profile)
-    out = run_kernel(params, green, r, v0)
-    sec = grid.section
-    summary = summary_of(params, grid, out[kernel.AC, sec], out[kernel.STICK, sec],
-                         out[kernel.DQ, sec], profile)
+    conv = convolution_for(params, green, grid.n_steps)
+    a2 = np.zeros(1)
+    out = run_kernel(params, green, r, v0, conv=conv, n_lead=grid.n_lead, a2_out=a2)
+    summary = summary_of(params, grid, out[kernel.AC], out[kernel.STICK], out[kernel.DQ],
+                         profile, numerics_summary(params, grid, green, conv),
+                         a2_correction=float(a2[0]))
     frame = series_frame(grid, params, r, out) if series else None
     summary["elapsed_s"] = time.perf_counter() - started
     return RunResult(params, summary, frame)

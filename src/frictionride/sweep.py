@@ -25,14 +25,14 @@ import numpy as np
 
 from . import kernel, storage
 from .parameters import Parameters
-from .simulation import (convolution_for, green_for, lane_vehicle, profile_for, profile_samples,
-                         profile_summary, summary_of, time_grid)
+from .simulation import (convolution_for, green_for, lane_vehicle, numerics_summary, profile_for,
+                         profile_samples, profile_summary, summary_of, time_grid)
 from .spec import SpecError, SweepSpec, column_name, is_vehicle_key, resolve_points
 
 RUNS = "runs"
 SPEC_FILE = "spec.toml"
 #: lanes run by one kernel call; bounds the memory of a group to LANE_BATCH * steps * 17
-#: bytes (the section's car body acceleration, contact force and stick flag of each lane)
+#: bytes (the run's car body acceleration, contact force and stick flag of each lane)
 LANE_BATCH = 16
 _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
@@ -70,6 +70,43 @@ def plan(spec: SweepSpec) -> list[GroupTask]:
             for gid, lanes in groups.items()]
 
 
+def _numerics_key(params: Parameters) -> tuple:
+    """What a group's Green's function and convolution depend on."""
+    return tuple((k, v) for k, v in params.items()
+                 if k.startswith("track.") or k in ("run.speed_kmh", "run.dt_s", "run.convolution",
+                                                    "run.convolution_tolerance",
+                                                    "run.convolution_quadrature",
+                                                    "run.distance_m", "run.lead_in_m"))
+
+
+def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
+    """Everything a worker could refuse, before any work is written: every distinct Green's
+    function and convolution is built (and so cached on disk for the workers; a recursive
+    tail that misses its tolerance is refused here) and every distinct profile is made or
+    read (a measured profile that cannot be used is refused here)."""
+    from tqdm import tqdm
+
+    numerics: dict[tuple, Parameters] = {}
+    profiles: dict[tuple, Parameters] = {}
+    for task in tasks:
+        p0 = Parameters(task.parameters[0])
+        numerics.setdefault(_numerics_key(p0), p0)
+        profiles.setdefault(tuple((k, v) for k, v in p0.items()
+                                  if k.startswith("irregularity.") or k.startswith("run.")), p0)
+    bar = tqdm(total=len(numerics) + len(profiles), disable=not progress, unit="item",
+               desc="Green's functions, fits and profiles", dynamic_ncols=True, leave=False)
+    try:
+        for p in numerics.values():
+            grid = time_grid(p)
+            convolution_for(p, green_for(p), grid.n_steps)
+            bar.update()
+        for p in profiles.values():
+            profile_for(p)
+            bar.update()
+    finally:
+        bar.close()
+
+
 def compute_group(task: GroupTask, threads: int | None = None):
     """Run one group's lanes; returns its runs table (a DataFrame, one row per run)."""
     import numba
@@ -87,20 +124,23 @@ def compute_group(task: GroupTask, threads: int | None = None):
         r, v0 = profile_samples(p0, grid, profile)
         conv = convolution_for(p0, green, grid.n_steps)
         vehicle = np.array([lane_vehicle(p) for p in params], dtype=np.float64)
-        n_sec = grid.n_steps + 1 - grid.n_lead
         stats = profile_summary(p0, profile)  # the lanes share the profile and the section
+        numerics = numerics_summary(p0, grid, green, conv)
+        n_all = grid.n_steps + 1
         rows = []
         for start in range(0, len(params), LANE_BATCH):
             stop = min(start + LANE_BATCH, len(params))
-            ac = np.empty((stop - start, n_sec))
-            stick = np.empty((stop - start, n_sec), dtype=np.uint8)
-            dq = np.empty((stop - start, n_sec))
-            kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0,
+            # the whole run: the metrics take the section, the Wb filter settles on the lead-in
+            ac = np.empty((stop - start, n_all))
+            stick = np.empty((stop - start, n_all), dtype=np.uint8)
+            dq = np.empty((stop - start, n_all))
+            a2 = np.empty(stop - start)
+            kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
                              np.ascontiguousarray(vehicle[start:stop]),
-                             p0["run.dt_s"], grid.n_lead, ac, stick, dq, _NO_SERIES)
+                             p0["run.dt_s"], grid.n_lead, ac, stick, dq, a2, _NO_SERIES)
             for j, lane in enumerate(range(start, stop)):
                 summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile,
-                                     stats)
+                                     numerics, stats, float(a2[j]))
                 rows.append(_row(task, lane, params[lane], summary))
         return pd.DataFrame(rows)
     finally:
@@ -125,26 +165,36 @@ class SweepDirectoryError(SpecError):
     """The output folder holds another sweep."""
 
 
+def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
+    """Refuse a ``directory`` that holds a different spec (unless ``overwrite``) or is not a
+    sweep folder, touching nothing; True if it holds a different spec to be replaced."""
+    directory = Path(directory)
+    spec_file = directory / SPEC_FILE
+    if spec_file.exists():
+        if spec_file.read_text() != spec.to_toml():
+            if not overwrite:
+                raise SweepDirectoryError(
+                    "--out", str(directory),
+                    "holds the results of a different sweep spec; choose another folder or "
+                    "pass --overwrite to replace them")
+            return True
+    elif directory.exists() and any(directory.iterdir()) and not overwrite:
+        raise SweepDirectoryError("--out", str(directory),
+                                  "exists and is not a sweep folder; choose another folder or "
+                                  "pass --overwrite")
+    return False
+
+
 def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> None:
     """Create ``directory`` for ``spec``; refuse one that holds a different spec unless
     ``overwrite``, in which case the old runs and aggregates are removed."""
     directory = Path(directory)
     spec_file = directory / SPEC_FILE
     text = spec.to_toml()
-    if spec_file.exists():
-        if spec_file.read_text() != text:
-            if not overwrite:
-                raise SweepDirectoryError(
-                    "--out", str(directory),
-                    "holds the results of a different sweep spec; choose another folder or "
-                    "pass --overwrite to replace them")
-            shutil.rmtree(directory / RUNS, ignore_errors=True)
-            for name in ("surface.parquet", "optimum.parquet"):
-                (directory / name).unlink(missing_ok=True)
-    elif directory.exists() and any(directory.iterdir()) and not overwrite:
-        raise SweepDirectoryError("--out", str(directory),
-                                  "exists and is not a sweep folder; choose another folder or "
-                                  "pass --overwrite")
+    if check_directory(spec, directory, overwrite):
+        shutil.rmtree(directory / RUNS, ignore_errors=True)
+        for name in ("surface.parquet", "optimum.parquet"):
+            (directory / name).unlink(missing_ok=True)
     (directory / RUNS).mkdir(parents=True, exist_ok=True)
     # temp files of an interrupted write are hidden (dot-prefixed) and never read; clear them
     for stale in (directory / RUNS).glob(".*.tmp"):
@@ -241,8 +291,11 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
         raise SpecError("--jobs", jobs, "must be an integer >= 1")
     jobs = int(jobs) if jobs is not None else (os.cpu_count() or 1)
     tasks = plan(spec)  # validates every point before anything is written
+    replaced = check_directory(spec, directory, overwrite)
+    pending = [t for t in tasks
+               if replaced or not group_path(directory, t.group_id).exists()]
+    preflight(pending, progress)  # what only the numerics can refuse, before anything is written
     prepare_directory(spec, directory, overwrite)
-    pending = [t for t in tasks if not group_path(directory, t.group_id).exists()]
     skipped = len(tasks) - len(pending)
     runs_done = sum(len(t.parameters) for t in tasks) - sum(len(t.parameters) for t in pending)
     bar = tqdm(total=spec.n_runs, initial=runs_done, unit="run", disable=not progress,

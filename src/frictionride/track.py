@@ -3,7 +3,7 @@
 An infinite Euler-Bernoulli beam (bending stiffness EI, mass per length m) on a Kelvin-Voigt
 foundation (stiffness k, damping c per length) takes a unit vertical impulse at the contact
 point at time 0; ``g(s)`` is the deflection, at time ``s``, of the point that has moved on with
-the load at speed V (PHYSICS.md, "Beam Green's function at the contact point"):
+the load at speed V (docs/model.md, "Beam Green's function at the contact point"):
 
     g(s) = (1/pi) Int_0^inf exp(-sigma s) sin(wd(b) s) cos(b V s) / (m wd(b)) db,
     sigma = c/(2m),  wd(b)^2 = (EI b^4 + k)/m - sigma^2.
@@ -30,6 +30,7 @@ import numpy as np
 
 from ._jit import kernel, prange
 from .errors import ParameterError
+from .parameters import check_track, green_samples
 
 __all__ = [
     "ALGORITHM_VERSION",
@@ -58,7 +59,7 @@ _GL_NODES = 8
 _PHASE_PER_PANEL = 2.0 * math.pi
 
 # More samples than this is a dt far below anything the model needs (and gigabytes of memory).
-_MAX_SAMPLES = 50_000_000
+MAX_GREEN_SAMPLES = 50_000_000
 
 
 # --------------------------------------------------------------------------------------------
@@ -141,49 +142,14 @@ def decay_rate_per_s(mass_per_length_kg_per_m: float,
 
 
 # --------------------------------------------------------------------------------------------
-# validation
-
-
-def _as_float(key: str, value) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(key, value, "must be a number") from None
-
-
-def _finite_positive(key: str, value: float, what: str) -> float:
-    v = _as_float(key, value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ParameterError(key, value, f"{what} must be a finite number > 0")
-    return v
+# validation: the rules are the parameters module's
 
 
 def _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m, foundation_stiffness_n_per_m2,
                  foundation_damping_ns_per_m2, speed_ms):
-    """Validated floats (EI, m, k, c, V); raises ParameterError naming the key."""
-    ei = _finite_positive("track.bending_stiffness_nm2", bending_stiffness_nm2,
-                          "bending stiffness EI (N m^2)")
-    m = _finite_positive("track.mass_per_length_kg_per_m", mass_per_length_kg_per_m,
-                         "mass per length m (kg/m)")
-    k = _finite_positive("track.foundation_stiffness_n_per_m2", foundation_stiffness_n_per_m2,
-                         "foundation stiffness k (N/m^2)")
-    c = _as_float("track.foundation_damping_ns_per_m2", foundation_damping_ns_per_m2)
-    if not (math.isfinite(c) and c >= 0.0):
-        raise ParameterError("track.foundation_damping_ns_per_m2", foundation_damping_ns_per_m2,
-                             "foundation damping c (N s/m^2) must be a finite number >= 0")
-    c_crit = 2.0 * math.sqrt(k * m)
-    if not c < c_crit:
-        # Overdamped long waves decay slower than exp(-c t/2m), which the truncation relies on.
-        raise ParameterError("track.foundation_damping_ns_per_m2", c,
-                             f"must be below critical damping 2*sqrt(k*m) = {c_crit:.6g} N s/m^2 "
-                             "(an overdamped foundation is not supported)")
-    v = _as_float("run.speed_kmh", speed_ms)
-    v_cr = critical_speed_ms(ei, m, k)
-    if not (math.isfinite(v) and 0.0 <= v < v_cr):
-        raise ParameterError("run.speed_kmh", v * 3.6,
-                             f"speed must be >= 0 and below the track's critical speed "
-                             f"{v_cr * 3.6:.1f} km/h")
-    return ei, m, k, c, v
+    """Validated floats (EI, m, k, c, V) by :func:`frictionride.parameters.check_track`."""
+    return check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
+                       foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2, speed_ms)
 
 
 # --------------------------------------------------------------------------------------------
@@ -218,7 +184,8 @@ def green_function_at(times_s, bending_stiffness_nm2: float, mass_per_length_kg_
     return _evaluate(t, ei, m, k, c, v)
 
 
-def _truncation_time_s(sigma: float, tolerance: float) -> float:
+def truncation_time_s(sigma: float, tolerance: float) -> float:
+    """Where the envelope exp(-sigma t) of g falls to ``tolerance`` (s)."""
     return math.log(1.0 / tolerance) / sigma
 
 
@@ -236,7 +203,7 @@ def _sampled_green(ei, m, k, c, v, dt, tolerance, version):
     global _computations
     _computations += 1
     sigma = c / (2.0 * m)
-    n = math.ceil(_truncation_time_s(sigma, tolerance) / dt) + 2
+    n = math.ceil(truncation_time_s(sigma, tolerance) / dt) + 2
     g = _evaluate(np.arange(n) * dt, ei, m, k, c, v)
     g[0] = 0.0
     return g
@@ -365,9 +332,9 @@ class GreenFunction:
 # and the s-dependence of cos(cs u), with Int sin(u^2)/u^2 = 2 Int sin(u^2) = sqrt(pi/2)).
 # A trapezoid sum of A s^p on step h starting at 0 is short of the integral by
 # -zeta(-p) A h^(p+1) (generalised Euler-Maclaurin, Navot 1961). For p = 1/2 that is
-# 0.2079 A0 h^(3/2): PHYSICS.md's g(dt)*dt/6 is the first interval's share of it only (the
-# concave start makes the next intervals short too) and leaves 1.9e-4 of the integral at the
-# paper's dt; with both terms below the rest is ~5e-9.
+# 0.2079 A0 h^(3/2) (docs/model.md, "The sqrt(s) start"); g(dt)*dt/6 is the first interval's
+# share of it only (the concave start makes the next intervals short too) and leaves 1.9e-4
+# of the integral at the paper's dt; with both terms below the rest is ~5e-9.
 _ZETA_M_HALF = -0.2078862249773545  # zeta(-1/2)
 _ZETA_M_THREE_HALVES = -0.02548520188983305  # zeta(-3/2)
 
@@ -396,8 +363,8 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     variable, see the module docstring). ``integral_m_per_n`` is the trapezoid sum over
     j = 0 .. ceil(T/dt) plus the sqrt-start correction -zeta(-1/2) A0 dt^(3/2)
     - zeta(-3/2) A1 dt^(5/2) of the two leading terms A0 s^(1/2) + A1 s^(3/2) of g
-    (about 0.2079 g(dt) dt; PHYSICS.md's g(dt) dt/6 corrects the first interval only and leaves
-    ~2e-4 of the integral at dt = 5e-5 s, this leaves ~5e-9).
+    (about 0.2079 g(dt) dt, docs/model.md, "The sqrt(s) start"; g(dt) dt/6 would correct the
+    first interval only and leave ~2e-4 of the integral at dt = 5e-5 s, this leaves ~5e-9).
 
     Results are kept in a joblib disk cache under :func:`cache_dir` (key: every input and
     :data:`ALGORITHM_VERSION`); ``cache=False`` bypasses it, and an unwritable folder means the
@@ -410,22 +377,10 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
                                   foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
                                   speed_ms)
-    dt = _finite_positive("run.dt_s", dt_s, "time step dt (s)")
-    tol = _as_float("track.green_tolerance", tolerance)
-    if not (0.0 < tol <= 1e-2):
-        raise ParameterError("track.green_tolerance", tolerance,
-                             "the Green's function tolerance must be in (0, 1e-2]")
-    if c == 0.0:
-        raise ParameterError("track.foundation_damping_ns_per_m2", c,
-                             "must be > 0 for a sampled Green's function: without damping g "
-                             "never decays and cannot be truncated")
+    n = green_samples(c, m, dt_s, tolerance)
+    dt, tol = float(dt_s), float(tolerance)
     sigma = c / (2.0 * m)
-    t_cut = _truncation_time_s(sigma, tol)
-    n = math.ceil(t_cut / dt) + 2
-    if n > _MAX_SAMPLES:
-        raise ParameterError("run.dt_s", dt,
-                             f"gives {n} samples of the Green's function (T = {t_cut:.4g} s); "
-                             f"at most {_MAX_SAMPLES} are allowed: use a larger dt or tolerance")
+    t_cut = truncation_time_s(sigma, tol)
 
     g, hit = _samples((ei, m, k, c, v, dt, tol, _cache_version()), cache)
     g.setflags(write=False)

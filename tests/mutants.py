@@ -1,0 +1,335 @@
+"""Mutation check of the test suite: does each deliberate single-line bug make a test fail?
+
+Not part of CI (pytest does not collect it: its name does not start with ``test_``). Run it
+from the repository with the project's Python:
+
+    .venv/bin/python tests/mutants.py             # every mutant, sequentially (slow)
+    .venv/bin/python tests/mutants.py --list      # the mutants, and whether their lines exist
+    .venv/bin/python tests/mutants.py --only zero_crossing_at_step_end --all-tests
+
+For each mutant it copies ``src/``, ``tests/`` and ``pyproject.toml`` of a snapshot of the
+repository (taken once at the start, so that edits made meanwhile do not leak in) to a
+temporary directory, replaces one exact line in the copy, checks that Python imports
+``frictionride`` from the copy (``PYTHONPATH=<copy>/src`` ahead of the editable install), and
+runs that mutant's test files there, one pytest at a time, each copy with its own numba and
+Green's function caches (a shared cache would hand a mutant the unmutated compiled kernel or
+track). A mutant is *killed* when pytest fails, *survives* when it passes. The unmutated copy
+runs every mutant's tests first; a test that fails there (the tree is being edited) is
+deselected from the mutants' runs and reported, and a mutant whose files cannot even be
+collected unmutated is reported as not judged.
+
+Every original line must be found exactly once (after its anchor line, where one is given):
+when the code moves, the script stops and says which mutant to update.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+KERNEL = "src/frictionride/kernel.py"
+KERNEL_TESTS = ("tests/test_friction_references.py", "tests/test_kernel.py")
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str  # relative to the repository
+    original: str  # the whole line, indentation included
+    replacement: str
+    tests: tuple[str, ...]  # pytest arguments: files or node ids, relative to the repository
+    anchor: str | None = None  # the original is searched after the first line equal to this
+    must_kill: bool = False  # the new analytic tests must kill it (issue 10, item 6)
+    why: str = field(default="", compare=False)
+
+
+MUTANTS = [
+    Mutant("friction_sign", KERNEL,
+           "    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu",
+           "    ar_s = (-ko * zr_n - co * vr_s + s * fk + p1) * inv_mu",
+           KERNEL_TESTS, why="kinetic friction pushes the slip on instead of opposing it"),
+    Mutant("damper_factor", KERNEL,
+           "        x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])",
+           "        x[IDAMP, w] = 1.0 / (1.0 + dt * x[CO, w] * x[IMU, w])",
+           KERNEL_TESTS, why="the damper taken implicitly over the step, not trapezoidally"),
+    Mutant("convolution_weight", "src/frictionride/convolution.py",
+           "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + g[m + 1])",
+           "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + 2.0 * g[m + 1])",
+           ("tests/test_convolution.py", "tests/test_kernel.py"),
+           why="eq. (13)'s product trapezoid weight"),
+    Mutant("dropped_exponential_term", KERNEL,
+           "    for k in range(n_poles):",
+           "    for k in range(n_poles - 1):",
+           ("tests/test_kernel.py", "tests/test_convolution.py"),
+           why="the recursive tail's last term never set"),
+    Mutant("track_damping_envelope", "src/frictionride/track.py",
+           "            out[j] = math.exp(-sigma * s) * math.sqrt(s) * scale * integral",
+           "            out[j] = math.exp(-0.5 * sigma * s) * math.sqrt(s) * scale * integral",
+           ("tests/test_track.py",), why="exp(-c t / 4m) instead of exp(-c t / 2m)"),
+    Mutant("ore_constant", "src/frictionride/irregularity.py",
+           "OMEGA_C_RAD_PER_M = 0.8246",
+           "OMEGA_C_RAD_PER_M = 0.8",
+           ("tests/test_irregularity.py",), why="ORE B176's Omega_c"),
+    Mutant("a_eff_definition", "src/frictionride/metrics.py",
+           '        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),',
+           '        "a_eff_ms2": float(np.sqrt(variance)),',
+           ("tests/test_metrics.py",), why="RMS about the mean instead of RMS"),
+    Mutant("stick_count", "src/frictionride/metrics.py",
+           "        stick_steps += 1 if stick[i] > 0.5 else 0",
+           "        stick_steps += 1 if stick[i] <= 0.5 else 0",
+           ("tests/test_metrics.py",), why="slip steps counted as stick"),
+    Mutant("slip_events_direction", "src/frictionride/metrics.py",
+           "        slip_events += 1 if (stick[i - 1] > 0.5) & (stick[i] <= 0.5) else 0",
+           "        slip_events += 1 if (stick[i - 1] <= 0.5) & (stick[i] > 0.5) else 0",
+           ("tests/test_metrics.py",), why="slip -> stick transitions counted as slip events"),
+    Mutant("wb_q4", "src/frictionride/comfort.py",
+           "        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+           "        (np.array([-w3]), np.roots([1.0, w4 * p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+           ("tests/test_comfort.py",), why="Q4 of the Wb transition factor inverted"),
+    Mutant("optimum_average", "src/frictionride/aggregate.py",
+           "    mean = runs.groupby(FRICTION_AXIS, sort=True)[metric].mean().dropna()",
+           "    mean = runs.groupby(FRICTION_AXIS, sort=True)[metric].median().dropna()",
+           ("tests/test_aggregate.py",), why="the ensemble median instead of the mean"),
+    Mutant("optimum_vertex", "src/frictionride/aggregate.py",
+           "    x_min = 0.5 * (x0 + x1) - slope01 / (2.0 * curvature)",
+           "    x_min = 0.5 * (x1 + x2) - slope01 / (2.0 * curvature)",
+           ("tests/test_aggregate.py",), why="the parabola's vertex from the wrong pair"),
+    Mutant("breakaway_at_step_start", KERNEL,
+           "        th = min(max(th, 0.0), 1.0)",
+           "        th = 0.0",
+           ("tests/test_friction_references.py",), must_kill=True,
+           why="stick -> slip put at the step's start in _advance"),
+    Mutant("zero_crossing_at_step_end", KERNEL,
+           "    return 0.5 * (lo + hi)",
+           "    return dt",
+           ("tests/test_friction_references.py",), anchor="def _zero_crossing(v0, a0, a1, dt):",
+           must_kill=True, why="slip -> stick join put at the step's end"),
+    Mutant("stick_count_skips_first_sample", "src/frictionride/metrics.py",
+           "        stick_steps += 1 if stick[i] > 0.5 else 0",
+           "        stick_steps += 1 if (stick[i] > 0.5) & (i > 0) else 0",
+           ("tests/test_metrics.py::test_stick_counts_at_the_section_edges",
+            "tests/test_metrics.py::test_a_long_section_stuck_at_its_first_sample_only"),
+           must_kill=True, why="the first sample's stick flag not counted"),
+]
+
+
+class MutantLineError(SystemExit):
+    pass
+
+
+def _locate(text: str, mutant: Mutant) -> int:
+    """Index of the mutant's original line in ``text``'s lines; raises when it is missing or
+    ambiguous."""
+    lines = text.splitlines()
+    start = 0
+    if mutant.anchor is not None:
+        anchors = [i for i, line in enumerate(lines) if line == mutant.anchor]
+        if len(anchors) != 1:
+            raise MutantLineError(f"mutant {mutant.name}: anchor {mutant.anchor!r} found "
+                                  f"{len(anchors)} times in {mutant.path}; update the mutant")
+        start = anchors[0] + 1
+    hits = [i for i, line in enumerate(lines) if i >= start and line == mutant.original]
+    if mutant.anchor is not None:
+        hits = hits[:1]
+    if len(hits) != 1:
+        raise MutantLineError(f"mutant {mutant.name}: line {mutant.original!r} found "
+                              f"{len(hits)} times in {mutant.path}; the code moved: update "
+                              "the mutant")
+    return hits[0]
+
+
+def check_lines(root: Path, mutants) -> None:
+    """Fail loudly, naming every mutant whose line is gone."""
+    problems = []
+    for m in mutants:
+        try:
+            _locate((root / m.path).read_text(), m)
+        except MutantLineError as exc:
+            problems.append(str(exc))
+        for arg in m.tests:
+            if not (root / arg.split("::")[0]).is_file():
+                problems.append(f"mutant {m.name}: test file {arg} does not exist")
+    if problems:
+        raise MutantLineError("\n".join(problems))
+
+
+def _copy_tree(src_root: Path, dst_root: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache", "*.egg-info")
+    for name in ("src", "tests"):
+        shutil.copytree(src_root / name, dst_root / name, ignore=ignore)
+    shutil.copy2(src_root / "pyproject.toml", dst_root / "pyproject.toml")
+
+
+def _apply(copy: Path, mutant: Mutant) -> None:
+    path = copy / mutant.path
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    i = _locate(text, mutant)
+    ending = lines[i][len(lines[i].rstrip("\r\n")):]
+    lines[i] = mutant.replacement + ending
+    path.write_text("".join(lines))
+
+
+def _env(copy: Path) -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(copy / "src") + (os.pathsep + env["PYTHONPATH"]
+                                             if env.get("PYTHONPATH") else "")
+    env["NUMBA_CACHE_DIR"] = str(copy / ".numba_cache")
+    env["FRICTIONRIDE_CACHE_DIR"] = str(copy / ".frictionride_cache")
+    env.pop("NUMBA_DISABLE_JIT", None)
+    return env
+
+
+def _check_import(copy: Path, env: dict) -> None:
+    out = subprocess.run([sys.executable, "-c", "import frictionride; print(frictionride.__file__)"],
+                         cwd=copy, env=env, capture_output=True, text=True)
+    where = Path(out.stdout.strip() or "?").resolve()
+    if out.returncode != 0 or copy.resolve() not in where.parents:
+        raise SystemExit(f"the copy at {copy} is not what Python imports: {where}\n{out.stderr}")
+
+
+@dataclass
+class PytestRun:
+    status: str  # passed, failed, error (no test run: collection or usage error), timeout
+    seconds: float
+    output: str
+
+    @property
+    def tail(self) -> str:
+        return "\n".join(self.output.strip().splitlines()[-12:])
+
+    def failures(self) -> list[str]:
+        """Node ids of the failed and erroring tests (from ``-rfE``)."""
+        ids = []
+        for line in self.output.splitlines():
+            for tag in ("FAILED ", "ERROR "):
+                if line.startswith(tag):
+                    ids.append(line[len(tag):].split(" - ")[0].strip())
+        return ids
+
+
+def run_pytest(copy: Path, tests, stop_first: bool, timeout_s: float,
+               deselect=()) -> PytestRun:
+    env = _env(copy)
+    _check_import(copy, env)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--no-header",
+           "-rfE", *(["-x"] if stop_first else []),
+           *(f"--deselect={node}" for node in deselect), *tests]
+    started = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True,
+                              timeout=timeout_s)
+    except subprocess.TimeoutExpired as exc:
+        return PytestRun("timeout", time.perf_counter() - started, str(exc.stdout or ""))
+    status = {0: "passed", 1: "failed"}.get(proc.returncode, "error")
+    return PytestRun(status, time.perf_counter() - started, proc.stdout + proc.stderr)
+
+
+def _covers(test_arg: str, node: str) -> bool:
+    """Whether the pytest argument ``test_arg`` (a file or a node id) selects ``node``."""
+    return node == test_arg or node.startswith(test_arg + "::") or node.startswith(test_arg + "[")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repo", type=Path, default=REPO)
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="run these mutants only")
+    parser.add_argument("--list", action="store_true", help="list the mutants and stop")
+    parser.add_argument("--all-tests", action="store_true",
+                        help="run every test of the mutant's files (no -x), to see which fail")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="skip the unmutated run (only if it was just seen to pass)")
+    parser.add_argument("--keep", action="store_true", help="keep the temporary copies")
+    parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per pytest")
+    args = parser.parse_args(argv)
+
+    mutants = MUTANTS
+    if args.only:
+        unknown = set(args.only) - {m.name for m in MUTANTS}
+        if unknown:
+            parser.error(f"unknown mutants: {', '.join(sorted(unknown))}")
+        mutants = [m for m in MUTANTS if m.name in args.only]
+    repo = args.repo.resolve()
+    check_lines(repo, mutants)
+    if args.list:
+        for m in mutants:
+            print(f"{m.name:32s} {m.path}: {m.why}{'  [must kill]' if m.must_kill else ''}")
+        return 0
+
+    work = Path(tempfile.mkdtemp(prefix="frictionride-mutants-"))
+    try:
+        snapshot = work / "snapshot"
+        snapshot.mkdir()
+        _copy_tree(repo, snapshot)
+        check_lines(snapshot, mutants)  # the snapshot is what the mutants are made from
+        broken: list[str] = []  # tests that fail unmutated
+        if not args.no_baseline:
+            files = sorted({t for m in mutants for t in m.tests})
+            base = work / "baseline"
+            base.mkdir()
+            _copy_tree(snapshot, base)
+            run = run_pytest(base, files, stop_first=False, timeout_s=args.timeout)
+            broken = run.failures()
+            print(f"baseline (unmutated): {run.status} in {run.seconds:.0f} s", flush=True)
+            if run.status == "timeout" or (run.status != "passed" and not broken):
+                print(run.tail)
+                print("the unmutated copy cannot run its tests: no mutant can be judged")
+                return 2
+            for node in broken:
+                print(f"  fails unmutated, left out of the mutants' runs: {node}")
+            if not args.keep:
+                shutil.rmtree(base, ignore_errors=True)
+        results = []
+        for m in mutants:
+            deselect = [node for node in broken if any(_covers(t, node) for t in m.tests)]
+            if any("::" not in node for node in deselect):
+                print(f"{m.name:32s} not judged (its test files do not collect unmutated)")
+                results.append((m, "unjudged", False))
+                continue
+            copy = work / m.name
+            copy.mkdir()
+            _copy_tree(snapshot, copy)
+            _apply(copy, m)
+            run = run_pytest(copy, m.tests, stop_first=not args.all_tests,
+                             timeout_s=args.timeout, deselect=deselect)
+            killed = run.status != "passed"
+            results.append((m, run.status, killed))
+            verdict = "killed" if killed else "SURVIVED"
+            print(f"{m.name:32s} {verdict:8s} ({run.status}, {run.seconds:.0f} s)", flush=True)
+            if killed:
+                shown = run.failures() if run.status == "failed" else [run.tail]
+                for line in shown:
+                    print(f"    {line}")
+            if not args.keep:
+                shutil.rmtree(copy, ignore_errors=True)
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+        else:
+            print(f"copies kept in {work}")
+
+    judged = [(m, k) for m, status, k in results if status != "unjudged"]
+    killed = sum(k for _, k in judged)
+    print(f"\nscore: {killed}/{len(judged)} killed"
+          + (f" ({len(results) - len(judged)} not judged)" if len(judged) < len(results) else ""))
+    survivors = [m for m, k in judged if not k]
+    for m in survivors:
+        print(f"  survived: {m.name} ({m.path}: {m.why}); tests run: {' '.join(m.tests)}")
+    missed = [m.name for m, status, k in results if m.must_kill and not k]
+    if missed:
+        print(f"MUST-KILL mutants not killed: {', '.join(missed)}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
