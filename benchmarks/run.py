@@ -408,7 +408,7 @@ def convergence(quick):
     out = {}
     for name, over in cases.items():
         table = study.study("paper", {**base, **over})
-        out[name] = json.loads(table.to_json(orient="records"))
+        out[name] = json.loads(table.to_json(orient="records", double_precision=15))
     return out
 
 
