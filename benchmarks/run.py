@@ -28,7 +28,7 @@ from frictionride import kernel, simulation, spec as spec_mod, sweep
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-PAPER_120 = {"run.speed_kmh": 120.0}
+PAPER_120 = {"run.speed_kmh": 120.0, "run.lead_in_m": 0.0}  # the runs as measured before
 
 
 def _prepared(overrides):

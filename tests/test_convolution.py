@@ -72,7 +72,8 @@ def test_recursive_tail_reproduces_the_sampled_weights(green120):
 def test_work_per_step_is_constant_for_recursive_and_grows_for_full(distance_m):
     """The history terms each step touches: EXACT_STEPS + fitted terms whatever the run's
     length (O(n) a run), the decay length for direct, every past step for full (O(n^2))."""
-    params = frictionride.resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": distance_m})
+    params = frictionride.resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": distance_m,
+                                            "run.lead_in_m": 0.0})
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     rec = simulation.convolution_for(params, green, grid.n_steps, method="recursive")
@@ -87,7 +88,9 @@ def test_work_per_step_is_constant_for_recursive_and_grows_for_full(distance_m):
 
 
 def _run(overrides, method):
-    params = frictionride.resolve("paper", {**overrides, "run.convolution": method})
+    # no lead-in: the full history is O(n^2), and these runs compare methods from the start
+    params = frictionride.resolve("paper", {"run.lead_in_m": 0.0, **overrides,
+                                            "run.convolution": method})
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
