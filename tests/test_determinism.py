@@ -3,11 +3,11 @@
 Each check runs in fresh subprocesses, since numba reads its target CPU once, at import:
 the same small stick-slip sweep group is compiled for Haswell (AVX2, 256-bit vectors) and
 for this host with its widest vectors (512-bit where it has AVX-512), each into its own
-empty numba cache, and every number that reaches a result must agree bit for bit: the
-Green's function samples, the exponential fit, one lane's series, its section sums and the
-group's table of metrics. Both processes use the same numpy (OpenBLAS) kernels, so the fit
-agrees by construction; what OpenBLAS adds across machines is said in the README
-("Results across machines").
+empty numba cache, and run once more with the host's code loaded back from that cache;
+every number that reaches a result must agree bit for bit: the Green's function samples,
+the exponential fit, one lane's series, its section sums and the group's table of metrics.
+The processes use the same numpy (OpenBLAS) kernels, so the fit agrees by construction;
+what OpenBLAS adds across machines is said in the README ("Results across machines").
 """
 
 from __future__ import annotations
@@ -51,11 +51,11 @@ def _targets():
     return [("haswell", haswell), ("host", host)], None
 
 
-def _child_env(tmp: Path, name: str, extra: dict) -> dict:
+def _child_env(tmp: Path, name: str, extra: dict, numba_cache: str | None = None) -> dict:
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("NUMBA_CPU_", "NUMBA_CACHE_DIR", "FRICTIONRIDE_CACHE_DIR"))}
     env.update(extra)
-    env["NUMBA_CACHE_DIR"] = str(tmp / name / "numba")
+    env["NUMBA_CACHE_DIR"] = str(tmp / (numba_cache or name) / "numba")
     env["FRICTIONRIDE_CACHE_DIR"] = str(tmp / name / "frictionride")  # nothing from elsewhere
     env["OPENBLAS_NUM_THREADS"] = "1"  # the fit's linear algebra, the same in both
     return env
@@ -79,6 +79,12 @@ def test_results_are_bit_identical_for_avx2_and_avx512_builds(tmp_path):
     procs = [(name, _spawn(["group"], _child_env(tmp_path, name, env)))
              for name, env in targets]
     (name_a, a), (name_b, b) = [(name, _finish(p, name)) for name, p in procs]
+    # the host's build again, loaded from its cache (the Green's function and fit computed
+    # afresh with that code)
+    host_env = dict(targets)["host"]
+    cached = _finish(_spawn(["group"], _child_env(tmp_path, "host-cached", host_env, "host")),
+                     "host, cached")
+    assert cached["cache_hits"] > 0 and not b["cache_hits"]
 
     # the two builds really differ: no 512-bit registers for Haswell, the host's build uses them
     assert not a["uses_zmm"], "the Haswell build used AVX-512 registers"
@@ -87,9 +93,10 @@ def test_results_are_bit_identical_for_avx2_and_avx512_builds(tmp_path):
     # stick and slip both happen, and switch inside steps: the amplifying case
     assert 0.0 < a["stick_fraction_min"] < a["stick_fraction_max"] < 1.0
     assert a["slip_events"] > 0
-    differing = [key for key in a["sha256"] if a["sha256"][key] != b["sha256"][key]]
-    assert not differing, (f"{name_a} and {name_b} builds differ in {differing}; a_eff "
-                           f"{a['a_eff_ms2']} against {b['a_eff_ms2']}")
+    for name, other in ((name_b, b), ("cached host", cached)):
+        differing = [key for key in a["sha256"] if a["sha256"][key] != other["sha256"][key]]
+        assert not differing, (f"{name_a} and {name} builds differ in {differing}; a_eff "
+                               f"{a['a_eff_ms2']} against {other['a_eff_ms2']}")
 
 
 def test_switching_the_fastmath_contract_does_not_reuse_cached_code(tmp_path):
@@ -158,6 +165,7 @@ def _group_child() -> dict:
     numeric = table.select_dtypes(include=[np.number, bool])
     asm = "".join(kernel._run_chunk.inspect_asm().values())
     return {
+        "cache_hits": sum(kernel.run_lanes.stats.cache_hits.values()),
         "uses_zmm": "zmm" in asm,
         "cpu": numba.config.CPU_NAME,
         "stick_fraction_min": float(table["stick_fraction"].min()),

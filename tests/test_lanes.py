@@ -11,7 +11,7 @@ from frictionride import convolution, kernel, resolve, simulation
 
 @pytest.fixture(scope="module")
 def case():
-    params = resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": 20.0})
+    params = resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": 20.0, "run.lead_in_m": 0.0})
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
@@ -68,7 +68,7 @@ def test_evaluated_section_is_the_tail_of_the_whole_run(case):
     whole = _run(case, vehicle)
     lead = 1000
     section = _run(case, vehicle, n_lead=lead)
-    for a, b in zip(whole, section):
+    for a, b in zip(whole[:3], section[:3]):  # the series; [3] is the section's own sum
         np.testing.assert_array_equal(a[:, lead:], b)
 
 

@@ -3,28 +3,29 @@
 Every compiled function in frictionride is made with :func:`kernel`, so caching, the error
 model and the floating-point contract can be changed here alone.
 
-**Floating point: a run's numbers do not depend on the CPU's vector width.** ``fastmath``
-allows contraction only (``contract``: a multiply and an add may become one fused
-multiply-add), not re-association, so LLVM keeps every sum in the order the code writes it,
-whether it vectorises a loop 4 doubles wide (AVX2), 8 wide (AVX-512) or not at all. The
-kernels are written for that: the lanes kernel's loops run across lanes, whose arithmetic is
-independent, and the section sums use partial sums in a fixed order. NaN and infinity keep
-their IEEE meaning.
+**Floating point: a run's numbers depend on the code and its inputs only.** By default no
+``fastmath`` flag is set: every operation rounds as IEEE 754 says, in the order the code
+writes it. LLVM may then neither re-associate a sum (so a loop's vector width, 4 doubles
+with AVX2 or 8 with AVX-512, or none, changes no bit) nor contract a multiply and an add
+into a fused multiply-add (which it would do or not depending on how it optimised the code
+around: with ``contract`` the lanes kernel gave other bits once loaded from numba's cache
+than when just compiled, and a CPU without FMA would differ again). The kernels are written
+for that: the lanes kernel's loops run across lanes, whose arithmetic is independent, and
+the section sums use partial sums in a fixed order. NaN and infinity keep their meaning.
 
-What holds: on x86-64 CPUs with FMA (Intel since Haswell, AMD since Piledriver) the same
-inputs give the same bits, with the same versions of frictionride, numba/llvmlite, numpy and
-the C math library (whose sin, cos and exp the Green's function calls).
-``tests/test_determinism.py`` checks it: a stick-slip sweep group compiled for Haswell (AVX2)
-and for the host's AVX-512 with 512-bit vectors agrees bit for bit. A CPU without FMA, or
-another architecture, may differ in the last bits, which stick-slip amplifies. Code outside
-numba is not covered: the recursive convolution's fit (numpy.linalg through OpenBLAS)
-depends on the kernels OpenBLAS picks for the CPU and on its thread count (the README's
-Performance section says when that matters).
+What holds: the same inputs give the same bits on any CPU numba compiles for, with the same
+C math library (whose sin, cos and exp the Green's function calls) and the same numpy.
+``tests/test_determinism.py`` checks it: a stick-slip sweep group compiled for Haswell
+(AVX2) and for the host's AVX-512 with 512-bit vectors, and the host's build loaded back
+from the cache, agree bit for bit. Code outside numba is not covered: the recursive
+convolution's fit (numpy.linalg through OpenBLAS) depends on the kernels OpenBLAS picks for
+the CPU and on its thread count (the README's Performance section says when that matters).
 
-``FRICTIONRIDE_FASTMATH=reassoc``, read once when this module is imported, puts
-re-association back (results then depend on the CPU), for the benchmark's side-by-side
-comparison and to see how far a result hinges on rounding; it is not faster. Unset, or
-``deterministic``, is the default; any other value is refused.
+``FRICTIONRIDE_FASTMATH=reassoc``, read once when this module is imported, compiles the
+former contract instead, re-association and contraction, with the lanes kernel's former
+per-lane history sums (:data:`frictionride.kernel.PER_LANE_SUMS`): faster for a single run,
+slower for a sweep, and its last bits depend on the CPU. Unset, or ``deterministic``, is
+the default; any other value is refused.
 
 numba's disk cache keys compiled code on the signature, the CPU's name and features and the
 function's bytecode, not on the compilation flags: :class:`_FlagKeyedCache` adds the flags
@@ -46,7 +47,7 @@ from numba.core.caching import FunctionCache
 
 #: ``FRICTIONRIDE_FASTMATH`` values and the fastmath flags each compiles with.
 FASTMATH_MODES = {
-    "deterministic": frozenset({"contract"}),
+    "deterministic": frozenset(),
     "reassoc": frozenset({"reassoc", "contract"}),
 }
 
@@ -67,7 +68,7 @@ _FLAGS = dict(
     cache=True,
     nogil=True,
     error_model="numpy",
-    fastmath=set(FASTMATH_MODES[FASTMATH_MODE]),
+    fastmath=set(FASTMATH_MODES[FASTMATH_MODE]) or False,
 )
 
 

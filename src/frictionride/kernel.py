@@ -504,9 +504,9 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
     vectorised loops over the lanes, with the lanes that switch redone one by one. Chunks
     run in parallel, each writing only its own rows; a lane's arithmetic does not depend on
     its chunk or its place in it, so the result is the same whatever the number of threads
-    or the lanes beside it. Every sum is taken in the order the code writes it (no loop
-    reduces across a vector), so the result is also the same whatever the CPU's vector
-    width (:mod:`frictionride._jit`).
+    or the lanes beside it. By default every sum is taken in the order the code writes it
+    (no loop reduces across a vector, and nothing is contracted), so the result is also the
+    same whatever the CPU (:mod:`frictionride._jit`; not so under :data:`PER_LANE_SUMS`).
     """
     if poles.shape[0] > TERMS_CAP:
         raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")
