@@ -221,6 +221,13 @@ def working_rate(fs_hz: float) -> tuple[int, int, float]:
     return up, down, fs_hz * up / down
 
 
+def working_index(n: int, fs_hz: float) -> int:
+    """The working-rate sample nearest to sample ``n`` at ``fs_hz`` (a tie to the even one),
+    from the integer factors rather than rounded times."""
+    up, down, _ = working_rate(fs_hz)
+    return round(n * up / down)
+
+
 def resampling_filter(fs_hz: float) -> np.ndarray:
     """Anti-alias (or anti-image) FIR of the resampling of ``fs_hz`` to its working rate, at
     the rate ``fs_hz * up`` (empty when no resampling is needed): Kaiser window, flat to
@@ -489,10 +496,7 @@ def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
     if evaluate_from is None:
         start, wb_start = 0, math.ceil(settle * fs_work)
     else:
-        # the working-rate sample nearest to n_lead / fs (a tie to the even one), from the
-        # integer factors rather than rounded times
-        up, down, _ = working_rate(fs)
-        start = wb_start = round(n_lead * up / down)
+        start = wb_start = working_index(n_lead, fs)
     if wb_ok:
         out["a_wb_rms_ms2"] = _wb_rms(x, fs_work, name, wb_start)
     if wz_ok:

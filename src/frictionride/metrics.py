@@ -159,8 +159,7 @@ def _spectral(ac: np.ndarray, n_lead: int, dt_s: float, hf_cutoff_hz: float,
                 "hf_energy_fraction": energy_fraction_above(section, dt_s, hf_cutoff_hz),
                 **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting)}
     y, fs_work = comfort.resampled(ac, fs)
-    up, down, _ = comfort.working_rate(fs)
-    y_section = y[round(n_lead * up / down):]  # as comfort.indices places the section
+    y_section = y[comfort.working_index(n_lead, fs):]  # as comfort.indices places it
     if variance > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
         low = mean_power_below(y_section, 1.0 / fs_work, hf_cutoff_hz)
         hf = min(max(1.0 - low / variance, 0.0), 1.0)
