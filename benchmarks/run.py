@@ -334,10 +334,8 @@ def throughput(quick):
     """The Fig. 12 grid at 1 and 2 jobs: wall time, runs per second, ns per step-run."""
     s = _fig12_spec(quick)
     tasks = sweep.plan(s)
-    steps = sum(simulation.time_grid(frictionride.Parameters(p)).n_steps
-                for t in tasks for p in t.parameters)
-    sweep.compute_group(sweep.GroupTask(tasks[0].group_id, tasks[0].parameters[:1],
-                                        tasks[0].axis_values[:1]))  # warm-up
+    steps = sum(simulation.time_grid(p).n_steps for t in tasks for p in t.lane_parameters())
+    sweep.compute_group(tasks[0].subset(slice(0, 1)))  # warm-up
     rows = []
     for jobs in (1, 2):
         walls = _sweep_walls(s, jobs)

@@ -6,7 +6,8 @@ import pytest
 
 from frictionride import ParameterError
 from frictionride.aggregate import (
-    optima, optimum, optimum_columns, parabolic_minimum, stat_column, surface, write_aggregates,
+    average_column, ensemble_column, optima, optimum, optimum_columns, parabolic_minimum,
+    stat_column, surface, write_aggregates,
 )
 
 FRICTION_KN = np.linspace(1.0, 4.0, 7)
@@ -107,9 +108,80 @@ def test_surface_takes_later_metrics_and_skips_nan():
     assert surf.loc[point, "n_seeds"].item() == 5
 
 
-def test_optimum_is_the_parabola_vertex():
+def ensemble_rms(speed, vertex=None, friction_kn=FRICTION_KN):
+    """sqrt(mean a_eff^2) over the five seeds at every grid friction, by numpy."""
+    return np.array([np.sqrt(np.mean([a_eff(speed, fs, s, vertex) ** 2 for s in range(5)]))
+                     for fs in friction_kn])
+
+
+def vertex_through_lowest_three(x, y):
+    """The minimum of the parabola through the lowest sample and its neighbours (polyfit)."""
+    i = int(np.argmin(y))
+    c2, c1, c0 = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
+    x_min = -c1 / (2.0 * c2)
+    return x_min, c0 + c1 * x_min + c2 * x_min ** 2
+
+
+def test_surface_ensemble_columns_match_numpy():
+    runs = synthetic_runs(extra=("a_wb_rms_ms2", "sperling_wz"))
+    runs["sperling_wz"] += 2.0  # Wz is positive
+    surf = surface(runs, AXES)
+    keys = ["speed_kmh", "static_friction_kn"]
+    assert ensemble_column("a_eff_ms2") == "a_eff_ens_rms_ms2"
+    assert ensemble_column("a_wb_rms_ms2") == "a_wb_rms_ens_rms_ms2"
+    assert ensemble_column("sperling_wz") == "sperling_wz_ens"
+    for metric, power in (("a_eff_ms2", 2.0), ("a_wb_rms_ms2", 2.0), ("sperling_wz", 1 / 0.15)):
+        values = cube(runs, metric, keys).reshape(-1, 5)
+        expected = np.mean(values ** power, axis=1) ** (1.0 / power)
+        np.testing.assert_allclose(surf[ensemble_column(metric)], expected, rtol=1e-12)
+        # a power mean of order > 1 lies above the mean where the seeds differ
+        assert (surf[ensemble_column(metric)] > surf[stat_column(metric, "mean")]).all()
+    assert "a_max_ens_rms_ms2" not in surf and "stick_fraction_ens" not in surf
+    assert average_column("a_eff_ms2") == "a_eff_ens_rms_ms2"
+    assert average_column("a_eff_ms2", "mean") == "a_eff_mean_ms2"
+    assert average_column("a_max_ms2") == "a_max_mean_ms2"  # no ensemble power: the mean
+    with pytest.raises(ParameterError, match="average"):
+        average_column("a_eff_ms2", "median")
+
+
+def test_optimum_minimises_the_ensemble_rms_by_default():
     runs = synthetic_runs()
     opt = optimum(runs, AXES)
+    assert opt.equals(optimum(runs, AXES, average="ensemble"))
+    for _, row in opt.iterrows():
+        v = row["speed_kmh"]
+        x_min, y_min = vertex_through_lowest_three(FRICTION_KN, ensemble_rms(v))
+        assert row["static_friction_opt_kn"] == pytest.approx(x_min, rel=1e-9)
+        assert row["a_eff_min_ms2"] == pytest.approx(y_min, rel=1e-9)
+        assert not row["at_grid_edge"]
+    # not the mean's vertex (VERTEX_KN + mean shift, test_optimum_of_the_mean_is_...)
+    mean_opt = optimum(runs, AXES, average="mean")["static_friction_opt_kn"].to_numpy()
+    assert np.all(np.abs(opt["static_friction_opt_kn"].to_numpy() - mean_opt) > 1e-5)
+    with pytest.raises(ParameterError, match="average"):
+        optimum(runs, AXES, average="median")
+    with pytest.raises(ParameterError, match="bootstrap_samples"):
+        optimum(runs, AXES, bootstrap_samples=0)
+
+
+def test_the_ensemble_rms_counts_the_seeds_spread():
+    """Seeds that agree at high friction and disagree at low friction, about the same mean
+    curve: the mean of per-seed RMS values does not see the spread, the ensemble RMS (the
+    RMS of all sections pooled) does, and its optimum moves up, away from the spread."""
+    spread = 0.8 * np.exp(-(FRICTION_KN - 1.0) / 1.5)  # relative spread, falling with friction
+    z = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])  # mean 0
+    rows = [{"speed_kmh": 80.0, "static_friction_kn": fs, "seed": s,
+             "a_eff_ms2": (0.5 + 0.2 * (fs - 2.5) ** 2) * (1.0 + c * z[s])}
+            for fs, c in zip(FRICTION_KN, spread) for s in range(5)]
+    runs = pd.DataFrame(rows)
+    mean_opt = optimum(runs, AXES, average="mean")["static_friction_opt_kn"].item()
+    ens_opt = optimum(runs, AXES)["static_friction_opt_kn"].item()
+    assert mean_opt == pytest.approx(2.5, rel=1e-12)  # the mean curve is the parabola
+    assert ens_opt > mean_opt + 0.005
+
+
+def test_optimum_of_the_mean_is_the_parabola_vertex():
+    runs = synthetic_runs()
+    opt = optimum(runs, AXES, average="mean")
     assert list(opt["speed_kmh"]) == [80.0, 120.0]
     for _, row in opt.iterrows():
         v = row["speed_kmh"]
@@ -127,15 +199,27 @@ def test_optimum_is_the_parabola_vertex():
 
 
 def test_near_optimum_range_by_hand():
-    """The grid frictions whose ensemble mean lies within 1 % of the curve's minimum."""
+    """The grid frictions whose ensemble value lies within 1 % of the curve's minimum."""
     runs = synthetic_runs()
     opt = optimum(runs, AXES).set_index("speed_kmh")
+    of_mean = optimum(runs, AXES, average="mean").set_index("speed_kmh")
     for v in SPEEDS_KMH:
-        # the ensemble mean of k (x - x0 - s)^2 + c + o, on the grid
-        mean = np.array([np.mean([a_eff(v, fs, s) for s in range(5)]) for fs in FRICTION_KN])
-        near = FRICTION_KN[mean <= 1.01 * mean.min()]
+        ens = ensemble_rms(v)
+        near = FRICTION_KN[ens <= 1.01 * ens.min()]
         assert opt.loc[v, "static_friction_near_opt_lo_kn"] == near.min()
         assert opt.loc[v, "static_friction_near_opt_hi_kn"] == near.max()
+        # the mean of k (x - x0 - s)^2 + c + o, on the grid
+        mean = np.array([np.mean([a_eff(v, fs, s) for s in range(5)]) for fs in FRICTION_KN])
+        near = FRICTION_KN[mean <= 1.01 * mean.min()]
+        assert of_mean.loc[v, "static_friction_near_opt_lo_kn"] == near.min()
+        assert of_mean.loc[v, "static_friction_near_opt_hi_kn"] == near.max()
+    # by hand, one seed: within 1 % of 1.0 are 1.0 and 1.008, not 1.015 nor 1.05
+    values = [1.30, 1.15, 1.015, 1.0, 1.008, 1.05, 1.2]
+    one = pd.DataFrame({"speed_kmh": 80.0, "static_friction_kn": FRICTION_KN, "seed": 0,
+                        "a_eff_ms2": values})
+    row = optimum(one, AXES).iloc[0]
+    assert (row["static_friction_near_opt_lo_kn"], row["static_friction_near_opt_hi_kn"]) == \
+        (FRICTION_KN[3], FRICTION_KN[4])
     flat = synthetic_runs()
     flat["a_eff_ms2"] = 0.5 + 1e-4 * flat["static_friction_kn"]  # a plateau: all within 1 %
     opt = optimum(flat, AXES)
@@ -151,7 +235,11 @@ def test_minimum_at_the_grid_edge_is_clamped_and_flagged():
     np.testing.assert_array_equal(opt["static_friction_opt_p95_kn"], FRICTION_KN[0])
     for _, row in opt.iterrows():
         v = row["speed_kmh"]
-        grid_mean = np.mean([a_eff(v, FRICTION_KN[0], s, 0.3) for s in range(5)])
+        assert row["a_eff_min_ms2"] == pytest.approx(ensemble_rms(v, 0.3)[0], rel=1e-13)
+    of_mean = optimum(runs, AXES, average="mean")
+    assert of_mean["at_grid_edge"].all()
+    for _, row in of_mean.iterrows():
+        grid_mean = np.mean([a_eff(row["speed_kmh"], FRICTION_KN[0], s, 0.3) for s in range(5)])
         assert row["a_eff_min_ms2"] == pytest.approx(grid_mean, rel=1e-13)
 
 
@@ -176,6 +264,9 @@ def test_single_seed():
                                [VERTEX_KN[v] + SHIFT_KN[0] for v in SPEEDS_KMH], rtol=1e-12)
     np.testing.assert_array_equal(opt["static_friction_opt_p05_kn"], opt["static_friction_opt_kn"])
     assert (opt["n_seeds"] == 1).all()
+    # one seed: no bootstrap, no confidence interval
+    assert opt["static_friction_opt_ci_lo_kn"].isna().all()
+    assert opt["static_friction_opt_ci_hi_kn"].isna().all()
 
 
 def test_no_seed_axis():
@@ -188,6 +279,7 @@ def test_no_seed_axis():
                                [VERTEX_KN[v] + SHIFT_KN[0] for v in SPEEDS_KMH], rtol=1e-12)
     np.testing.assert_array_equal(opt["static_friction_opt_p50_kn"], opt["static_friction_opt_kn"])
     assert (opt["n_seeds"] == 1).all()
+    assert opt["static_friction_opt_ci_lo_kn"].isna().all()
 
 
 def test_extra_axis():
@@ -203,11 +295,14 @@ def test_extra_axis():
     assert list(zip(opt.carbody_mass_kg, opt.speed_kmh)) == [(m, v) for m in masses
                                                              for v in SPEEDS_KMH]
     # scaling a_eff by the mass ratio moves the minimum value but not its place
-    np.testing.assert_allclose(opt["static_friction_opt_kn"],
-                               [VERTEX_KN[v] + SHIFT_KN.mean() for _ in masses for v in SPEEDS_KMH],
-                               rtol=1e-12)
+    np.testing.assert_allclose(opt["static_friction_opt_kn"].to_numpy()[2:],
+                               opt["static_friction_opt_kn"].to_numpy()[:2], rtol=1e-12)
     np.testing.assert_allclose(opt["a_eff_min_ms2"].to_numpy()[2:],
                                2.0 * opt["a_eff_min_ms2"].to_numpy()[:2], rtol=1e-12)
+    of_mean = optimum(runs, axes, average="mean")
+    np.testing.assert_allclose(of_mean["static_friction_opt_kn"],
+                               [VERTEX_KN[v] + SHIFT_KN.mean() for _ in masses for v in SPEEDS_KMH],
+                               rtol=1e-12)
 
 
 def test_optimum_of_another_metric_and_without_friction_axis():
@@ -215,7 +310,8 @@ def test_optimum_of_another_metric_and_without_friction_axis():
     runs["a_wb_rms_ms2"] = 2.0 * runs["a_eff_ms2"]
     opt = optimum(runs, AXES, metric="a_wb_rms_ms2")
     names = ["static_friction_opt_a_wb_rms_kn", "a_wb_rms_min_ms2", "at_grid_edge_a_wb_rms",
-             "static_friction_opt_a_wb_rms_p05_kn", "static_friction_opt_a_wb_rms_p95_kn"]
+             "static_friction_opt_a_wb_rms_p05_kn", "static_friction_opt_a_wb_rms_p95_kn",
+             "static_friction_opt_a_wb_rms_ci_lo_kn", "static_friction_opt_a_wb_rms_ci_hi_kn"]
     assert all(n in opt for n in names)
     ref = optimum(runs, AXES)
     np.testing.assert_allclose(opt["static_friction_opt_a_wb_rms_kn"],

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.signal
 
 import frictionride
 from frictionride import storage
@@ -139,9 +140,15 @@ def test_simulate_out_round_trip(tmp_path):
     assert meta["parameters"] == frictionride.resolve("paper", overrides).to_dict()
     assert meta["summary"] == without(s, "out")
 
-    # the Python API's series of the same run, every N-th row, is the file
+    # the Python API's series of the same run, every N-th row, is the file: the
+    # accelerations and dQ through the anti-alias filter, the other columns as sampled
     run = frictionride.simulate("paper", overrides)
     expected = run.series.iloc[::every].reset_index(drop=True)
+    filtered = ["ac_ms2", "aw_ms2", "dq_n"]
+    assert meta["decimation"]["filtered_columns"] == filtered
+    for column in filtered:
+        expected[column] = scipy.signal.resample_poly(run.series[column].to_numpy(), 1, every,
+                                                      padtype="line")
     pd.testing.assert_frame_equal(frame[list(expected.columns)], expected, check_exact=True)
     assert as_printed(without(run.summary, "elapsed_s")) == without(meta["summary"], "elapsed_s")
 

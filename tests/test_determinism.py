@@ -140,7 +140,7 @@ def _group_child() -> dict:
     import numba
     import numpy as np
 
-    from frictionride import Parameters, kernel, metrics, simulation, spec, sweep
+    from frictionride import kernel, metrics, simulation, spec, sweep
 
     s = spec.SweepSpec("determinism", "paper",
                        {"run.speed_kmh": 120.0, "run.distance_m": 3.0, "run.lead_in_m": 1.0,
@@ -149,7 +149,7 @@ def _group_child() -> dict:
     (task,) = sweep.plan(s)
     table = sweep.compute_group(task)
 
-    params = Parameters(task.parameters[2])
+    params = task.lane_parameters()[2]
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))

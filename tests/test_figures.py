@@ -79,9 +79,9 @@ def test_every_figure_labels_its_axes_with_units():
     assert labels_of(figs["acceleration"]) == [("time t [s]", "car body acceleration [m/s²]")]
     assert labels_of(figs["spectrum"]) == [("frequency [Hz]",
                                             "amplitude of car body acceleration [m/s²]")]
-    assert [ax.get_ylabel() for ax in figs["forces"].axes] == ["friction force Ff [kN]",
-                                                                "elastic force Fe [kN]"]
-    assert figs["forces"].axes[1].get_xlabel() == "time t [s]"
+    assert [ax.get_ylabel() for ax in figs["forces"].axes] == 2 * ["friction force Ff [kN]"] \
+        + 2 * ["elastic force Fe [kN]"]
+    assert [ax.get_xlabel() for ax in figs["forces"].axes[2:]] == 2 * ["time t [s]"]
     assert labels_of(figs["relative velocity"]) == [("time t [s]",
                                                      "relative velocity zc' − zw' [m/s]")]
 
@@ -94,14 +94,79 @@ def test_irregularity_in_mm_over_distance():
 
 
 def test_forces_in_kn_with_friction_levels():
-    s = small_series()
-    top, bottom = forces_figure(s, 6.6e3, 5.5e3).axes
+    s = small_series(n=300)  # fewer than two samples per envelope span: drawn as lines
+    top, top_zoom, bottom, bottom_zoom = forces_figure(s, 6.6e3, 5.5e3).axes
     np.testing.assert_allclose(top.get_lines()[0].get_ydata(), s["friction_n"] * 1e-3)
     np.testing.assert_allclose(bottom.get_lines()[0].get_ydata(), s["elastic_n"] * 1e-3)
-    levels = sorted({line.get_ydata()[0] for line in top.get_lines()[1:]})
-    assert levels == pytest.approx([-6.6, -5.5, 5.5, 6.6])
+    for ax in (top, top_zoom):
+        levels = sorted(line.get_ydata()[0] for line in ax.get_lines()[1:])
+        assert levels == pytest.approx([-6.6, -5.5, 5.5, 6.6])
+    # the short series is all zoom: the zoom panels show it whole
+    np.testing.assert_allclose(bottom_zoom.get_lines()[0].get_ydata(), s["elastic_n"] * 1e-3)
     # without friction (the no-damping reference) no levels are drawn
-    assert len(forces_figure(s).axes[0].get_lines()) == 1
+    assert [len(ax.get_lines()) for ax in forces_figure(s).axes] == [1, 1, 1, 1]
+
+
+def long_series(duration_s=15.0, dt_s=2e-3, burst_s=(9.0, 10.0)):
+    """A run of ``duration_s`` seconds that switches between stick and slip every 0.1 s, and
+    every 10 ms during ``burst_s``."""
+    t = np.arange(round(duration_s / dt_s)) * dt_s
+    period = np.where((t >= burst_s[0]) & (t < burst_s[1]), 0.02, 0.2)
+    stick = (t % period) < 0.5 * period
+    return small_series(n=t.size, dt_s=dt_s, stick=stick)
+
+
+def test_forces_zoom_on_a_few_seconds_with_stick_shaded():
+    s = long_series()
+    t, stick = s["t_s"].to_numpy(), s["stick"].to_numpy()
+    fig = forces_figure(s, 6.6e3, 5.5e3)
+    top, top_zoom, bottom, bottom_zoom = fig.axes
+    for ax in (top, bottom):
+        assert ax.get_xlim() == pytest.approx((t[0], t[-1]))
+    for ax in (top_zoom, bottom_zoom):
+        lo, hi = ax.get_xlim()
+        assert hi - lo == pytest.approx(figures.ZOOM_S)
+        assert t[0] <= lo and hi <= t[-1]
+        # the zoom shows its own samples, stick phases shaded exactly where the column sticks
+        (line,) = ax.get_lines()[:1]
+        assert line.get_xdata().min() >= lo and line.get_xdata().max() <= hi
+        inside = t[(t >= lo) & (t <= hi)]
+        shaded = _shaded(ax)
+        hit = np.array([np.any((shaded[:, 0] <= ti) & (ti <= shaded[:, 1])) for ti in inside])
+        np.testing.assert_array_equal(hit, stick[(t >= lo) & (t <= hi)])
+    # by default it holds the burst of switching, and both whole-run panels mark it
+    lo, hi = top_zoom.get_xlim()
+    assert lo <= 9.0 and 10.0 <= hi
+    for ax in (top, bottom):
+        (span,) = [p for p in ax.patches if p.get_alpha() and p.get_alpha() < 1.0]
+        xs = span.get_path().transformed(span.get_patch_transform()).vertices[:, 0]
+        assert (xs.min(), xs.max()) == pytest.approx((lo, hi))
+    texts = [x.get_text() for x in fig.legends[0].get_texts()]
+    assert {"stick", "zoom window", "±Fs = ±6.6 kN", "±Fk = ±5.5 kN"} <= set(texts)
+    # the whole run's friction force is its envelope: bounded by the series' extremes
+    (envelope,) = [c for c in top.collections if c.get_gid() == "envelope"]
+    ys = np.concatenate([p.vertices[:, 1] for p in envelope.get_paths()])
+    assert ys.min() == pytest.approx(s["friction_n"].min() * 1e-3)
+    assert ys.max() == pytest.approx(s["friction_n"].max() * 1e-3)
+    assert all(len(line.get_xdata()) == 2 for line in top.get_lines())  # levels, no series
+    fig.canvas.draw()
+    # a chosen start is kept (and moved inside the run)
+    assert forces_figure(s, zoom_start_s=3.0).axes[1].get_xlim() == pytest.approx((3.0, 5.0))
+    assert forces_figure(s, zoom_start_s=100.0).axes[1].get_xlim() == \
+        pytest.approx((t[-1] - 2.0, t[-1]))
+
+
+def test_zoom_window():
+    s = long_series(burst_s=(2.0, 2.5))
+    t, stick = s["t_s"].to_numpy(), s["stick"].to_numpy()
+    lo, hi = figures.zoom_window(t, stick, 1.0)
+    assert hi - lo == pytest.approx(1.0) and lo <= 2.0 and 2.5 <= hi
+    # no switch at all: the earliest window
+    assert figures.zoom_window(t, np.zeros_like(stick), 1.0) == pytest.approx((t[0], t[0] + 1.0))
+    # a window longer than the run is the run
+    assert figures.zoom_window(t, stick, 100.0) == pytest.approx((t[0], t[-1]))
+    with pytest.raises(figures.ParameterError, match="zoom_s"):
+        figures.zoom_window(t, stick, 0.0)
 
 
 def test_spectrum_peaks_at_the_signal_frequency_and_marks_v_over_3_m():
@@ -173,6 +238,36 @@ def test_stick_shading_matches_the_stick_column():
     ys = np.concatenate([p.vertices[:, 1] for p in bars.get_paths()])
     assert ys.min() == 0.0 and ys.max() == 1.0
     assert "stick" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def _rgb_at(fig, ax, t_s, axes_y):
+    """Rendered colour (0-255) at time ``t_s`` and height ``axes_y`` (axes fraction) of ax."""
+    fig.canvas.draw()
+    x_px, _ = ax.transData.transform((t_s, 0.0))
+    _, y_px = ax.transAxes.transform((0.0, axes_y))
+    image = np.asarray(fig.canvas.buffer_rgba())
+    return image[image.shape[0] - 1 - int(round(y_px)), int(round(x_px)), :3].astype(int)
+
+
+def test_stick_shading_is_visible_and_in_the_legend():
+    # 15 s of slip with one stick phase of 50 ms at 7.5 s, the relative velocity flat at 0
+    n, dt_s = 15000, 1e-3
+    t = np.arange(n) * dt_s
+    stick = (t >= 7.475) & (t < 7.525)
+    s = small_series(n=n, dt_s=dt_s, stick=stick).assign(v_rel_ms=0.0)
+    fig = relative_velocity_figure(s)
+    ax = fig.axes[0]
+    shaded = _rgb_at(fig, ax, 7.5, 0.25)
+    background = _rgb_at(fig, ax, 5.3, 0.25)
+    assert np.all(background >= 250)  # white where it slips
+    # the shading stands out from the background: at least 100 of 255 in some channel
+    assert np.max(background - shaded) >= 100, shaded
+    (bars,) = [c for c in ax.collections if c.get_gid() == "stick"]
+    assert bars.get_alpha() == figures.STICK_ALPHA
+    legend = ax.get_legend()
+    (handle,) = [h for h, x in zip(legend.legend_handles, legend.get_texts())
+                 if x.get_text() == "stick"]
+    assert handle.get_facecolor()[3] == pytest.approx(figures.STICK_ALPHA)  # as drawn
 
 
 def test_no_shading_without_stick():
@@ -266,7 +361,8 @@ def test_plot_a_sweep_folder_writes_pngs(tmp_path):
     proc = cli("plot", d)
     assert proc.returncode == 0, proc.stderr
     pngs = sorted((d / "plots").glob("*.png"))
-    assert "fig12_a_eff.png" in [p.name for p in pngs]
+    assert "small_a_eff.png" in [p.name for p in pngs]  # named after the spec's name
+    assert not [p for p in pngs if p.name.startswith("fig12_")]
     for p in pngs:
         check_png(p)
 

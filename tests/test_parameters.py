@@ -199,12 +199,14 @@ BAD = {
     "zero speed": ({"run.speed_kmh": 0.0}, "run.speed_kmh", 0.0, "must be > 0"),
     "negative speed": ({"run.speed_kmh": -60.0}, "run.speed_kmh", -60.0, "must be > 0"),
     "speed above critical": ({"run.speed_kmh": 1500.0}, "run.speed_kmh", 1500.0,
-                             "critical speed 1430.8 km/h"),
+                             "critical speed (4 k EI / m^2)^(1/4) on a beam track, "
+                             "here 1430.77 km/h"),
     "critical speed of a softer track": ({"run.speed_kmh": 1000.0,
                                           "track.foundation_stiffness_n_per_m2": 10e6},
-                                         "run.speed_kmh", 1000.0, "critical speed 879.6 km/h"),
+                                         "run.speed_kmh", 1000.0, "here 879.62 km/h"),
     "dt too large": ({"run.dt_s": 1e-3}, "run.dt_s", 1e-3,
-                     "must be <= 0.000622 s for the explicit step to be stable"),
+                     "must be <= 1 / sqrt((kH + ko) / Mw) for the explicit step to be stable, "
+                     "here 0.000621554 s"),
     "dt too large for a stiffer contact": ({"run.dt_s": 5e-5,
                                             "vehicle.contact_stiffness_n_per_m": 1e12},
                                            "run.dt_s", 5e-5, "stable"),
@@ -215,9 +217,9 @@ BAD = {
                              "irregularity.wavelength_min_m", 50.0,
                              "must be < irregularity.wavelength_max_m = 10.0"),
     "bad level": ({"irregularity.level": "medium"}, "irregularity.level", "medium",
-                  "must be one of low, high"),
+                  "must be one of low | high"),
     "bad quadrature": ({"run.convolution_quadrature": "simpson"}, "run.convolution_quadrature",
-                       "simpson", "must be one of trapezoid, sqrt"),
+                       "simpson", "must be one of trapezoid | sqrt"),
     "negative seed": ({"irregularity.seed": -1}, "irregularity.seed", -1, "integer >= 0"),
     "negative seed string": ({"irregularity.seed": "-3"}, "irregularity.seed", "-3",
                              "integer >= 0"),
@@ -272,7 +274,7 @@ def test_speed_at_the_critical_speed_is_an_error_and_just_below_is_not():
     with pytest.raises(ParameterError) as info:
         resolve("paper", {"run.speed_kmh": at_kmh})
     assert_names(info.value, "run.speed_kmh", at_kmh, "critical speed")
-    shown = float(re.search(r"critical speed ([0-9.]+) km/h", str(info.value)).group(1))
+    shown = float(re.search(r"critical speed .*, here ([0-9.]+) km/h", str(info.value)).group(1))
     assert shown == pytest.approx(1430.8, abs=0.05)
     assert resolve("paper", {"run.speed_kmh": 1430.0})["run.speed_kmh"] == 1430.0
 
@@ -370,8 +372,10 @@ def test_profile_too_short_for_the_run(tmp_path):
     assert_names(_profile_error(path), "irregularity.profile_path", str(path), "too short")
 
 
-def test_profile_just_short_of_the_last_step(tmp_path):
-    x = np.linspace(0.0, 5.0, 51)  # covers the section but not the step beyond its end
+def test_profile_just_short_of_the_section_end(tmp_path):
+    # a micrometre short of the 5 m run: beyond the 1e-9 rounding a written x may carry
+    # (a profile covering exactly [0, 5 m] is used: tests/test_edges.py)
+    x = np.linspace(0.0, 5.0 - 1e-6, 51)
     path = write_profile(tmp_path / "p.csv", x, 1e-3 * x)
     assert_names(_profile_error(path), "irregularity.profile_path", str(path), "too short")
 

@@ -1,4 +1,5 @@
-"""Figures of a synthetic sweep: files written, valid PNGs, labelled axes with units."""
+"""Figures of a synthetic sweep: files written and named after the sweep, valid PNGs, labelled
+axes with units, optimum markers on their curves and in the legend."""
 
 import numpy as np
 import pandas as pd
@@ -6,15 +7,19 @@ import pytest
 from matplotlib.image import imread
 
 from frictionride import ParameterError
-from frictionride.aggregate import optima, optimum, surface
-from frictionride.plotting import fig12_figure, optima_figure, plot_sweep, surface_figure
+from frictionride.aggregate import optima, optimum, optimum_columns, surface
+from frictionride.plotting import (EDGE_OPTIMUM_LABEL, OPTIMUM_LABEL, OPTIMUM_LABEL_ONE_SEED,
+                                   fig12_figure, file_stem, on_curve, optima_figure, plot_sweep,
+                                   surface_figure, sweep_name)
 from frictionride.storage import write_table
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 FRICTION_KN = np.linspace(1.0, 4.0, 7)
 AXES = ["speed_kmh", "static_friction_kn", "seed"]
-FIG12 = ["fig12_a_eff.png", "fig12_stick_fraction.png"]
-SURFACES = ["surface_a_eff.png", "surface_stick_fraction.png"]
+NAME = "synthetic"
+FIG12 = [f"{NAME}_a_eff.png", f"{NAME}_stick_fraction.png"]
+SURFACES = [f"{NAME}_surface_a_eff.png", f"{NAME}_surface_stick_fraction.png"]
+OPTIMA = [f"{NAME}_optima_vs_speed.png"]
 
 
 def synthetic_runs(speeds, seeds=3, masses=(9350.0,)):
@@ -34,11 +39,25 @@ def synthetic_runs(speeds, seeds=3, masses=(9350.0,)):
     return pd.DataFrame(rows)
 
 
-def write_sweep(directory, runs):
-    folder = directory / "runs"
-    folder.mkdir(parents=True)
-    for i, (_, group) in enumerate(runs.groupby("speed_kmh")):
-        group.to_parquet(folder / f"group-{i}.parquet", index=False)
+def write_spec(directory, name=NAME):
+    """A ``spec.toml`` named ``name`` (its axes are not read by the plots)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "spec.toml").write_text(
+        f'name = "{name}"\npreset = "paper"\n[axes]\n"run.speed_kmh" = [60, 80, 120]\n'
+        'static_friction_kn = [1.0, 4.0]\n')
+
+
+def write_runs(directory, runs, metadata=None):
+    """The runs as a sweep writes them: one file per group, named after it."""
+    for gid, group in runs.groupby("group_id"):
+        write_table(group, directory / "runs" / f"group-{gid}.parquet",
+                    {"kind": "sweep_runs", "group_id": gid, **(metadata or {})})
+
+
+def write_sweep(directory, runs, name=NAME):
+    if name is not None:
+        write_spec(directory, name)
+    write_runs(directory, runs)
     return directory
 
 
@@ -76,9 +95,8 @@ def test_axes_are_needed_without_aggregates(tmp_path):
 
 
 def test_axes_recorded_in_the_runs_files(tmp_path):
-    folder = tmp_path / "runs"
-    for i, (_, group) in enumerate(synthetic_runs([80.0, 120.0]).groupby("speed_kmh")):
-        write_table(group, folder / f"group-{i}.parquet", {"axes": AXES})
+    write_spec(tmp_path)
+    write_runs(tmp_path, synthetic_runs([80.0, 120.0]), {"axes": AXES})
     assert [p.name for p in plot_sweep(tmp_path)] == FIG12
 
 
@@ -90,7 +108,7 @@ def test_figures_have_labels_with_units():
     assert ax.get_xlabel() == "static friction force Fs [kN]"
     assert ax.get_ylabel() == "effective acceleration [m/s²]"
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["60 km/h", "80 km/h",
-                                                                  "120 km/h"]
+                                                                  "120 km/h", OPTIMUM_LABEL]
     assert fig12_figure(surf, opt, AXES, "stick_fraction").axes[0].get_ylabel() == \
         "stick fraction [-]"
     fig = surface_figure(surf, opt, AXES)
@@ -106,7 +124,8 @@ def test_extra_axis_is_labelled_and_paneled(tmp_path):
     runs = synthetic_runs([60.0, 80.0, 120.0], masses=(9350.0, 18700.0))
     surf, opt = surface(runs, axes), optimum(runs, axes)
     labels = [t.get_text() for t in fig12_figure(surf, opt, axes).legends[0].get_texts()]
-    assert labels[0] == "car body mass 9350 kg, 60 km/h" and len(labels) == 6
+    assert labels[0] == "car body mass 9350 kg, 60 km/h" and len(labels) == 7
+    assert labels[-1] == OPTIMUM_LABEL  # one entry for the six lines' markers
     fig = surface_figure(surf, opt, axes)
     assert len(fig.axes) == 3  # two panels and one colourbar
     assert [a.get_title() for a in fig.axes[:2]] == ["car body mass 9350 kg",
@@ -122,7 +141,7 @@ def test_three_optima_against_speed(tmp_path):
     runs["sperling_wz"] = 2.0 + runs["a_eff_ms2"] - 0.05 * runs["static_friction_kn"]
     write_sweep(tmp_path, runs)
     paths = plot_sweep(tmp_path, axes=AXES)
-    assert [p.name for p in paths] == FIG12 + SURFACES + ["optima_vs_speed.png"]
+    assert [p.name for p in paths] == FIG12 + SURFACES + OPTIMA
     check_png(paths[-1])
     fig = optima_figure(optima(runs, AXES), AXES)
     ax = fig.axes[0]
@@ -131,3 +150,132 @@ def test_three_optima_against_speed(tmp_path):
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
         "effective acceleration", "Wb-weighted RMS acceleration", "Sperling index Wz"]
     fig.canvas.draw()  # lays out without warnings
+
+
+# ---------------------------------------------------------------------------------------
+# the optimum marker: on its curve, and in the legend once
+
+
+def v_shaped_runs(friction_kn, seeds=3, speeds=(80.0, 120.0)):
+    """A mean curve 0.5 + V/400 + 3 |Fs - 2.3 kN| (m/s²): between grid points the parabola
+    through the lowest point and its neighbours dips below every grid point."""
+    rows = []
+    for speed in speeds:
+        for fs in friction_kn:
+            for seed in range(seeds):
+                a = 0.5 + speed / 400.0 + 3.0 * abs(fs - 2.3) + 0.02 * (seed - 1) * fs
+                rows.append({"run_id": f"r{len(rows)}", "group_id": f"g{speed:g}",
+                             "speed_kmh": speed, "static_friction_kn": fs, "seed": seed,
+                             "a_eff_ms2": a, "stick_fraction": fs / 10.0})
+    return pd.DataFrame(rows)
+
+
+def _markers(ax):
+    return [line for line in ax.get_lines() if line.get_gid() == "optimum"]
+
+
+def _curve(ax, text):
+    (line,) = [line for line in ax.get_lines() if line.get_label() == text]
+    return line.get_xdata(), line.get_ydata()
+
+
+@pytest.mark.parametrize("seeds", [1, 3])
+def test_optimum_marker_lies_on_its_curve(seeds):
+    grid = [0.5, 1.0, 2.0, 3.0, 5.0, 7.0]
+    runs = v_shaped_runs(grid, seeds)
+    surf, opt = surface(runs, AXES), optimum(runs, AXES)
+    names = optimum_columns()
+    ax = fig12_figure(surf, opt, AXES).axes[0]
+    markers = _markers(ax)
+    assert len(markers) == 2
+    for marker, speed in zip(markers, (80.0, 120.0)):
+        x, y = _curve(ax, f"{speed:g} km/h")
+        (x_m,), (y_m,) = marker.get_xdata(), marker.get_ydata()
+        row = opt[opt["speed_kmh"] == speed].iloc[0]
+        assert x_m == pytest.approx(row[names["opt"]])
+        assert not row[names["edge"]] and x[0] < x_m < x[-1]
+        # on the drawn polyline, hence between its lowest and highest grid point
+        assert y_m == pytest.approx(np.interp(x_m, x, y), rel=1e-12)
+        assert y.min() <= y_m <= y.max()
+        # where the parabola's minimum (what was drawn before) lies below every grid point
+        assert row[names["min"]] < y.min() - 0.05
+    fig12_figure(surf, opt, AXES).canvas.draw()
+
+
+def test_optimum_marker_at_the_grid_edge_is_hollow_and_on_the_curve():
+    runs = v_shaped_runs([2.5, 3.0, 4.0, 6.0])  # rising: the minimum is the first grid point
+    surf, opt = surface(runs, AXES), optimum(runs, AXES)
+    fig = fig12_figure(surf, opt, AXES)
+    ax = fig.axes[0]
+    for marker, speed in zip(_markers(ax), (80.0, 120.0)):
+        x, y = _curve(ax, f"{speed:g} km/h")
+        assert (marker.get_xdata()[0], marker.get_ydata()[0]) == pytest.approx((x[0], y[0]))
+        assert marker.get_markerfacecolor() == "none"
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["80 km/h", "120 km/h", OPTIMUM_LABEL, EDGE_OPTIMUM_LABEL]
+
+
+def test_one_legend_entry_for_the_optimum_markers():
+    runs = v_shaped_runs([0.5, 1.0, 2.0, 3.0, 5.0, 7.0], speeds=(60.0, 80.0, 100.0, 120.0))
+    surf, opt = surface(runs, AXES), optimum(runs, AXES)
+    fig = fig12_figure(surf, opt, AXES)
+    assert len(_markers(fig.axes[0])) == 4
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["60 km/h", "80 km/h", "100 km/h", "120 km/h", OPTIMUM_LABEL]
+    # the entry shows the marker (and the p05-p95 bar as its line)
+    handle = fig.legends[0].legend_handles[-1]
+    assert handle.get_marker() == _markers(fig.axes[0])[0].get_marker()
+    assert handle.get_linestyle() == "-"
+    # one seed: no bar, and the entry says so
+    one = v_shaped_runs([0.5, 1.0, 2.0, 3.0, 5.0, 7.0], seeds=1)
+    fig = fig12_figure(surface(one, AXES), optimum(one, AXES), AXES)
+    assert [t.get_text() for t in fig.legends[0].get_texts()][-1] == OPTIMUM_LABEL_ONE_SEED
+    assert fig.legends[0].legend_handles[-1].get_linestyle() == "None"
+    # no optimum, no entry
+    fig = fig12_figure(surface(one, AXES), optimum(one, AXES).iloc[:0], AXES)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["80 km/h", "120 km/h"]
+
+
+def test_on_curve():
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    y = np.array([3.0, 1.0, np.nan, 5.0])
+    assert on_curve(x, y, 1.5) == pytest.approx(2.0)
+    assert on_curve(x, y, 3.0) == pytest.approx(3.0)  # across the missing point
+    assert np.isnan(on_curve(x, y, 0.5)) and np.isnan(on_curve(x, y, np.nan))
+    assert np.isnan(on_curve(x, np.full(4, np.nan), 2.0))
+
+
+# ---------------------------------------------------------------------------------------
+# file names from the sweep's own name
+
+
+def test_figures_are_named_after_the_sweep(tmp_path):
+    runs = synthetic_runs([60.0, 80.0, 120.0])
+    runs["a_wb_rms_ms2"] = 0.6 * runs["a_eff_ms2"]
+    d = write_sweep(tmp_path / "custom", runs, name="Fig 12: custom/grid")
+    assert sweep_name(d) == "Fig 12: custom/grid"
+    paths = plot_sweep(d, axes=AXES)
+    stem = "Fig_12_custom_grid"
+    assert [p.name for p in paths] == [
+        f"{stem}_a_eff.png", f"{stem}_stick_fraction.png", f"{stem}_surface_a_eff.png",
+        f"{stem}_surface_stick_fraction.png", f"{stem}_optima_vs_speed.png"]
+    assert sorted(p.name for p in (d / "plots").iterdir()) == sorted(p.name for p in paths)
+    # without a spec (runs made by hand) the folder's name stands in
+    bare = write_sweep(tmp_path / "by hand", synthetic_runs([80.0, 120.0]), name=None)
+    assert sweep_name(bare) == "by hand"
+    assert [p.name for p in plot_sweep(bare, axes=AXES)] == ["by_hand_a_eff.png",
+                                                            "by_hand_stick_fraction.png"]
+
+
+@pytest.mark.parametrize("name, stem", [
+    ("fig12", "fig12"),
+    ("Fig 12: 80/120 km/h", "Fig_12_80_120_km_h"),
+    ("../../etc/passwd", "etc_passwd"),
+    (".hidden", "hidden"),
+    ("--option", "option"),
+    ("Fahrt ü v1.2", "Fahrt_ü_v1.2"),
+    ("???", "sweep"),
+    ("x" * 300, "x" * 100),
+])
+def test_file_stem(name, stem):
+    assert file_stem(name) == stem

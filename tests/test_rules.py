@@ -34,6 +34,8 @@ RULES = {
                                  "irregularity.wavelength_min_m"),
     "negative seed": ({"irregularity.seed": -1}, "irregularity.seed"),
     "seed beyond 64 bits": ({"irregularity.seed": 2**63}, "irregularity.seed"),
+    "seed far beyond 64 bits": ({"irregularity.seed": 2**70}, "irregularity.seed"),
+    "seed as a string beyond 64 bits": ({"irregularity.seed": str(2**70)}, "irregularity.seed"),
     "fractional seed": ({"irregularity.seed": 1.5}, "irregularity.seed"),
     "fit tolerance too fine": ({"run.convolution_tolerance": 1e-12},
                                "run.convolution_tolerance"),

@@ -329,7 +329,7 @@ def test_speed_error_is_in_kmh():
     with pytest.raises(ParameterError) as info:
         track.compute_green_function(**{**GOOD, "speed_ms": 400.0}, cache=False)
     assert info.value.value == pytest.approx(1440.0)
-    assert f"{V_CR * 3.6:.1f} km/h" in str(info.value)
+    assert f"{V_CR * 3.6:.2f} km/h" in str(info.value)
 
 
 def test_largest_tolerance_is_accepted():

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -22,6 +23,7 @@ _FLAG_KEYS = {
     "rms_mm": "irregularity.rms_mm",
     "profile": "irregularity.profile_path",
     "convolution": "run.convolution",
+    "lead_in_m": "run.lead_in_m",
 }
 
 
@@ -68,6 +70,7 @@ def _overrides(args) -> dict:
 
 
 def _check_out(path: str | None) -> Path | None:
+    """A ``--out`` file that can be written, checked before any work."""
     if path is None:
         return None
     p = Path(path)
@@ -75,6 +78,14 @@ def _check_out(path: str | None) -> Path | None:
         raise ParameterError("--out", path, "must name a .parquet file")
     if p.exists() and p.is_dir():
         raise ParameterError("--out", path, "is a directory; name a .parquet file")
+    for parent in p.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ParameterError("--out", path, f"cannot be written: {parent} is a file")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ParameterError("--out", path, f"cannot be written: {parent} is not "
+                                     "writable")
+            break
     return p
 
 
@@ -86,9 +97,33 @@ def _cmd_simulate(args) -> int:
     every = _positive_int("--every", args.every)
     run = simulate(args.preset, _overrides(args), series=out is not None)
     if out is not None:
-        storage.write_table(run.series.iloc[::every].reset_index(drop=True), out, {
+        # The accelerations, and dQ = -(Mc ac + Mw aw) with them, reach far above the kept
+        # samples' Nyquist frequency (the jumps at every stick-slip switch, the wheel on its
+        # contact spring): plain slicing would fold that into their spectra. They are
+        # low-passed first (zero phase, so sample k still sits at step k N; one linear filter
+        # for the three keeps dQ's identity). Every other column is a state of the model
+        # picked as it is: v_rel = 0 in stick, the friction force within its limits, the
+        # stick flag a flag, the identities between them kept.
+        filtered = [c for c in ("ac_ms2", "aw_ms2", "dq_n")
+                    if c in run.series.columns] if every > 1 else []
+        series = run.series.iloc[::every].reset_index(drop=True)
+        if filtered:
+            from scipy.signal import resample_poly
+
+            for column in filtered:
+                # Kaiser-windowed FIR of 20 N + 1 taps, cut at the new Nyquist frequency;
+                # the signal continued by its end values rather than by zeros
+                series[column] = resample_poly(run.series[column].to_numpy(), 1, every,
+                                               padtype="line")
+        storage.write_table(series, out, {
             "kind": "run_series",
             "every": every,
+            "decimation": {
+                "filtered_columns": filtered,
+                "picked_columns": [c for c in series.columns if c not in filtered],
+                "filter": "scipy.signal.resample_poly(x, 1, every, padtype='line'): Kaiser "
+                          "window (beta 5), 20 every + 1 taps, zero phase" if filtered else None,
+            },
             "parameters": run.parameters.to_dict(),
             "summary": run.summary,
         })
@@ -128,14 +163,26 @@ def _cmd_sweep(args) -> int:
     from . import spec as spec_mod
     from .sweep import run_sweep
 
-    spec = spec_mod.load(args.spec)
-    out = Path(args.out) if args.out else Path("results") / spec.name
+    if args.repair is not None:
+        if args.spec is not None or args.out is not None:
+            raise ParameterError("--repair", args.repair, "takes the folder's own spec: give "
+                                 "no SPEC.toml and no --out with it")
+        out = _sweep_dir(args.repair, "--repair")
+        spec = spec_mod.load(out / "spec.toml")
+    elif args.spec is None:
+        raise ParameterError("SPEC.toml", "", "is needed: the sweep's spec file (or --repair "
+                             "DIR to mend a folder)")
+    else:
+        spec = spec_mod.load(args.spec)
+        out = Path(args.out) if args.out else Path("results") / spec.name
     jobs = _positive_int("--jobs", args.jobs)
+    max_runs = _positive_int("--max-runs", args.max_runs)
     if args.scheduler and args.backend != "dask":
         raise ParameterError("--scheduler", args.scheduler, "needs --backend dask")
     try:
         report = run_sweep(spec, out, jobs=jobs, backend=args.backend, scheduler=args.scheduler,
-                           overwrite=args.overwrite, progress=not args.quiet)
+                           overwrite=args.overwrite, progress=not args.quiet,
+                           **({"max_runs": max_runs} if max_runs else {}))
     except KeyboardInterrupt:
         print(f"frictionride: interrupted; finished groups are kept in {out}/runs, "
               "run the same command again to resume", file=sys.stderr)
@@ -154,12 +201,23 @@ def _cmd_aggregate(args) -> int:
     return 0
 
 
-def _sweep_dir(path: str) -> Path:
-    from .sweep import SPEC_FILE
+def _cmd_report(args) -> int:
+    from . import report
+
+    directory = _sweep_dir(args.directory)
+    doc = report.build_report(directory, within_pct=args.within_pct, speeds_kmh=args.speeds)
+    written = report.write_report(directory, doc)
+    print(report.report_json(doc, written) if args.json
+          else report.markdown_text(doc).rstrip("\n"))
+    return 0
+
+
+def _sweep_dir(path: str, name: str = "DIR") -> Path:
+    from .folder import SPEC_FILE
 
     d = Path(path)
     if not (d / SPEC_FILE).is_file():
-        raise ParameterError("DIR", path, f"is not a sweep folder (no {SPEC_FILE})")
+        raise ParameterError(name, path, f"is not a sweep folder (no {SPEC_FILE})")
     return d
 
 
@@ -168,9 +226,11 @@ def _cmd_plot(args) -> int:
 
     target = Path(args.target)
     if (target / SPEC_FILE).is_file():
+        from .folder import require_clean
         from .plotting import plot_sweep
         from .sweep import load_axes
 
+        require_clean(target)  # a damaged or duplicated group file is refused, naming it
         files = plot_sweep(target, args.out, axes=load_axes(target))
     elif target.is_file() and target.suffix.lower() in (".parquet", ".pq"):
         from .figures import plot_run
@@ -185,9 +245,9 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_keys(args) -> int:
-    from .parameters import describe_keys
+    from .parameters import describe_keys, keys_table
 
-    print(describe_keys())
+    print(json.dumps(keys_table()) if args.json else describe_keys())
     return 0
 
 
@@ -204,7 +264,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="one run; prints its summary as JSON")
     _add_parameter_flags(p)
     p.add_argument("--out", metavar="FILE.parquet", help="write the series as Parquet")
-    p.add_argument("--every", default="1", metavar="N", help="keep every N-th step in --out")
+    p.add_argument("--every", default="1", metavar="N",
+                   help="keep every N-th step in --out; ac_ms2, aw_ms2 and dq_n through an "
+                        "anti-alias filter, the other columns as sampled")
+    p.add_argument("--lead-in-m", dest="lead_in_m", metavar="M",
+                   help="run.lead_in_m: distance before the evaluated section, or auto")
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("green", help="the track's moving-frame Green's function at the contact point")
@@ -213,9 +277,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_green)
 
     p = sub.add_parser("sweep", help="run a grid of runs from a TOML spec into a folder")
-    p.add_argument("spec", metavar="SPEC.toml")
+    p.add_argument("spec", metavar="SPEC.toml", nargs="?")
     p.add_argument("--out", metavar="DIR", help="result folder (default: results/NAME)")
+    p.add_argument("--repair", metavar="DIR",
+                   help="mend the sweep folder DIR with its own spec: damaged or missing groups "
+                        "recomputed, stray copies set aside (a plain rerun does the same)")
     p.add_argument("--jobs", metavar="N", help="processes (default: all cores)")
+    p.add_argument("--max-runs", dest="max_runs", metavar="N",
+                   help="refuse a grid of more runs than N (default: 1000000)")
     p.add_argument("--backend", choices=("loky", "dask", "serial"), default="loky",
                    help="loky: local processes (default); dask: a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -229,6 +298,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("directory", metavar="DIR")
     p.set_defaults(func=_cmd_aggregate)
 
+    p = sub.add_parser("report", help="the friction that rides best at each speed, with its "
+                                      "confidence interval, and the robust window; writes "
+                                      "DIR/report.md and DIR/report.html")
+    p.add_argument("directory", metavar="DIR")
+    p.add_argument("--within-pct", dest="within_pct", default="5", metavar="P",
+                   help="near-optimal: within P %% of the minimum (default: 5)")
+    p.add_argument("--speeds", metavar="LO:HI",
+                   help="the speeds (km/h) the robust window must hold at (default: all)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=_cmd_report)
+
     p = sub.add_parser("plot", help="write the PNG figures of a sweep folder or of one run's "
                                     "series (frictionride simulate --out)")
     p.add_argument("target", metavar="TARGET", help="sweep folder, or RUN.parquet")
@@ -236,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where to write (default: DIR/plots, or RUN_plots/ beside RUN.parquet)")
     p.set_defaults(func=_cmd_plot)
 
-    p = sub.add_parser("keys", help="list every parameter key with its unit and paper value")
+    p = sub.add_parser("keys", help="list every parameter key: unit, paper value, allowed values")
+    p.add_argument("--json", action="store_true", help="print them as a JSON list of objects")
     p.set_defaults(func=_cmd_keys)
     return parser
 

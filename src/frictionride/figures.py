@@ -4,7 +4,8 @@ the paper's Figs. 3-11.
 - :func:`irregularity_figure`: the irregularity over the section (Fig. 3);
 - :func:`acceleration_figure`: car body acceleration against time (Figs. 4, 6);
 - :func:`spectrum_figure`: its amplitude spectrum, one or more runs (Figs. 5, 7, 11);
-- :func:`forces_figure`: friction and elastic forces in the suspension (Figs. 8, 9);
+- :func:`forces_figure`: friction and elastic forces in the suspension, the whole run and a
+  zoom of a few seconds with the stick phases shaded (Figs. 8, 9);
 - :func:`relative_velocity_figure`: relative velocity, stick phases shaded (Fig. 10).
 
 Figures are :class:`matplotlib.figure.Figure` objects on the Agg canvas; pyplot and its global
@@ -37,11 +38,18 @@ RUN_FIGURES = (
     ("irregularity.png", "irregularity over the section (Fig. 3)"),
     ("carbody_acceleration.png", "car body acceleration against time (Figs. 4, 6)"),
     ("carbody_spectrum.png", "amplitude spectrum of the car body acceleration (Figs. 5, 7, 11)"),
-    ("suspension_forces.png", "friction and elastic forces in the suspension (Figs. 8, 9)"),
+    ("suspension_forces.png",
+     "friction and elastic forces in the suspension, whole run and a zoom (Figs. 8, 9)"),
     ("relative_velocity.png", "relative velocity, stick phases shaded (Fig. 10)"),
 )
 
 STICK_COLOUR = "tab:orange"
+#: opacity of the stick shading: strong enough to see under the curves, light enough to read them
+STICK_ALPHA = 0.5
+#: seconds shown by the zoom of :func:`forces_figure`
+ZOOM_S = 2.0
+#: time bins of the whole-run friction force envelope
+_ENVELOPE_BINS = 200
 _T_LABEL = "time t [s]"
 
 
@@ -220,30 +228,100 @@ def spectrum_figure(runs: Sequence[tuple[str, pd.DataFrame]], wavelength_min_m: 
 
 
 def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
-                  kinetic_friction_n: float | None = None, title: str | None = None) -> Figure:
-    """Friction force Ff (upper panel) and elastic force Fe (lower panel) of the suspension,
-    kN, against time (s), with the static (±Fs) and kinetic (±Fk) friction levels where
-    given."""
+                  kinetic_friction_n: float | None = None, title: str | None = None, *,
+                  zoom_s: float = ZOOM_S, zoom_start_s: float | None = None) -> Figure:
+    """Friction force Ff (upper row) and elastic force Fe (lower row) of the suspension, kN,
+    against time (s): the whole run on the left, a zoom of ``zoom_s`` seconds on the right
+    (the stick phases shaded, :func:`stick_intervals`), with the static (±Fs) and kinetic (±Fk)
+    friction levels where given. The zoom starts at ``zoom_start_s``, by default where the
+    window holds the most stick-slip switches (:func:`zoom_window`); the whole-run panels mark
+    it. Over the whole run the friction force switches too often to draw as a line: it is
+    drawn as its min-max envelope over :data:`_ENVELOPE_BINS` spans of time (a collection
+    with gid ``"envelope"``) when the run has at least two samples per span.
+
+    ``fig.axes`` is ``[Ff whole run, Ff zoom, Fe whole run, Fe zoom]``; each row shares one
+    force scale.
+    """
     t = series["t_s"].to_numpy()
-    fig = new_figure(7.5, 5.0)
-    top, bottom = fig.subplots(2, 1, sharex=True)
-    for ax, column, name, colour in ((top, "friction_n", "friction force Ff [kN]", "tab:red"),
-                                     (bottom, "elastic_n", "elastic force Fe [kN]", "tab:blue")):
-        ax.plot(t, series[column].to_numpy() * 1e-3, color=colour, linewidth=0.6)
-        ax.set_ylabel(name)
-        ax.grid(True, alpha=0.3, linewidth=0.6)
+    stick = series["stick"].to_numpy(dtype=bool)
+    window = zoom_window(t, stick, zoom_s, zoom_start_s)
+    in_window = (t >= window[0]) & (t <= window[1])
+    fig = new_figure(10.0, 5.6)
+    grid = fig.subplots(2, 2, sharex="col", sharey="row", width_ratios=(1.0, 1.25))
+    rows = (("friction_n", "friction force Ff [kN]", "tab:red"),
+            ("elastic_n", "elastic force Fe [kN]", "tab:blue"))
+    for (whole, zoom), (column, name, colour) in zip(grid, rows):
+        kn = series[column].to_numpy() * 1e-3
+        if column == "friction_n" and t.size >= 2 * _ENVELOPE_BINS:
+            x, low, high = _envelope(t, kn, _ENVELOPE_BINS)
+            whole.fill_between(x, low, high, step="post", color=colour, alpha=0.6, linewidth=0,
+                               gid="envelope",
+                               label=f"Ff min–max per {(t[-1] - t[0]) / _ENVELOPE_BINS:.2g} s")
+        else:
+            whole.plot(t, kn, color=colour, linewidth=0.6)
+        zoom.plot(t[in_window], kn[in_window], color=colour, linewidth=0.9)
+        _shade_stick(zoom, t[in_window], stick[in_window])
+        whole.axvspan(*window, color="0.5", alpha=0.2, linewidth=0,
+                      label="zoom window" if column == "friction_n" else None)
+        for ax in (whole, zoom):
+            ax.set_ylabel(name)
+            ax.grid(True, alpha=0.3, linewidth=0.6)
+            ax.yaxis.set_tick_params(labelleft=True)
+    (top_whole, top_zoom), (bottom_whole, bottom_zoom) = grid
     for level, style, name in ((static_friction_n, "--", "±Fs"), (kinetic_friction_n, ":", "±Fk")):
         if level:
-            top.axhline(level * 1e-3, color="black", linestyle=style, linewidth=0.8,
-                        label=f"{name} = ±{level * 1e-3:.3g} kN")
-            top.axhline(-level * 1e-3, color="black", linestyle=style, linewidth=0.8)
-    if top.get_legend_handles_labels()[0]:
-        top.legend(fontsize="small", loc="upper right", framealpha=0.9)
-    bottom.set_xlabel(_T_LABEL)
-    bottom.set_xlim(t[0], t[-1])
+            for ax in (top_whole, top_zoom):
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * level * 1e-3, color="black", linestyle=style,
+                               linewidth=0.8,
+                               label=f"{name} = ±{level * 1e-3:.3g} kN"
+                               if sign > 0 and ax is top_whole else None)
+    for ax in (bottom_whole, bottom_zoom):
+        ax.set_xlabel(_T_LABEL)
+    bottom_whole.set_xlim(t[0], t[-1])
+    bottom_zoom.set_xlim(*window)
+    top_whole.set_title("whole run", fontsize="medium")
+    top_zoom.set_title(f"zoom: {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+    handles, labels = top_whole.get_legend_handles_labels()
+    zoom_handles, zoom_labels = top_zoom.get_legend_handles_labels()
+    fig.legend(handles + zoom_handles, labels + zoom_labels, loc="outside lower center",
+               ncols=4, fontsize="small")
     if title:
-        top.set_title(title, fontsize="medium")
+        fig.suptitle(title, fontsize="medium")
     return fig
+
+
+def zoom_window(t_s, stick, span_s: float = ZOOM_S,
+                start_s: float | None = None) -> tuple[float, float]:
+    """``(start, stop)`` (s) of a window of ``span_s`` seconds inside the series' time span:
+    from ``start_s`` (moved inside the span) if given, else the earliest window holding the
+    most stick-slip switches of ``stick``. The whole span when it is no longer than
+    ``span_s``."""
+    t = np.asarray(t_s, dtype=float)
+    s = np.asarray(stick, dtype=bool)
+    if not span_s > 0.0:
+        raise ParameterError("zoom_s", span_s, "must be a positive number of seconds")
+    if t[-1] - t[0] <= span_s:
+        return float(t[0]), float(t[-1])
+    latest = t[-1] - span_s
+    if start_s is not None:
+        start = min(max(float(start_s), t[0]), latest)
+        return start, start + span_s
+    switches = t[1:][s[1:] != s[:-1]]
+    starts = t[t <= latest]
+    count = (np.searchsorted(switches, starts + span_s, side="right")
+             - np.searchsorted(switches, starts, side="left"))
+    start = float(starts[int(np.argmax(count))])
+    return start, start + span_s
+
+
+def _envelope(t: np.ndarray, y: np.ndarray, bins: int):
+    """Min and max of ``y`` over ``bins`` runs of consecutive samples, as steps from each run's
+    first time (for ``fill_between(..., step="post")``), the last run closed at ``t[-1]``."""
+    first = np.linspace(0, t.size, bins + 1).astype(int)[:-1]
+    low = np.minimum.reduceat(y, first)
+    high = np.maximum.reduceat(y, first)
+    return np.append(t[first], t[-1]), np.append(low, low[-1]), np.append(high, high[-1])
 
 
 def stick_intervals(t_s, stick) -> np.ndarray:
@@ -265,26 +343,35 @@ def stick_intervals(t_s, stick) -> np.ndarray:
     return np.column_stack([edges[starts], edges[stops]])
 
 
+def _shade_stick(ax, t: np.ndarray, stick: np.ndarray) -> None:
+    """Shade the stick phases over the full height of ``ax`` (one collection, gid ``"stick"``,
+    legend label ``"stick"``)."""
+    spans = stick_intervals(t, stick)
+    if not len(spans):
+        return
+    # no edge: an edge would widen every phase by a line width and overstate the stick share
+    bars = ax.broken_barh([(a, b - a) for a, b in spans], (0.0, 1.0),
+                          transform=ax.get_xaxis_transform(), facecolor=STICK_COLOUR,
+                          alpha=STICK_ALPHA, linewidth=0, label="stick", zorder=0.5)
+    bars.set_gid("stick")
+
+
 def relative_velocity_figure(series: pd.DataFrame, title: str | None = None) -> Figure:
     """Relative velocity zc' - zw' (m/s) against time (s), the stick phases shaded
     (:func:`stick_intervals` of the ``stick`` column, one collection with gid ``"stick"``)."""
     t = series["t_s"].to_numpy()
-    spans = stick_intervals(t, series["stick"].to_numpy())
     fig = new_figure()
     ax = _axes(fig, _T_LABEL, "relative velocity zc' − zw' [m/s]", title)
-    if len(spans):
-        bars = ax.broken_barh([(a, b - a) for a, b in spans], (0.0, 1.0),
-                              transform=ax.get_xaxis_transform(), facecolor=STICK_COLOUR,
-                              alpha=0.25, linewidth=0, label="stick")
-        bars.set_gid("stick")
+    _shade_stick(ax, t, series["stick"].to_numpy(dtype=bool))
     ax.plot(t, series["v_rel_ms"].to_numpy(), color="tab:blue", linewidth=0.6,
             label="relative velocity")
     ax.axhline(0.0, color="black", linewidth=0.5)
     stick_share = float(np.mean(series["stick"].to_numpy()))
     ax.text(0.01, 0.97, f"stick {100 * stick_share:.1f} % of the samples",
-            transform=ax.transAxes, va="top", fontsize="small")
+            transform=ax.transAxes, va="top", fontsize="small",
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
     ax.set_xlim(t[0], t[-1])
-    ax.legend(fontsize="small", loc="upper right")
+    ax.legend(fontsize="small", loc="upper right", framealpha=0.9)
     return fig
 
 

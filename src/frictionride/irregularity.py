@@ -53,7 +53,8 @@ _SAMPLES_PER_WAVELENGTH = 30.0
 MAX_SYNTHESIS_SAMPLES = 2**23
 # Gauss-Legendre nodes on [-1, 1]: 4 nodes integrate r^2 (degree 6 per piece) exactly.
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(4)
-# Relative slack on the profile's x range: x = V*n*dt may overshoot the end by rounding.
+# Relative slack on the profile's x range: x = V*n*dt may overshoot the end by rounding, and
+# a measured file's x (written as decimals) may fall short of the run's ends by as much.
 _RANGE_SLACK = 1e-9
 
 
@@ -161,10 +162,12 @@ class Profile:
         object.__setattr__(self, "_source", str(source))
 
     @classmethod
-    def from_samples(cls, x_m, r_m, *, source: str) -> Profile:
+    def from_samples(cls, x_m, r_m, *, source: str, x_max_m: float | None = None) -> Profile:
         """Not-a-knot cubic spline through samples r_m (m) at strictly increasing x_m (m).
 
-        The profile covers [x_m[0], x_m[-1]]; at least 4 finite samples are needed.
+        The profile covers [x_m[0], x_m[-1]], or [x_m[0], x_max_m] for an x_max_m beyond the
+        last sample: the spline's last piece continues there (C2, the cubic through the last
+        samples); at least 4 finite samples are needed.
         """
         x = np.array(x_m, dtype=float)
         r = np.array(r_m, dtype=float)
@@ -175,8 +178,11 @@ class Profile:
         if not np.all(np.diff(x) > 0):
             raise ValueError("x_m must be strictly increasing")
         spline = CubicSpline(x, r, bc_type="not-a-knot", extrapolate=True)
-        pp = PPoly.construct_fast(spline.c.copy(), spline.x.copy(), extrapolate=True)
-        return cls(pp, x[0], x[-1], source)
+        breakpoints = spline.x.copy()
+        x_max = x[-1] if x_max_m is None else max(float(x_max_m), x[-1])
+        breakpoints[-1] = x_max  # each piece is a polynomial in x - its left end
+        pp = PPoly.construct_fast(spline.c.copy(), breakpoints, extrapolate=True)
+        return cls(pp, x[0], x_max, source)
 
     def __setattr__(self, name, value):
         raise AttributeError(f"Profile is immutable (cannot set {name!r})")
@@ -370,12 +376,26 @@ def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length
 # --------------------------------------------------------------------------------------
 
 
-def read_profile(path, length_m) -> Profile:
+def _length(name: str, value, *, positive: bool = True) -> float:
+    """A length in m: finite and > 0 (or >= 0)."""
+    ok = _is_real_number(value) and math.isfinite(value)
+    if not (ok and (value > 0 if positive else value >= 0)):
+        relation = ">" if positive else ">="
+        raise ParameterError(name, value, f"must be a finite number {relation} 0 in m")
+    return float(value)
+
+
+def read_profile(path, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
     """Measured profile from a CSV (.csv) or Parquet (.parquet, .pq) file.
 
-    Columns ``x_m`` (m, strictly increasing) and ``r_m`` (m, positive downward); at least 4
-    finite rows covering [0, length_m]. Interpolated by a not-a-knot cubic spline (C2); the
-    profile spans the file's x range. Raises ProfileError (key irregularity.profile_path,
+    Columns ``x_m`` (m, strictly increasing, from the start of the run) and ``r_m`` (m,
+    positive downward); at least 4 finite rows covering [0, length_m]: the run's length, its
+    lead-in ``lead_in_m`` (m, named in the error when given) and then its evaluated section.
+    Either end may miss by a relative 1e-9 of length_m (x written with rounding).
+    Interpolated by a not-a-knot cubic spline (C2); the profile spans the file's x range, and
+    up to ``reach_m`` (m, >= length_m) where the run reads beyond the file's end: the time
+    grid's last step, x = V*n*dt, can fall up to a step and a half past length_m, and there
+    the spline's last piece continues. Raises ProfileError (key irregularity.profile_path,
     value the path) saying what is wrong.
     """
     path_str = os.fspath(path)
@@ -383,8 +403,15 @@ def read_profile(path, length_m) -> Profile:
     def fail(reason: str):
         raise ProfileError("irregularity.profile_path", path_str, reason)
 
-    if not _is_real_number(length_m) or not (math.isfinite(length_m) and length_m > 0):
-        raise ParameterError("length_m", length_m, "must be a finite number > 0 in m")
+    length_m = _length("length_m", length_m)
+    if lead_in_m is not None:
+        lead_in_m = _length("lead_in_m", lead_in_m, positive=False)
+        if lead_in_m >= length_m:
+            raise ParameterError("lead_in_m", lead_in_m, f"must be < length_m = {length_m!r} m")
+    if reach_m is not None:
+        reach_m = _length("reach_m", reach_m)
+        if reach_m < length_m:
+            raise ParameterError("reach_m", reach_m, f"must be >= length_m = {length_m!r} m")
     ext = os.path.splitext(path_str)[1].lower()
     if ext not in (".csv", ".parquet", ".pq"):
         fail(f"unsupported extension {ext!r}; use .csv, .parquet or .pq")
@@ -416,7 +443,7 @@ def read_profile(path, length_m) -> Profile:
         if bad.size:
             fail(
                 f"column {name!r} has {bad.size} NaN/inf value(s), first at row {bad[0]} "
-                f"(value {values[bad[0]]!r})"
+                f"(value {float(values[bad[0]])!r})"
             )
         columns[name] = values
     x, r = columns["x_m"], columns["r_m"]
@@ -426,13 +453,18 @@ def read_profile(path, length_m) -> Profile:
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         i = bad[0]
-        fail(f"x_m is not strictly increasing: row {i + 1} has x_m={x[i + 1]!r} <= {x[i]!r}")
-    if x[0] > 0 or x[-1] < length_m:
-        fail(
-            f"too short: x_m spans [{x[0]!r}, {x[-1]!r}] m but must cover "
-            f"[0, length_m={length_m!r}] m"
-        )
-    return Profile.from_samples(x, r, source=path_str)
+        fail(f"x_m is not strictly increasing: row {i + 1} has x_m={float(x[i + 1])!r} <= "
+             f"{float(x[i])!r}")
+    slack = _RANGE_SLACK * length_m
+    if x[0] > slack or x[-1] < length_m - slack:
+        if lead_in_m is None:
+            why = "the run's length"
+        else:
+            why = (f"x from the start of the run: the lead-in of {lead_in_m!r} m, then the "
+                   f"evaluated section of {length_m - lead_in_m:.12g} m")
+        fail(f"too short: x_m spans [{float(x[0])!r}, {float(x[-1])!r}] m but must cover "
+             f"[0, {length_m!r}] m ({why})")
+    return Profile.from_samples(x, r, source=path_str, x_max_m=reach_m)
 
 
 def rescaled_to_rms(profile: Profile, rms_m, x0_m, x1_m) -> Profile:

@@ -8,6 +8,11 @@ carry their unit in their name; values are SI apart from the keys that say other
 The derived key ``static_friction_kn`` sets ``vehicle.normal_force_n`` so that
 ``mu_static * N`` equals it with the friction coefficients fixed (the axis of the paper's
 Fig. 12); giving both is an error.
+
+Keys are matched exactly (a stray space makes an unknown key). Each key's rule carries the
+text of what it allows, and that text is both what ``frictionride keys`` shows and what the
+rule's error says; a rule that needs other keys is stated on the key (``Key.limit``) in the
+words its error uses.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import math
 import numbers
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -43,115 +48,232 @@ MAX_GREEN_TOLERANCE = 1e-2
 MIN_CONVOLUTION_TOLERANCE = 1e-10
 MAX_CONVOLUTION_TOLERANCE = 1e-4
 
-#: Keys whose value is derived into other keys, not stored.
-DERIVED_KEYS = ("static_friction_kn",)
+def _number_text(x: float) -> str:
+    """A bound as the rules state it: exact (it reads back as the same float), and 1e-4
+    rather than 0.0001."""
+    if x != 0 and math.isfinite(x) and (abs(x) <= 1e-2 or abs(x) >= 1e6):
+        for digits in range(17):
+            text = f"{x:.{digits}e}"
+            if float(text) == x:
+                mantissa, exponent = text.split("e")
+                return f"{mantissa}e{int(exponent)}"
+    return repr(float(x)).removesuffix(".0")
 
 
-def _finite(key: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ParameterError(key, value, "must be a number, not a boolean")
-    if isinstance(value, str):
+# The rules that judge one key on its value alone. Each carries ``allowed``, the text that
+# ``frictionride keys`` shows and that its errors say: the stated range is the applied one.
+
+
+@dataclass(frozen=True)
+class Number:
+    """A finite number in [low, high], either end open or unbounded (+-inf)."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+
+    @property
+    def allowed(self) -> str:
+        lo, hi = _number_text(self.low), _number_text(self.high)
+        if math.isinf(self.high) and math.isinf(self.low):
+            return ""
+        if math.isinf(self.high):
+            return f"{'>' if self.low_open else '>='} {lo}"
+        if math.isinf(self.low):
+            return f"{'<' if self.high_open else '<='} {hi}"
+        return f"{'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}"
+
+    @property
+    def _phrase(self) -> str:
+        text = self.allowed
+        return f"in {text}" if text[:1] in "[(" else text
+
+    def contains(self, x: float) -> bool:
+        above = x > self.low if self.low_open else x >= self.low
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below
+
+    def _refuse(self, key: str, value: Any, how: str) -> ParameterError:
+        return ParameterError(key, value, how.format(f"number {self._phrase}".rstrip()))
+
+    def __call__(self, key: str, value: Any) -> float:
+        if isinstance(value, (bool, np.bool_)):
+            raise self._refuse(key, value, "must be a {}, not a boolean")
         try:
-            value = float(value)
-        except ValueError:
-            raise ParameterError(key, value, "must be a number") from None
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(key, value, "must be a number") from None
-    if not math.isfinite(x):
-        raise ParameterError(key, value, "must be a finite number (not NaN or infinity)")
-    return x
+            x = float(value.strip() if isinstance(value, str) else value)
+        except (TypeError, ValueError):
+            raise self._refuse(key, value, "must be a {}") from None
+        if not math.isfinite(x):
+            raise self._refuse(key, value, "must be a finite {} (not NaN or infinity)")
+        if not self.contains(x):
+            raise ParameterError(key, value, f"must be {self._phrase}")
+        return x + 0.0  # -0.0 becomes 0.0: no negative zero reaches a run or its tables
 
 
-def _positive(key, value):
-    x = _finite(key, value)
-    if x <= 0:
-        raise ParameterError(key, value, "must be > 0")
-    return x
+_finite = Number()
+_positive = Number(0.0, low_open=True)
+_non_negative = Number(0.0)
 
 
-def _non_negative(key, value):
-    x = _finite(key, value)
-    if x < 0:
-        raise ParameterError(key, value, "must be >= 0")
-    return x
+@dataclass(frozen=True)
+class Integer:
+    """An integer in [low, high] (integral floats and numpy integers too)."""
+
+    low: int
+    high: int
+    high_text: str
+    why: str
+
+    @property
+    def allowed(self) -> str:
+        return f"an integer >= {self.low} and <= {self.high_text}"
+
+    def __call__(self, key: str, value: Any) -> int:
+        raw = value
+        if isinstance(value, str):
+            try:
+                value = int(value.strip())
+            except ValueError:
+                pass
+        elif isinstance(value, float) and value.is_integer():
+            value = int(value)
+        elif isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+            value = int(value)  # numpy integers, e.g. from np.arange
+        if type(value) is not int or not self.low <= value <= self.high:
+            raise ParameterError(key, raw, f"must be {self.allowed} ({self.why})")
+        return value
 
 
-def _optional(check):
-    def parse(key, value):
-        if value is None or (isinstance(value, str) and value.strip().lower() in ("", "none", "null")):
-            return None
-        return check(key, value)
-
-    return parse
+_seed = Integer(0, MAX_SEED, "2^63 - 1", "seeds are stored as 64-bit integers")
 
 
-def _or_auto(check):
-    def parse(key, value):
-        if isinstance(value, str) and value.strip().lower() == "auto":
-            return "auto"
-        return check(key, value)
+@dataclass(frozen=True)
+class Choice:
+    """One of a few words (case and surrounding spaces ignored)."""
 
-    return parse
+    choices: tuple[str, ...]
 
+    @property
+    def allowed(self) -> str:
+        return " | ".join(self.choices)
 
-def _seed(key, value):
-    if isinstance(value, bool):
-        raise ParameterError(key, value, "must be an integer >= 0")
-    if isinstance(value, str):
-        try:
-            value = int(value.strip())
-        except ValueError:
-            raise ParameterError(key, value, "must be an integer >= 0") from None
-    if isinstance(value, float):
-        if not value.is_integer():
-            raise ParameterError(key, value, "must be an integer >= 0")
-        value = int(value)
-    if isinstance(value, numbers.Integral):  # numpy integers, e.g. from np.arange
-        value = int(value)
-    if not isinstance(value, int) or not 0 <= value <= MAX_SEED:
-        raise ParameterError(key, value, "must be an integer >= 0 and <= 2^63 - 1 (seeds are stored as 64-bit integers)")
-    return int(value)
-
-
-def _choice(*choices):
-    def parse(key, value):
+    def __call__(self, key: str, value: Any) -> str:
         v = str(value).strip().lower()
-        if v not in choices:
-            raise ParameterError(key, value, f"must be one of {', '.join(choices)}")
+        if v not in self.choices:
+            raise ParameterError(key, value, f"must be one of {self.allowed}")
         return v
 
-    return parse
+
+def _choice(*choices: str) -> Choice:
+    return Choice(choices)
 
 
-def _boolean(key, value):
-    if isinstance(value, bool):
-        return value
-    v = str(value).strip().lower()
-    if v in ("1", "true", "yes", "on"):
-        return True
-    if v in ("0", "false", "no", "off"):
-        return False
-    raise ParameterError(key, value, "must be true or false")
+@dataclass(frozen=True)
+class Boolean:
+    allowed = "true or false (also 1/0, yes/no, on/off)"
+
+    def __call__(self, key: str, value: Any) -> bool:
+        if isinstance(value, bool):
+            return value
+        v = str(value).strip().lower()
+        if v in ("1", "true", "yes", "on"):
+            return True
+        if v in ("0", "false", "no", "off"):
+            return False
+        raise ParameterError(key, value, f"must be {self.allowed}")
 
 
-def _path(key, value):
-    if value is None:
-        return None
-    v = str(value)
-    if not v.strip() or v.strip().lower() in ("none", "null"):
-        return None
-    return v
+_boolean = Boolean()
+
+
+def _is_none(value) -> bool:
+    return value is None or (isinstance(value, str)
+                             and value.strip().lower() in ("", "none", "null"))
+
+
+@dataclass(frozen=True)
+class OrWord:
+    """A word (``none``: unset, read as None; ``auto``: kept as "auto"), or what ``rule``
+    accepts."""
+
+    word: str
+    rule: Any
+
+    @property
+    def allowed(self) -> str:
+        return f"{self.word}, or {self.rule.allowed}"
+
+    def __call__(self, key: str, value: Any):
+        if self.word == "none" and _is_none(value):
+            return None
+        if self.word == "auto" and isinstance(value, str) and value.strip().lower() == "auto":
+            return "auto"
+        return self.rule(key, value)
+
+
+@dataclass(frozen=True)
+class ProfilePath:
+    """None, or the path of a measured profile (read, and judged, when a run is planned:
+    :func:`frictionride.irregularity.read_profile`)."""
+
+    allowed = ("none, or a .csv, .parquet or .pq file with columns x_m and r_m (m), x from "
+               "the start of the run covering [0, lead-in + run.distance_m]")
+
+    def __call__(self, key: str, value: Any):
+        return None if _is_none(value) else str(value)
+
+
+def _optional(rule) -> OrWord:
+    return OrWord("none", rule)
+
+
+def _or_auto(rule) -> OrWord:
+    return OrWord("auto", rule)
+
+
+_path = ProfilePath()
 
 
 @dataclass(frozen=True)
 class Key:
+    """One parameter: ``parse`` is the rule on its value alone (with its ``allowed`` text);
+    ``limit`` states the rule that needs other keys, checked once every key is parsed, in
+    the words its error uses."""
+
     name: str
     unit: str
     parse: Callable[[str, Any], Any]
     doc: str
+    limit: str = ""
 
+    @property
+    def allowed(self) -> str:
+        """Everything the key accepts, as ``frictionride keys`` states it."""
+        return "; ".join(t for t in (self.parse.allowed, self.limit) if t)
+
+
+# The rules that need other keys, in the words their errors use (_check_consistency,
+# check_track, green_samples, check_band and resolve raise them).
+_LIMIT_MU_KINETIC = "<= vehicle.mu_static"
+_LIMIT_STATIC_LOAD = f"equal to (Mc + Mw) g + vehicle.preload_n, g = {GRAVITY_MS2} m/s^2"
+_LIMIT_DAMPING = "> 0 and < the critical damping 2 sqrt(k m) on a beam track"
+_LIMIT_SPEED = "< the track's critical speed (4 k EI / m^2)^(1/4) on a beam track"
+_LIMIT_DT_STABLE = (f"<= {STABILITY_LIMIT:g} / sqrt((kH + ko) / Mw) for the explicit step to be "
+                    "stable")
+_LIMIT_DT_GREEN = ("large enough for the Green's function to have at most 5e7 samples "
+                   "(track.MAX_GREEN_SAMPLES) on a beam track")
+_LIMIT_WAVELENGTH_MIN = ("< irregularity.wavelength_max_m, on a synthesis grid (step "
+                         "wavelength_min/30 or finer, over the period) of at most 2^23 samples")
+_LIMIT_WAVELENGTH_MAX = ("<= the synthesis period: 8192 m, or the next power of two >= the run's "
+                         "length")
+_LIMIT_FULL = "full: at most 5e7 steps in the run (track.MAX_GREEN_SAMPLES)"
+_STATIC_FRICTION_MU = "needs vehicle.mu_static > 0 to set the normal force"
+_STATIC_FRICTION_ALONE = "without vehicle.normal_force_n (it sets the normal force)"
+_LIMIT_STATIC_FRICTION = f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE}"
+
+#: Range of ``track.green_tolerance``, applied on every track (used on a beam track only).
+_GREEN_TOLERANCE = Number(0.0, MAX_GREEN_TOLERANCE, low_open=True)
 
 _KEYS = [
     Key("vehicle.carbody_mass_kg", "kg", _positive, "car body (upper body) mass Mc"),
@@ -161,12 +283,13 @@ _KEYS = [
         "viscous damper co in parallel with the spring (beyond the paper)"),
     Key("vehicle.normal_force_n", "N", _non_negative, "normal force N on the friction element"),
     Key("vehicle.mu_static", "-", _non_negative, "static friction coefficient mu_s"),
-    Key("vehicle.mu_kinetic", "-", _non_negative, "kinetic friction coefficient mu_k"),
+    Key("vehicle.mu_kinetic", "-", _non_negative, "kinetic friction coefficient mu_k",
+        _LIMIT_MU_KINETIC),
     Key("vehicle.friction", "-", _boolean, "false: Ff = 0, the paper's no-damping reference"),
     Key("vehicle.contact_stiffness_n_per_m", "N/m", _positive, "linear contact stiffness kH"),
     Key("vehicle.static_load_n", "N", _optional(_positive),
         "static wheel load Qo; derived as (Mc + Mw) g + preload when unset, and a given value "
-        "must equal that"),
+        "must equal that", _LIMIT_STATIC_LOAD),
     Key("vehicle.preload_n", "N", _non_negative,
         "static force pressing the wheel on the rail beyond the weight of Mc and Mw"),
     Key("track.model", "-", _choice("beam", "rigid"),
@@ -175,29 +298,34 @@ _KEYS = [
     Key("track.bending_stiffness_nm2", "N m^2", _positive, "beam bending stiffness EI"),
     Key("track.mass_per_length_kg_per_m", "kg/m", _positive, "beam mass per length m"),
     Key("track.foundation_stiffness_n_per_m2", "N/m^2", _positive, "foundation stiffness k"),
-    Key("track.foundation_damping_ns_per_m2", "N s/m^2", _non_negative, "foundation damping c"),
-    Key("track.green_tolerance", "-", _positive,
+    Key("track.foundation_damping_ns_per_m2", "N s/m^2", _non_negative, "foundation damping c",
+        _LIMIT_DAMPING),
+    Key("track.green_tolerance", "-", _GREEN_TOLERANCE,
         "Green's function cut where its envelope exp(-c t/2m) falls to this value"),
     Key("irregularity.level", "-", _choice("low", "high"), "ORE B176 vertical level"),
     Key("irregularity.amplitude_m_rad", "m rad", _optional(_positive),
         "ORE B176 coefficient A; overrides the level"),
-    Key("irregularity.wavelength_min_m", "m", _positive, "shortest synthesised wavelength"),
-    Key("irregularity.wavelength_max_m", "m", _positive, "longest synthesised wavelength"),
+    Key("irregularity.wavelength_min_m", "m", _positive, "shortest synthesised wavelength",
+        _LIMIT_WAVELENGTH_MIN),
+    Key("irregularity.wavelength_max_m", "m", _positive, "longest synthesised wavelength",
+        _LIMIT_WAVELENGTH_MAX),
     Key("irregularity.rms_mm", "mm", _optional(_positive),
         "rescale the profile to this RMS over the evaluated section"),
     Key("irregularity.seed", "-", _seed, "random phases' seed"),
     Key("irregularity.profile_path", "-", _path,
         "measured profile (CSV or Parquet with columns x_m, r_m) instead of the spectrum"),
-    Key("run.speed_kmh", "km/h", _positive, "constant speed V"),
+    Key("run.speed_kmh", "km/h", _positive, "constant speed V", _LIMIT_SPEED),
     Key("run.distance_m", "m", _positive, "evaluated section"),
     Key("run.lead_in_m", "m", _or_auto(_non_negative),
         "distance run before the evaluated section, on which the start transient and the Wb "
         "filter settle; auto: the Wb filter's settling time at the run's speed"),
-    Key("run.dt_s", "s", _positive, "time step"),
+    Key("run.dt_s", "s", _positive, "time step", f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_GREEN}"),
     Key("run.convolution", "-", _choice("recursive", "direct", "full"),
         "history sum: recursive (exact head + fitted exponentials), direct (sum cut at the "
-        "Green's function's length) or full (every step since the start: O(n^2), for checks)"),
-    Key("run.convolution_tolerance", "-", _positive,
+        "Green's function's length) or full (every step since the start: O(n^2), for checks)",
+        _LIMIT_FULL),
+    Key("run.convolution_tolerance", "-",
+        Number(MIN_CONVOLUTION_TOLERANCE, MAX_CONVOLUTION_TOLERANCE),
         "largest error of the recursive tail's fit, relative to the largest weight"),
     Key("run.convolution_quadrature", "-", _choice("trapezoid", "sqrt"),
         "convolution weights: the paper's product trapezoid, or exact for the sqrt(t) start"),
@@ -207,6 +335,17 @@ _KEYS = [
 ]
 
 KEYS: Mapping[str, Key] = MappingProxyType({k.name: k for k in _KEYS})
+
+#: The derived keys (:data:`DERIVED_KEYS`), defined like the others.
+DERIVED: Mapping[str, Key] = MappingProxyType({
+    "static_friction_kn": Key(
+        "static_friction_kn", "kN", _non_negative,
+        "derived: sets vehicle.normal_force_n so that mu_static * N equals it",
+        _LIMIT_STATIC_FRICTION),
+})
+
+#: Keys whose value is derived into other keys, not stored.
+DERIVED_KEYS = tuple(DERIVED)
 
 PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
     "paper": MappingProxyType({
@@ -247,11 +386,16 @@ PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
 
 
 def suggest_key(key: str) -> str:
-    """The error text for an unknown key: the closest known keys, or all of them."""
+    """The error text for an unknown key: the closest known keys, or all of them. Keys are
+    matched exactly: a key with a stray space is unknown, and the error says so."""
     import difflib
 
     names = list(KEYS) + list(DERIVED_KEYS)
-    close = difflib.get_close_matches(key, names, n=3, cutoff=0.6)
+    typed = str(key)
+    squeezed = "".join(typed.split())
+    if squeezed in names:
+        return f"unknown key (keys are matched exactly, spaces included); did you mean {squeezed}?"
+    close = difflib.get_close_matches(typed, names, n=3, cutoff=0.6)
     if close:
         return "unknown key; did you mean " + " or ".join(close) + "?"
     return "unknown key; known keys are " + ", ".join(names)
@@ -343,11 +487,14 @@ class Parameters(Mapping[str, Any]):
 
 
 def parse_assignment(text: str) -> tuple[str, str]:
-    """Split ``KEY=VALUE`` (the CLI's ``--set``)."""
+    """Split ``KEY=VALUE`` (the CLI's ``--set``). The key is kept as typed, so that a stray
+    space is an unknown key rather than silently dropped; the value's surrounding spaces go."""
     if "=" not in text:
         raise ParameterError("--set", text, "must be KEY=VALUE")
     key, value = text.split("=", 1)
-    return key.strip(), value.strip()
+    if not key.strip():
+        raise ParameterError("--set", text, "must be KEY=VALUE; the key is empty")
+    return key, value.strip()
 
 
 def resolve(preset: str | Mapping[str, Any] = "paper",
@@ -372,9 +519,8 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
         if key not in KEYS and key not in DERIVED_KEYS:
             raise ParameterError(key, overrides[key], suggest_key(key))
     if "static_friction_kn" in overrides and "vehicle.normal_force_n" in overrides:
-        raise ParameterError(
-            "static_friction_kn", overrides["static_friction_kn"],
-            "cannot be given together with vehicle.normal_force_n (it sets the normal force)")
+        raise ParameterError("static_friction_kn", overrides["static_friction_kn"],
+                             f"must be given {_STATIC_FRICTION_ALONE}")
 
     values = {}
     for name, key in KEYS.items():
@@ -382,11 +528,12 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
         values[name] = key.parse(name, raw)
 
     if "static_friction_kn" in overrides:
-        fs_kn = _non_negative("static_friction_kn", overrides["static_friction_kn"])
+        fs_kn = DERIVED["static_friction_kn"].parse("static_friction_kn",
+                                                    overrides["static_friction_kn"])
         mu_s = values["vehicle.mu_static"]
         if mu_s <= 0:
             raise ParameterError("static_friction_kn", overrides["static_friction_kn"],
-                                 "needs vehicle.mu_static > 0 to set the normal force")
+                                 _STATIC_FRICTION_MU)
         values["vehicle.normal_force_n"] = fs_kn * 1e3 / mu_s
 
     _check_consistency(values)
@@ -410,23 +557,29 @@ def check_track(ei, m, k, c, speed_ms) -> tuple[float, float, float, float, floa
         ("track.bending_stiffness_nm2", ei), ("track.mass_per_length_kg_per_m", m),
         ("track.foundation_stiffness_n_per_m2", k)))
     c = _finite("track.foundation_damping_ns_per_m2", c)
-    c_crit = 2.0 * math.sqrt(k * m)
+    c_crit = critical_damping_ns_per_m2(k, m)
     if not 0.0 < c < c_crit:
         raise ParameterError(
             "track.foundation_damping_ns_per_m2", c,
-            f"must be > 0 and below critical damping 2 sqrt(k m) = {c_crit:.6g} N s/m^2 on a "
-            "beam track (without damping the Green's function never decays and cannot be cut; "
-            "an overdamped foundation is not supported); track.model = rigid takes no track")
+            f"must be {_LIMIT_DAMPING}, here 2 sqrt(k m) = {c_crit:.6g} N s/m^2 (without "
+            "damping the Green's function never decays and cannot be cut; an overdamped "
+            "foundation is not supported); track.model = rigid takes no track")
     try:
         v = float(speed_ms)
     except (TypeError, ValueError):
         raise ParameterError("run.speed_kmh", speed_ms, "must be a number") from None
     v_cr = critical_speed_ms(ei, m, k)
     if not 0.0 <= v < v_cr:
+        # V = 0 is the track's own (the fixed-point Green's function); a run needs V > 0
         raise ParameterError("run.speed_kmh", v * 3.6,
-                             f"must be >= 0 and below the track's critical speed "
-                             f"{v_cr * 3.6:.1f} km/h")
+                             f"must be {'>= 0 and ' if v < 0 else ''}{_LIMIT_SPEED}, "
+                             f"here {v_cr * 3.6:.2f} km/h")
     return ei, m, k, c, v
+
+
+def critical_damping_ns_per_m2(k: float, m: float) -> float:
+    """2 sqrt(k m) in N s/m^2: the foundation damping a beam track must stay below."""
+    return 2.0 * math.sqrt(k * m)
 
 
 def green_samples(c: float, m: float, dt_s: float, tolerance: float) -> int:
@@ -436,18 +589,15 @@ def green_samples(c: float, m: float, dt_s: float, tolerance: float) -> int:
     from .track import MAX_GREEN_SAMPLES, truncation_time_s
 
     _positive("run.dt_s", dt_s)
-    tol = _finite("track.green_tolerance", tolerance)
-    if not 0.0 < tol <= MAX_GREEN_TOLERANCE:
-        raise ParameterError("track.green_tolerance", tolerance,
-                             "must be in (0, 1e-2]")
+    tol = _GREEN_TOLERANCE("track.green_tolerance", tolerance)
     t_cut = truncation_time_s(c / (2.0 * m), tol)
-    n = math.ceil(t_cut / dt_s) + 2
-    if n > MAX_GREEN_SAMPLES:
+    steps = t_cut / dt_s  # inf for a subnormal dt: compared before it is made an integer
+    if not steps + 2 <= MAX_GREEN_SAMPLES:
         raise ParameterError("run.dt_s", dt_s,
-                             f"gives {n} samples of the Green's function (cut at {t_cut:.4g} s); "
-                             f"at most {MAX_GREEN_SAMPLES} are allowed: use a larger run.dt_s "
-                             "or track.green_tolerance")
-    return n
+                             f"must be {_LIMIT_DT_GREEN}: it gives {steps + 2:.4g} samples "
+                             f"(cut at {t_cut:.4g} s, {MAX_GREEN_SAMPLES} allowed); use a "
+                             "larger run.dt_s or track.green_tolerance")
+    return math.ceil(steps) + 2
 
 
 def check_band(wavelength_min_m: float, wavelength_max_m: float, length_m: float) -> None:
@@ -464,14 +614,15 @@ def check_band(wavelength_min_m: float, wavelength_max_m: float, length_m: float
     period_m, step_m = synthesis_grid(length, wmin)
     if wmax > period_m:
         raise ParameterError("irregularity.wavelength_max_m", wmax,
-                             f"must not exceed the synthesis period {period_m:g} m")
-    n_samples = round(period_m / step_m)
-    if n_samples > MAX_SYNTHESIS_SAMPLES:
+                             f"must be {_LIMIT_WAVELENGTH_MAX}, here {period_m:g} m")
+    # a subnormal wavelength halves the step to 0: compared as a float, an infinite grid
+    samples = period_m / step_m if step_m > 0 else math.inf
+    if not samples <= MAX_SYNTHESIS_SAMPLES + 0.5:  # round(samples) > MAX_SYNTHESIS_SAMPLES
         raise ParameterError(
             "irregularity.wavelength_min_m", wmin,
-            f"with a run of {length:g} m the synthesis grid (period {period_m:g} m, step "
-            f"{step_m:g} m) would need {n_samples} > {MAX_SYNTHESIS_SAMPLES} samples; use a "
-            "longer shortest wavelength or a shorter run")
+            f"must be {_LIMIT_WAVELENGTH_MIN}: with a run of {length:g} m the synthesis grid "
+            f"(period {period_m:g} m, step {step_m:g} m) would need {samples:.0f} > "
+            f"{MAX_SYNTHESIS_SAMPLES} samples; use a longer shortest wavelength or a shorter run")
 
 
 def check_seed(value) -> int:
@@ -501,13 +652,13 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
     if given is not None and not math.isclose(given, static_load_of(v), rel_tol=1e-9):
         raise ParameterError(
             "vehicle.static_load_n", given,
-            f"must equal (Mc + Mw) g + vehicle.preload_n = {static_load_of(v):.12g} N "
-            f"(g = {GRAVITY_MS2} m/s^2); leave it unset to derive it from the masses, or set "
-            "vehicle.preload_n for a static load beyond their weight")
+            f"must be {_LIMIT_STATIC_LOAD}, here {static_load_of(v):.12g} N; leave it unset "
+            "to derive it from the masses, or set vehicle.preload_n for a static load beyond "
+            "their weight")
 
     if v["vehicle.mu_kinetic"] > v["vehicle.mu_static"]:
         raise ParameterError("vehicle.mu_kinetic", v["vehicle.mu_kinetic"],
-                             f"must be <= vehicle.mu_static = {v['vehicle.mu_static']}")
+                             f"must be {_LIMIT_MU_KINETIC} = {v['vehicle.mu_static']}")
     speed_ms = v["run.speed_kmh"] / 3.6
     if v["track.model"] == "beam":
         ei, m, k, c = (v["track.bending_stiffness_nm2"], v["track.mass_per_length_kg_per_m"],
@@ -521,31 +672,98 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
             if steps + 4 > MAX_GREEN_SAMPLES:
                 raise ParameterError(
                     "run.convolution", "full",
-                    f"needs the Green's function over the whole run, {steps:.0f} steps; at "
-                    f"most {MAX_GREEN_SAMPLES} are allowed: use recursive or direct")
-    tol = v["run.convolution_tolerance"]
-    if not MIN_CONVOLUTION_TOLERANCE <= tol <= MAX_CONVOLUTION_TOLERANCE:
-        raise ParameterError("run.convolution_tolerance", tol,
-                             f"must be in [{MIN_CONVOLUTION_TOLERANCE:g}, "
-                             f"{MAX_CONVOLUTION_TOLERANCE:g}]")
+                    f"needs the Green's function over the whole run, {steps:.0f} steps "
+                    f"({_LIMIT_FULL}, {MAX_GREEN_SAMPLES} here): use recursive or direct")
     if v["irregularity.profile_path"] is None:
         check_band(v["irregularity.wavelength_min_m"], v["irregularity.wavelength_max_m"],
                    _total_length_m(v))
-    omega_max = math.sqrt((v["vehicle.contact_stiffness_n_per_m"]
-                           + v["vehicle.suspension_stiffness_n_per_m"]) / v["vehicle.wheel_mass_kg"])
-    dt_max = STABILITY_LIMIT / omega_max
+    dt_max = dt_limit_s(v)
     if v["run.dt_s"] > dt_max:
         raise ParameterError("run.dt_s", v["run.dt_s"],
-                             f"must be <= {dt_max:.3g} s for the explicit step to be stable "
-                             f"(dt * sqrt((kH + ko)/Mw) <= {STABILITY_LIMIT})")
+                             f"must be {_LIMIT_DT_STABLE}, here {dt_max:.6g} s")
+
+
+def _paper_limits() -> dict[str, str]:
+    """The limits that need other keys, as numbers for the paper preset (the functions the
+    rules call)."""
+    from .track import critical_speed_ms
+
+    v = resolve("paper")
+    ei, m, k = (v["track.bending_stiffness_nm2"], v["track.mass_per_length_kg_per_m"],
+                v["track.foundation_stiffness_n_per_m2"])
+    return {
+        "run.speed_kmh": f"{critical_speed_ms(ei, m, k) * 3.6:.2f} km/h",
+        "track.foundation_damping_ns_per_m2": f"2 sqrt(k m) = "
+                                              f"{critical_damping_ns_per_m2(k, m):.6g} N s/m^2",
+        "run.dt_s": f"{dt_limit_s(v):.6g} s",
+        "vehicle.static_load_n": f"{static_load_of(v):.12g} N",
+    }
+
+
+def keys_table() -> list[dict[str, Any]]:
+    """Every key (the derived one last) with its unit, paper value, what it accepts and its
+    meaning: the rows of ``frictionride keys`` and ``frictionride keys --json``. ``allowed``
+    is the text the key's rules raise with; the paper preset's values of the limits that
+    need other keys follow it in parentheses."""
+    paper = PRESETS["paper"]
+    limits = _paper_limits()
+    rows = []
+    for name, key in [*KEYS.items(), *DERIVED.items()]:
+        if name in paper:
+            value = paper[name]
+        else:  # static_friction_kn: mu_s N of the paper, in kN (to 12 digits: 6.60582)
+            fs_kn = paper["vehicle.mu_static"] * paper["vehicle.normal_force_n"] / 1e3
+            value = float(f"{fs_kn:.12g}")
+        allowed = key.allowed + (f" (paper preset: {limits[name]})" if name in limits else "")
+        rows.append({"key": name, "unit": key.unit, "paper_value": value, "allowed": allowed,
+                     "doc": key.doc})
+    return rows
+
+
+def _plain(value: Any) -> str:
+    if value is None or isinstance(value, bool):
+        return str(value).lower()
+    return str(value)
 
 
 def describe_keys() -> str:
-    """A table of every key, its unit and meaning (for ``frictionride keys``)."""
-    lines = []
-    paper = PRESETS["paper"]
-    for name, key in KEYS.items():
-        lines.append(f"{name:42s} [{key.unit:8s}] paper={paper[name]!r}: {key.doc}")
-    lines.append(f"{'static_friction_kn':42s} [{'kN':8s}] derived: sets vehicle.normal_force_n "
-                 "so that mu_static * N equals it")
-    return "\n".join(lines)
+    """A table of every key, one line each: unit, paper value, what it accepts, meaning
+    (for ``frictionride keys``)."""
+    return "\n".join(f"{row['key']:38s} [{row['unit']}] paper={_plain(row['paper_value'])}  "
+                     f"allowed: {row['allowed']}  -- {row['doc']}" for row in keys_table())
+
+
+# --------------------------------------------------------------------------------------------
+# A sweep's points, validated by parts. A grid point is (group values, vehicle values): the
+# keys of frictionride.spec.is_vehicle_key, and the rest. Every rule above reads one side only,
+# but for the time step's stability limit, which reads run.dt_s and the vehicle's stiffnesses
+# and wheel mass: a sweep resolves each group with one vehicle and each vehicle with one group,
+# and checks this one coupling between every pair (tests/test_sweep.py compares the result with
+# resolving every point).
+
+
+def dt_limit_s(v: Mapping[str, Any]) -> float:
+    """The largest stable time step of a vehicle, s: STABILITY_LIMIT / sqrt((kH + ko)/Mw)."""
+    omega_max = math.sqrt((v["vehicle.contact_stiffness_n_per_m"]
+                           + v["vehicle.suspension_stiffness_n_per_m"]) / v["vehicle.wheel_mass_kg"])
+    return STABILITY_LIMIT / omega_max
+
+
+class LaneError(Exception):
+    """Group ``group`` and vehicle ``lane`` of :func:`check_lanes` do not go together."""
+
+    def __init__(self, group: int, lane: int):
+        super().__init__(group, lane)
+        self.group = group
+        self.lane = lane
+
+
+def check_lanes(groups: Sequence[Mapping[str, Any]], lanes: Sequence[Mapping[str, Any]]) -> None:
+    """The rules coupling a group's keys with a vehicle's, for every (group, vehicle) pair,
+    in O(groups + vehicles): raises :class:`LaneError` with the indices of a failing pair."""
+    dts = [g["run.dt_s"] for g in groups]
+    limits = [dt_limit_s(v) for v in lanes]
+    g = max(range(len(dts)), key=dts.__getitem__)
+    lane = min(range(len(limits)), key=limits.__getitem__)
+    if dts[g] > limits[lane]:
+        raise LaneError(g, lane)

@@ -9,6 +9,7 @@ state are never touched.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Sequence
 
@@ -16,8 +17,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
-from . import aggregate
+from . import aggregate, spec
 from .aggregate import FRICTION_AXIS, SEED_AXIS, optimum_columns, split_unit, stat_column
 from .errors import ParameterError
 from .figures import new_figure, save_png
@@ -25,6 +27,12 @@ from .figures import new_figure, save_png
 SPEED_AXIS = "speed_kmh"
 #: (figure file stem, metric) of the figures plot_sweep draws.
 FIGURE_METRICS = (("a_eff", "a_eff_ms2"), ("stick_fraction", "stick_fraction"))
+#: legend texts of the optimum markers of :func:`fig12_figure`
+OPTIMUM_LABEL = "optimum (bar: per-seed p05–p95)"
+OPTIMUM_LABEL_ONE_SEED = "optimum"
+EDGE_OPTIMUM_LABEL = "optimum at the grid edge (not refined)"
+_MARKER = {"marker": "v", "markersize": 9, "linestyle": "none"}
+_NEUTRAL = "0.35"
 
 _QUANTITIES = {
     "a_eff_ms2": "effective acceleration",
@@ -92,41 +100,84 @@ def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[st
     """Ensemble mean of ``metric`` against static friction force, one line per speed (and
     per combination of any other non-seed axis), the p05-p95 band over seeds shaded and the
     optimum marked (hollow where it was clamped to the grid edge) when ``optimum`` holds one
-    for ``metric``."""
+    for ``metric``.
+
+    A marker (a line with gid ``"optimum"``) sits on its mean curve, at the optimum friction
+    and the curve's value there (:func:`on_curve`), not at the refining parabola's minimum,
+    which lies below the curve between grid points (it is ``optimum.parquet``'s ``*_min_*``
+    column). The legend holds one entry for the markers of every line, and one for the
+    hollow ones where there are any.
+    """
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]
     names = optimum_columns(metric)
     marked = names["opt"] in optimum.columns and not optimum.empty
     fig = new_figure(7.5, 4.5)
     ax = fig.add_subplot()
     groups = _groups(surface, keys)
+    # the curve whose minimum the optimum is (the ensemble value; the mean where absent)
+    mean_column = aggregate.average_column(metric)
+    if mean_column not in surface.columns:
+        mean_column = stat_column(metric, "mean")
+    n_seeds = int(surface["n_seeds"].max())
+    drawn_edge = False
     for colour, (values, rows) in zip(_colours(len(groups)), groups):
         rows = rows.sort_values(FRICTION_AXIS)
         x = rows[FRICTION_AXIS].to_numpy(dtype=float)
-        ax.plot(x, rows[stat_column(metric, "mean")], color=colour, marker=".",
-                label=_combination_text(keys, values))
+        y = rows[mean_column].to_numpy(dtype=float)
+        ax.plot(x, y, color=colour, marker=".", label=_combination_text(keys, values))
         if rows["n_seeds"].max() > 1:
             ax.fill_between(x, rows[stat_column(metric, "p05")], rows[stat_column(metric, "p95")],
                             color=colour, alpha=0.18, linewidth=0)
         if marked:
-            _mark_optimum(ax, _matching(optimum, keys, values), names, colour)
+            drawn_edge |= _mark_optimum(ax, _matching(optimum, keys, values), names, colour, x, y)
     _style(ax, label(FRICTION_AXIS), label(metric))
-    n_seeds = int(surface["n_seeds"].max())
-    ax.set_title(f"ensemble mean over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
+    average = "ensemble RMS" if mean_column != stat_column(metric, "mean") else "ensemble mean"
+    if metric == "sperling_wz" and average != "ensemble mean":
+        average = "ensemble Wz"
+    ax.set_title(f"{average} over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
                  + (", band p05–p95" if n_seeds > 1 else ""), fontsize="medium")
-    fig.legend(loc="outside right upper", fontsize="small")
+    handles, texts = ax.get_legend_handles_labels()
+    if any(line.get_gid() == "optimum" for line in ax.get_lines()):
+        # one entry for the markers of all lines, in a neutral colour
+        handles.append(Line2D([], [], color=_NEUTRAL, linewidth=2.5, markerfacecolor=_NEUTRAL,
+                              **{**_MARKER, "linestyle": "-" if n_seeds > 1 else "none"}))
+        texts.append(OPTIMUM_LABEL if n_seeds > 1 else OPTIMUM_LABEL_ONE_SEED)
+        if drawn_edge:
+            handles.append(Line2D([], [], markeredgecolor=_NEUTRAL, markerfacecolor="none",
+                                  **_MARKER))
+            texts.append(EDGE_OPTIMUM_LABEL)
+    fig.legend(handles, texts, loc="outside right upper", fontsize="small")
     return fig
 
 
-def _mark_optimum(ax, rows: pd.DataFrame, names: dict[str, str], colour) -> None:
-    """Optimum of the ensemble mean, with the p05-p95 range of the per-seed optima."""
+def on_curve(x, y, x_at: float) -> float:
+    """Value at ``x_at`` of the polyline ``y(x)`` as drawn (linear between its finite points,
+    ``x`` ascending); NaN outside them."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    finite = np.isfinite(x) & np.isfinite(y)
+    if not finite.any() or not np.isfinite(x_at):
+        return np.nan
+    return float(np.interp(x_at, x[finite], y[finite], left=np.nan, right=np.nan))
+
+
+def _mark_optimum(ax, rows: pd.DataFrame, names: dict[str, str], colour, x, y) -> bool:
+    """Optimum of the ensemble mean on its curve ``y(x)``, with the p05-p95 range of the
+    per-seed optima; True when a marker at the grid edge (hollow) was drawn."""
+    edge_drawn = False
     for _, row in rows.iterrows():
+        x_opt = float(row[names["opt"]])
+        y_opt = on_curve(x, y, x_opt)
+        if not np.isfinite(y_opt):
+            continue
         edge = bool(row[names["edge"]])
-        ax.plot(row[names["opt"]], row[names["min"]], marker="v", markersize=9,
-                markeredgecolor=colour, markerfacecolor="none" if edge else colour,
-                linestyle="none")
+        edge_drawn |= edge
+        ax.plot([x_opt], [y_opt], markeredgecolor=colour,
+                markerfacecolor="none" if edge else colour, gid="optimum", **_MARKER)
         if row[names["p95"]] > row[names["p05"]]:
-            ax.hlines(row[names["min"]], row[names["p05"]], row[names["p95"]], color=colour,
+            ax.hlines(y_opt, row[names["p05"]], row[names["p95"]], color=colour,
                       linewidth=2.5, alpha=0.6)
+    return edge_drawn
 
 
 def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str],
@@ -239,31 +290,52 @@ def _runs_newer(directory: Path, *outputs: Path) -> bool:
     return any(p.stat().st_mtime > written for p in aggregate.runs_files(directory))
 
 
+def sweep_name(directory: str | os.PathLike) -> str:
+    """The sweep's own name: ``name`` in ``DIR/spec.toml``, or the folder's name where there
+    is no spec (a runs dataset made by hand)."""
+    from .sweep import SPEC_FILE
+
+    directory = Path(directory)
+    spec_path = directory / SPEC_FILE
+    return spec.load(spec_path).name if spec_path.is_file() else directory.resolve().name
+
+
+def file_stem(name: str) -> str:
+    """``name`` as the start of a file name: every run of characters other than letters,
+    digits, ``.``, ``-`` and ``_`` replaced by ``_``, no leading or trailing ``.``, ``-`` or
+    ``_`` (no hidden file, no option-like name), at most 100 characters; ``"sweep"`` if
+    nothing is left. ``"Fig 12: 80/120 km/h"`` -> ``"Fig_12_80_120_km_h"``."""
+    stem = re.sub(r"[^\w.-]+", "_", name).strip("._-")[:100].rstrip("._-")
+    return stem or "sweep"
+
+
 def plot_sweep(directory: str | os.PathLike, out_folder: str | os.PathLike | None = None,
                axes: Sequence[str] | None = None) -> list[Path]:
-    """Draw the figures of the sweep in ``directory`` into ``out_folder`` (``DIR/plots``).
+    """Draw the figures of the sweep in ``directory`` into ``out_folder`` (``DIR/plots``),
+    each file named after the sweep, ``NAME = file_stem(sweep_name(directory))``.
 
-    ``fig12_a_eff.png`` and ``fig12_stick_fraction.png`` (against static friction force, one
-    line per speed); with three or more speeds also ``surface_a_eff.png`` and
-    ``surface_stick_fraction.png``; with two or more speeds and the optima of the weighted
-    measures in ``optimum.parquet`` also ``optima_vs_speed.png`` (:func:`optima_figure`).
-    Every figure is drawn against static friction, so a sweep without a friction axis gives
-    none. Returns the paths written.
+    ``NAME_a_eff.png`` and ``NAME_stick_fraction.png`` (:func:`fig12_figure`: against static
+    friction force, one line per speed); with three or more speeds also
+    ``NAME_surface_a_eff.png`` and ``NAME_surface_stick_fraction.png``; with two or more speeds
+    and the optima of the weighted measures in ``optimum.parquet`` also
+    ``NAME_optima_vs_speed.png`` (:func:`optima_figure`). Every figure is drawn against static
+    friction, so a sweep without a friction axis gives none. Returns the paths written.
     """
     directory = Path(directory)
     surf, opt, axes = load_aggregates(directory, axes)
     out = Path(out_folder) if out_folder is not None else directory / "plots"
     if FRICTION_AXIS not in axes:
         return []
+    name = file_stem(sweep_name(directory))
     drawn = [m for m in FIGURE_METRICS if stat_column(m[1], "mean") in surf.columns]
-    written = [save_png(fig12_figure(surf, opt, axes, metric), out / f"fig12_{stem}.png")
+    written = [save_png(fig12_figure(surf, opt, axes, metric), out / f"{name}_{stem}.png")
                for stem, metric in drawn]
     if (SPEED_AXIS in axes and surf[SPEED_AXIS].nunique() >= 3
             and surf[FRICTION_AXIS].nunique() >= 2):
         written += [save_png(surface_figure(surf, opt, axes, metric),
-                                out / f"surface_{stem}.png") for stem, metric in drawn]
+                             out / f"{name}_surface_{stem}.png") for stem, metric in drawn]
     weighted = [optimum_columns(m)["opt"] for m in aggregate.OPTIMUM_METRICS[1:]]
     if (SPEED_AXIS in axes and opt[SPEED_AXIS].nunique() >= 2
             and any(c in opt.columns and opt[c].notna().any() for c in weighted)):
-        written.append(save_png(optima_figure(opt, axes), out / "optima_vs_speed.png"))
+        written.append(save_png(optima_figure(opt, axes), out / f"{name}_optima_vs_speed.png"))
     return written

@@ -60,11 +60,13 @@ def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenF
 def profile_for(params: Parameters) -> irregularity.Profile:
     """The irregularity profile of ``params``: synthesised or read, then optionally rescaled
     to ``irregularity.rms_mm`` over the evaluated section."""
-    # one step beyond the end, so the last sample never extrapolates
+    # the time grid's last step can fall up to a step and a half past the run's length
+    # (the lead-in and the section are each rounded to whole steps)
     length = params.total_length_m + 2 * params.speed_ms * params["run.dt_s"]
     path = params["irregularity.profile_path"]
     if path is not None:
-        prof = irregularity.read_profile(path, length)
+        prof = irregularity.read_profile(path, params.total_length_m,
+                                         lead_in_m=params.lead_in_m, reach_m=length)
     else:
         prof = irregularity.synthesize(
             params.irregularity_amplitude_m_rad,

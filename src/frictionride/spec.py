@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 from .errors import ParameterError
-from .parameters import DERIVED_KEYS, KEYS, PRESETS, Parameters, resolve, suggest_key
+from .parameters import DERIVED_KEYS, KEYS, PRESETS, suggest_key
 
 _TOP_LEVEL = ("name", "preset", "set", "axes")
 
@@ -60,8 +60,20 @@ def _number(key, field, value):
     return value
 
 
+#: the most values one axis may have, whatever its form (checked before they are made)
+MAX_AXIS_VALUES = 1_000_000
+
+
+def _capped(key: str, raw: Any, n: int) -> int:
+    if n > MAX_AXIS_VALUES:
+        raise SpecError(f"axes.{key}", raw, f"has {n:.4g} values; an axis may have at most "
+                        f"{MAX_AXIS_VALUES:.0e} (and the grid at most --max-runs runs)")
+    return n
+
+
 def _axis_values(key: str, raw: Any) -> list:
     if isinstance(raw, list):
+        _capped(key, f"a list of {len(raw)} values", len(raw))
         values = list(raw)
     elif isinstance(raw, dict):
         fields = set(raw)
@@ -72,6 +84,7 @@ def _axis_values(key: str, raw: Any) -> list:
                 raise SpecError(f"axes.{key}.start", start, "must be an integer with count")
             if isinstance(count, bool) or not isinstance(count, int) or count < 1:
                 raise SpecError(f"axes.{key}.count", count, "must be an integer >= 1")
+            _capped(key, raw, count)
             values = [start + i for i in range(count)]
         elif fields == {"start", "stop", "step"}:
             start = _number(key, "start", raw["start"])
@@ -79,9 +92,7 @@ def _axis_values(key: str, raw: Any) -> list:
             step = _number(key, "step", raw["step"])
             if step <= 0 or stop < start:
                 raise SpecError(f"axes.{key}", raw, "needs step > 0 and stop >= start")
-            n = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
-            if n > 1_000_000:
-                raise SpecError(f"axes.{key}", raw, "has more than 1e6 values")
+            n = _capped(key, raw, int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1)
             values = [_clean(start + i * step) for i in range(n)]
             if all(isinstance(v, int) for v in (raw["start"], raw["step"])):
                 values = [int(v) for v in values]
@@ -91,6 +102,7 @@ def _axis_values(key: str, raw: Any) -> list:
             num = raw["num"]
             if isinstance(num, bool) or not isinstance(num, int) or num < 1:
                 raise SpecError(f"axes.{key}.num", num, "must be an integer >= 1")
+            _capped(key, raw, num)
             if num == 1:
                 values = [_clean(start)]
             else:
@@ -103,6 +115,8 @@ def _axis_values(key: str, raw: Any) -> list:
         raise SpecError(f"axes.{key}", raw, "must be a list or a table")
     if not values:
         raise SpecError(f"axes.{key}", raw, "is empty; an axis needs at least one value")
+    # -0.0 is 0.0 (so that [0.0, -0.0] is one value twice, and no -0.0 reaches a table)
+    values = [v + 0.0 if isinstance(v, float) else v for v in values]
     seen = set()
     for v in values:
         marker = json.dumps(v, sort_keys=True)
@@ -201,17 +215,3 @@ def load(path: str | Path) -> SweepSpec:
     except tomllib.TOMLDecodeError as exc:
         raise SpecError("spec", str(path), f"is not valid TOML: {exc}") from None
     return parse(doc, source=str(path))
-
-
-def resolve_points(spec: SweepSpec) -> list[tuple[dict, Parameters]]:
-    """Every grid point with its validated parameters; the first bad value is an error
-    naming its key (and the grid point)."""
-    resolved = []
-    for point in spec.points():
-        try:
-            params = resolve(spec.preset, point)
-        except ParameterError as exc:
-            axes = {k: point[k] for k in spec.axes}
-            raise SpecError(exc.key, exc.value, f"{exc.allowed} (at grid point {axes})") from None
-        resolved.append((point, params))
-    return resolved

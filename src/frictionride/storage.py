@@ -70,21 +70,74 @@ def write_atomically(path: str | os.PathLike, write) -> Path:
     return path
 
 
+class DamagedFileError(OSError):
+    """A Parquet file that cannot be read, or whose content is not what it recorded."""
+
+
+def content_digest(table: pa.Table) -> str:
+    """SHA-256 of a table's columns (names, types and values), independent of how Parquet
+    chunks them: what a file records of itself and is checked against on read."""
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.sha256()
+    for name, column in zip(table.column_names, table.columns):
+        h.update(f"{name}\0{column.type}\0{len(column)}\0".encode())
+        column = column.combine_chunks() if column.num_chunks != 1 else column.chunk(0)
+        if pa.types.is_floating(column.type) or pa.types.is_integer(column.type) \
+                or pa.types.is_boolean(column.type):
+            values = column.to_numpy(zero_copy_only=False)
+            valid = np.asarray(column.is_valid().to_numpy(zero_copy_only=False), dtype=np.uint8)
+            h.update(np.ascontiguousarray(values).tobytes())
+            h.update(valid.tobytes())
+        else:
+            h.update(to_json(column.to_pylist()).encode())
+    return h.hexdigest()
+
+
 def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any]) -> Path:
     """Write ``frame`` (a pandas DataFrame) to ``path`` as Parquet, atomically.
 
-    The write is atomic (:func:`write_atomically`).
-    ``metadata`` is stored as JSON under the schema key ``frictionride``.
+    The write is atomic (:func:`write_atomically`). ``metadata`` is stored as JSON under the
+    schema key ``frictionride``, with the row count (``n_rows``) and the content checksum
+    (``content_sha256``, :func:`content_digest`) that :func:`read_verified` checks.
     """
     from . import __version__
 
     path = Path(path)
     table = pa.Table.from_pandas(frame, preserve_index=False)
-    doc = {"version": __version__, **metadata}
+    doc = {"version": __version__, **metadata, "n_rows": table.num_rows,
+           "content_sha256": content_digest(table)}
     meta = dict(table.schema.metadata or {})
     meta[METADATA_KEY] = to_json(doc).encode()
     table = table.replace_schema_metadata(meta)
     return write_atomically(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def read_verified(path: str | os.PathLike) -> tuple[pa.Table, dict]:
+    """Read a Parquet file written by :func:`write_table` and check it against what it
+    recorded: ``(table, metadata)``; :class:`DamagedFileError` saying what is wrong otherwise.
+    A file without a recorded checksum (written by an older version) is checked for
+    readability only."""
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise DamagedFileError(f"unreadable: {reason}") from None
+    raw = (table.schema.metadata or {}).get(METADATA_KEY)
+    try:
+        meta = json.loads(raw) if raw else {}
+    except ValueError:
+        raise DamagedFileError("its frictionride metadata is not valid JSON") from None
+    rows = meta.get("n_rows")
+    if rows is not None and rows != table.num_rows:
+        raise DamagedFileError(f"holds {table.num_rows} rows, recorded {rows}")
+    digest = meta.get("content_sha256")
+    if digest is not None and digest != content_digest(table):
+        raise DamagedFileError("its content does not match its recorded checksum")
+    return table, meta
 
 
 def read_metadata(path: str | os.PathLike) -> dict:

@@ -1,5 +1,8 @@
 """Sweeps: a grid of runs, grouped by what the Green's function and the profile depend on.
 
+This module is also callable: ``frictionride.sweep(spec, out=None, jobs=None)`` is
+:func:`sweep` (the runs as a DataFrame, in memory or through a folder).
+
 Runs that share every ``run.*``, ``track.*`` and ``irregularity.*`` value form a *group*: g
 and r are computed once per group, and the group's vehicles (friction above all) run as
 lanes of one parallel numba call. Groups are spread over processes (joblib) or a Dask
@@ -13,27 +16,38 @@ with several processes (or Dask workers), each uses one thread.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 import shutil
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
-from . import kernel, storage
-from .parameters import Parameters
+from . import folder, kernel, storage
+from ._callable import make_callable
+from ._watch import watch_parent
+from .errors import ParameterError
+from .parameters import LaneError, Parameters, check_lanes, resolve
 from .simulation import (convolution_for, green_for, lane_vehicle, numerics_summary, profile_for,
                          profile_samples, profile_summary, summary_of, time_grid)
-from .spec import SpecError, SweepSpec, column_name, is_vehicle_key, resolve_points
+from .spec import SpecError, SweepSpec, column_name, is_vehicle_key
 
-RUNS = "runs"
-SPEC_FILE = "spec.toml"
+RUNS = folder.RUNS
+SPEC_FILE = folder.SPEC_FILE
 #: lanes run by one kernel call; bounds the memory of a group to LANE_BATCH * steps * 17
 #: bytes (the run's car body acceleration, contact force and stick flag of each lane)
 LANE_BATCH = 16
+#: the largest grid a sweep takes unless told otherwise (``max_runs``, ``--max-runs``)
+MAX_RUNS = 1_000_000
+#: what one run costs, for the refusal of a grid above the limit: ns per step and run on
+#: one core (the benchmark harness measures 16-24 on the machine this was written on) and
+#: bytes of its row in a runs file
+_NS_PER_STEP = 20.0
+_BYTES_PER_ROW = 1500
 _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 
@@ -53,21 +67,111 @@ def group_id(params: Parameters) -> str:
 
 @dataclass(frozen=True)
 class GroupTask:
-    """The runs of one group: their parameters (plain dicts) and axis values."""
+    """One group of a sweep: the runs that share a Green's function and a profile.
+
+    ``overrides`` are the group's own (the spec's fixed values and the group's values of the
+    non-vehicle axes); ``lanes`` the vehicle-axis values of each run, the same tuple for every
+    group of a spec (so a plan's memory grows with its groups, not with its runs).
+    """
 
     group_id: str
-    parameters: tuple[dict, ...]
-    axis_values: tuple[dict, ...]
+    preset: str
+    overrides: Mapping[str, Any]
+    lanes: tuple[Mapping[str, Any], ...]
+    axis_keys: tuple[str, ...]  # the spec's axes, in order
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.lanes)
+
+    def point(self, lane: int) -> dict:
+        """The overrides of run ``lane``."""
+        return {**self.overrides, **self.lanes[lane]}
+
+    def axis_values(self, lane: int) -> dict:
+        """The axis columns of run ``lane`` and their values."""
+        point = self.point(lane)
+        return {column_name(k): point[k] for k in self.axis_keys}
+
+    def lane_parameters(self) -> list[Parameters]:
+        """Every run's resolved parameters."""
+        return [resolve(self.preset, self.point(i)) for i in range(len(self.lanes))]
+
+    def subset(self, lanes: slice) -> "GroupTask":
+        return replace(self, lanes=self.lanes[lanes])
 
 
-def plan(spec: SweepSpec) -> list[GroupTask]:
-    """Validate every grid point and gather the points into groups (in grid order)."""
-    groups: dict[str, list] = {}
-    for point, params in resolve_points(spec):
-        axes = {column_name(k): point[k] for k in spec.axes}
-        groups.setdefault(group_id(params), []).append((params.to_dict(), axes))
-    return [GroupTask(gid, tuple(p for p, _ in lanes), tuple(a for _, a in lanes))
-            for gid, lanes in groups.items()]
+def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:
+    """Refuse a grid of more than ``max_runs`` runs, from its axes' lengths alone, with what
+    it would take."""
+    if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
+        raise SpecError("--max-runs", max_runs, "must be an integer >= 1")
+    n = spec.n_runs
+    if n <= max_runs:
+        return
+    shape = " x ".join(f"{len(v)} ({k})" for k, v in spec.axes.items())
+    first = resolve(spec.preset, next(iter(spec.points())))
+    steps = first.total_length_m / (first.speed_ms * first["run.dt_s"]) if first.speed_ms else 0
+    cpu_h = n * steps * _NS_PER_STEP * 1e-9 / 3600
+    disk_gb = n * _BYTES_PER_ROW / 1e9
+    raise SpecError("axes", f"{n:.4g} runs",
+                    f"the grid {shape} has more runs than --max-runs = {max_runs}; it would "
+                    f"write about {disk_gb:.3g} GB of runs tables and take about {cpu_h:.3g} "
+                    f"CPU-hours (at {steps:.3g} steps a run, its first point, and about "
+                    f"{_NS_PER_STEP:g} ns per step); shrink an axis, or pass --max-runs {n} "
+                    "to run it")
+
+
+def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
+    """Validate every grid point and gather the points into groups (in grid order).
+
+    Every point is validated without resolving each one: a point is (group values, vehicle
+    values), and the rules split the same way (:func:`frictionride.parameters.check_lanes`):
+    each group's values are resolved once with the first vehicle's, each vehicle's once with
+    the first group's, and the one rule that couples them, the time step's stability limit,
+    is checked between every group's time step and every vehicle's limit."""
+    check_size(spec, max_runs)
+    group_keys = [k for k in spec.axes if not is_vehicle_key(k)]
+    lane_keys = [k for k in spec.axes if is_vehicle_key(k)]
+    lanes = tuple(dict(zip(lane_keys, combo))
+                  for combo in itertools.product(*(spec.axes[k] for k in lane_keys)))
+    combos = [dict(zip(group_keys, combo))
+              for combo in itertools.product(*(spec.axes[k] for k in group_keys))]
+
+    def resolved(point: dict) -> Parameters:
+        try:
+            return resolve(spec.preset, point)
+        except ParameterError as exc:
+            axes = {k: point[k] for k in spec.axes}
+            raise SpecError(exc.key, exc.value,
+                            f"{exc.allowed} (at grid point {axes})") from None
+
+    first_group = {**spec.fixed, **combos[0]}
+    lane_params = [resolved({**first_group, **lane}) for lane in lanes]
+    ids: dict[str, dict] = {}
+    for lane, params in zip(lanes, lane_params):
+        rid = run_id(params)
+        if rid in ids:
+            raise SpecError("axes", lane, f"gives the same runs as {ids[rid]}; axis values "
+                            "must differ")
+        ids[rid] = lane
+    groups: dict[str, GroupTask] = {}
+    group_params = []
+    for combo in combos:
+        overrides = {**spec.fixed, **combo}
+        params = resolved({**overrides, **lanes[0]})
+        group_params.append(params)
+        gid = group_id(params)
+        if gid in groups:  # two axis values that resolve alike (say 80 and 80.0)
+            raise SpecError("axes", combo, "gives the same runs as "
+                            f"{dict(groups[gid].overrides)}; axis values must differ")
+        groups[gid] = GroupTask(gid, spec.preset, overrides, lanes, tuple(spec.axes))
+    try:
+        check_lanes(group_params, lane_params)
+    except LaneError as exc:
+        resolved({**spec.fixed, **combos[exc.group], **lanes[exc.lane]})
+        raise  # resolve must refuse what check_lanes refused
+    return list(groups.values())
 
 
 def _numerics_key(params: Parameters) -> tuple:
@@ -89,7 +193,7 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
     numerics: dict[tuple, Parameters] = {}
     profiles: dict[tuple, Parameters] = {}
     for task in tasks:
-        p0 = Parameters(task.parameters[0])
+        p0 = resolve(task.preset, task.point(0))
         numerics.setdefault(_numerics_key(p0), p0)
         profiles.setdefault(tuple((k, v) for k, v in p0.items()
                                   if k.startswith("irregularity.") or k.startswith("run.")), p0)
@@ -108,7 +212,8 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
 
 
 def compute_group(task: GroupTask, threads: int | None = None):
-    """Run one group's lanes; returns its runs table (a DataFrame, one row per run)."""
+    """Run one group's lanes; returns its runs table (a DataFrame, one row per run, with the
+    runs' resolved parameters in ``attrs["parameters"]``)."""
     import numba
     import pandas as pd
 
@@ -116,7 +221,12 @@ def compute_group(task: GroupTask, threads: int | None = None):
     if threads is not None:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     try:
-        params = [Parameters(d) for d in task.parameters]
+        params = task.lane_parameters()
+        for p in params:
+            if group_id(p) != task.group_id:  # the plan's split of the keys is wrong
+                raise RuntimeError(f"a run of group {task.group_id} resolves to group "
+                                   f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
+                                   "out of step with the parameters")
         p0 = params[0]
         grid = time_grid(p0)
         green = green_for(p0)
@@ -142,14 +252,16 @@ def compute_group(task: GroupTask, threads: int | None = None):
                 summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile,
                                      numerics, stats, float(a2[j]))
                 rows.append(_row(task, lane, params[lane], summary))
-        return pd.DataFrame(rows)
+        frame = pd.DataFrame(rows)
+        frame.attrs["parameters"] = [p.to_dict() for p in params]
+        return frame
     finally:
         numba.set_num_threads(previous)
 
 
 def _row(task: GroupTask, lane: int, params: Parameters, summary: dict) -> dict:
     row = {"run_id": run_id(params), "group_id": task.group_id}
-    row.update(task.axis_values[lane])
+    row.update(task.axis_values(lane))
     for key, value in params.items():
         row.setdefault(column_name(key), value)
     for key, value in summary.items():
@@ -157,18 +269,34 @@ def _row(task: GroupTask, lane: int, params: Parameters, summary: dict) -> dict:
     return row
 
 
-def group_path(directory: Path, gid: str) -> Path:
-    return Path(directory) / RUNS / f"group-{gid}.parquet"
+group_path = folder.group_path
 
 
 class SweepDirectoryError(SpecError):
-    """The output folder holds another sweep."""
+    """The output folder cannot take this sweep."""
+
+
+def check_out_path(directory: Path, flag: str = "--out") -> None:
+    """Refuse a folder path that cannot be made: an existing file, or a file on its way."""
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise SweepDirectoryError(flag, str(directory), "is a file; name a folder for the sweep")
+    for parent in directory.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise SweepDirectoryError(flag, str(directory),
+                                          f"cannot be made: {parent} is a file")
+            if not os.access(parent, os.W_OK | os.X_OK) and not directory.exists():
+                raise SweepDirectoryError(flag, str(directory),
+                                          f"cannot be made: {parent} is not writable")
+            break
 
 
 def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
     """Refuse a ``directory`` that holds a different spec (unless ``overwrite``) or is not a
     sweep folder, touching nothing; True if it holds a different spec to be replaced."""
     directory = Path(directory)
+    check_out_path(directory)
     spec_file = directory / SPEC_FILE
     if spec_file.exists():
         if spec_file.read_text() != spec.to_toml():
@@ -189,19 +317,14 @@ def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> None
     """Create ``directory`` for ``spec``; refuse one that holds a different spec unless
     ``overwrite``, in which case the old runs and aggregates are removed."""
     directory = Path(directory)
-    spec_file = directory / SPEC_FILE
-    text = spec.to_toml()
     if check_directory(spec, directory, overwrite):
         shutil.rmtree(directory / RUNS, ignore_errors=True)
         for name in ("surface.parquet", "optimum.parquet"):
             (directory / name).unlink(missing_ok=True)
     (directory / RUNS).mkdir(parents=True, exist_ok=True)
-    # temp files of an interrupted write are hidden (dot-prefixed) and never read; clear them
-    for stale in (directory / RUNS).glob(".*.tmp"):
-        stale.unlink(missing_ok=True)
-    tmp = directory / f".{SPEC_FILE}.tmp"
-    tmp.write_text(text)
-    os.replace(tmp, spec_file)
+    spec_file = directory / SPEC_FILE
+    if not spec_file.exists() or spec_file.read_text() != spec.to_toml():
+        storage.write_atomically(spec_file, lambda tmp: Path(tmp).write_text(spec.to_toml()))
 
 
 def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Path:
@@ -213,12 +336,87 @@ def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Pa
         "axes": spec.axis_columns,
         "group_id": task.group_id,
         "package_version": __version__,
-        "parameters": list(task.parameters),
+        "parameters": frame.attrs.get("parameters", []),
     })
 
 
+def _clear_temporaries(directory: Path, gid: str) -> None:
+    """An interrupted write of group ``gid`` leaves a hidden temporary; whoever holds the
+    group's claim removes it (another sweep's write in flight holds the claim)."""
+    for stale in (Path(directory) / RUNS).glob(f".{folder.GROUP_PREFIX}{gid}*.tmp"):
+        stale.unlink(missing_ok=True)
+
+
+@dataclass
+class Mending:
+    """What a sweep does to the files it found in ``runs/`` before it runs."""
+
+    done: set[str]                               # groups with a sound file
+    restore: list[tuple[Path, Path]]             # a sound stray copy, moved into its place
+    set_aside: list[tuple[Path, str]]            # files moved out of runs/, and why
+
+    def messages(self) -> list[str]:
+        out = [f"restored {src.name} as {dst.name}" for src, dst in self.restore]
+        out += [f"set aside {p.name} ({why})" for p, why in self.set_aside]
+        return out
+
+
+def mending_of(tasks: list[GroupTask], state: folder.FolderState) -> Mending:
+    """Decide, touching nothing, which group files a sweep of ``tasks`` trusts, restores and
+    sets aside (into ``DIR/set_aside/``, never deleted; their groups are recomputed)."""
+    lanes = {t.group_id: t.n_runs for t in tasks}
+    involved = {p for _, paths in state.duplicates for p in paths}
+    done: set[str] = set()
+    aside: list[tuple[Path, str]] = [(c.path, f"damaged: {c.problem}") for c in state.damaged]
+    for gid, check in state.sound.items():
+        if check.path in involved:
+            aside.append((check.path, "shares run_ids with another group file"))
+        elif gid not in lanes:
+            aside.append((check.path, "not a group of this spec"))
+        elif check.n_rows != lanes[gid]:
+            aside.append((check.path, f"holds {check.n_rows} runs of the group's {lanes[gid]}"))
+        else:
+            done.add(gid)
+    restore = []
+    for check in state.strays:
+        gid = check.group_id
+        if gid in lanes and gid not in done and check.n_rows == lanes[gid] \
+                and check.path not in involved:
+            restore.append((check.path, group_path(state.directory, gid)))
+            done.add(gid)
+        else:
+            aside.append((check.path, f"a stray copy: {check.problem}"))
+    return Mending(done, restore, aside)
+
+
+def _apply(directory: Path, mending: Mending) -> None:
+    for src, dst in mending.restore:
+        os.replace(src, dst)
+    for path, _ in mending.set_aside:
+        folder.set_aside(directory, path)
+
+
+def _sound_group(directory: Path, task: GroupTask) -> bool:
+    path = group_path(directory, task.group_id)
+    if not path.exists():
+        return False
+    check = folder.check_file(path)
+    return check.sound and check.n_rows == task.n_runs
+
+
+# -------------------------------------------------------------------------------------------
+# Executors
+
+
+def _task_result(task: GroupTask, threads: int, parent_pid: int | None = None):
+    if parent_pid is not None:
+        watch_parent(parent_pid)
+    return task, compute_group(task, threads=threads)
+
+
 def _executor(backend: str, jobs: int, scheduler: str | None):
-    """An iterator factory over finished groups: ``(task, frame)`` as they complete."""
+    """``(run, close)``: ``run(tasks)`` yields ``(task, frame)`` as groups complete. Made
+    before anything is written: a scheduler that cannot be reached is refused here."""
     if backend == "serial" or (backend == "loky" and jobs == 1):
         def run(tasks):
             for task in tasks:
@@ -227,10 +425,14 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
 
     from joblib import Parallel, delayed, parallel_config
 
+    parent = os.getpid()
     if backend == "loky":
         def run(tasks):
-            par = Parallel(n_jobs=jobs, return_as="generator_unordered")
-            yield from par(delayed(_task_result)(task, 1) for task in tasks)
+            # each worker watches this process from its start (the initializer), not from its
+            # first task: a worker still importing when the sweep is killed exits too
+            with parallel_config(backend="loky", initializer=watch_parent, initargs=(parent,)):
+                par = Parallel(n_jobs=jobs, return_as="generator_unordered")
+                yield from par(delayed(_task_result)(task, 1) for task in tasks)
         return run, (lambda: None)
 
     if backend == "dask":
@@ -240,17 +442,27 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
             raise SpecError("--backend", "dask", "needs dask[distributed]: "
                             "pip install 'frictionride[dask]'") from None
         if scheduler:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError, ValueError) as exc:
+                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise SpecError("--scheduler", scheduler,
+                                f"cannot be reached within {SCHEDULER_TIMEOUT_S} s ({reason}); "
+                                "give the address of a running Dask scheduler, such as "
+                                "tcp://host:8786, or leave --scheduler out for a local "
+                                "cluster") from None
             cluster = None
+            watch = None  # workers on other machines cannot watch this process
         else:
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                    dashboard_address=None)
             client = Client(cluster)
+            watch = parent
 
         def run(tasks):
             with parallel_config(backend="dask"):
                 par = Parallel(n_jobs=-1, return_as="generator_unordered")
-                yield from par(delayed(_task_result)(task, 1) for task in tasks)
+                yield from par(delayed(_task_result)(task, 1, watch) for task in tasks)
 
         def close():
             client.close()
@@ -260,8 +472,20 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
     raise SpecError("--backend", backend, "must be one of loky, dask, serial")
 
 
-def _task_result(task: GroupTask, threads: int):
-    return task, compute_group(task, threads=threads)
+#: seconds to reach a Dask scheduler given by address before the sweep is refused
+SCHEDULER_TIMEOUT_S = 10
+
+
+def _warm_kernel() -> float:
+    """Load the compiled kernel (compiling it on the first run after an install); seconds."""
+    started = time.perf_counter()
+    lanes = np.zeros((1, len(kernel.LANE_FIELDS)))
+    empty = np.empty(0)
+    out = np.empty((1, 2))
+    kernel.run_lanes(empty, 0.0, np.empty(0, np.complex128), np.empty(0, np.complex128),
+                     np.zeros(2), 0.0, 0.0, lanes, 1e-4, 0, out, np.empty((1, 2), np.uint8),
+                     np.empty((1, 2)), np.empty(1), _NO_SERIES)
+    return time.perf_counter() - started
 
 
 @dataclass
@@ -271,52 +495,169 @@ class SweepReport:
     groups_skipped: int
     runs_total: int
     elapsed_s: float
+    groups_mended: int = 0
+    groups_by_others: int = 0
 
     def as_dict(self) -> dict:
         return {"directory": str(self.directory), "groups_total": self.groups_total,
-                "groups_skipped": self.groups_skipped, "groups_run":
-                    self.groups_total - self.groups_skipped, "runs_total": self.runs_total,
-                "elapsed_s": self.elapsed_s}
+                "groups_skipped": self.groups_skipped,
+                "groups_run": self.groups_total - self.groups_skipped - self.groups_by_others,
+                "groups_by_other_sweeps": self.groups_by_others,
+                "groups_set_aside_or_restored": self.groups_mended,
+                "runs_total": self.runs_total, "elapsed_s": self.elapsed_s}
 
 
 def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None,
               backend: str = "loky", scheduler: str | None = None, overwrite: bool = False,
-              progress: bool = True, aggregate: bool = True) -> SweepReport:
-    """Run every group of ``spec`` not yet in ``directory`` and aggregate the result."""
+              progress: bool = True, aggregate: bool = True,
+              max_runs: int = MAX_RUNS) -> SweepReport:
+    """Run every group of ``spec`` not yet soundly in ``directory`` and aggregate the result.
+
+    Before anything is written: the grid's size is checked (``max_runs``), every point is
+    validated, every Green's function, fit and profile is made, and a Dask scheduler is
+    reached. Then the folder is mended (damaged group files set aside and recomputed, stray
+    copies set aside or restored) and the missing groups run, each claimed by an advisory
+    lock so that a second sweep of the same folder computes other groups, or waits.
+    """
     from tqdm import tqdm
 
     started = time.perf_counter()
     directory = Path(directory)
+    say = (lambda text: print(f"frictionride: {text}", file=sys.stderr, flush=True)) \
+        if progress else (lambda text: None)
     if jobs is not None and (isinstance(jobs, bool) or int(jobs) < 1):
         raise SpecError("--jobs", jobs, "must be an integer >= 1")
     jobs = int(jobs) if jobs is not None else (os.cpu_count() or 1)
-    tasks = plan(spec)  # validates every point before anything is written
+    check_out_path(directory)
+    tasks = plan(spec, max_runs)  # validates every point before anything is written
     replaced = check_directory(spec, directory, overwrite)
-    pending = [t for t in tasks
-               if replaced or not group_path(directory, t.group_id).exists()]
-    preflight(pending, progress)  # what only the numerics can refuse, before anything is written
-    prepare_directory(spec, directory, overwrite)
-    skipped = len(tasks) - len(pending)
-    runs_done = sum(len(t.parameters) for t in tasks) - sum(len(t.parameters) for t in pending)
-    bar = tqdm(total=spec.n_runs, initial=runs_done, unit="run", disable=not progress,
-               desc=spec.name, dynamic_ncols=True)
-    if skipped and progress:
-        bar.write(f"resuming: {skipped} of {len(tasks)} groups already written", file=sys.stderr)
+    state = folder.FolderState(directory) if replaced else folder.inspect(directory)
+    mending = mending_of(tasks, state)
+    pending = [t for t in tasks if t.group_id not in mending.done]
     jobs = min(jobs, max(1, len(pending)))
-    run, close = _executor(backend, jobs, scheduler)
+    # a Dask scheduler is reached first, then the numerics are made: both can refuse
+    run, close = _executor(backend, jobs, scheduler) if pending else (None, lambda: None)
     try:
-        for task, frame in run(pending):
-            _write_group(directory, spec, task, frame)
-            bar.update(len(task.parameters))
+        say(f"{spec.n_runs} runs in {len(tasks)} groups; {len(pending)} groups to run")
+        preflight(pending, progress)
+        prepare_directory(spec, directory, overwrite)
+        _apply(directory, mending)
+        for text in mending.messages():
+            say(text)
+        if pending:
+            say("loading the compiled kernel (compiling it the first time, which takes a "
+                "minute or so) ...")
+            say(f"kernel ready in {_warm_kernel():.1f} s")
+        skipped = len(tasks) - len(pending)
+        if skipped:
+            say(f"resuming: {skipped} of {len(tasks)} groups already written")
+        bar = tqdm(total=spec.n_runs, initial=spec.n_runs - sum(t.n_runs for t in pending),
+                   unit="run", disable=not progress, desc=f"{spec.name}: runs",
+                   dynamic_ncols=True)
+        by_others = 0
+        try:
+            todo = pending
+            while todo:
+                held: dict[str, folder.GroupLock] = {}
+                deferred: list[GroupTask] = []
+
+                def claimed(tasks_):
+                    nonlocal by_others
+                    for task in tasks_:
+                        lock = folder.GroupLock(directory, task.group_id)
+                        if not lock.acquire():
+                            deferred.append(task)  # another sweep is computing it
+                            continue
+                        if _sound_group(directory, task):  # another sweep has written it
+                            lock.release()
+                            by_others += 1
+                            bar.update(task.n_runs)
+                            continue
+                        _clear_temporaries(directory, task.group_id)
+                        held[task.group_id] = lock
+                        yield task
+
+                try:
+                    for task, frame in run(claimed(todo)):
+                        _write_group(directory, spec, task, frame)
+                        held.pop(task.group_id).release(done=True)
+                        bar.update(task.n_runs)
+                finally:
+                    for lock in held.values():
+                        lock.release()
+                todo = []
+                if deferred:
+                    bar.write(f"frictionride: waiting for {len(deferred)} groups another sweep "
+                              "of this folder is computing", file=sys.stderr)
+                for task in deferred:
+                    lock = folder.GroupLock(directory, task.group_id)
+                    lock.acquire(blocking=True)
+                    lock.release()
+                    if _sound_group(directory, task):
+                        by_others += 1
+                        bar.update(task.n_runs)
+                    else:
+                        todo.append(task)  # the other sweep stopped before writing it
+        finally:
+            bar.close()
     finally:
-        bar.close()
         close()
     if aggregate:
         from .aggregate import write_aggregates
 
         write_aggregates(directory, spec.axis_columns)
-    return SweepReport(directory, len(tasks), skipped, spec.n_runs,
-                       time.perf_counter() - started)
+    return SweepReport(directory, len(tasks), len(tasks) - len(pending), spec.n_runs,
+                       time.perf_counter() - started,
+                       len(mending.restore) + len(mending.set_aside), by_others)
+
+
+def load_spec(spec) -> SweepSpec:
+    """A :class:`SweepSpec` from a TOML file's path, a spec document (the dict a TOML file
+    parses to), or a SweepSpec (returned as it is)."""
+    from . import spec as spec_mod
+
+    if isinstance(spec, SweepSpec):
+        return spec
+    if isinstance(spec, Mapping):
+        return spec_mod.parse(spec)
+    if isinstance(spec, (str, os.PathLike)):
+        return spec_mod.load(spec)
+    raise SpecError("spec", type(spec).__name__,
+                    "must be a SweepSpec, a spec document (dict) or the path of a TOML file")
+
+
+def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
+          backend: str = "loky", scheduler: str | None = None, progress: bool = False,
+          max_runs: int = MAX_RUNS, overwrite: bool = False):
+    """Run a sweep and return its runs table (a DataFrame sorted by the spec's axes).
+
+    ``spec``: what :func:`load_spec` takes. With ``out``, the sweep runs into that folder
+    exactly as ``frictionride sweep SPEC --out OUT`` does (resuming, mending, aggregates
+    written) and the table is the folder's; without, nothing is written and the table is
+    the same one, built in memory (the same Arrow conversion as a group file's round trip).
+    """
+    import pyarrow as pa
+
+    spec = load_spec(spec)
+    if out is not None:
+        run_sweep(spec, out, jobs=jobs, backend=backend, scheduler=scheduler,
+                  overwrite=overwrite, progress=progress, max_runs=max_runs)
+        return read_runs(out)
+    if jobs is not None and (isinstance(jobs, bool) or int(jobs) < 1):
+        raise SpecError("jobs", jobs, "must be an integer >= 1")
+    tasks = plan(spec, max_runs)
+    jobs = min(int(jobs) if jobs is not None else (os.cpu_count() or 1), len(tasks))
+    run, close = _executor(backend, jobs, scheduler)
+    tables = {}
+    try:
+        preflight(tasks, progress)
+        for task, frame in run(tasks):
+            tables[task.group_id] = pa.Table.from_pandas(frame, preserve_index=False)
+    finally:
+        close()
+    frame = pa.concat_tables([tables[g] for g in sorted(tables)],
+                             promote_options="default").to_pandas()
+    return frame.sort_values(spec.axis_columns).reset_index(drop=True)
 
 
 def read_runs(directory: str | Path):
@@ -333,3 +674,7 @@ def load_axes(directory: str | Path) -> list[str]:
     from .spec import load
 
     return load(Path(directory) / SPEC_FILE).axis_columns
+
+
+
+make_callable(__name__, sweep)

@@ -1,0 +1,210 @@
+"""A sweep folder that checks itself: its layout, the verification of its group files, their
+mending, and the advisory locks that keep two sweeps of one folder from computing a group
+twice.
+
+Layout::
+
+    DIR/spec.toml              the resolved spec (every axis as its list of values)
+    DIR/runs/group-<id>.parquet one file per group of runs, written atomically
+    DIR/surface.parquet, DIR/optimum.parquet   the aggregates
+    DIR/set_aside/             files a repair moved out of runs/ (never deleted)
+    DIR/.locks/                advisory locks of groups being computed
+
+Every group file records its row count and a SHA-256 of its content in its metadata
+(:func:`frictionride.storage.write_table`); a file whose footer cannot be read, whose rows or
+checksum differ from those recorded, or that is not named after the group it holds, is not
+trusted.
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import storage
+from .errors import ParameterError
+
+RUNS = "runs"
+SPEC_FILE = "spec.toml"
+SET_ASIDE = "set_aside"
+LOCKS = ".locks"
+GROUP_PREFIX = "group-"
+GROUP_SUFFIX = ".parquet"
+
+
+def group_path(directory: str | os.PathLike, gid: str) -> Path:
+    return Path(directory) / RUNS / f"{GROUP_PREFIX}{gid}{GROUP_SUFFIX}"
+
+
+def _gid_of_name(path: Path) -> str | None:
+    name = path.name
+    if name.startswith(GROUP_PREFIX) and name.endswith(GROUP_SUFFIX):
+        return name[len(GROUP_PREFIX):-len(GROUP_SUFFIX)]
+    return None
+
+
+def runs_files(directory: str | os.PathLike) -> list[Path]:
+    """The files of the ``DIR/runs`` Parquet dataset, sorted (hidden and ``_`` files, such
+    as an interrupted write's temporary, are not part of it)."""
+    folder = Path(directory) / RUNS
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if p.is_file() and not p.name.startswith((".", "_")))
+
+
+@dataclass(frozen=True)
+class FileCheck:
+    """What one file of ``runs/`` holds, and why it cannot be trusted (``problem``)."""
+
+    path: Path
+    group_id: str | None      # the group its metadata names (None if unreadable or plain)
+    n_rows: int | None
+    run_ids: tuple[str, ...]
+    problem: str | None       # None: a sound group file
+    table: object = field(default=None, repr=False, compare=False)  # pyarrow Table, if kept
+
+    @property
+    def sound(self) -> bool:
+        return self.problem is None
+
+
+def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
+    """Verify one group file: readable, its rows and content checksum as recorded, named after
+    its group. Files written before checksums were recorded are verified by readability and
+    row count only."""
+    path = Path(path)
+    try:
+        table, meta = storage.read_verified(path)
+    except storage.DamagedFileError as exc:
+        return FileCheck(path, None, None, (), str(exc))
+    gid = meta.get("group_id")
+    ids = tuple(str(x) for x in table.column("run_id").to_pylist()) \
+        if "run_id" in table.column_names else ()
+    if "kind" not in meta:  # a plain Parquet table (an analyst's own runs): read as it is
+        return FileCheck(path, None, table.num_rows, ids,
+                         "holds a run_id twice" if len(set(ids)) != len(ids) else None,
+                         table if keep_table else None)
+    if meta.get("kind") != "sweep_runs" or gid is None or not ids:
+        return FileCheck(path, gid, table.num_rows, ids, "not a group file written by a sweep")
+    if len(set(ids)) != len(ids):
+        return FileCheck(path, gid, table.num_rows, ids, "holds a run_id twice")
+    if _gid_of_name(path) != gid:
+        return FileCheck(path, gid, table.num_rows, ids,
+                         f"holds group {gid}, whose file is {group_path('.', gid).name}")
+    return FileCheck(path, gid, table.num_rows, ids, None, table if keep_table else None)
+
+
+@dataclass
+class FolderState:
+    """The verified state of ``DIR/runs``: sound group files by group id, and the rest."""
+
+    directory: Path
+    sound: dict[str, FileCheck] = field(default_factory=dict)
+    damaged: list[FileCheck] = field(default_factory=list)   # unreadable, or not as recorded
+    strays: list[FileCheck] = field(default_factory=list)    # sound content, wrong name
+    duplicates: list[tuple[str, list[Path]]] = field(default_factory=list)  # run_id, files
+
+    @property
+    def clean(self) -> bool:
+        return not (self.damaged or self.strays or self.duplicates)
+
+    def problems(self) -> list[str]:
+        """One phrase per untrusted file, naming it."""
+        out = [f"{c.path.name} ({c.problem})" for c in self.damaged]
+        out += [f"{c.path.name} ({c.problem})" for c in self.strays]
+        for rid, paths in self.duplicates[:3]:
+            out.append(f"run_id {rid} in {' and '.join(p.name for p in paths)}")
+        if len(self.duplicates) > 3:
+            out.append(f"{len(self.duplicates) - 3} more duplicate run_ids")
+        return out
+
+    def refusal(self) -> ParameterError:
+        return ParameterError(
+            "DIR", str(self.directory),
+            f"{RUNS}/ holds files that cannot be trusted: " + "; ".join(self.problems())
+            + f"; run `frictionride sweep --repair {self.directory}` to mend the folder "
+              "(damaged groups are recomputed, stray copies set aside)")
+
+
+def inspect(directory: str | os.PathLike, keep_tables: bool = False) -> FolderState:
+    """Verify every file of ``DIR/runs`` (``keep_tables``: keep the sound files' tables)."""
+    state = FolderState(Path(directory))
+    for path in runs_files(directory):
+        check = check_file(path, keep_tables)
+        if check.problem is None:
+            # a plain table (no group recorded) is keyed by its file name
+            state.sound[check.group_id or f"file:{path.name}"] = check
+        elif check.group_id is not None and check.problem.startswith("holds group"):
+            state.strays.append(check)
+        else:
+            state.damaged.append(check)
+    seen: dict[str, Path] = {}
+    dup: dict[str, list[Path]] = {}
+    for check in state.sound.values():
+        for rid in check.run_ids:
+            if rid in seen:
+                dup.setdefault(rid, [seen[rid]]).append(check.path)
+            else:
+                seen[rid] = check.path
+    state.duplicates = sorted(dup.items())
+    return state
+
+
+def require_clean(directory: str | os.PathLike, keep_tables: bool = False) -> FolderState:
+    """:func:`inspect`, refusing (ParameterError naming the files) a folder that is not clean."""
+    state = inspect(directory, keep_tables)
+    if not state.clean:
+        raise state.refusal()
+    return state
+
+
+def set_aside(directory: str | os.PathLike, path: Path) -> Path:
+    """Move ``path`` out of ``runs/`` into ``DIR/set_aside/`` (never overwriting)."""
+    target_dir = Path(directory) / SET_ASIDE
+    target_dir.mkdir(exist_ok=True)
+    target = target_dir / path.name
+    n = 1
+    while target.exists():
+        target = target_dir / f"{path.stem}.{n}{path.suffix}"
+        n += 1
+    os.replace(path, target)
+    return target
+
+
+class GroupLock:
+    """An advisory, non-blocking claim on one group of a folder (``flock`` on
+    ``DIR/.locks/<id>.lock``). The operating system releases it when its holder exits, so a
+    killed sweep leaves no stale claim. Whoever holds it checks the group file before
+    computing: the claim only keeps two live sweeps from computing one group at once."""
+
+    def __init__(self, directory: str | os.PathLike, gid: str):
+        folder = Path(directory) / LOCKS
+        folder.mkdir(exist_ok=True)
+        self.path = folder / f"{gid}.lock"
+        self._fd: int | None = None
+
+    def acquire(self, blocking: bool = False) -> bool:
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                return False
+            raise
+        self._fd = fd
+        return True
+
+    def release(self, done: bool = False) -> None:
+        """Give the claim up; ``done`` (the group file is written) also removes the lock
+        file. Removing it is safe because whoever acquires a claim, on this file or on a new
+        one, checks the group file first."""
+        if self._fd is not None:
+            if done:
+                self.path.unlink(missing_ok=True)
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None

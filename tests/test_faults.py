@@ -1,0 +1,420 @@
+"""Fault injection on sweeps: what a user or a machine does to a sweep folder on purpose or by
+accident (oversized grids, damaged and stray group files, two sweeps racing, a killed parent,
+an unreachable scheduler, bad output paths), with the exit code, the message, the files and
+the row counts each must give."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from frictionride import cli, folder, spec as spec_mod, sweep
+from frictionride.errors import ParameterError
+from frictionride.parameters import resolve
+
+#: 2 groups (speeds) x 2 lanes (friction) x 2 seeds -> 4 groups of 2 runs, short runs
+TWO_GROUPS = """
+name = "faults"
+[set]
+"run.distance_m" = 10.0
+"run.lead_in_m" = 0.0
+[axes]
+"run.speed_kmh" = [80, 120]
+static_friction_kn = [1.5, 4.0]
+"irregularity.seed" = [0, 1]
+"""
+
+
+def _spec(tmp_path, text=TWO_GROUPS, name="spec.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _main(capsys, *args):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _refused(capsys, *args, key):
+    """Exit 2, one line on stderr naming ``key``, no traceback."""
+    code, out, err = _main(capsys, *args)
+    assert code == 2, (out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("frictionride: error: "), err
+    assert key in lines[0] and "Traceback" not in err
+    return lines[0]
+
+
+def _cli(*args, timeout=300, **kw):
+    return subprocess.run([sys.executable, "-m", "frictionride.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, **kw)
+
+
+@pytest.fixture(scope="module")
+def clean_sweep(tmp_path_factory):
+    """A finished sweep of TWO_GROUPS, never modified: the reference tables."""
+    tmp = tmp_path_factory.mktemp("clean")
+    out = tmp / "out"
+    assert cli.main(["sweep", str(_spec(tmp)), "--out", str(out), "--jobs", "1",
+                     "--quiet"]) == 0
+    return out
+
+
+def _copy(clean_sweep, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(clean_sweep, out)
+    return out
+
+
+def _runs(directory):
+    return sweep.read_runs(directory).drop(columns="elapsed_s", errors="ignore").reset_index(drop=True)
+
+
+# ------------------------------------------------------------------------------------------
+# 1. refuse before work
+
+
+def test_a_grid_of_a_billion_points_is_refused_at_once_with_what_it_would_take(tmp_path, capsys):
+    text = ('name = "huge"\n[axes]\n'
+            '"run.speed_kmh" = {start = 1, stop = 1000, step = 1}\n'
+            'static_friction_kn = {start = 0.01, stop = 10.0, num = 1000}\n'
+            '"irregularity.seed" = {start = 0, count = 1000}\n')
+    started = time.perf_counter()
+    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o",
+                    key="axes")
+    assert time.perf_counter() - started < 30  # a complexity guard, not a benchmark
+    assert "1e+09 runs" in line and "--max-runs" in line and "GB" in line and "CPU-hours" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("key,axis", [
+    ("vehicle.carbody_mass_kg", "{start = 1000, stop = 9000, num = 1000000000}"),
+    ("irregularity.seed", "{start = 0, count = 1000000000}"),
+    ("vehicle.carbody_mass_kg", "{start = 1000.0, stop = 9000.0, step = 1e-6}"),
+])
+def test_every_axis_form_has_the_same_cap(tmp_path, capsys, key, axis):
+    text = f'name = "a"\n[axes]\n"{key}" = {axis}\n'
+    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o", key="axes.")
+    assert "at most 1e+06" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_max_runs_raises_and_lowers_the_limit(tmp_path, capsys):
+    line = _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 7,
+                    key="axes")
+    assert "8 runs" in line and "--max-runs 8" in line
+    _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 0,
+             key="--max-runs")
+    assert not (tmp_path / "o").exists()
+
+
+def test_planning_grows_with_groups_and_vehicles_not_with_points(monkeypatch):
+    """A grid of 10^6 runs (2000 groups x 500 lanes) plans with 2500 resolutions, and every
+    group shares one tuple of lanes."""
+    calls = []
+    real = sweep.resolve
+
+    def counting(preset, overrides):
+        calls.append(1)
+        return real(preset, overrides)
+
+    monkeypatch.setattr(sweep, "resolve", counting)
+    s = spec_mod.parse({"axes": {"irregularity.seed": {"start": 0, "count": 2000},
+                                 "static_friction_kn": {"start": 0.01, "stop": 5.0,
+                                                        "num": 500}}})
+    tasks = sweep.plan(s)
+    assert len(tasks) == 2000 and sum(t.n_runs for t in tasks) == 10 ** 6
+    assert len(calls) == 2000 + 500
+    assert all(t.lanes is tasks[0].lanes for t in tasks)
+
+
+def _naive_first_error(s):
+    """The reference: resolve every point of the grid."""
+    for point in s.points():
+        try:
+            resolve(s.preset, point)
+        except ParameterError as exc:
+            return exc.key
+    return None
+
+
+@pytest.mark.parametrize("axes", [
+    # the coupled rule: a time step too long for a light wheel, only at one corner
+    {"run.dt_s": [5e-5, 4e-4], "vehicle.wheel_mass_kg": [500.0, 150.0]},
+    {"run.dt_s": [5e-5, 1e-4], "vehicle.wheel_mass_kg": [500.0, 800.0]},
+    {"run.dt_s": [5e-5, 2e-4], "vehicle.contact_stiffness_n_per_m": [1e8, 1e9],
+     "run.speed_kmh": [80, 120]},
+    # vehicle-only and group-only rules
+    {"vehicle.mu_kinetic": [0.2, 0.35], "run.speed_kmh": [80, 1500]},
+    {"vehicle.mu_kinetic": [0.2, 0.5], "run.speed_kmh": [80, 120]},
+    {"irregularity.seed": [0, 1], "static_friction_kn": [1.0, -1.0]},
+])
+def test_planning_by_parts_refuses_exactly_what_resolving_every_point_refuses(axes):
+    s = spec_mod.parse({"set": {"run.distance_m": 10.0}, "axes": axes})
+    expected = _naive_first_error(s)
+    if expected is None:
+        assert sum(t.n_runs for t in sweep.plan(s)) == s.n_runs
+    else:
+        with pytest.raises(ParameterError) as info:
+            sweep.plan(s)
+        assert info.value.key == expected
+
+
+# ------------------------------------------------------------------------------------------
+# 2. a folder that checks itself
+
+
+def _half(path):
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def test_a_truncated_group_file_is_refused_by_aggregate_and_plot_and_mended_by_a_rerun(
+        clean_sweep, tmp_path, capsys):
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[1]
+    _half(victim)
+    for command in ("aggregate", "plot"):
+        line = _refused(capsys, command, out, key="DIR")
+        assert victim.name in line and "unreadable" in line and "--repair" in line
+    code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
+    assert code == 0
+    assert f"set aside {victim.name} (damaged" in err
+    assert (out / folder.SET_ASIDE / victim.name).exists()  # nothing deleted
+    report = __import__("json").loads(stdout)
+    assert report["groups_run"] == 1 and report["groups_skipped"] == 3
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(clean_sweep, tmp_path,
+                                                                     capsys):
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[0]
+    table = pq.read_table(victim)
+    frame = table.to_pandas()
+    frame.loc[0, "a_eff_ms2"] *= 1.01  # a plausible number, still a valid Parquet file
+    changed = type(table).from_pandas(frame, preserve_index=False).replace_schema_metadata(
+        table.schema.metadata)
+    pq.write_table(changed, victim)
+    line = _refused(capsys, "aggregate", out, key="DIR")
+    assert victim.name in line and "checksum" in line
+    assert cli.main(["sweep", "--repair", str(out), "--jobs", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_a_stray_copy_is_refused_then_set_aside_and_never_counted_twice(clean_sweep, tmp_path,
+                                                                        capsys):
+    out = _copy(clean_sweep, tmp_path)
+    original = sorted((out / "runs").glob("group-*.parquet"))[0]
+    shutil.copy(original, out / "runs" / "copy of group.parquet")
+    line = _refused(capsys, "aggregate", out, key="DIR")
+    assert "copy of group.parquet" in line
+    code, stdout, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
+    assert code == 0 and "set aside copy of group.parquet (a stray copy" in err
+    assert __import__("json").loads(stdout)["groups_run"] == 0
+    assert _main(capsys, "aggregate", out)[0] == 0
+    surface = pd.read_parquet(out / "surface.parquet")
+    assert (surface["n_seeds"] == 2).all() and len(_runs(out)) == 8
+
+
+def test_a_renamed_group_file_is_restored_not_recomputed(clean_sweep, tmp_path, capsys):
+    out = _copy(clean_sweep, tmp_path)
+    original = sorted((out / "runs").glob("group-*.parquet"))[2]
+    os.replace(original, out / "runs" / "renamed.parquet")
+    code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
+    assert code == 0 and f"restored renamed.parquet as {original.name}" in err
+    assert __import__("json").loads(stdout)["groups_run"] == 0
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_a_group_file_of_another_sweep_is_set_aside(clean_sweep, tmp_path, capsys):
+    out = _copy(clean_sweep, tmp_path)
+    other = tmp_path / "other"
+    other_text = TWO_GROUPS.replace('"run.speed_kmh" = [80, 120]', '"run.speed_kmh" = [100]')
+    assert cli.main(["sweep", str(_spec(tmp_path, other_text, "other.toml")), "--out",
+                     str(other), "--jobs", "1", "--quiet"]) == 0
+    foreign = next((other / "runs").glob("group-*.parquet"))
+    shutil.copy(foreign, out / "runs" / foreign.name)
+    code, stdout, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
+    assert code == 0 and f"set aside {foreign.name} (not a group of this spec)" in err
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_repair_needs_a_sweep_folder(tmp_path, capsys):
+    _refused(capsys, "sweep", "--repair", tmp_path / "nothing", key="--repair")
+    _refused(capsys, "sweep", "--repair", tmp_path, _spec(tmp_path), key="--repair")
+
+
+# ------------------------------------------------------------------------------------------
+# 3. clean errors at every edge
+
+
+def test_output_paths_that_cannot_be_written_are_refused_before_the_run(tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("not a folder")
+    line = _refused(capsys, "simulate", "--distance-m", 5, "--out", a_file / "run.parquet",
+                    key="--out")
+    assert str(a_file) in line and "is a file" in line
+    line = _refused(capsys, "sweep", _spec(tmp_path), "--out", a_file, key="--out")
+    assert "is a file" in line
+    _refused(capsys, "sweep", _spec(tmp_path), "--out", a_file / "deeper", key="--out")
+    assert a_file.read_text() == "not a folder"
+
+
+def test_a_seed_beyond_64_bits_is_refused_in_a_sweep_before_anything_is_written(tmp_path,
+                                                                                capsys):
+    text = TWO_GROUPS.replace('"irregularity.seed" = [0, 1]',
+                              f'"irregularity.seed" = [0, {2 ** 70}]')
+    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o",
+                    key="irregularity.seed")
+    assert "2^63 - 1" in line
+    assert not (tmp_path / "o").exists()
+    line = _refused(capsys, "simulate", "--seed", 2 ** 70, key="irregularity.seed")
+    assert "2^63 - 1" in line
+
+
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys,
+                                                                        monkeypatch):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 2)
+    line = _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--backend",
+                    "dask", "--scheduler", "tcp://127.0.0.1:9", key="--scheduler")
+    assert "cannot be reached" in line
+    assert not (tmp_path / "o").exists()
+
+
+# ------------------------------------------------------------------------------------------
+# 4. no orphans; 2. the lock
+
+
+def _children(pid):
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is dead for our purpose
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+SLOW = TWO_GROUPS.replace('"run.distance_m" = 10.0', '"run.distance_m" = 400.0').replace(
+    '"irregularity.seed" = [0, 1]', '"irregularity.seed" = [0, 1, 2, 3]')
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("delay_s", [0.0, 4.0])  # workers starting up; computing
+def test_workers_do_not_outlive_a_killed_sweep(tmp_path, delay_s):
+    proc = subprocess.Popen([sys.executable, "-m", "frictionride.cli", "sweep",
+                             str(_spec(tmp_path, SLOW)), "--out", str(tmp_path / "o"),
+                             "--jobs", "2", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    workers = []
+    deadline = time.time() + 120
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [k for k in _children(proc.pid) if "LokyProcess" in
+                   Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
+    assert len(workers) >= 2, "the loky workers did not start"
+    time.sleep(delay_s)
+    workers = _children(proc.pid)  # the workers and loky's resource trackers
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.25)
+    left = [w for w in workers if _alive(w)]
+    for w in left:
+        os.kill(w, signal.SIGKILL)
+    assert not left, f"workers {left} outlived the killed sweep by 10 s"
+
+
+def test_two_sweeps_of_one_folder_never_compute_a_group_twice(tmp_path):
+    spec = _spec(tmp_path, SLOW)
+    out = tmp_path / "o"
+    env = dict(os.environ)
+    args = [sys.executable, "-m", "frictionride.cli", "sweep", str(spec), "--out", str(out),
+            "--jobs", "1", "--quiet"]
+    first = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=env)
+    second = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=env)
+    reports = []
+    for p in (first, second):
+        stdout, stderr = p.communicate(timeout=600)
+        assert p.returncode == 0, stderr
+        reports.append(__import__("json").loads(stdout))
+    assert sum(r["groups_run"] for r in reports) == reports[0]["groups_total"] == 8, reports
+    runs = sweep.read_runs(out)
+    assert len(runs) == 16 and runs["run_id"].is_unique
+
+
+def test_a_claim_is_released_when_its_holder_dies(tmp_path):
+    (tmp_path / "runs").mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from frictionride import folder; "
+        f"l = folder.GroupLock({str(tmp_path)!r}, 'g'); assert l.acquire(); "
+        "print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    lock = folder.GroupLock(tmp_path, "g")
+    assert not lock.acquire()
+    holder.kill()
+    holder.wait()
+    holder.stdout.close()
+    assert lock.acquire()
+    lock.release(done=True)
+    assert not lock.path.exists()
+
+
+# ------------------------------------------------------------------------------------------
+# 5. a first run that says what it does
+
+
+def test_the_progress_names_its_phases(tmp_path, capsys):
+    code, _, err = _main(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--jobs", 1)
+    assert code == 0
+    for phase in ("8 runs in 4 groups; 4 groups to run", "Green's functions",
+                  "loading the compiled kernel", "kernel ready in", "faults: runs"):
+        assert phase in err, err
+    code, _, err = _main(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--jobs", 1)
+    assert code == 0 and "0 groups to run" in err and "kernel ready" not in err
+
+
+def test_the_warm_up_compiles_the_signature_a_sweep_uses(tmp_path):
+    from frictionride import kernel
+
+    sweep._warm_kernel()
+    before = set(kernel.run_lanes.signatures)
+    (task,) = sweep.plan(spec_mod.parse({"set": {"run.distance_m": 5.0, "run.lead_in_m": 0.0},
+                                          "axes": {"static_friction_kn": [2.0]}}))
+    sweep.compute_group(task)
+    assert set(kernel.run_lanes.signatures) == before
+
+
+def test_negative_zero_on_an_axis_is_zero(tmp_path):
+    s = spec_mod.parse({"axes": {"static_friction_kn": [-0.0, 1.0]}})
+    assert str(s.axes["static_friction_kn"][0]) == "0.0"
+    with pytest.raises(spec_mod.SpecError, match="appears twice"):
+        spec_mod.parse({"axes": {"static_friction_kn": [0.0, -0.0]}})
