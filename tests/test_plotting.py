@@ -117,6 +117,17 @@ def test_figures_have_labels_with_units():
     assert plot_ax.get_ylabel() == "speed [km/h]"
     assert "[m/s²]" in colourbar_ax.get_ylabel()
     fig.canvas.draw()  # lays out without warnings
+    # the colours are the curve the optimum minimises: the ensemble RMS over seeds, not the
+    # mean of the per-seed values
+    mesh = plot_ax.collections[0]
+    table = surf.pivot(index="speed_kmh", columns="static_friction_kn", values="a_eff_ens_rms_ms2")
+    np.testing.assert_allclose(np.ma.getdata(mesh.get_array()).ravel(),
+                               table.to_numpy().ravel(), rtol=1e-12)
+    assert not np.allclose(table.to_numpy(), surf.pivot(
+        index="speed_kmh", columns="static_friction_kn", values="a_eff_mean_ms2").to_numpy())
+    line = fig12_figure(surf, opt, AXES).axes[0].get_lines()[0]
+    rows = surf[surf.speed_kmh == 60.0].sort_values("static_friction_kn")
+    np.testing.assert_allclose(line.get_ydata(), rows["a_eff_ens_rms_ms2"], rtol=1e-12)
 
 
 def test_extra_axis_is_labelled_and_paneled(tmp_path):

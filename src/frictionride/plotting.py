@@ -182,11 +182,13 @@ def _mark_optimum(ax, rows: pd.DataFrame, names: dict[str, str], colour, x, y) -
 
 def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str],
                    metric: str = "a_eff_ms2") -> Figure:
-    """Ensemble mean of ``metric`` over static friction x speed (one panel per combination of
-    any other non-seed axis, one colour scale), with the optimum curve of the effective
-    acceleration overlaid."""
+    """Ensemble value of ``metric`` (the one its optimum minimises, the mean where absent)
+    over static friction x speed (one panel per combination of any other non-seed axis, one
+    colour scale), with the optimum curve of the effective acceleration overlaid."""
     keys = [a for a in axes if a not in (FRICTION_AXIS, SPEED_AXIS, SEED_AXIS)]
-    column = stat_column(metric, "mean")
+    column = aggregate.average_column(metric)
+    if column not in surface.columns:
+        column = stat_column(metric, "mean")
     panels = _groups(surface, keys)
     ncols = min(len(panels), 3)
     nrows = -(-len(panels) // ncols)
@@ -215,7 +217,8 @@ def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[
             ax.set_title(_combination_text(keys, values), fontsize="medium")
     for ax in list(grid.flat)[len(panels):]:
         ax.set_visible(False)
-    fig.colorbar(mesh, ax=grid, label=f"{label(metric)}, ensemble mean")
+    fig.colorbar(mesh, ax=grid, label=f"{label(metric)}, " + (
+        "ensemble mean" if column == stat_column(metric, "mean") else "ensemble value"))
     if grid.flat[0].get_legend_handles_labels()[0]:
         fig.legend(*grid.flat[0].get_legend_handles_labels(), loc="outside lower center",
                    fontsize="small")
