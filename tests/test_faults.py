@@ -418,3 +418,12 @@ def test_negative_zero_on_an_axis_is_zero(tmp_path):
     assert str(s.axes["static_friction_kn"][0]) == "0.0"
     with pytest.raises(spec_mod.SpecError, match="appears twice"):
         spec_mod.parse({"axes": {"static_friction_kn": [0.0, -0.0]}})
+
+
+def test_an_oversized_grid_is_refused_for_its_size_even_if_its_first_point_is_bad():
+    s = spec_mod.parse({"axes": {"run.speed_kmh": [0.0, 80.0],
+                                 "irregularity.seed": {"start": 0, "count": 600},
+                                 "static_friction_kn": {"start": 0.5, "stop": 5.0, "num": 1000}}})
+    with pytest.raises(spec_mod.SpecError) as info:
+        sweep.plan(s)
+    assert info.value.key == "axes" and "1.2e+06 runs" in str(info.value)

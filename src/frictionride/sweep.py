@@ -110,16 +110,19 @@ def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:
     if n <= max_runs:
         return
     shape = " x ".join(f"{len(v)} ({k})" for k, v in spec.axes.items())
-    first = resolve(spec.preset, next(iter(spec.points())))
-    steps = first.total_length_m / (first.speed_ms * first["run.dt_s"]) if first.speed_ms else 0
-    cpu_h = n * steps * _NS_PER_STEP * 1e-9 / 3600
     disk_gb = n * _BYTES_PER_ROW / 1e9
+    try:  # the time from the first point's steps, where that point is valid
+        first = resolve(spec.preset, next(iter(spec.points())))
+        steps = first.total_length_m / (first.speed_ms * first["run.dt_s"])
+        cost = (f" and take about {n * steps * _NS_PER_STEP * 1e-9 / 3600:.3g} CPU-hours (at "
+                f"{steps:.3g} steps a run, its first point, and about {_NS_PER_STEP:g} ns per "
+                "step)")
+    except (ParameterError, ZeroDivisionError):
+        cost = ""
     raise SpecError("axes", f"{n:.4g} runs",
                     f"the grid {shape} has more runs than --max-runs = {max_runs}; it would "
-                    f"write about {disk_gb:.3g} GB of runs tables and take about {cpu_h:.3g} "
-                    f"CPU-hours (at {steps:.3g} steps a run, its first point, and about "
-                    f"{_NS_PER_STEP:g} ns per step); shrink an axis, or pass --max-runs {n} "
-                    "to run it")
+                    f"write about {disk_gb:.3g} GB of runs tables{cost}; shrink an axis, or "
+                    f"pass --max-runs {n} to run it")
 
 
 def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
