@@ -31,6 +31,7 @@ from .errors import ParameterError
 
 FRICTION_AXIS = "static_friction_kn"
 SEED_AXIS = "seed"
+SPEED_AXIS = "speed_kmh"
 #: Percentiles (numpy's linear interpolation) reported over seeds.
 PERCENTILES = (5, 50, 95)
 
@@ -369,6 +370,15 @@ def optima(runs: pd.DataFrame, axes: Sequence[str],
     return table
 
 
+def matching(frame: pd.DataFrame, keys: Sequence[str], values: Sequence) -> pd.DataFrame:
+    """The rows of ``frame`` whose ``keys`` hold ``values`` (a NaN value matches NaN)."""
+    mask = np.ones(len(frame), dtype=bool)
+    for k, v in zip(keys, values):
+        column = frame[k]
+        mask &= (column.isna() if pd.isna(v) else column == v).to_numpy()
+    return frame[mask]
+
+
 def runs_files(directory: str | os.PathLike) -> list[Path]:
     """The files of the ``DIR/runs`` Parquet dataset, sorted (hidden and ``_`` files, such
     as an interrupted write's temporary, are not part of it)."""
@@ -381,6 +391,15 @@ def runs_axes(directory: str | os.PathLike) -> list[str] | None:
     return stored_axes(files[0]) if files else None
 
 
+def runs_frame(tables) -> pd.DataFrame:
+    """One runs DataFrame from group tables (pyarrow, keyed by group id), in group-id order:
+    how a folder's files and an in-memory sweep become the same table."""
+    import pyarrow as pa
+
+    return pa.concat_tables([tables[g] for g in sorted(tables)],
+                            promote_options="default").to_pandas()
+
+
 def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
     """The runs table of the sweep in ``directory`` (all Parquet files of ``DIR/runs``)."""
     if not runs_files(directory):
@@ -388,10 +407,7 @@ def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
                              f"must hold a non-empty {RUNS_FOLDER}/ Parquet dataset written by a sweep")
     # every file verified (rows and checksum as recorded, named after its group, no run twice)
     state = folder.require_clean(directory, keep_tables=True)
-    import pyarrow as pa
-
-    tables = [state.sound[g].table for g in sorted(state.sound)]
-    runs = pa.concat_tables(tables, promote_options="default").to_pandas()
+    runs = runs_frame({g: c.table for g, c in state.sound.items()})
     if runs.empty:
         raise ParameterError("directory", str(directory), f"{RUNS_FOLDER}/ holds no runs")
     return runs

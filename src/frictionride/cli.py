@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -78,14 +77,9 @@ def _check_out(path: str | None) -> Path | None:
         raise ParameterError("--out", path, "must name a .parquet file")
     if p.exists() and p.is_dir():
         raise ParameterError("--out", path, "is a directory; name a .parquet file")
-    for parent in p.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ParameterError("--out", path, f"cannot be written: {parent} is a file")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise ParameterError("--out", path, f"cannot be written: {parent} is not "
-                                     "writable")
-            break
+    from .storage import check_creatable
+
+    check_creatable(p, "--out")
     return p
 
 

@@ -20,11 +20,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import aggregate, spec
-from .aggregate import FRICTION_AXIS, SEED_AXIS, optimum_columns, split_unit, stat_column
+from .aggregate import (FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns,
+                        split_unit, stat_column)
 from .errors import ParameterError
 from .figures import new_figure, save_png
 
-SPEED_AXIS = "speed_kmh"
 #: (figure file stem, metric) of the figures plot_sweep draws.
 FIGURE_METRICS = (("a_eff", "a_eff_ms2"), ("stick_fraction", "stick_fraction"))
 #: legend texts of the optimum markers of :func:`fig12_figure`
@@ -88,13 +88,6 @@ def _groups(frame: pd.DataFrame, keys: list[str]):
     return list(frame.groupby(keys, sort=True, dropna=False))
 
 
-def _matching(frame: pd.DataFrame, keys: Sequence[str], values: Sequence) -> pd.DataFrame:
-    mask = np.ones(len(frame), dtype=bool)
-    for k, v in zip(keys, values):
-        mask &= (frame[k] == v).to_numpy()
-    return frame[mask]
-
-
 def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str],
                  metric: str = "a_eff_ms2") -> Figure:
     """Ensemble mean of ``metric`` against static friction force, one line per speed (and
@@ -129,7 +122,7 @@ def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[st
             ax.fill_between(x, rows[stat_column(metric, "p05")], rows[stat_column(metric, "p95")],
                             color=colour, alpha=0.18, linewidth=0)
         if marked:
-            drawn_edge |= _mark_optimum(ax, _matching(optimum, keys, values), names, colour, x, y)
+            drawn_edge |= _mark_optimum(ax, matching(optimum, keys, values), names, colour, x, y)
     _style(ax, label(FRICTION_AXIS), label(metric))
     average = "ensemble RMS" if mean_column != stat_column(metric, "mean") else "ensemble mean"
     if metric == "sperling_wz" and average != "ensemble mean":
@@ -202,7 +195,7 @@ def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[
         mesh = ax.pcolormesh(table.columns.to_numpy(dtype=float), table.index.to_numpy(dtype=float),
                              np.ma.masked_invalid(table.to_numpy(dtype=float)), norm=norm,
                              cmap="viridis", shading="nearest")
-        best = _matching(optimum, keys, values).sort_values(SPEED_AXIS) \
+        best = matching(optimum, keys, values).sort_values(SPEED_AXIS) \
             if names["opt"] in optimum.columns else optimum.iloc[:0]
         if not best.empty:
             if names["near_hi"] in best.columns:

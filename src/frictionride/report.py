@@ -44,10 +44,10 @@ import pandas as pd
 
 from . import aggregate, storage
 from ._callable import make_callable
-from .aggregate import FRICTION_AXIS, SEED_AXIS, optimum_columns, split_unit
+from .aggregate import (FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns,
+                        split_unit)
 from .errors import ParameterError
 
-SPEED_AXIS = "speed_kmh"
 #: "near-optimal": the ensemble value within this many percent of its lowest value on the grid
 DEFAULT_WITHIN_PCT = 5.0
 #: the confidence interval's half-width the seeds-needed estimate aims at, kN
@@ -181,14 +181,6 @@ def _number(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _matching(frame: pd.DataFrame, keys: Sequence[str], values: Sequence) -> pd.DataFrame:
-    mask = np.ones(len(frame), dtype=bool)
-    for k, v in zip(keys, values):
-        column = frame[k]
-        mask &= (column.isna() if pd.isna(v) else column == v).to_numpy()
-    return frame[mask]
-
-
 def _key_values(row: pd.Series, keys: Sequence[str]) -> dict:
     out = {}
     for k in keys:
@@ -206,7 +198,7 @@ def _measure_rows(runs, surf, axes, keys, metric, within_pct, bootstrap_samples,
     rows = []
     for _, opt in table.iterrows():
         point = _key_values(opt, keys)
-        curve = _matching(surf, keys, list(point.values())).sort_values(FRICTION_AXIS)
+        curve = matching(surf, keys, list(point.values())).sort_values(FRICTION_AXIS)
         fs = curve[FRICTION_AXIS].to_numpy(dtype=float)
         values = curve[curve_column].to_numpy(dtype=float)
         excess = excess_pct(values)

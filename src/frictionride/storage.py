@@ -50,6 +50,23 @@ def _read_umask() -> int:
 _UMASK = _read_umask()
 
 
+def check_creatable(path: str | os.PathLike, key: str) -> None:
+    """Refuse (ParameterError naming ``key``) a file or folder ``path`` that cannot be
+    written: the nearest of its parents that exists is a file, or is not writable (a folder
+    that exists already is written into, not beside). Nothing is created."""
+    from .errors import ParameterError
+
+    path = Path(path)
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ParameterError(key, str(path), f"cannot be written: {parent} is a file")
+            if not path.is_dir() and not os.access(parent, os.W_OK | os.X_OK):
+                raise ParameterError(key, str(path), f"cannot be written: {parent} is not "
+                                     "writable")
+            return
+
+
 def write_atomically(path: str | os.PathLike, write) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``:
     a reader never sees a partial file, and an interrupted write leaves only a hidden

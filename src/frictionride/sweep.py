@@ -284,15 +284,7 @@ def check_out_path(directory: Path, flag: str = "--out") -> None:
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise SweepDirectoryError(flag, str(directory), "is a file; name a folder for the sweep")
-    for parent in directory.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise SweepDirectoryError(flag, str(directory),
-                                          f"cannot be made: {parent} is a file")
-            if not os.access(parent, os.W_OK | os.X_OK) and not directory.exists():
-                raise SweepDirectoryError(flag, str(directory),
-                                          f"cannot be made: {parent} is not writable")
-            break
+    storage.check_creatable(directory, flag)
 
 
 def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
@@ -510,6 +502,15 @@ class SweepReport:
                 "runs_total": self.runs_total, "elapsed_s": self.elapsed_s}
 
 
+def _jobs(jobs) -> int:
+    """Worker count: ``jobs`` (an integer >= 1), or every core for None."""
+    if jobs is None:
+        return os.cpu_count() or 1
+    if isinstance(jobs, bool) or int(jobs) < 1:
+        raise SpecError("--jobs", jobs, "must be an integer >= 1")
+    return int(jobs)
+
+
 def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None,
               backend: str = "loky", scheduler: str | None = None, overwrite: bool = False,
               progress: bool = True, aggregate: bool = True,
@@ -528,9 +529,7 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
     directory = Path(directory)
     say = (lambda text: print(f"frictionride: {text}", file=sys.stderr, flush=True)) \
         if progress else (lambda text: None)
-    if jobs is not None and (isinstance(jobs, bool) or int(jobs) < 1):
-        raise SpecError("--jobs", jobs, "must be an integer >= 1")
-    jobs = int(jobs) if jobs is not None else (os.cpu_count() or 1)
+    jobs = _jobs(jobs)
     check_out_path(directory)
     tasks = plan(spec, max_runs)  # validates every point before anything is written
     replaced = check_directory(spec, directory, overwrite)
@@ -646,10 +645,9 @@ def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
         run_sweep(spec, out, jobs=jobs, backend=backend, scheduler=scheduler,
                   overwrite=overwrite, progress=progress, max_runs=max_runs)
         return read_runs(out)
-    if jobs is not None and (isinstance(jobs, bool) or int(jobs) < 1):
-        raise SpecError("jobs", jobs, "must be an integer >= 1")
+    jobs = _jobs(jobs)
     tasks = plan(spec, max_runs)
-    jobs = min(int(jobs) if jobs is not None else (os.cpu_count() or 1), len(tasks))
+    jobs = min(jobs, len(tasks))
     run, close = _executor(backend, jobs, scheduler)
     tables = {}
     try:
@@ -658,9 +656,9 @@ def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
             tables[task.group_id] = pa.Table.from_pandas(frame, preserve_index=False)
     finally:
         close()
-    frame = pa.concat_tables([tables[g] for g in sorted(tables)],
-                             promote_options="default").to_pandas()
-    return frame.sort_values(spec.axis_columns).reset_index(drop=True)
+    from .aggregate import runs_frame
+
+    return runs_frame(tables).sort_values(spec.axis_columns).reset_index(drop=True)
 
 
 def read_runs(directory: str | Path):
