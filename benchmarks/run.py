@@ -55,11 +55,13 @@ def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
     m = vehicle.shape[0]
     bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
     a2 = np.empty(m)
+    loss = np.empty((m, 3))
     out = np.empty((kernel.N_SERIES, n)) if series else _NO_SERIES
 
     def call(rr, rows):
         module.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, 0.0, vehicle,
-                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], a2, rows)
+                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], a2, loss,
+                         rows)
 
     return call, r, m, grid.n_steps, conv, out, bufs
 
@@ -229,6 +231,52 @@ def sweep_kernel(quick):
               "full_over_recursive_48_lanes": by[("full", full_dist, 4, 1)]
               / by[("recursive", dist, n_lanes, 1)]}
     return {"rows": rows, "ratios": ratios}
+
+
+#: The laws the kernel takes, as overrides of the paper preset.
+LAWS = {"constant": {}, "lenoir": {"vehicle.friction_law": "lenoir"},
+        "stribeck": {"vehicle.friction_law": "stribeck"},
+        "hertz": {"contact.law": "hertz"},
+        "lenoir_hertz": {"vehicle.friction_law": "lenoir", "contact.law": "hertz"}}
+
+
+def laws(quick):
+    """The lanes kernel under each friction and contact law, one core, in the Fig. 12 group
+    shape (40 friction lanes of 0.25-10 kN, 80 and 120 km/h; 500 m, 100 m in quick mode):
+    ns per step-run and the ratio to the constant law on the same lanes. The laws are
+    interleaved, each time the best of several calls in this process's CPU time (the
+    machine is shared)."""
+    import numba
+
+    dist = 100.0 if quick else 500.0
+    rounds = 3 if quick else 5
+    rows = []
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for speed in (80.0, 120.0):
+            over = {**PAPER_120, "run.speed_kmh": speed, "run.distance_m": dist}
+            calls = {}
+            for name, law in LAWS.items():
+                def vehicle_of(params, law=law):
+                    return [simulation.lane_vehicle(params.replace({**law, "static_friction_kn": f}))
+                            for f in np.linspace(0.25, 10.0, 40)]
+                call, r, m, n_steps, *_ = _kernel_case(over, "recursive", vehicle_of)
+                call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled, cached
+                calls[name] = (call, r, m, n_steps)
+            best = dict.fromkeys(LAWS, np.inf)
+            for _ in range(rounds):
+                for name, (call, r, *_rest) in calls.items():
+                    t0 = time.process_time()
+                    call(r, _NO_SERIES)
+                    best[name] = min(best[name], time.process_time() - t0)
+            for name, (_, _, m, n_steps) in calls.items():
+                rows.append({"law": name, "speed_kmh": speed, "lanes": m, "steps": n_steps,
+                             "ns_per_step_run": best[name] / (m * n_steps) * 1e9,
+                             "over_constant": best[name] / best["constant"]})
+    finally:
+        numba.set_num_threads(previous)
+    return rows
 
 
 def per_step(quick):
@@ -492,24 +540,41 @@ def markdown(res):
                          f"{row['reassoc_ns_per_step_run']:.1f} | "
                          f"{row['reassoc_over_deterministic']:.2f} | "
                          f"{'yes' if row['same_bits'] else 'no'} |")
-    cw = res["cold_warm"]
+    if res.get("laws"):
+        lines += ["", "| law, Fig. 12 group shape, one core | speed | lanes | steps | "
+                  "ns per step·run | / constant |", "| --- | --- | --- | --- | --- | --- |"]
+        for row in res["laws"]:
+            lines.append(f"| {row['law']} | {row['speed_kmh']:g} km/h | {row['lanes']} | "
+                         f"{row['steps']} | {row['ns_per_step_run']:.1f} | "
+                         f"{row['over_constant']:.2f} |")
+    cw = res.get("cold_warm")
+    if cw is None:
+        return "\n".join(lines) + "\n"
     lines += ["", f"`frictionride simulate` (paper preset): cold {cw['cold_s']:.1f} s "
               f"(empty numba and Green's function caches), warm {cw['warm_s']:.1f} s."]
     return "\n".join(lines) + "\n"
+
+
+SECTIONS = {"per_step": per_step, "sweep_kernel": sweep_kernel, "fastmath": fastmath,
+            "laws": laws, "growth": growth, "accuracy": accuracy, "convergence": convergence,
+            "throughput": throughput}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
     ap.add_argument("--out", default=str(HERE), help="folder for results.json and results.md")
+    ap.add_argument("--only", metavar="SECTION", help="run one section and print its JSON "
+                    "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
+                    "throughput); nothing is written")
     args = ap.parse_args(argv)
+    if args.only:
+        print(json.dumps(SECTIONS[args.only](args.quick), indent=2))
+        return
     res = {"version": frictionride.__version__, "quick": args.quick,
            "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                       f"Python {platform.python_version()}"}
-    for name, fn in (("per_step", per_step), ("sweep_kernel", sweep_kernel),
-                     ("fastmath", fastmath), ("growth", growth),
-                     ("accuracy", accuracy), ("convergence", convergence),
-                     ("throughput", throughput)):
+    for name, fn in SECTIONS.items():
         t0 = time.perf_counter()
         res[name] = fn(args.quick)
         print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -175,3 +175,200 @@ def run_rigid(dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction):
     cols = np.array(rows).T
     names = ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick")
     return dict(zip(names, cols))
+
+
+# ------------------------------------------------------------------------------------------
+# The friction and contact laws beyond the paper's (vehicle.friction_law, contact.law), in the
+# same independent style: absolute coordinates, the paper's eq. (15) summed from scratch,
+# stick and slip switched at step boundaries only; each implicit equation solved by
+# scipy.optimize.brentq on its residual (nothing of the kernel's Newton iterations).
+
+
+def _brentq(f, lo, hi):
+    """The root of an increasing f on [lo, hi], widening the bracket until it holds one."""
+    from scipy.optimize import brentq
+
+    width = max(hi - lo, 1e-300)
+    while f(lo) > 0.0:
+        lo -= width
+        width *= 2.0
+    width = max(hi - lo, 1e-300)
+    while f(hi) < 0.0:
+        hi += width
+        width *= 2.0
+    return brentq(f, lo, hi, xtol=1e-300, rtol=8.9e-16, maxiter=500)
+
+
+def _history_window(G, dq, n, history):
+    """:func:`_history_eq15`, the same two sums of eq. (15) written over the lags
+    m = n - j they keep (m <= ``history``, or every lag), so that a step costs the history's
+    length rather than the run's: Sum_{m=1}^{n-1} (g_{m+1} + 2 g_m) dQ_{n-m} +
+    Sum_{m=1}^{n} (g_{m-1} + 2 g_m) dQ_{n-m}, g_m = G[m]."""
+    top = n if history is None else min(n, history)
+    m1 = np.arange(1, min(n - 1, top) + 1)
+    m2 = np.arange(1, top + 1)
+    return (((G[m1 + 1] + 2.0 * G[m1]) * dq[n - m1]).sum()
+            + ((G[m2 - 1] + 2.0 * G[m2]) * dq[n - m2]).sum())
+
+
+def _contact_force(e, c0, kh, hertz, q0):
+    """dQ_n from the contact equation with the wheel's compression e - c0 dQ_n beyond the
+    static one (e = zw_n - (the known part of w_n) - r_n, c0 dQ_n the rest of w_n):
+    linear, dQ = kH (e - c0 dQ); Hertz, Q0 + dQ = C_H (d0 + e - c0 dQ)^(3/2) where the
+    compression is positive and 0 where it is not (the wheel off the rail), with the
+    stiffness 3/2 Q0/d0 at the static load equal to kH: d0 = 3/2 Q0/kH, C_H = Q0/d0^(3/2).
+    Returns (dQ, total compression)."""
+    if not hertz:
+        return kh * e / (1.0 + kh * c0), 0.0
+    d0 = 1.5 * q0 / kh
+    ch = q0 / d0 ** 1.5
+    if c0 == 0.0:  # a rigid rail: the force follows from the compression alone
+        return (ch * (d0 + e) ** 1.5 - q0 if d0 + e > 0.0 else -q0), d0 + e
+
+    def residual(dq):  # increasing in dq: the force grows, the compression shrinks
+        compression = d0 + e - c0 * dq
+        return q0 + dq - (ch * compression ** 1.5 if compression > 0.0 else 0.0)
+
+    if residual(-q0) >= 0.0:  # no compression even without any force: free flight
+        return -q0, d0 + e + c0 * q0
+    dq = _brentq(residual, -q0, ch * max(d0 + e + c0 * q0, 0.0) ** 1.5)
+    return dq, d0 + e - c0 * dq
+
+
+def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False,
+             history=None, law="constant", kappa=0.0, normal_n=None, vs=None, dex=None,
+             contact="linear", q0=None, zr0=0.0, start_slip=0.0):
+    """:func:`run` with the other friction and contact laws; the same dict of arrays, and
+    ``gap`` (the total compression under Hertzian contact).
+
+    ``G`` None is a rigid rail (w = 0). fs, fk: the friction limits at the static normal
+    force ``normal_n`` (N). ``law``:
+
+    - "constant": fs and fk;
+    - "lenoir": the normal force N = max(0, normal_n + kappa ko (zc - zw)) scales both
+      limits, Fs = fs N / normal_n, Fk = fk N / normal_n;
+    - "stribeck": the kinetic force F(v) = fk + (fs - fk) exp(-(|v| / vs)^dex) at the
+      relative speed |v| at the end of the slip step (the trapezoid implicit in v_rel:
+      brentq), F(0) = fs at a breakaway.
+
+    ``contact``: "linear" or "hertz" (:func:`_contact_force`, static load ``q0``).
+    ``zr0`` starts the car body zr0 above the wheel (zc - zw = zr0) with the wheel on the
+    profile unloaded; ``start_slip`` (+-1) starts it slipping in that direction from rest,
+    with the accelerations of the slip at t = 0 (else it starts stuck where Fs > 0, as
+    :func:`run` does)."""
+    hertz = contact == "hertz"
+    n_steps = len(r) - 1
+    big_m = mc + mw
+    rigid = G is None
+    if not rigid and history is not None:
+        G = np.concatenate([G[:history + 2], np.zeros(max(0, n_steps + 2 - history - 2))])
+
+    def limits(zr):
+        if law != "lenoir":
+            return fs, fk
+        scale = max(0.0, normal_n + kappa * ko * zr) / normal_n
+        return fs * scale, fk * scale
+
+    def kinetic(fs_z, fk_z, speed):
+        if law != "stribeck":
+            return fk_z
+        return fk_z + (fs_z - fk_z) * np.exp(-(speed / vs) ** dex)
+
+    # the trapezoidal velocities of the free bodies solve
+    # [[1 + h co/mc, -h co/mc], [-h co/mw, 1 + h co/mw]] (vc_n, vw_n) = (bc, bw), h = dt/2
+    h = 0.5 * dt
+    a11, a12, a21, a22 = 1 + h * co / mc, -h * co / mc, -h * co / mw, 1 + h * co / mw
+    det = a11 * a22 - a12 * a21
+
+    def free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, ff):
+        """Trapezoidal velocities and end accelerations of the two free bodies with a
+        friction force ff (:func:`_velocities`, the 2 x 2 system by Cramer's rule)."""
+        fe_el = -ko * (zc_n - zw_n)
+        bc = vc + h * (ac + (fe_el + ff) / mc)
+        bw = vw + h * (aw + (-dq_n - fe_el - ff) / mw)
+        vc_n = (bc * a22 - a12 * bw) / det
+        vw_n = (a11 * bw - a21 * bc) / det
+        fe = fe_el - co * (vc_n - vw_n)
+        return vc_n, vw_n, (fe + ff) / mc, (-dq_n - fe - ff) / mw, fe
+
+    out = {k: np.zeros(n_steps + 1) for k in
+           ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick", "gap")}
+    zc, zw = r[0] + zr0, r[0]
+    vc = vw = v0
+    ac = aw = 0.0
+    stuck = (friction and limits(zr0)[0] > 0) or locked
+    sdir = 0.0
+    ff = 0.0
+    if start_slip:
+        stuck = False
+        sdir = float(start_slip)
+        fs_z, fk_z = limits(zr0)
+        ff = -sdir * kinetic(fs_z, fk_z, 0.0)
+        ac = (-ko * zr0 + ff) / mc
+        aw = (ko * zr0 - ff) / mw
+    out["zc"][0], out["zw"][0], out["vc"][0], out["vw"][0] = zc, zw, vc, vw
+    out["ac"][0], out["aw"][0], out["ff"][0] = ac, aw, ff
+    out["stick"][0] = 1.0 if stuck else 0.0
+    out["gap"][0] = 1.5 * q0 / kh if hertz else 0.0
+    dq = out["dq"]
+    for n in range(1, n_steps + 1):
+        zc_n = zc + dt * vc + 0.5 * dt * dt * ac
+        zw_n = zw + dt * vw + 0.5 * dt * dt * aw
+        if rigid:
+            hist, c0 = 0.0, 0.0
+        else:
+            hist = dt / 6 * _history_window(G, dq, n, history)
+            c0 = dt / 6 * G[1]
+        dq_n, gap = _contact_force(zw_n - hist - r[n], c0, kh, hertz, q0)
+        dq[n] = dq_n
+        w_n = hist + c0 * dq_n
+        fs_z, fk_z = limits(zc_n - zw_n)
+        if not friction and not locked:
+            vc_n, vw_n, ac_n, aw_n, fe = free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, 0.0)
+            ff = 0.0
+        else:
+            if not stuck:
+                if law == "stribeck" and fs_z > fk_z:
+                    # the trapezoid's v_rel is linear in the friction force: from its values
+                    # at F = fs and F = fk, the F(|v_rel|) that reproduces v_rel
+                    ends = [free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, -sdir * f)
+                            for f in (fs_z, fk_z)]
+                    v_s, v_k = (e[0] - e[1] for e in ends)
+
+                    def mismatch(v):  # increasing while dt meets the Stribeck limit
+                        share = (kinetic(fs_z, fk_z, abs(v)) - fk_z) / (fs_z - fk_z)
+                        return v - (v_k + share * (v_s - v_k))
+
+                    v_rel = _brentq(mismatch, min(v_s, v_k), max(v_s, v_k))
+                    ff = -sdir * kinetic(fs_z, fk_z, abs(v_rel))
+                else:
+                    ff = -sdir * fk_z
+                vc_n, vw_n, ac_n, aw_n, fe = free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, ff)
+                if np.sign(vc_n - vw_n) != sdir:
+                    # v_rel changed sign within the step: join with the common velocity
+                    v = (mc * vc_n + mw * vw_n) / big_m
+                    vc_n = vw_n = v
+                    stuck = True
+            else:
+                a_n = -dq_n / big_m
+                vc_n = vc + 0.5 * dt * (ac + a_n)
+                vw_n = vw + 0.5 * dt * (aw + a_n)
+            if stuck:
+                fe = -ko * (zc_n - zw_n)
+                f_req = -fe - mc * dq_n / big_m
+                if locked or abs(f_req) <= fs_z:
+                    ff = f_req
+                    ac_n = aw_n = -dq_n / big_m
+                else:
+                    # breakaway at the step's end, from rest: the kinetic force at speed 0
+                    stuck = False
+                    sdir = -np.sign(f_req)
+                    ff = kinetic(fs_z, fk_z, 0.0) * np.sign(f_req)
+                    ac_n = (fe + ff) / mc
+                    aw_n = (-dq_n - fe - ff) / mw
+        zc, zw, vc, vw, ac, aw = zc_n, zw_n, vc_n, vw_n, ac_n, aw_n
+        for k, v in (("zc", zc), ("zw", zw), ("vc", vc), ("vw", vw), ("ac", ac), ("aw", aw),
+                     ("ff", ff), ("fe", fe), ("w", w_n), ("gap", gap)):
+            out[k][n] = v
+        out["stick"][n] = 1.0 if stuck else 0.0
+    return out

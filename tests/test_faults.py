@@ -17,7 +17,6 @@ import pytest
 
 from frictionride import cli, folder, spec as spec_mod, sweep
 from frictionride.errors import ParameterError
-from frictionride.parameters import resolve
 
 #: 2 groups (speeds) x 2 lanes (friction) x 2 seeds -> 4 groups of 2 runs, short runs
 TWO_GROUPS = """
@@ -141,7 +140,7 @@ def _naive_first_error(s):
     """The reference: resolve every point of the grid."""
     for point in s.points():
         try:
-            resolve(s.preset, point)
+            sweep.resolve_point(s.preset, point)
         except ParameterError as exc:
             return exc.key
     return None

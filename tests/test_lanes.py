@@ -28,7 +28,8 @@ def _run(case_, vehicle, conv=None, n_lead=0):
     conv = conv0 if conv is None else conv
     n = r.size - n_lead
     out = [np.empty((len(vehicle), n)), np.empty((len(vehicle), n), dtype=np.uint8),
-           np.empty((len(vehicle), n)), np.empty(len(vehicle))]
+           np.empty((len(vehicle), n)), np.empty(len(vehicle)),
+           np.empty((len(vehicle), 3))]
     kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
                      np.ascontiguousarray(vehicle), params["run.dt_s"], n_lead, *out,
                      np.empty((kernel.N_SERIES, 0)))

@@ -17,8 +17,21 @@ def _numpy_reference(ac, stick, dq, static_load_n):
         "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
         "dq_min_n": dq.min(),
         "dq_max_n": dq.max(),
-        "contact_loss_steps": int(np.count_nonzero(static_load_n + dq < 0)),
+        "contact_loss_steps": int(np.count_nonzero(static_load_n + dq <= 0)),
+        **_loss_reference(static_load_n + dq, 5e-5),
     }
+
+
+def _loss_reference(force, dt):
+    """Time with the wheel-rail force <= 0 (the force linear between samples) and the
+    losses, from the zero crossings found by numpy: each interval's share below zero."""
+    f0, f1 = force[:-1], force[1:]
+    below = np.where((f0 <= 0) & (f1 <= 0), 1.0, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = np.abs(np.minimum(f0, f1)) / np.abs(f1 - f0)  # share of the interval below 0
+    below = np.where((f0 > 0) != (f1 > 0), cross, below)
+    return {"contact_loss_time_s": below.sum() * dt,
+            "contact_loss_events": int(np.count_nonzero((f0 > 0) & (f1 <= 0)))}
 
 
 @pytest.mark.parametrize("stick_dtype", [np.uint8, np.float64])
@@ -106,7 +119,7 @@ def test_stick_counts_at_the_section_edges(case, stick_dtype):
     ac = np.linspace(-1.0, 2.0, n)
     dq = np.zeros(n)
     distance = 12.5
-    _, _, steps, events, _ = metrics._section_stats(ac, stick, dq, 1.0)
+    _, _, steps, events, *_ = metrics._section_stats(ac, stick, dq, 1.0)
     assert (steps, events) == (stick_steps, slip_events)
     got = metrics.summarize(ac=ac, stick=stick, dq=dq, dt_s=5e-5, distance_m=distance,
                             static_load_n=1.0, hf_cutoff_hz=33.0)

@@ -290,3 +290,130 @@ def test_figures_are_named_after_the_sweep(tmp_path):
 ])
 def test_file_stem(name, stem):
     assert file_stem(name) == stem
+
+
+# ---------------------------------------------------------------------------------------
+# the optima figure: one panel per value of the first other axis, line styles for the rest
+
+MEASURES = {"a_eff_ms2": "effective acceleration", "a_wb_rms_ms2": "Wb-weighted RMS acceleration",
+            "sperling_wz": "Sperling index Wz"}
+PRESETS = ("y25-empty", "y25-laden")
+LAWS = ("constant", "lenoir")
+SPEEDS = (60.0, 80.0, 120.0)
+
+
+def synthetic_optima(presets=PRESETS, laws=LAWS, speeds=SPEEDS):
+    """An optimum table as aggregate.optima writes it, every value telling its row apart:
+    the optimum of measure k at (preset i, law j, speed v) is 1 + i + 0.1 j + 0.01 k + v/1000;
+    the last speed of each line at the grid edge."""
+    rows = []
+    for i, preset in enumerate(presets):
+        for j, law in enumerate(laws):
+            for v in speeds:
+                row = {"preset": preset, "friction_law": law, "speed_kmh": v, "n_seeds": 4}
+                for k, metric in enumerate(MEASURES):
+                    names = optimum_columns(metric)
+                    opt = 1.0 + i + 0.1 * j + 0.01 * k + v / 1000.0
+                    row.update({names["opt"]: opt, names["min"]: 0.5, names["edge"]: v == speeds[-1],
+                                names["p05"]: opt - 0.2, names["p50"]: opt, names["p95"]: opt + 0.3,
+                                names["ci_lo"]: opt - 0.1, names["ci_hi"]: opt + 0.1,
+                                names["near_lo"]: opt - 0.5, names["near_hi"]: opt + 0.5})
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _lines(ax):
+    """The measure lines of a panel, by label (the edge markers have none)."""
+    return {line.get_label(): line for line in ax.get_lines()
+            if not line.get_label().startswith("_")}
+
+
+def _dodge(k, speeds=SPEEDS, n=len(MEASURES)):
+    return (k - 0.5 * (n - 1)) * 0.01 * (max(speeds) - min(speeds))
+
+
+def test_optima_figure_has_a_panel_per_value_of_the_first_other_axis():
+    table = synthetic_optima()
+    axes = ["preset", "friction_law", "speed_kmh", "static_friction_kn", "seed"]
+    fig = optima_figure(table, axes)
+    assert len(fig.axes) == 2
+    assert [ax.get_title() for ax in fig.axes] == ["preset y25-empty", "preset y25-laden"]
+    left, right = fig.axes
+    assert left.get_shared_y_axes().joined(left, right)
+    assert left.get_ylabel() == "optimum static friction force Fs [kN]" and not right.get_ylabel()
+    assert [ax.get_xlabel() for ax in fig.axes] == ["speed [km/h]"] * 2
+    for ax, preset in zip(fig.axes, PRESETS):
+        lines = _lines(ax)
+        # one line per measure and law, and nothing of the other preset
+        assert sorted(lines) == sorted(f"{text}, friction law {law}"
+                                       for text in MEASURES.values() for law in LAWS)
+        for k, (metric, text) in enumerate(MEASURES.items()):
+            names = optimum_columns(metric)
+            for j, law in enumerate(LAWS):
+                line = lines[f"{text}, friction law {law}"]
+                rows = table[(table.preset == preset) & (table.friction_law == law)] \
+                    .sort_values("speed_kmh")
+                xy = line.get_xydata()
+                np.testing.assert_allclose(xy[:, 0], rows["speed_kmh"] + _dodge(k), rtol=1e-12)
+                np.testing.assert_allclose(xy[:, 1], rows[names["opt"]], rtol=1e-12)
+                # a law keeps its line style in every panel; a measure its colour
+                assert line.get_linestyle() == ("-", "--")[j]
+                assert line.get_color() == _lines(fig.axes[0])[f"{text}, friction law {law}"] \
+                    .get_color()
+        # the hollow markers at the grid edge: the last speed of every line
+        hollow = [line for line in ax.get_lines() if line.get_markerfacecolor() == "white"]
+        assert len(hollow) == len(MEASURES) * len(LAWS)
+        assert all(line.get_xdata()[0] == pytest.approx(SPEEDS[-1], abs=1.0) for line in hollow)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        *MEASURES.values(), "friction law constant", "friction law lenoir"]
+    fig.canvas.draw()  # lays out without warnings
+
+
+def test_optima_figure_with_one_other_axis_has_panels_and_no_line_styles():
+    table = synthetic_optima(laws=("lenoir",)).drop(columns="friction_law")
+    fig = optima_figure(table, ["preset", "speed_kmh", "static_friction_kn"])
+    assert [ax.get_title() for ax in fig.axes] == ["preset y25-empty", "preset y25-laden"]
+    for ax, preset in zip(fig.axes, PRESETS):
+        lines = _lines(ax)
+        assert sorted(lines) == sorted(MEASURES.values())
+        rows = table[table.preset == preset].sort_values("speed_kmh")
+        for k, (metric, text) in enumerate(MEASURES.items()):
+            np.testing.assert_allclose(lines[text].get_xydata(),
+                                       np.column_stack([rows["speed_kmh"] + _dodge(k),
+                                                        rows[optimum_columns(metric)["opt"]]]),
+                                       rtol=1e-12)
+            assert lines[text].get_linestyle() == "-"
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == list(MEASURES.values())
+    # without other axes: one panel, as before
+    one = table[table.preset == PRESETS[0]].drop(columns="preset")
+    fig = optima_figure(one, ["speed_kmh", "static_friction_kn", "seed"])
+    assert len(fig.axes) == 1 and "minimum of each" in fig.axes[0].get_title()
+    assert sorted(_lines(fig.axes[0])) == sorted(MEASURES.values())
+
+
+def test_string_axes_are_aggregated_and_plotted(tmp_path):
+    runs = pd.concat([synthetic_runs([60.0, 80.0, 120.0]).assign(preset=p, friction_law=law)
+                      for p in PRESETS for law in LAWS], ignore_index=True)
+    runs["a_eff_ms2"] *= runs["preset"].map({PRESETS[0]: 1.0, PRESETS[1]: 1.3})
+    runs["a_wb_rms_ms2"] = 0.6 * runs["a_eff_ms2"] + 0.05 * runs["static_friction_kn"]
+    runs["sperling_wz"] = 2.0 + runs["a_eff_ms2"] - 0.05 * runs["static_friction_kn"]
+    runs["run_id"] = [f"r{i}" for i in range(len(runs))]
+    runs["group_id"] = runs["preset"] + "-" + runs["friction_law"] + "-" \
+        + runs["speed_kmh"].map("{:g}".format)
+    axes = ["preset", "friction_law", "speed_kmh", "static_friction_kn", "seed"]
+    write_sweep(tmp_path, runs)
+    paths = plot_sweep(tmp_path, axes=axes)
+    assert [p.name for p in paths] == FIG12 + SURFACES + OPTIMA
+    for path in paths:
+        check_png(path)
+    opt = pd.read_parquet(tmp_path / "optimum.parquet")  # aggregate.optima's, as plotted
+    assert len(opt) == 2 * 2 * 3 and set(opt["preset"]) == set(PRESETS)
+    assert opt["static_friction_opt_kn"].notna().all()
+    fig = optima_figure(opt, axes)
+    assert [ax.get_title() for ax in fig.axes] == [f"preset {p}" for p in PRESETS]
+    # four panels of the surface: every preset and law
+    surf = pd.read_parquet(tmp_path / "surface.parquet")
+    assert len(surf) == 2 * 2 * 3 * len(FRICTION_KN)
+    titles = [ax.get_title() for ax in surface_figure(surf, opt, axes).axes
+              if ax.get_visible() and ax.get_title()]
+    assert titles == [f"preset {p}, friction law {law}" for p in PRESETS for law in LAWS]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -23,6 +24,8 @@ _FLAG_KEYS = {
     "profile": "irregularity.profile_path",
     "convolution": "run.convolution",
     "lead_in_m": "run.lead_in_m",
+    "friction_law": "vehicle.friction_law",
+    "contact_law": "contact.law",
 }
 
 
@@ -44,6 +47,10 @@ def _add_parameter_flags(p: argparse.ArgumentParser, *, run_flags: bool = True) 
                        help="run.convolution: recursive (default), direct or full")
         p.add_argument("--no-friction", action="store_true",
                        help="Ff = 0: the paper's no-damping reference (vehicle.friction=false)")
+        p.add_argument("--friction-law", dest="friction_law", metavar="LAW",
+                       help="vehicle.friction_law: constant (the paper's), lenoir or stribeck")
+        p.add_argument("--contact-law", dest="contact_law", metavar="LAW",
+                       help="contact.law: linear (the paper's) or hertz")
 
 
 def _overrides(args) -> dict:
@@ -327,6 +334,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("frictionride: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`frictionride keys | head`): what it read was complete; point
+        # stdout at nothing so that Python's exit flush does not raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

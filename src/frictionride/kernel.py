@@ -30,10 +30,25 @@ Stick and slip switch inside the step: slip -> stick where the relative velocity
 linear over the step), and the rest of the step is integrated in the new state; the contact
 force is then solved again with the corrected wheel position.
 
-A step is :func:`_predict`, the step as if nothing switched (branch-free, so that LLVM
-vectorises it across lanes), and, only for the lanes where it reports a switch,
-:func:`_advance`: the same prediction, then the switch. These two functions are the only
-statement of the model's equations in the package.
+Friction laws (``vehicle.friction_law``) and contact laws (``contact.law``):
+
+- constant (the paper's): Fs and Fk fixed.
+- lenoir: the friction surface's normal force follows the suspension spring's load,
+  N = N_static + kappa ko zr (>= 0), so Fs(zr) = Fs + ls zr, Fk(zr) = Fk + lk zr with
+  ls = mu_s kappa ko, lk = mu_k kappa ko (:func:`_limits`). In stick zr stands still, so the
+  limit is constant over a stick step and F_req still reaches it linearly; in slip the
+  limits follow zr_n, which the position update gives before the forces are needed.
+- stribeck: Fk(v) = Fk + (Fs - Fk) exp(-(|v|/v_s)^delta) (:func:`_kinetic`); the slip
+  step's trapezoid is then implicit in v_rel and solved by Newton (:func:`_slip_velocity`).
+- hertz: Q0 + dQ = C_H delta^(3/2) for a compression delta > 0, else 0 (free flight: the
+  wheel falls, the beam vibrates on through its history); the contact equation is solved
+  by Newton (:func:`_contact`), and each loss and re-contact is located inside its step.
+
+A step is :func:`_predict`, the step of the constant and Lenoir laws with linear contact
+as if nothing switched (branch-free, so that LLVM vectorises it across lanes), and, only for
+the lanes where it reports a switch or that take the Stribeck law or Hertzian contact,
+:func:`_advance`: the prediction for the lane's laws (:func:`_predict`, or
+:func:`_predict_general` with the law functions above), then the switch. These functions are the only statement of the model's equations in the package.
 """
 
 from __future__ import annotations
@@ -70,11 +85,27 @@ def _zero_crossing(v0, a0, a1, dt):
     return 0.5 * (lo + hi)
 
 
+#: ``vehicle.friction_law`` codes (the vehicle array's ``law`` column).
+CONSTANT, LENOIR, STRIBECK = 0.0, 1.0, 2.0
+#: Most passes of the slip step's linearised Newton solve under the Stribeck law, and of the
+#: Hertz contact's Newton solve; both stop as soon as an iterate repeats.
+NEWTON_PASSES = 40
+
+
+@kernel(inline=True)
+def _limits(fs, fk, ls, lk, zr):
+    """Static and kinetic friction limits (N) at relative displacement zr (m): Fs + ls zr and
+    Fk + lk zr, never below 0 (the Lenoir link's normal force N_static + kappa ko zr >= 0;
+    ls = lk = 0 for the other laws, and then the limits are Fs and Fk exactly)."""
+    return max(0.0, fs + ls * zr), max(0.0, fk + lk * zr)
+
+
 @kernel(inline=True)
 def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
-             cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction):
-    """One step of one oscillator as if it neither sticks nor slips anew (arguments as for
-    :func:`_advance`, without q_prev).
+             cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction, ls, lk):
+    """One step of one oscillator as if it neither sticks nor slips anew, under the constant
+    or the Lenoir friction law and linear contact (arguments as for :func:`_advance`,
+    without q_prev and the other laws').
 
     Branch-free (stick and slip selected by s^2), so that a loop over lanes vectorises.
     ``event`` is 1.0 where the step switches (stick -> slip or slip -> stick) and its result
@@ -86,6 +117,7 @@ def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
     zr_n = zr + dt * vr + 0.5 * dt * dt * ar  # vr = ar = 0 in stick
     q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
     p1 = cw * q
+    fs, fk = _limits(fs, fk, ls, lk, zr_n)  # Fs and Fk themselves but under Lenoir
     vr_s = (vr + 0.5 * dt * (ar + (-ko * zr_n - s * fk + p1) * inv_mu)) * inv_damp
     ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu
     f_req = ko * zr_n - p1
@@ -100,46 +132,185 @@ def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s
 
 
-@kernel
-def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt,
-             cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction):
-    """One time step of one oscillator, switches included: the model's equations (module
-    docstring).
+@kernel(inline=True)
+def _kinetic(fs_z, fk_z, speed, law, vs, dex):
+    """Kinetic friction force (N) at sliding speed ``speed`` = |v_rel| >= 0 (m/s) and its
+    derivative in the speed (N s/m). Stribeck: Fk + (Fs - Fk) e, e = exp(-(speed/vs)^dex),
+    written Fs e + Fk (1 - e) so that e = 1 and e = 0 give Fs and Fk exactly; other laws: Fk,
+    0."""
+    if law != STRIBECK:
+        return fk_z, 0.0
+    x = speed / vs
+    xd = x ** dex
+    e = np.exp(-xd)
+    force = fs_z * e + fk_z * (1.0 - e)
+    if e == 0.0 or xd == 0.0:
+        slope = 0.0
+        if speed == 0.0 and dex == 1.0:
+            slope = -(fs_z - fk_z) / vs
+    else:
+        slope = -(fs_z - fk_z) * e * dex * xd / speed
+    return force, slope
 
-    State in: centre of mass (zg, vg, ag), relative motion (zr, vr, ar) and s (0 stick, +-1
-    slip with the sign of v_rel) at step n-1, dQ_{n-1}; ``hist`` the part of the
-    convolution known before step n (m), ``rn`` the profile at step n. Constants of the
-    vehicle: cw = Mc/M, inv_mtot = 1/M, inv_mu = M/(Mc Mw), inv_denom = 1/(1 + kH c0),
-    inv_damp = 1/(1 + dt co / (2 mu)) (the damper taken trapezoidally over a whole step),
-    friction 1.0 or 0.0. Returns the state at step n, dQ_n, the friction force Ff_n and
-    ``a2`` (m^2/s^4): what the step adds to the trapezoid sum of the car body's squared
-    acceleration, in units of dt, when the trapezoid is split at the switch (the acceleration
-    jumps there), less the plain trapezoid over the step; 0 where nothing switches.
+
+@kernel(inline=True)
+def _slip_velocity(v0, a0, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu,
+                   inv_damp, whole):
+    """The relative velocity after a slip of h seconds from (v0, a0), the damper and the
+    friction taken trapezoidally: v = v0 + h/2 (a0 + (-ko zr_n - co v - s F(|v|) + p1)/mu).
+    Returns (v, F(|v|)). With a friction force that does not depend on the speed this is one
+    linear solve (``whole``: over a whole step, by ``inv_damp``; else from a switch, v0 = 0);
+    under the Stribeck law it is solved by Newton on the friction linearised at the last
+    iterate, started from v0."""
+    if law != STRIBECK:
+        if whole:
+            v = (v0 + 0.5 * h * (a0 + (-ko * zr_n - s * fk_z + p1) * inv_mu)) * inv_damp
+        else:
+            v = (0.5 * h * (a0 + (-ko * zr_n - s * fk_z + p1) * inv_mu)
+                 / (1.0 + 0.5 * h * co * inv_mu))
+        return v, fk_z
+    v = v0
+    for _ in range(NEWTON_PASSES):
+        force, slope = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
+        # F(|v_n|) ~ F + slope (s v_n - s v): -s F(|v_n|) = -s (F - s slope v) - slope v_n
+        v_new = ((v0 + 0.5 * h * (a0 + (-ko * zr_n - s * (force - s * slope * v) + p1)
+                                  * inv_mu))
+                 / (1.0 + 0.5 * h * (co + slope) * inv_mu))
+        done = abs(v_new - v) <= 1e-15 * abs(v_new)
+        v = v_new
+        if done:
+            break
+    force, _ = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
+    return v, force
+
+
+@kernel(inline=True)
+def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):
+    """Dynamic contact force dQ_n (N) from the contact equation, with e = zw_n - H_n - r_n
+    (m): linear, dQ = kH (e - c0 dQ); Hertz, Q0 + dQ = C_H (d0 + d)^(3/2) for d0 + d > 0 and
+    0 otherwise, d = e - c0 dQ the dynamic compression, solved by Newton on d (the residual
+    is increasing and convex in d, so Newton from either side converges, from the right
+    monotonically). Returns (dQ, d0 + d): the force and the total compression (negative: the
+    gap in free flight)."""
+    if hertz == 0.0:
+        q = kh * e * inv_denom
+        return q, 0.0
+    free = e + c0 * q0  # the compression with no force at all
+    if free + d0 <= 0.0:
+        return -q0, d0 + free
+    d = e * inv_denom  # the linearised solution
+    if d + d0 <= 0.0:
+        d = free
+    for _ in range(NEWTON_PASSES):
+        root = np.sqrt(d0 + d)
+        residual = d - e + c0 * (ch * root * (d0 + d) - q0)
+        d_new = d - residual / (1.0 + 1.5 * c0 * ch * root)
+        if d_new + d0 <= 0.0:
+            d_new = 0.5 * (d - d0)
+        done = abs(d_new - d) <= 1e-15 * (d0 + abs(d))
+        d = d_new
+        if done:
+            break
+    return ch * np.sqrt(d0 + d) * (d0 + d) - q0, d0 + d
+
+
+@kernel(inline=True)
+def _predict_general(x, w, rn, dt, c0):
+    """:func:`_predict` for any friction and contact law, lane ``w`` of the work array ``x``
+    (scalar); also returns the total compression (:func:`_contact`)."""
+    zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
+    hist, ko, co, fs, fk, kh = x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w]
+    cw, inv_mtot, inv_mu = x[CW, w], x[IMT, w], x[IMU, w]
+    inv_denom, inv_damp, friction = x[IDEN, w], x[IDAMP, w], x[FRIC, w]
+    ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
+    hertz, ch, d0, q0 = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w]
+    slip = s * s
+    zg_n = zg + dt * vg + 0.5 * dt * dt * ag
+    zr_n = zr + dt * vr + 0.5 * dt * dt * ar
+    q, gap = _contact(zg_n - cw * zr_n - hist - rn, kh, inv_denom, hertz, ch, d0, q0, c0)
+    p1 = cw * q
+    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
+    vr_s = 0.0
+    ar_s = 0.0
+    f_kin = fk_z
+    if slip != 0.0:
+        vr_s, f_kin = _slip_velocity(vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs,
+                                     dex, inv_mu, inv_damp, True)
+        ar_s = (-ko * zr_n - co * vr_s - s * f_kin + p1) * inv_mu
+    f_req = ko * zr_n - p1
+    event = 0.0
+    if slip == 0.0:
+        if abs(f_req) > fs_z:
+            event = 1.0
+    elif friction != 0.0 and s * vr_s <= 0.0:
+        event = 1.0
+    vr_n = slip * vr_s
+    ar_n = slip * ar_s
+    ff = (1.0 - slip) * f_req - s * f_kin
+    ag_n = -q * inv_mtot
+    vg_n = vg + 0.5 * dt * (ag + ag_n)
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap
+
+
+@kernel(inline=True)
+def _advance(x, w, rn, dt, c0):
+    """One time step of lane ``w`` of the work array ``x``, switches included: the model's
+    equations (module docstring).
+
+    From ``x``: the state, centre of mass (zg, vg, ag), relative motion (zr, vr, ar) and s
+    (0 stick, +-1 slip with the sign of v_rel) at step n-1, dQ_{n-1}; ``hist`` the part of
+    the convolution known before step n (m); the constants of the vehicle: cw = Mc/M,
+    inv_mtot = 1/M, inv_mu = M/(Mc Mw), inv_denom = 1/(1 + kH c0), inv_damp = 1/(1 + dt
+    co / (2 mu)) (the damper taken trapezoidally over a whole step), friction 1.0 or 0.0;
+    the laws (``general`` 1.0 under the Stribeck law or Hertzian contact): Lenoir slopes ls,
+    lk of the friction limits (N/m, :func:`_limits`), ``law`` (:data:`CONSTANT`,
+    :data:`LENOIR`, :data:`STRIBECK`), Stribeck velocity vs (m/s) and exponent dex,
+    ``hertz`` 1.0 for Hertzian contact with C_H (N/m^1.5), static compression d0 (m) and
+    static load q0 (N). ``rn`` the profile at step n (m), c0 the convolution's weight of
+    dQ_n (m/N). Returns the state at step n, dQ_n, the
+    friction force Ff_n, ``a2`` (m^2/s^4): what the step adds to the trapezoid sum of the car
+    body's squared acceleration, in units of dt, when the trapezoid is split at the switch
+    (the acceleration jumps there), less the plain trapezoid over the step (0 where nothing
+    switches), and the contact's total compression (m; Hertz only, else 0).
     """
-    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
-        zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
-        cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction)
+    zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
+    q_prev, hist, ko, co, fs, fk = x[QP, w], x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w]
+    kh, cw, inv_mtot, inv_mu = x[KH, w], x[CW, w], x[IMT, w], x[IMU, w]
+    inv_denom, inv_damp, friction = x[IDEN, w], x[IDAMP, w], x[FRIC, w]
+    ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
+    hertz, ch, d0, q0, general = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w], x[GEN, w]
+    if general != 0.0:
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap = _predict_general(
+            x, w, rn, dt, c0)
+    else:
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
+            zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
+            cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction, ls, lk)
+        gap = 0.0
     if event == 0.0:
-        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0
+        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0, gap
     ar_in = ar
     p0 = cw * q_prev
     p1 = cw * q
     h = dt
     a_start = 0.0
     if s == 0.0:
-        # stick -> slip where F_req (linear over the step) reaches +-Fs
+        # stick -> slip where F_req (linear over the step) reaches +-Fs; the limit is the
+        # one at zr, which stands still in stick (so under Lenoir too)
+        fs_z, fk_z = _limits(fs, fk, ls, lk, zr)
         f1 = ko * zr - p1
         f0 = ko * zr - p0
         s_new = -1.0 if f1 > 0.0 else 1.0
-        lim = fs if f1 > 0.0 else -fs
+        lim = fs_z if f1 > 0.0 else -fs_z
         # already past the limit at the step's start (a release from zr0): slip from its start
-        th = 0.0 if abs(f0) > fs else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
+        th = 0.0 if abs(f0) > fs_z else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
         th = min(max(th, 0.0), 1.0)
         u = th
         ar_before = 0.0
         p_th = p0 + th * (p1 - p0)
         h = dt * (1.0 - th)
-        a_start = (-ko * zr - s_new * fk + p_th) * inv_mu
+        f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+        a_start = (-ko * zr - s_new * f_start + p_th) * inv_mu
         zr_n = zr + 0.5 * a_start * h * h
         s = s_new
     else:
@@ -151,36 +322,41 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
                 + (ar_s - ar) * tau * tau * tau / (6.0 * dt))
         p_t = p0 + (tau / dt) * (p1 - p0)
         f_t = ko * zr_t - p_t
-        if abs(f_t) <= fs:
+        fs_z, fk_z = _limits(fs, fk, ls, lk, zr_t)
+        if abs(f_t) <= fs_z:
             s = 0.0
             zr_n = zr_t
             a_start = 0.0
         else:
             s = -1.0 if f_t > 0.0 else 1.0
             h = dt - tau
-            a_start = (-ko * zr_t - s * fk + p_t) * inv_mu
+            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+            a_start = (-ko * zr_t - s * f_start + p_t) * inv_mu
             zr_n = zr_t + 0.5 * a_start * h * h
 
     # the wheel moved within the step: solve the contact equation again
-    q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
+    q, gap = _contact(zg_n - cw * zr_n - hist - rn, kh, inv_denom, hertz, ch, d0, q0, c0)
     p1 = cw * q
+    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     if s == 0.0:
         vr_n = 0.0
         ar_n = 0.0
         ff = ko * zr_n - p1
-        if abs(ff) > fs:
+        if abs(ff) > fs_z:
             # a join inside this step that cannot hold to its end: slip from rest
             s = -1.0 if ff > 0.0 else 1.0
-            ar_n = (-ko * zr_n - s * fk + p1) * inv_mu
-            ff = -s * fk
+            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+            ar_n = (-ko * zr_n - s * f_start + p1) * inv_mu
+            ff = -s * f_start
     else:
         # every switch restarts the slip from v_rel = 0
-        vr_n = ((0.5 * h * (a_start + (-ko * zr_n - s * fk + p1) * inv_mu))
-                / (1.0 + 0.5 * h * co * inv_mu))
+        vr_n, f_kin = _slip_velocity(0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law,
+                                     vs, dex, inv_mu, inv_damp, False)
         if s * vr_n < 0.0:
             vr_n = 0.0
-        ar_n = (-ko * zr_n - co * vr_n - s * fk + p1) * inv_mu
-        ff = -s * fk
+            f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+        ar_n = (-ko * zr_n - co * vr_n - s * f_kin + p1) * inv_mu
+        ff = -s * f_kin
     ag_n = -q * inv_mtot
     vg_n = vg + 0.5 * dt * (ag + ag_n)
     # the car body's acceleration ag + (Mw/M) ar jumps with ar at the switch, u dt into the
@@ -194,11 +370,18 @@ def _advance(zg, vg, ag, zr, vr, ar, s, q_prev, hist, rn, ko, co, fs, fk, kh, dt
     a2 = 0.5 * (u * (a_prev * a_prev + a_minus * a_minus)
                 + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
                 - (a_prev * a_prev + a_end * a_end))
-    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2, gap
 
 
-#: Columns of the vehicle array, one row per lane.
-LANE_FIELDS = ("mc", "mw", "ko", "co", "fs", "fk", "kh", "friction")
+#: Columns of the vehicle array, one row per lane: masses (kg), suspension stiffness (N/m)
+#: and damping (N s/m), friction limits at the static load (N), contact stiffness (N/m),
+#: friction on (1.0) or off; the friction law (:data:`CONSTANT`, :data:`LENOIR`,
+#: :data:`STRIBECK`), the Lenoir slopes of the static and kinetic limits (N/m), the Stribeck
+#: velocity (m/s) and exponent, Hertzian contact (1.0) or linear, and the static load (N).
+LANE_FIELDS = ("mc", "mw", "ko", "co", "fs", "fk", "kh", "friction", "law", "lenoir_fs",
+               "lenoir_fk", "stribeck_v", "stribeck_exp", "hertz", "q0")
+(MC, MW, KO_, CO_, FS_, FK_, KH_, FRICTION, LAW, LENOIR_FS, LENOIR_FK, STRIBECK_V,
+ STRIBECK_EXP, HERTZ, Q0_) = range(len(LANE_FIELDS))
 #: Lanes integrated together by one thread. Fixed, so that which lanes share a chunk never
 #: depends on the number of threads (a lane's arithmetic does not depend on its chunk anyway).
 LANE_WIDTH = 8
@@ -223,9 +406,10 @@ PER_LANE_SUMS = FASTMATH_MODE == "reassoc"
 # State at step n-1, constants, the step's inputs, the predicted step n, its switch flag.
 (ZG, VG, AG, ZR, VR, AR, SS,
  KO, CO, FS, FK, KH, CW, CC, IMT, IMU, IDEN, IDAMP, FRIC,
- HIST, QP,
- NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(30)
-N_ROWS = 30
+ LS, LK, LAWC, VS, DEX, HZ, CH, D0, Q0, GEN,
+ HIST, QP, GAP,
+ NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(41)
+N_ROWS = 41
 
 
 @kernel(inline=True)
@@ -323,9 +507,25 @@ def _history_per_lane(x, ring, tail, head, n_terms, n_lanes, slot, start):
         x[HIST, w] = h
 
 
+@kernel(inline=True)
+def count_loss(lost, w, gap0, gap1):
+    """Lane w's loss of contact over one step from the total compression at its ends (m):
+    lost[w] += (time without contact, in steps, the crossing located by linear
+    interpolation; 1 where contact is lost; 1 where the step ends without contact)."""
+    if gap1 <= 0.0:
+        lost[w, 2] += 1.0
+        if gap0 > 0.0:
+            lost[w, 1] += 1.0
+            lost[w, 0] += gap1 / (gap1 - gap0)
+        else:
+            lost[w, 0] += 1.0
+    elif gap0 <= 0.0:
+        lost[w, 0] += gap0 / (gap0 - gap1)
+
+
 @kernel
 def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-               dq_out, a2_out, series):
+               dq_out, a2_out, loss_out, series):
     """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
     n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
@@ -337,15 +537,29 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
     x = np.zeros((N_ROWS, LANE_WIDTH))
     for w in range(LANE_WIDTH):
         src = w if w < n_lanes else 0
-        mc = vehicle[src, 0]
-        mw = vehicle[src, 1]
-        fr = vehicle[src, 7] != 0.0
-        x[KO, w] = vehicle[src, 2]
-        x[CO, w] = vehicle[src, 3]
-        x[FS, w] = vehicle[src, 4] if fr else 0.0
-        x[FK, w] = vehicle[src, 5] if fr else 0.0
-        x[KH, w] = vehicle[src, 6]
+        mc = vehicle[src, MC]
+        mw = vehicle[src, MW]
+        fr = vehicle[src, FRICTION] != 0.0
+        x[KO, w] = vehicle[src, KO_]
+        x[CO, w] = vehicle[src, CO_]
+        x[FS, w] = vehicle[src, FS_] if fr else 0.0
+        x[FK, w] = vehicle[src, FK_] if fr else 0.0
+        x[KH, w] = vehicle[src, KH_]
         x[FRIC, w] = 1.0 if fr else 0.0
+        law = vehicle[src, LAW] if fr else CONSTANT
+        x[LAWC, w] = law
+        x[LS, w] = vehicle[src, LENOIR_FS] if (fr and law == LENOIR) else 0.0
+        x[LK, w] = vehicle[src, LENOIR_FK] if (fr and law == LENOIR) else 0.0
+        x[VS, w] = vehicle[src, STRIBECK_V]
+        x[DEX, w] = vehicle[src, STRIBECK_EXP]
+        x[HZ, w] = 1.0 if vehicle[src, HERTZ] != 0.0 else 0.0
+        x[Q0, w] = vehicle[src, Q0_]
+        # Hertz: Q = C_H delta^(3/2) with the stiffness 3/2 Q0/d0 at the static load equal to
+        # kH, so d0 = 3/2 Q0/kH and C_H = Q0/d0^(3/2)
+        x[D0, w] = 1.5 * x[Q0, w] / x[KH, w]
+        x[CH, w] = x[Q0, w] / (x[D0, w] * np.sqrt(x[D0, w]))
+        x[GEN, w] = 1.0 if (law == STRIBECK or x[HZ, w] != 0.0) else 0.0
+        x[GAP, w] = x[D0, w]
         m_tot = mc + mw
         x[CW, w] = mc / m_tot
         x[CC, w] = mw / m_tot
@@ -358,7 +572,8 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
         x[ZG, w] = r[0] + x[CW, w] * zr0
         x[VG, w] = v0
         x[ZR, w] = zr0
-        x[SS, w] = 0.0 if (fr and x[FS, w] > 0.0) else 1.0
+        fs_start, _ = _limits(x[FS, w], x[FK, w], x[LS, w], x[LK, w], zr0)
+        x[SS, w] = 0.0 if (fr and fs_start > 0.0) else 1.0
 
     # The convolution. Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring (slot j % R and
     # j % R + R hold dQ_j, R = H + 1), so that the head's window is H consecutive slots; the
@@ -405,6 +620,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
         series[STICK, 0] = 1.0 if x[SS, 0] == 0.0 else 0.0
 
     a2_sum = np.zeros(n_lanes)
+    lost = np.zeros((n_lanes, 3))
     slot = 0  # n % n_ring
     for n in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
@@ -421,24 +637,25 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict(
                 x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w],
                 x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w], dt,
-                x[CW, w], x[IMT, w], x[IMU, w], x[IDEN, w], x[IDAMP, w], x[FRIC, w])
+                x[CW, w], x[IMT, w], x[IMU, w], x[IDEN, w], x[IDAMP, w], x[FRIC, w],
+                x[LS, w], x[LK, w])
             _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
-            x[EV, w] = event
+            x[EV, w] = event + x[GEN, w]  # the other laws take the scalar step every time
         events = 0.0
         for w in range(n_lanes):  # padding lanes are never corrected: nobody reads them
             events += x[EV, w]
         if events > 0.0:
             for w in range(n_lanes):
                 if x[EV, w] != 0.0:
-                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2 = _advance(
-                        x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w],
-                        x[SS, w], x[QP, w], x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w],
-                        x[FK, w], x[KH, w], dt, x[CW, w], x[IMT, w], x[IMU, w],
-                        x[IDEN, w], x[IDAMP, w], x[FRIC, w])
+                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap = _advance(
+                        x, w, rn, dt, c0)
                     _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
                     x[SS, w] = s_n
                     if n > n_lead:
                         a2_sum[w] += a2
+                        if x[HZ, w] != 0.0:
+                            count_loss(lost, w, x[GAP, w], gap)
+                    x[GAP, w] = gap
         for w in range(n_w):
             x[ZG, w] = x[NZG, w]
             x[VG, w] = x[NVG, w]
@@ -477,11 +694,13 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
+        for j in range(3):
+            loss_out[w, j] = lost[w, j]
 
 
 @kernel(parallel=True)
 def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-              dq_out, a2_out, series):
+              dq_out, a2_out, loss_out, series):
     """Run vehicles over one track and profile: the lanes of a sweep group, or one run.
 
     head: reversed exact history weights c_H..c_1 (m/N); c0: weight of dQ_n (m/N); poles,
@@ -491,17 +710,23 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
     dQ_{n-H-1}: O(terms) a step. r: the profile under the contact point at every step (m);
     v0 = V r'(0) (m/s); zr0 the car body's start relative to the wheel, zc - zw (m; 0 for the
     model's start in equilibrium, other values release the body, as the friction tests do);
-    vehicle[lane]: LANE_FIELDS (kg, N/m, N s/m, N, N, N/m, flag). The last
+    vehicle[lane]: :data:`LANE_FIELDS`. The last
     ac_out.shape[1] steps of the car body acceleration (m/s^2, float64), stick flag (uint8)
     and dQ (N, float64) go to row ``lane`` of ac_out, stick_out, dq_out (the three have one
     width): all a sweep keeps of a lane; a2_out[lane] the switch correction to the trapezoid
     sum of the car body's squared acceleration over the section, the steps after n_lead
     (m^2/s^4, in units of dt; see :func:`_advance`), which makes its RMS second order in dt
-    through stick and slip; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
+    through stick and slip; loss_out[lane] (3 values) the loss of contact over the section
+    under Hertzian contact (zeros under linear contact, whose tension the metrics find in
+    dQ): the time without contact in steps (each loss and re-contact located inside its
+    step by the total compression's linear interpolation), the losses, and the steps that
+    end without contact; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
     every series of lane 0.
 
     Lanes are integrated LANE_WIDTH at a time: the convolution and the oscillator step are
-    vectorised loops over the lanes, with the lanes that switch redone one by one. Chunks
+    vectorised loops over the lanes, with the lanes that switch redone one by one, and the
+    lanes under the Stribeck law or Hertzian contact taken by the scalar step at every
+    step. Chunks
     run in parallel, each writing only its own rows; a lane's arithmetic does not depend on
     its chunk or its place in it, so the result is the same whatever the number of threads
     or the lanes beside it. By default every sum is taken in the order the code writes it
@@ -516,4 +741,5 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
         lo = c * LANE_WIDTH
         hi = min(lo + LANE_WIDTH, n_lanes)
         _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle[lo:hi], dt, n_lead,
-                   ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi], series)
+                   ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi],
+                   loss_out[lo:hi], series)

@@ -12,6 +12,7 @@ import scipy.fft
 
 from . import comfort
 from ._jit import kernel
+from .kernel import count_loss
 
 
 @lru_cache(maxsize=8)
@@ -135,8 +136,12 @@ def _section_stats(ac, stick, dq, static_load_n):
         slip_events += 1 if (stick[i - 1] > 0.5) & (stick[i] <= 0.5) else 0
     loss_steps = 0
     for i in range(n):
-        loss_steps += 1 if static_load_n + dq[i] < 0.0 else 0
-    return sum_sq, var / n, stick_steps, slip_events, loss_steps
+        loss_steps += 1 if static_load_n + dq[i] <= 0.0 else 0
+    # the wheel-rail force Q0 + dQ between samples, linear: the time it spends <= 0
+    lost = np.zeros((1, 3))
+    for i in range(1, n):
+        count_loss(lost, 0, static_load_n + dq[i - 1], static_load_n + dq[i])
+    return sum_sq, var / n, stick_steps, slip_events, loss_steps, lost[0, 0], lost[0, 1]
 
 
 def _spectral(ac: np.ndarray, n_lead: int, dt_s: float, hf_cutoff_hz: float,
@@ -184,7 +189,7 @@ def _trapezoid_rms(sum_sq: float, ac: np.ndarray) -> float:
 
 
 def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n_lead=0,
-              wb_weighting=comfort.WB_DEFAULT, a2_correction=0.0) -> dict:
+              wb_weighting=comfort.WB_DEFAULT, a2_correction=0.0, contact_loss=None) -> dict:
     """The metrics of one evaluated section: every one of them over exactly the same samples.
 
     ``ac`` car body acceleration (m/s^2), ``stick`` 1 where the suspension sticks, ``dq``
@@ -195,6 +200,9 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n
     ``a_eff_ms2`` is the RMS by the trapezoid rule, plus ``a2_correction`` (m^2/s^4 in units
     of dt: the kernel's split of the trapezoid at each switch inside a step, where the
     acceleration jumps), so that it is second order in dt through stick and slip.
+    ``contact_loss``: (time without contact in steps, losses) from the kernel under Hertzian
+    contact (:func:`frictionride.kernel.run_lanes`); else (linear contact, where the force
+    goes into tension) both come from Q0 + dQ, linear between samples.
     """
     ac_all = np.ascontiguousarray(ac, dtype=np.float64)
     n_all = ac_all.size
@@ -205,8 +213,10 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n
     stick = np.ascontiguousarray(np.asarray(stick)[n_lead:])
     dq = np.ascontiguousarray(np.asarray(dq, dtype=np.float64)[n_lead:])
     n = ac.size
-    sum_sq, variance, stick_steps, slip_events, loss_steps = _section_stats(
-        ac, stick, dq, float(static_load_n))
+    sum_sq, variance, stick_steps, slip_events, loss_steps, loss_time, loss_events = \
+        _section_stats(ac, stick, dq, float(static_load_n))
+    if contact_loss is not None:
+        loss_time, loss_events = contact_loss
     finite = bool(np.isfinite(sum_sq))
     stick_fraction = stick_steps / n
     return {
@@ -218,8 +228,10 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n
         "slip_events": int(slip_events),
         "dq_min_n": float(dq.min()),
         "dq_max_n": float(dq.max()),
-        "contact_loss": bool(loss_steps > 0),
+        "contact_loss": bool(loss_steps > 0 or loss_events > 0),
         "contact_loss_steps": int(loss_steps),
+        "contact_loss_time_s": float(loss_time) * dt_s,
+        "contact_loss_events": int(loss_events),
         **_spectral(ac_all, n_lead, dt_s, hf_cutoff_hz, variance=float(variance),
                     finite=finite, wb_weighting=wb_weighting),
     }

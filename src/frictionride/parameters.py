@@ -5,9 +5,11 @@ Every quantity has one key, and the same key is used by the Python API
 carry their unit in their name; values are SI apart from the keys that say otherwise
 (``run.speed_kmh``, ``irregularity.rms_mm``, ``static_friction_kn``).
 
-The derived key ``static_friction_kn`` sets ``vehicle.normal_force_n`` so that
-``mu_static * N`` equals it with the friction coefficients fixed (the axis of the paper's
-Fig. 12); giving both is an error.
+The derived key ``static_friction_kn`` is the static friction force at the static load: it
+sets ``vehicle.normal_force_n`` so that ``mu_static * N`` equals it with the friction
+coefficients fixed (the axis of the paper's Fig. 12), and under the Lenoir law it sets the
+link's ``vehicle.lenoir_factor`` instead, so that mu_s (N_0 + kappa F_spring) equals it at
+the spring's static force; giving it with the key it sets is an error.
 
 Keys are matched exactly (a stray space makes an unknown key). Each key's rule carries the
 text of what it allows, and that text is both what ``frictionride keys`` shows and what the
@@ -33,6 +35,10 @@ STABILITY_LIMIT = 1.0
 
 #: Standard gravity (m/s^2) for the static wheel load (Mc + Mw) g.
 GRAVITY_MS2 = 9.81
+
+#: ``vehicle.friction_law`` values, in the order of the kernel's codes
+#: (:data:`frictionride.kernel.CONSTANT`, ``LENOIR``, ``STRIBECK``).
+FRICTION_LAWS = ("constant", "lenoir", "stribeck")
 
 #: Largest seed: seeds are stored as 64-bit integers in the runs tables.
 MAX_SEED = 2**63 - 1
@@ -261,6 +267,10 @@ _LIMIT_DAMPING = "> 0 and < the critical damping 2 sqrt(k m) on a beam track"
 _LIMIT_SPEED = "< the track's critical speed (4 k EI / m^2)^(1/4) on a beam track"
 _LIMIT_DT_STABLE = (f"<= {STABILITY_LIMIT:g} / sqrt((kH + ko) / Mw) for the explicit step to be "
                     "stable")
+_LIMIT_DT_STRIBECK = ("with vehicle.friction_law = stribeck, <= mu v_s / ((Fs - Fk) max|de/dx|), "
+                      "mu = Mc Mw / (Mc + Mw), e = exp(-x^delta), for the falling friction to be "
+                      "resolved by the step")
+_LIMIT_STRIBECK = "large enough for run.dt_s (see run.dt_s)"
 _LIMIT_DT_GREEN = ("large enough for the Green's function to have at most 5e7 samples "
                    "(track.MAX_GREEN_SAMPLES) on a beam track")
 _LIMIT_WAVELENGTH_MIN = ("< irregularity.wavelength_max_m, on a synthesis grid (step "
@@ -270,7 +280,10 @@ _LIMIT_WAVELENGTH_MAX = ("<= the synthesis period: 8192 m, or the next power of 
 _LIMIT_FULL = "full: at most 5e7 steps in the run (track.MAX_GREEN_SAMPLES)"
 _STATIC_FRICTION_MU = "needs vehicle.mu_static > 0 to set the normal force"
 _STATIC_FRICTION_ALONE = "without vehicle.normal_force_n (it sets the normal force)"
-_LIMIT_STATIC_FRICTION = f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE}"
+_STATIC_FRICTION_LENOIR = ("without vehicle.lenoir_factor under friction_law = lenoir (it sets "
+                           "the link's factor), and >= mu_s vehicle.lenoir_base_force_n")
+_LIMIT_STATIC_FRICTION = (f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE}; "
+                          f"{_STATIC_FRICTION_LENOIR}")
 
 #: Range of ``track.green_tolerance``, applied on every track (used on a beam track only).
 _GREEN_TOLERANCE = Number(0.0, MAX_GREEN_TOLERANCE, low_open=True)
@@ -281,12 +294,34 @@ _KEYS = [
     Key("vehicle.suspension_stiffness_n_per_m", "N/m", _positive, "suspension spring ko"),
     Key("vehicle.suspension_damping_ns_per_m", "N s/m", _non_negative,
         "viscous damper co in parallel with the spring (beyond the paper)"),
-    Key("vehicle.normal_force_n", "N", _non_negative, "normal force N on the friction element"),
+    Key("vehicle.normal_force_n", "N", _non_negative,
+        "normal force N on the friction element (constant and stribeck laws)"),
     Key("vehicle.mu_static", "-", _non_negative, "static friction coefficient mu_s"),
     Key("vehicle.mu_kinetic", "-", _non_negative, "kinetic friction coefficient mu_k",
         _LIMIT_MU_KINETIC),
     Key("vehicle.friction", "-", _boolean, "false: Ff = 0, the paper's no-damping reference"),
-    Key("vehicle.contact_stiffness_n_per_m", "N/m", _positive, "linear contact stiffness kH"),
+    Key("vehicle.friction_law", "-", _choice(*FRICTION_LAWS),
+        "constant: Fs = mu_s N, Fk = mu_k N with N fixed (the paper's); lenoir: N follows the "
+        "suspension spring's load, N = N_static + lenoir_factor * ko * (zc - zw); stribeck: "
+        "Fk falls from Fs to mu_k N with the sliding speed, "
+        "mu(v) = mu_k + (mu_s - mu_k) exp(-(|v|/stribeck_velocity_ms)^stribeck_exponent)"),
+    Key("vehicle.lenoir_factor", "-", Number(0.0, 10.0),
+        "kappa of the Lenoir law N = N_0 + kappa F_spring, F_spring the suspension spring's "
+        "force (static Mc g + preload, plus ko (zc - zw)): a link at angle alpha to the "
+        "vertical carrying a share s of the spring's load gives kappa = s tan(alpha)"),
+    Key("vehicle.lenoir_base_force_n", "N", _non_negative,
+        "N_0 of the Lenoir law: the normal force at zero spring load (0: a pure Lenoir link)"),
+    Key("vehicle.stribeck_velocity_ms", "m/s", _positive,
+        "v_s of the Stribeck law (friction_law = stribeck)", _LIMIT_STRIBECK),
+    Key("vehicle.stribeck_exponent", "-", Number(1.0, 10.0),
+        "delta of the Stribeck law (friction_law = stribeck); >= 1 keeps the friction's "
+        "slope finite at v = 0"),
+    Key("vehicle.contact_stiffness_n_per_m", "N/m", _positive,
+        "contact stiffness kH: of the linear law, and of the Hertz law at the static load"),
+    Key("contact.law", "-", _choice("linear", "hertz"),
+        "linear: dQ = kH delta, tension allowed (the paper's); hertz: Q = C_H delta^(3/2) for "
+        "delta > 0 and 0 otherwise (the wheel lifts off), C_H = Q0 / (1.5 Q0/kH)^(3/2) so that "
+        "its stiffness at the static load Q0 is kH"),
     Key("vehicle.static_load_n", "N", _optional(_positive),
         "static wheel load Qo; derived as (Mc + Mw) g + preload when unset, and a given value "
         "must equal that", _LIMIT_STATIC_LOAD),
@@ -319,7 +354,8 @@ _KEYS = [
     Key("run.lead_in_m", "m", _or_auto(_non_negative),
         "distance run before the evaluated section, on which the start transient and the Wb "
         "filter settle; auto: the Wb filter's settling time at the run's speed"),
-    Key("run.dt_s", "s", _positive, "time step", f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_GREEN}"),
+    Key("run.dt_s", "s", _positive, "time step",
+        f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_STRIBECK}; {_LIMIT_DT_GREEN}"),
     Key("run.convolution", "-", _choice("recursive", "direct", "full"),
         "history sum: recursive (exact head + fitted exponentials), direct (sum cut at the "
         "Green's function's length) or full (every step since the start: O(n^2), for checks)",
@@ -347,41 +383,81 @@ DERIVED: Mapping[str, Key] = MappingProxyType({
 #: Keys whose value is derived into other keys, not stored.
 DERIVED_KEYS = tuple(DERIVED)
 
+_PAPER: Mapping[str, Any] = MappingProxyType({
+    "vehicle.carbody_mass_kg": 9350.0,
+    "vehicle.wheel_mass_kg": 650.0,
+    "vehicle.suspension_stiffness_n_per_m": 2.5e6,
+    "vehicle.suspension_damping_ns_per_m": 0.0,
+    "vehicle.normal_force_n": 36699.0,
+    "vehicle.mu_static": 0.18,
+    "vehicle.mu_kinetic": 0.15,
+    "vehicle.friction": True,
+    "vehicle.friction_law": "constant",
+    "vehicle.lenoir_factor": 36699.0 / (9350.0 * GRAVITY_MS2),
+    "vehicle.lenoir_base_force_n": 0.0,
+    "vehicle.stribeck_velocity_ms": 0.01,
+    "vehicle.stribeck_exponent": 2.0,
+    "vehicle.contact_stiffness_n_per_m": 1.68e9,
+    "contact.law": "linear",
+    "vehicle.static_load_n": None,
+    "vehicle.preload_n": 0.0,
+    "track.model": "beam",
+    "track.bending_stiffness_nm2": 6.4e6,
+    "track.mass_per_length_kg_per_m": 268.0,
+    "track.foundation_stiffness_n_per_m2": 70e6,
+    "track.foundation_damping_ns_per_m2": 54.821e3,
+    "track.green_tolerance": 1e-10,
+    "irregularity.level": "low",
+    "irregularity.amplitude_m_rad": None,
+    "irregularity.wavelength_min_m": 3.0,
+    "irregularity.wavelength_max_m": 120.0,
+    "irregularity.rms_mm": None,
+    "irregularity.seed": 0,
+    "irregularity.profile_path": None,
+    "run.speed_kmh": 60.0,
+    "run.distance_m": 500.0,
+    "run.lead_in_m": "auto",
+    "run.dt_s": 5e-5,
+    "run.convolution": "recursive",
+    "run.convolution_tolerance": 1e-10,
+    "run.convolution_quadrature": "sqrt",
+    "comfort.wb_weighting": "en12299",
+})
+
+
+# The Y25 bogie's wagon, an eighth of it (one wheel), laden and empty, with the load-
+# proportional (Lenoir) damper. Where each value comes from (README, "Presets"):
+# - laden: the paper's eighth of an 80 t wagon (Mc 9350 kg, Mw 650 kg, ko 2.5 MN/m, kH
+#   1.68 GN/m, N 36.699 kN) with the paper's damper read as a pure Lenoir link (the paper
+#   preset's lenoir_factor), kappa = N / (Mc g) = 0.400, N_0 = 0;
+#   an Eaos on Y25 bogies is 22.4 t tare + 57.5 t payload = 79.9 t (DB Eaos-x 057 data).
+# - empty: the same wagon at its tare, 22.4 t / 8 = 2800 kg a wheel, so Mc = 2800 - 650 =
+#   2150 kg (Mw unchanged); the Y25's empty-to-laden spring rate ratio 1017/2280 kN/m
+#   (Dusza, Golofit-Stawinska & Zboinski 2024, Appl. Sci. 14:4545, Table A1, as quoted;
+#   not read at its source) applied to the paper's laden ko; the same link (kappa) and
+#   wear plates (mu_s, mu_k), so N = kappa Mc g; kH the Hertz stiffness at the empty
+#   load for the laden point's C_H, kH (Q_empty / Q_laden)^(1/3). The constant-force
+#   damper (friction_law = constant) keeps the laden N: a fixed force does not know the
+#   load.
+_EMPTY_MC_KG = 22400.0 / 8 - 650.0
+
+
+def _y25(carbody_mass_kg: float, stiffness_n_per_m: float,
+         contact_stiffness_n_per_m: float) -> Mapping[str, Any]:
+    return MappingProxyType({
+        **_PAPER,
+        "vehicle.carbody_mass_kg": carbody_mass_kg,
+        "vehicle.suspension_stiffness_n_per_m": stiffness_n_per_m,
+        "vehicle.contact_stiffness_n_per_m": contact_stiffness_n_per_m,
+        "vehicle.friction_law": "lenoir",
+    })
+
+
 PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
-    "paper": MappingProxyType({
-        "vehicle.carbody_mass_kg": 9350.0,
-        "vehicle.wheel_mass_kg": 650.0,
-        "vehicle.suspension_stiffness_n_per_m": 2.5e6,
-        "vehicle.suspension_damping_ns_per_m": 0.0,
-        "vehicle.normal_force_n": 36699.0,
-        "vehicle.mu_static": 0.18,
-        "vehicle.mu_kinetic": 0.15,
-        "vehicle.friction": True,
-        "vehicle.contact_stiffness_n_per_m": 1.68e9,
-        "vehicle.static_load_n": None,
-        "vehicle.preload_n": 0.0,
-        "track.model": "beam",
-        "track.bending_stiffness_nm2": 6.4e6,
-        "track.mass_per_length_kg_per_m": 268.0,
-        "track.foundation_stiffness_n_per_m2": 70e6,
-        "track.foundation_damping_ns_per_m2": 54.821e3,
-        "track.green_tolerance": 1e-10,
-        "irregularity.level": "low",
-        "irregularity.amplitude_m_rad": None,
-        "irregularity.wavelength_min_m": 3.0,
-        "irregularity.wavelength_max_m": 120.0,
-        "irregularity.rms_mm": None,
-        "irregularity.seed": 0,
-        "irregularity.profile_path": None,
-        "run.speed_kmh": 60.0,
-        "run.distance_m": 500.0,
-        "run.lead_in_m": "auto",
-        "run.dt_s": 5e-5,
-        "run.convolution": "recursive",
-        "run.convolution_tolerance": 1e-10,
-        "run.convolution_quadrature": "sqrt",
-        "comfort.wb_weighting": "en12299",
-    }),
+    "paper": _PAPER,
+    "y25-laden": _y25(9350.0, 2.5e6, 1.68e9),
+    "y25-empty": _y25(_EMPTY_MC_KG, 2.5e6 * 1017.0 / 2280.0,
+                      1.68e9 * ((_EMPTY_MC_KG + 650.0) / (9350.0 + 650.0)) ** (1.0 / 3.0)),
 })
 
 
@@ -447,21 +523,47 @@ class Parameters(Mapping[str, Any]):
         return self["run.speed_kmh"] / 3.6
 
     @property
+    def static_normal_force_n(self) -> float:
+        """The friction element's normal force at the static load (N):
+        ``vehicle.normal_force_n``, or under the Lenoir law N_0 + kappa (Mc g + preload)."""
+        if self["vehicle.friction_law"] == "lenoir":
+            return (self["vehicle.lenoir_base_force_n"]
+                    + self["vehicle.lenoir_factor"] * self.spring_static_force_n)
+        return self["vehicle.normal_force_n"]
+
+    @property
     def static_friction_n(self) -> float:
+        """Static friction force at the static load, mu_s N (N); 0 without friction."""
         if not self["vehicle.friction"]:
             return 0.0
-        return self["vehicle.mu_static"] * self["vehicle.normal_force_n"]
+        return self["vehicle.mu_static"] * self.static_normal_force_n
 
     @property
     def kinetic_friction_n(self) -> float:
+        """Kinetic friction force at the static load, mu_k N (N); 0 without friction."""
         if not self["vehicle.friction"]:
             return 0.0
-        return self["vehicle.mu_kinetic"] * self["vehicle.normal_force_n"]
+        return self["vehicle.mu_kinetic"] * self.static_normal_force_n
 
     @property
     def static_load_n(self) -> float:
         """Static wheel load Qo (N): the weight of car body and wheel plus the preload."""
         return static_load_of(self._values)
+
+    @property
+    def spring_static_force_n(self) -> float:
+        """The suspension spring's static force (N): the car body's weight plus the preload."""
+        return self["vehicle.carbody_mass_kg"] * GRAVITY_MS2 + self["vehicle.preload_n"]
+
+    @property
+    def lenoir_slopes_n_per_m(self) -> tuple[float, float]:
+        """(dFs/dzr, dFk/dzr) in N/m: mu_s kappa ko and mu_k kappa ko under the Lenoir law
+        (N = N_static + kappa ko zr, zr = zc - zw), zeros otherwise."""
+        if not self["vehicle.friction"] or self["vehicle.friction_law"] != "lenoir":
+            return 0.0, 0.0
+        dn = self["vehicle.lenoir_factor"] * self["vehicle.suspension_stiffness_n_per_m"]
+        return self["vehicle.mu_static"] * dn, self["vehicle.mu_kinetic"] * dn
+
 
     @property
     def irregularity_amplitude_m_rad(self) -> float:
@@ -528,13 +630,27 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
         values[name] = key.parse(name, raw)
 
     if "static_friction_kn" in overrides:
-        fs_kn = DERIVED["static_friction_kn"].parse("static_friction_kn",
-                                                    overrides["static_friction_kn"])
+        raw = overrides["static_friction_kn"]
+        fs_kn = DERIVED["static_friction_kn"].parse("static_friction_kn", raw)
         mu_s = values["vehicle.mu_static"]
         if mu_s <= 0:
-            raise ParameterError("static_friction_kn", overrides["static_friction_kn"],
-                                 _STATIC_FRICTION_MU)
-        values["vehicle.normal_force_n"] = fs_kn * 1e3 / mu_s
+            raise ParameterError("static_friction_kn", raw, _STATIC_FRICTION_MU)
+        if values["vehicle.friction_law"] == "lenoir":
+            if "vehicle.lenoir_factor" in overrides:
+                raise ParameterError("static_friction_kn", raw,
+                                     f"must be given {_STATIC_FRICTION_LENOIR}")
+            spring_n = Parameters(values).spring_static_force_n
+            excess_n = fs_kn * 1e3 / mu_s - values["vehicle.lenoir_base_force_n"]
+            if excess_n < 0:
+                raise ParameterError(
+                    "static_friction_kn", raw,
+                    f"must be >= mu_s vehicle.lenoir_base_force_n = "
+                    f"{mu_s * values['vehicle.lenoir_base_force_n'] / 1e3:.6g} kN under "
+                    "friction_law = lenoir (the link cannot lower the normal force below N_0)")
+            values["vehicle.lenoir_factor"] = KEYS["vehicle.lenoir_factor"].parse(
+                "vehicle.lenoir_factor", excess_n / spring_n)
+        else:
+            values["vehicle.normal_force_n"] = fs_kn * 1e3 / mu_s
 
     _check_consistency(values)
     return Parameters(values)
@@ -677,10 +793,15 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
     if v["irregularity.profile_path"] is None:
         check_band(v["irregularity.wavelength_min_m"], v["irregularity.wavelength_max_m"],
                    _total_length_m(v))
-    dt_max = dt_limit_s(v)
-    if v["run.dt_s"] > dt_max:
+    stable, stribeck = dt_limits_s(v)
+    if v["run.dt_s"] > stable:
         raise ParameterError("run.dt_s", v["run.dt_s"],
-                             f"must be {_LIMIT_DT_STABLE}, here {dt_max:.6g} s")
+                             f"must be {_LIMIT_DT_STABLE}, here {stable:.6g} s")
+    if v["run.dt_s"] > stribeck:
+        raise ParameterError("run.dt_s", v["run.dt_s"],
+                             f"must be {_LIMIT_DT_STRIBECK}, here {stribeck:.6g} s (with "
+                             f"vehicle.stribeck_velocity_ms = {v['vehicle.stribeck_velocity_ms']!r}"
+                             "; a larger v_s or a smaller run.dt_s resolves it)")
 
 
 def _paper_limits() -> dict[str, str]:
@@ -742,11 +863,39 @@ def describe_keys() -> str:
 # resolving every point).
 
 
+def stribeck_slope_factor(exponent: float) -> float:
+    """max over x >= 0 of |d/dx exp(-x^delta)| = delta x^(delta-1) exp(-x^delta), delta >= 1
+    (1 at x = 0 for delta = 1; at x^delta = (delta - 1)/delta otherwise)."""
+    if exponent == 1.0:
+        return 1.0
+    y = (exponent - 1.0) / exponent
+    return exponent * y ** ((exponent - 1.0) / exponent) * math.exp(-y)
+
+
 def dt_limit_s(v: Mapping[str, Any]) -> float:
-    """The largest stable time step of a vehicle, s: STABILITY_LIMIT / sqrt((kH + ko)/Mw)."""
+    """The largest time step of a vehicle, s: the smaller of :func:`dt_limits_s`."""
+    return min(dt_limits_s(v))
+
+
+def dt_limits_s(v: Mapping[str, Any]) -> tuple[float, float]:
+    """(stable, stribeck): the largest time steps of a vehicle, s, for the explicit step's
+    stability, STABILITY_LIMIT / sqrt((kH + ko)/Mw), and under the Stribeck law for the
+    falling friction's resolution, mu v_s / ((Fs - Fk) max|e'|) (inf otherwise): the slip
+    step's equation for v_rel then stays monotone (its derivative >= 1/2), so that it has
+    one solution, which Newton finds."""
     omega_max = math.sqrt((v["vehicle.contact_stiffness_n_per_m"]
                            + v["vehicle.suspension_stiffness_n_per_m"]) / v["vehicle.wheel_mass_kg"])
-    return STABILITY_LIMIT / omega_max
+    stable = STABILITY_LIMIT / omega_max
+    limit = math.inf
+    if v["vehicle.friction"] and v["vehicle.friction_law"] == "stribeck":
+        drop_n = (v["vehicle.mu_static"] - v["vehicle.mu_kinetic"]) * v["vehicle.normal_force_n"]
+        # (the Stribeck law takes vehicle.normal_force_n, Parameters.static_normal_force_n)
+        if drop_n > 0.0:
+            mc, mw = v["vehicle.carbody_mass_kg"], v["vehicle.wheel_mass_kg"]
+            mu = mc * mw / (mc + mw)
+            slope = drop_n * stribeck_slope_factor(v["vehicle.stribeck_exponent"])
+            limit = mu * v["vehicle.stribeck_velocity_ms"] / slope
+    return stable, limit
 
 
 class LaneError(Exception):

@@ -43,6 +43,7 @@ _QUANTITIES = {
     FRICTION_AXIS: "static friction force Fs",
     SPEED_AXIS: "speed",
     "carbody_mass_kg": "car body mass",
+    "friction_law": "friction law",
 }
 _UNIT_TEXT = {"ms2": "m/s²", "kmh": "km/h", "hz": "Hz", "kn": "kN", "n": "N", "mm": "mm",
               "m": "m", "s": "s", "kg": "kg", "": "-"}
@@ -61,6 +62,10 @@ def _value_text(column: str, value) -> str:
         return f"{number} km/h"
     name = _QUANTITIES.get(column, base.replace("_", " "))
     return f"{name} {number} {_UNIT_TEXT[unit]}" if unit else f"{name} {number}"
+
+
+def _measure_text(metric: str) -> str:
+    return _QUANTITIES.get(metric, split_unit(metric)[0].replace("_", " "))
 
 
 def _combination_text(keys: Sequence[str], values: Sequence) -> str:
@@ -218,43 +223,75 @@ def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[
     return fig
 
 
+#: line styles of :func:`optima_figure`: one per combination of the axes within a panel
+_LINE_STYLES = ("-", "--", ":", "-.")
+_OPTIMA_TITLE = ("minimum of each ensemble-mean ride measure\nbars: p05–p95 of per-seed optima; "
+                 "hollow: at the grid edge")
+
+
 def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
                   metrics: Sequence[str] = aggregate.OPTIMUM_METRICS) -> Figure:
     """Static friction force minimising each ride measure of ``metrics`` (effective, Wb-weighted
-    acceleration, Sperling Wz) against speed: one colour per measure, one line style per
-    combination of any other non-seed axis, the p05-p95 range of the per-seed optima as a
-    bar, hollow markers where the optimum was clamped to the grid edge. Measures without an
-    optimum in ``optimum`` are left out."""
+    acceleration, Sperling Wz) against speed: one colour per measure, the p05-p95 range of the
+    per-seed optima as a bar, hollow markers where the optimum was clamped to the grid edge.
+    Measures without an optimum in ``optimum`` are left out.
+
+    Where the sweep has other axes than speed, friction and seed, the figure has one panel per
+    value of the first of them (side by side, sharing the y axis, each titled with its value),
+    and within a panel one line style per combination of the remaining ones (the same style
+    for the same combination in every panel); without, one panel. Each line is labelled with
+    its measure (and its combination of the remaining axes); the legend holds one entry per
+    measure and one per line style."""
     keys = [a for a in axes if a not in (FRICTION_AXIS, SPEED_AXIS, SEED_AXIS)]
+    panel_keys, style_keys = keys[:1], keys[1:]
     drawn = [m for m in metrics if optimum_columns(m)["opt"] in optimum.columns
              and optimum[optimum_columns(m)["opt"]].notna().any()]
-    groups = _groups(optimum, keys)
-    fig = new_figure(7.5, 4.5)
-    ax = fig.add_subplot()
+    panels = _groups(optimum, panel_keys)
+    # one list of combinations for every panel: a line style means one combination throughout
+    styles = [values for values, _ in _groups(optimum, style_keys)]
+    fig = new_figure(7.5 if not panel_keys else 3.6 * len(panels) + 3.4, 4.5)
+    grid = fig.subplots(1, len(panels), squeeze=False, sharex=True, sharey=True)[0]
     speeds = optimum[SPEED_AXIS].to_numpy(dtype=float)
     # bars of the measures side by side instead of on top of each other
     dodge = 0.01 * (np.nanmax(speeds) - np.nanmin(speeds) if speeds.size else 0.0)
-    for k, (colour, metric) in enumerate(zip(_colours(len(drawn)), drawn)):
-        names = optimum_columns(metric)
-        shift = (k - 0.5 * (len(drawn) - 1)) * dodge
-        for i, (values, rows) in enumerate(groups):
-            rows = rows.sort_values(SPEED_AXIS)
-            v = rows[SPEED_AXIS].to_numpy(dtype=float) + shift
-            opt = rows[names["opt"]].to_numpy(dtype=float)
-            edge = rows[names["edge"]].to_numpy(dtype=bool)
-            text = _QUANTITIES.get(metric, split_unit(metric)[0].replace("_", " "))
-            ax.plot(v, opt, color=colour, linestyle=("-", "--", ":", "-.")[i % 4], marker="o",
-                    markerfacecolor=colour, markeredgecolor=colour,
-                    label=text + (f", {_combination_text(keys, values)}" if keys else ""))
-            ax.plot(v[edge], opt[edge], linestyle="none", marker="o", markerfacecolor="white",
-                    markeredgecolor=colour)
-            ax.vlines(v, rows[names["p05"]], rows[names["p95"]], color=colour, linewidth=2.0,
-                      alpha=0.5)
-    _style(ax, label(SPEED_AXIS), f"optimum {label(FRICTION_AXIS)}")
-    ax.set_title("minimum of each ensemble-mean ride measure\nbars: p05–p95 of per-seed "
-                 "optima; hollow: at the grid edge", fontsize="small")
+    colours = _colours(len(drawn))
+    for ax, (_, panel) in zip(grid, panels):
+        for k, (colour, metric) in enumerate(zip(colours, drawn)):
+            names = optimum_columns(metric)
+            shift = (k - 0.5 * (len(drawn) - 1)) * dodge
+            text = _measure_text(metric)
+            for i, values in enumerate(styles):
+                rows = matching(panel, style_keys, values).sort_values(SPEED_AXIS)
+                if rows.empty:
+                    continue
+                v = rows[SPEED_AXIS].to_numpy(dtype=float) + shift
+                opt = rows[names["opt"]].to_numpy(dtype=float)
+                edge = rows[names["edge"]].to_numpy(dtype=bool)
+                ax.plot(v, opt, color=colour, linestyle=_LINE_STYLES[i % 4],
+                        marker="o", markerfacecolor=colour, markeredgecolor=colour,
+                        label=text + (f", {_combination_text(style_keys, values)}"
+                                      if style_keys else ""))
+                ax.plot(v[edge], opt[edge], linestyle="none", marker="o",
+                        markerfacecolor="white", markeredgecolor=colour)
+                ax.vlines(v, rows[names["p05"]], rows[names["p95"]], color=colour,
+                          linewidth=2.0, alpha=0.5)
+    for j, (ax, (values, _)) in enumerate(zip(grid, panels)):
+        _style(ax, label(SPEED_AXIS), f"optimum {label(FRICTION_AXIS)}" if j == 0 else "")
+        if panel_keys:
+            ax.set_title(_combination_text(panel_keys, values), fontsize="medium")
+    if panel_keys:
+        fig.suptitle(_OPTIMA_TITLE, fontsize="small")
+    else:
+        grid[0].set_title(_OPTIMA_TITLE, fontsize="small")
     if drawn:
-        fig.legend(loc="outside right upper", fontsize="small")
+        handles = [Line2D([], [], color=colour, marker="o", linestyle="-")
+                   for colour in colours]
+        texts = [_measure_text(m) for m in drawn]
+        if style_keys:
+            handles += [Line2D([], [], color=_NEUTRAL, linestyle=_LINE_STYLES[i % 4])
+                        for i in range(len(styles))]
+            texts += [_combination_text(style_keys, values) for values in styles]
+        fig.legend(handles, texts, loc="outside right upper", fontsize="small")
     return fig
 
 

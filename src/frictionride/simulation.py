@@ -137,18 +137,35 @@ def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int
 
 
 def lane_vehicle(params: Parameters) -> list[float]:
-    """The kernel's vehicle row (:data:`kernel.LANE_FIELDS`) of ``params``, SI."""
-    return [params["vehicle.carbody_mass_kg"], params["vehicle.wheel_mass_kg"],
-            params["vehicle.suspension_stiffness_n_per_m"],
-            params["vehicle.suspension_damping_ns_per_m"],
-            params.static_friction_n, params.kinetic_friction_n,
-            params["vehicle.contact_stiffness_n_per_m"], 1.0 if params["vehicle.friction"] else 0.0]
+    """The kernel's vehicle row of ``params`` (:data:`kernel.LANE_FIELDS`, by name), SI."""
+    from .parameters import FRICTION_LAWS
+
+    lenoir_fs, lenoir_fk = params.lenoir_slopes_n_per_m
+    row = {
+        "mc": params["vehicle.carbody_mass_kg"],
+        "mw": params["vehicle.wheel_mass_kg"],
+        "ko": params["vehicle.suspension_stiffness_n_per_m"],
+        "co": params["vehicle.suspension_damping_ns_per_m"],
+        "fs": params.static_friction_n,
+        "fk": params.kinetic_friction_n,
+        "kh": params["vehicle.contact_stiffness_n_per_m"],
+        "friction": 1.0 if params["vehicle.friction"] else 0.0,
+        "law": float(FRICTION_LAWS.index(params["vehicle.friction_law"])),
+        "lenoir_fs": lenoir_fs,
+        "lenoir_fk": lenoir_fk,
+        "stribeck_v": params["vehicle.stribeck_velocity_ms"],
+        "stribeck_exp": params["vehicle.stribeck_exponent"],
+        "hertz": 1.0 if params["contact.law"] == "hertz" else 0.0,
+        "q0": params.static_load_n,
+    }
+    return [row[name] for name in kernel.LANE_FIELDS]
 
 
 def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, v0_ms: float,
                history_steps: int | None = None, method: str | None = None,
                zr0_m: float = 0.0, conv: convolution.Convolution | None = None,
-               n_lead: int = 0, a2_out: np.ndarray | None = None) -> np.ndarray:
+               n_lead: int = 0, a2_out: np.ndarray | None = None,
+               loss_out: np.ndarray | None = None) -> np.ndarray:
     """Run the compiled kernel on one vehicle (one lane, the same code a sweep runs); returns
     the ``(len(kernel.SERIES), n + 1)`` series array.
 
@@ -156,14 +173,16 @@ def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, 
     ``zr0_m`` releases the car body from zc - zw = zr0_m instead of starting in equilibrium
     (for free-decay checks). ``conv`` is the run's convolution if already built.
     ``a2_out`` (an array of one) receives the switch correction of the car body's mean square
-    over the steps after ``n_lead`` (:func:`frictionride.kernel.run_lanes`).
+    over the steps after ``n_lead``, ``loss_out`` (an array of 1 x 3) the loss of contact
+    under Hertzian contact (:func:`frictionride.kernel.run_lanes`).
     """
     n_steps = r_m.size - 1
     if conv is None:
         conv = convolution_for(params, green, n_steps, history_steps, method)
     out = np.empty((kernel.N_SERIES, n_steps + 1))
     section = [np.empty((1, n_steps + 1)), np.empty((1, n_steps + 1), dtype=np.uint8),
-               np.empty((1, n_steps + 1)), np.zeros(1) if a2_out is None else a2_out]
+               np.empty((1, n_steps + 1)), np.zeros(1) if a2_out is None else a2_out,
+               np.zeros((1, 3)) if loss_out is None else loss_out]
     kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues,
                      np.ascontiguousarray(r_m, dtype=np.float64), float(v0_ms), float(zr0_m),
                      np.array([lane_vehicle(params)]), params["run.dt_s"], n_lead, *section, out)
@@ -205,12 +224,14 @@ def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunct
 
 def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.ndarray,
                dq: np.ndarray, profile: irregularity.Profile, numerics: dict,
-               profile_stats: dict | None = None, a2_correction: float = 0.0) -> dict:
+               profile_stats: dict | None = None, a2_correction: float = 0.0,
+               loss: np.ndarray | None = None) -> dict:
     """The run's summary dict from its series over the whole run (lead-in and section; every
     metric is taken over the section, the Wb filter settling on the lead-in); ``numerics`` is
     :func:`numerics_summary`, ``profile_stats`` :func:`profile_summary` of the run's profile,
     if already known; ``a2_correction`` the kernel's switch correction of the section's mean
-    square (:func:`frictionride.kernel.run_lanes`)."""
+    square and ``loss`` its loss of contact (:func:`frictionride.kernel.run_lanes`; used under
+    Hertzian contact)."""
     summary = {
         "speed_kmh": params["run.speed_kmh"],
         "static_friction_kn": _kn(params.static_friction_n),
@@ -218,6 +239,8 @@ def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.nda
         "seed": params["irregularity.seed"],
         "distance_m": params["run.distance_m"],
         "static_load_kn": _kn(params.static_load_n),
+        "friction_law": params["vehicle.friction_law"],
+        "contact_law": params["contact.law"],
         **numerics,
     }
     summary.update(metrics.summarize(
@@ -225,6 +248,8 @@ def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.nda
         static_load_n=params.static_load_n, n_lead=grid.n_lead, a2_correction=a2_correction,
         hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
         wb_weighting=params["comfort.wb_weighting"],
+        contact_loss=(float(loss[0]), int(loss[1])) if (loss is not None and
+                                                         params["contact.law"] == "hertz") else None,
     ))
     summary.update(profile_summary(params, profile) if profile_stats is None else profile_stats)
     return summary
@@ -259,10 +284,12 @@ def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, 
     r, v0 = profile_samples(params, grid, profile)
     conv = convolution_for(params, green, grid.n_steps)
     a2 = np.zeros(1)
-    out = run_kernel(params, green, r, v0, conv=conv, n_lead=grid.n_lead, a2_out=a2)
+    loss = np.zeros((1, 3))
+    out = run_kernel(params, green, r, v0, conv=conv, n_lead=grid.n_lead, a2_out=a2,
+                     loss_out=loss)
     summary = summary_of(params, grid, out[kernel.AC], out[kernel.STICK], out[kernel.DQ],
                          profile, numerics_summary(params, grid, green, conv),
-                         a2_correction=float(a2[0]))
+                         a2_correction=float(a2[0]), loss=loss[0])
     frame = series_frame(grid, params, r, out) if series else None
     summary["elapsed_s"] = time.perf_counter() - started
     return RunResult(params, summary, frame)

@@ -16,6 +16,16 @@ static_friction_kn = { start = 0.25, stop = 10.0, step = 0.25 }
 An axis is a list, ``{start, stop, step}`` (stop included when it falls on the grid),
 ``{start, stop, num}``, or for seeds ``{start, count}``. Every point of the grid is validated
 before anything runs.
+
+``preset`` may be an axis too, a list of preset names (the top-level ``preset`` may then be
+left out, and must be one of them where given)::
+
+    [axes]
+    preset = ["paper", "empty"]
+    static_friction_kn = { start = 0.5, stop = 6.0, step = 0.5 }
+
+It is a lane axis, like the vehicle keys: the presets must agree on every other key (after
+``[set]`` and the other axes), which :func:`frictionride.sweep.plan` checks.
 """
 
 from __future__ import annotations
@@ -28,10 +38,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
+from . import parameters as _parameters
 from .errors import ParameterError
-from .parameters import DERIVED_KEYS, KEYS, PRESETS, suggest_key
+from .parameters import DERIVED_KEYS, KEYS, suggest_key
 
 _TOP_LEVEL = ("name", "preset", "set", "axes")
+#: the axis over parameter presets (its column in the runs table has the same name)
+PRESET_AXIS = "preset"
 
 
 class SpecError(ParameterError):
@@ -39,13 +52,38 @@ class SpecError(ParameterError):
 
 
 def column_name(key: str) -> str:
-    """The table column of a parameter key: its last part (``run.speed_kmh`` -> ``speed_kmh``)."""
-    return key.rsplit(".", 1)[-1]
+    """The table column of a parameter key: its last part (``run.speed_kmh`` -> ``speed_kmh``),
+    prefixed by ``contact_`` for a contact key (``contact.law`` -> ``contact_law``)."""
+    last = key.rsplit(".", 1)[-1]
+    return f"contact_{last}" if key.startswith("contact.") else last
 
 
 def is_vehicle_key(key: str) -> bool:
     """Keys that change neither the Green's function nor the profile: lanes of one group."""
-    return key.startswith("vehicle.") or key == "static_friction_kn"
+    return key.startswith(("vehicle.", "contact.")) or key == "static_friction_kn"
+
+
+def is_lane_axis(key: str) -> bool:
+    """Axes whose values become lanes of one group: the vehicle keys and the preset axis."""
+    return key == PRESET_AXIS or is_vehicle_key(key)
+
+
+def _presets() -> Mapping[str, Mapping[str, Any]]:
+    # looked up when called, so that a preset registered after import is known
+    return _parameters.PRESETS
+
+
+def _preset_axis(raw: Any) -> list[str]:
+    """The values of ``axes.preset``: distinct names of :data:`frictionride.parameters.PRESETS`."""
+    key = f"axes.{PRESET_AXIS}"
+    if not isinstance(raw, list):
+        raise SpecError(key, raw, "must be a list of preset names")
+    values = _axis_values(PRESET_AXIS, raw)
+    presets = _presets()
+    for value in values:
+        if not isinstance(value, str) or value not in presets:
+            raise SpecError(key, value, f"must be one of {', '.join(presets)}")
+    return values
 
 
 def _clean(x: float) -> float:
@@ -145,11 +183,18 @@ class SweepSpec:
         return [column_name(k) for k in self.axes]
 
     @property
+    def presets(self) -> list[str]:
+        """The presets of the sweep: the preset axis's values, else ``[preset]``."""
+        return list(self.axes.get(PRESET_AXIS, [self.preset]))
+
+    @property
     def n_runs(self) -> int:
         return math.prod(len(v) for v in self.axes.values())
 
     def points(self) -> Iterator[dict]:
-        """Every grid point's overrides (fixed ones included), in grid order."""
+        """Every grid point's overrides (fixed ones included), in grid order; with a preset
+        axis, the point's preset under ``"preset"`` (:func:`frictionride.sweep.resolve_point`
+        resolves a point)."""
         keys = list(self.axes)
         for combo in itertools.product(*(self.axes[k] for k in keys)):
             yield {**self.fixed, **dict(zip(keys, combo))}
@@ -179,9 +224,10 @@ def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
     name = doc.get("name", Path(source).stem)
     if not isinstance(name, str) or not name.strip():
         raise SpecError("name", name, "must be a non-empty string")
+    presets = _presets()
     preset = doc.get("preset", "paper")
-    if preset not in PRESETS:
-        raise SpecError("preset", preset, f"must be one of {', '.join(PRESETS)}")
+    if preset not in presets:
+        raise SpecError("preset", preset, f"must be one of {', '.join(presets)}")
     fixed = doc.get("set", {})
     axes_raw = doc.get("axes", {})
     if not isinstance(fixed, dict):
@@ -192,10 +238,20 @@ def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
         _check_key("set", key, value)
     axes = {}
     for key, raw in axes_raw.items():
+        if key == PRESET_AXIS:
+            axes[key] = _preset_axis(raw)
+            continue
         _check_key("axes", key, raw)
         if key in fixed:
             raise SpecError(f"axes.{key}", raw, "is also fixed in [set]; a key is fixed or swept")
         axes[key] = _axis_values(key, raw)
+    if PRESET_AXIS in axes:
+        if "preset" not in doc:
+            preset = axes[PRESET_AXIS][0]
+        elif preset not in axes[PRESET_AXIS]:
+            raise SpecError("preset", preset, f"is not on axes.{PRESET_AXIS} "
+                            f"({', '.join(axes[PRESET_AXIS])}): each run takes its preset from "
+                            "the axis; leave the top-level preset out or put it on the axis")
     if "static_friction_kn" in axes or "static_friction_kn" in fixed:
         if "vehicle.normal_force_n" in axes or "vehicle.normal_force_n" in fixed:
             raise SpecError("static_friction_kn", "", "cannot be given together with "

@@ -30,11 +30,11 @@ import numpy as np
 from . import folder, kernel, storage
 from ._callable import make_callable
 from ._watch import watch_parent
-from .errors import ParameterError
+from .errors import ParameterError, shown
 from .parameters import LaneError, Parameters, check_lanes, resolve
 from .simulation import (convolution_for, green_for, lane_vehicle, numerics_summary, profile_for,
                          profile_samples, profile_summary, summary_of, time_grid)
-from .spec import SpecError, SweepSpec, column_name, is_vehicle_key
+from .spec import PRESET_AXIS, SpecError, SweepSpec, column_name, is_lane_axis, is_vehicle_key
 
 RUNS = folder.RUNS
 SPEC_FILE = folder.SPEC_FILE
@@ -53,6 +53,19 @@ _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 def _digest(obj: Any) -> str:
     return hashlib.sha256(storage.to_json(obj).encode()).hexdigest()[:16]
+
+
+def point_preset(preset: str, point: Mapping[str, Any]) -> str:
+    """The preset of a grid point: its value of the preset axis, else the spec's ``preset``."""
+    return point.get(PRESET_AXIS, preset)
+
+
+def resolve_point(preset: str, point: Mapping[str, Any]) -> Parameters:
+    """A grid point's parameters: ``point`` (the spec's fixed values and the point's axis
+    values) applied to the point's own preset (:func:`point_preset`). Every sweep resolves
+    its points here."""
+    overrides = {k: v for k, v in point.items() if k != PRESET_AXIS}
+    return resolve(point_preset(preset, point), overrides)
 
 
 def run_id(params: Parameters) -> str:
@@ -75,7 +88,7 @@ class GroupTask:
     """
 
     group_id: str
-    preset: str
+    preset: str  # the spec's; a run of a preset axis has its own in its lane
     overrides: Mapping[str, Any]
     lanes: tuple[Mapping[str, Any], ...]
     axis_keys: tuple[str, ...]  # the spec's axes, in order
@@ -88,6 +101,10 @@ class GroupTask:
         """The overrides of run ``lane``."""
         return {**self.overrides, **self.lanes[lane]}
 
+    def lane_preset(self, lane: int) -> str:
+        """The preset of run ``lane``."""
+        return point_preset(self.preset, self.point(lane))
+
     def axis_values(self, lane: int) -> dict:
         """The axis columns of run ``lane`` and their values."""
         point = self.point(lane)
@@ -95,7 +112,7 @@ class GroupTask:
 
     def lane_parameters(self) -> list[Parameters]:
         """Every run's resolved parameters."""
-        return [resolve(self.preset, self.point(i)) for i in range(len(self.lanes))]
+        return [resolve_point(self.preset, self.point(i)) for i in range(len(self.lanes))]
 
     def subset(self, lanes: slice) -> "GroupTask":
         return replace(self, lanes=self.lanes[lanes])
@@ -112,7 +129,7 @@ def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:
     shape = " x ".join(f"{len(v)} ({k})" for k, v in spec.axes.items())
     disk_gb = n * _BYTES_PER_ROW / 1e9
     try:  # the time from the first point's steps, where that point is valid
-        first = resolve(spec.preset, next(iter(spec.points())))
+        first = resolve_point(spec.preset, next(iter(spec.points())))
         steps = first.total_length_m / (first.speed_ms * first["run.dt_s"])
         cost = (f" and take about {n * steps * _NS_PER_STEP * 1e-9 / 3600:.3g} CPU-hours (at "
                 f"{steps:.3g} steps a run, its first point, and about {_NS_PER_STEP:g} ns per "
@@ -134,8 +151,8 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
     the first group's, and the one rule that couples them, the time step's stability limit,
     is checked between every group's time step and every vehicle's limit."""
     check_size(spec, max_runs)
-    group_keys = [k for k in spec.axes if not is_vehicle_key(k)]
-    lane_keys = [k for k in spec.axes if is_vehicle_key(k)]
+    group_keys = [k for k in spec.axes if not is_lane_axis(k)]
+    lane_keys = [k for k in spec.axes if is_lane_axis(k)]
     lanes = tuple(dict(zip(lane_keys, combo))
                   for combo in itertools.product(*(spec.axes[k] for k in lane_keys)))
     combos = [dict(zip(group_keys, combo))
@@ -143,7 +160,7 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
 
     def resolved(point: dict) -> Parameters:
         try:
-            return resolve(spec.preset, point)
+            return resolve_point(spec.preset, point)
         except ParameterError as exc:
             axes = {k: point[k] for k in spec.axes}
             raise SpecError(exc.key, exc.value,
@@ -151,6 +168,8 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
 
     first_group = {**spec.fixed, **combos[0]}
     lane_params = [resolved({**first_group, **lane}) for lane in lanes]
+    if PRESET_AXIS in spec.axes:
+        _check_presets_share_groups(spec, lanes, lane_params)
     ids: dict[str, dict] = {}
     for lane, params in zip(lanes, lane_params):
         rid = run_id(params)
@@ -177,6 +196,26 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
     return list(groups.values())
 
 
+def _check_presets_share_groups(spec: SweepSpec, lanes, lane_params) -> None:
+    """Refuse a preset axis whose presets differ in a key that is not a vehicle key (after
+    the spec's fixed values and the group axes): its runs could not share a group."""
+    first: dict[str, Parameters] = {}
+    for lane, params in zip(lanes, lane_params):
+        first.setdefault(lane[PRESET_AXIS], params)
+    (name_a, a), *others = first.items()
+    for name_b, b in others:
+        if group_id(a) == group_id(b):
+            continue
+        key = next(k for k in a if not is_vehicle_key(k) and storage.to_json(a[k])
+                   != storage.to_json(b[k]))
+        raise SpecError(f"axes.{PRESET_AXIS}", spec.axes[PRESET_AXIS],
+                        "presets on one axis must agree on every key that is not a vehicle key "
+                        "(after [set] and the other axes), because the preset axis is a lane "
+                        f"axis (the runs of a group share one track and profile); {key} is "
+                        f"{shown(a[key])} in {name_a!r} and {shown(b[key])} in {name_b!r}: set "
+                        "it in [set], or sweep the presets in separate specs")
+
+
 def _numerics_key(params: Parameters) -> tuple:
     """What a group's Green's function and convolution depend on."""
     return tuple((k, v) for k, v in params.items()
@@ -196,7 +235,7 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
     numerics: dict[tuple, Parameters] = {}
     profiles: dict[tuple, Parameters] = {}
     for task in tasks:
-        p0 = resolve(task.preset, task.point(0))
+        p0 = resolve_point(task.preset, task.point(0))
         numerics.setdefault(_numerics_key(p0), p0)
         profiles.setdefault(tuple((k, v) for k, v in p0.items()
                                   if k.startswith("irregularity.") or k.startswith("run.")), p0)
@@ -248,12 +287,13 @@ def compute_group(task: GroupTask, threads: int | None = None):
             stick = np.empty((stop - start, n_all), dtype=np.uint8)
             dq = np.empty((stop - start, n_all))
             a2 = np.empty(stop - start)
+            loss = np.empty((stop - start, 3))
             kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
                              np.ascontiguousarray(vehicle[start:stop]),
-                             p0["run.dt_s"], grid.n_lead, ac, stick, dq, a2, _NO_SERIES)
+                             p0["run.dt_s"], grid.n_lead, ac, stick, dq, a2, loss, _NO_SERIES)
             for j, lane in enumerate(range(start, stop)):
                 summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile,
-                                     numerics, stats, float(a2[j]))
+                                     numerics, stats, float(a2[j]), loss[j])
                 rows.append(_row(task, lane, params[lane], summary))
         frame = pd.DataFrame(rows)
         frame.attrs["parameters"] = [p.to_dict() for p in params]
@@ -265,6 +305,7 @@ def compute_group(task: GroupTask, threads: int | None = None):
 def _row(task: GroupTask, lane: int, params: Parameters, summary: dict) -> dict:
     row = {"run_id": run_id(params), "group_id": task.group_id}
     row.update(task.axis_values(lane))
+    row.setdefault(PRESET_AXIS, task.lane_preset(lane))  # every sweep's runs: filter by it
     for key, value in params.items():
         row.setdefault(column_name(key), value)
     for key, value in summary.items():
@@ -479,7 +520,7 @@ def _warm_kernel() -> float:
     out = np.empty((1, 2))
     kernel.run_lanes(empty, 0.0, np.empty(0, np.complex128), np.empty(0, np.complex128),
                      np.zeros(2), 0.0, 0.0, lanes, 1e-4, 0, out, np.empty((1, 2), np.uint8),
-                     np.empty((1, 2)), np.empty(1), _NO_SERIES)
+                     np.empty((1, 2)), np.empty(1), np.empty((1, 3)), _NO_SERIES)
     return time.perf_counter() - started
 
 
