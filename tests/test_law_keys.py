@@ -141,3 +141,21 @@ def test_a_reader_that_stops_early_is_no_error():
         stderr = proc.stderr.read().decode()
         assert proc.wait(timeout=60) == 0
     assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["keys"], ["keys", "--json"]])
+def test_the_cli_lists_keys_without_loading_the_numerical_stack(argv):
+    """`frictionride --help` and `frictionride keys` load neither numba nor scipy, pandas,
+    pyarrow, matplotlib or dask (what takes the seconds of a start): a count of modules, not a
+    time."""
+    heavy = ("numba", "scipy", "pandas", "pyarrow", "matplotlib", "dask")
+    code = ("import sys, contextlib, io\n"
+            "from frictionride.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    try:\n"
+            f"        main({argv!r})\n"
+            "    except SystemExit:\n"
+            "        pass\n"
+            f"print([m for m in {heavy!r} if m in sys.modules])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr

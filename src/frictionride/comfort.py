@@ -35,8 +35,6 @@ from functools import lru_cache
 from types import MappingProxyType
 
 import numpy as np
-import scipy.fft
-import scipy.signal
 
 from .errors import ParameterError
 
@@ -200,6 +198,7 @@ def wb_sos(fs_hz: float, weighting: str = WB_DEFAULT) -> np.ndarray:
 
 @lru_cache(maxsize=32)
 def _wb_sos(fs_hz: float, name: str) -> np.ndarray:
+    import scipy.signal
     sos = []
     for zeros, poles, gain, f_warp in wb_sections(name):
         f_warp = min(f_warp, 0.4 * fs_hz)
@@ -238,6 +237,7 @@ def resampling_filter(fs_hz: float) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _resampling_filter(fs_hz: float) -> np.ndarray:
+    import scipy.signal
     up, down, fs_work = working_rate(fs_hz)
     if up == down == 1:
         return np.zeros(0)
@@ -260,6 +260,7 @@ def resampled(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
 
 
 def _resampled(a: np.ndarray, fs_hz: float) -> tuple[np.ndarray, float]:
+    import scipy.signal
     up, down, fs_work = working_rate(fs_hz)
     if up == down == 1:
         return a, fs_work
@@ -310,6 +311,7 @@ def wb_weighted(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT) -> tuple[np.nd
 
 @lru_cache(maxsize=32)
 def _wb_zi(fs_work: float, name: str) -> np.ndarray:
+    import scipy.signal
     # the filter's steady state for a unit constant input; a sweep asks for it per run
     zi = scipy.signal.sosfilt_zi(_wb_sos(fs_work, name))
     zi.setflags(write=False)
@@ -317,6 +319,7 @@ def _wb_zi(fs_work: float, name: str) -> np.ndarray:
 
 
 def _wb_weighted(a: np.ndarray, fs_work: float, name: str) -> tuple[np.ndarray, float]:
+    import scipy.signal
     sos = _wb_sos(fs_work, name)
     return scipy.signal.sosfilt(sos, a, zi=_wb_zi(fs_work, name) * a[0])[0], fs_work
 
@@ -399,6 +402,7 @@ def sperling_sine_wz(amplitude_ms2, f_hz):
 
 
 def _sperling(a: np.ndarray, fs_work: float) -> float:
+    import scipy.fft
     # one-sided periodogram with a rectangular window (scipy.signal.periodogram's density),
     # written out because only the band is needed. No taper: a taper weights the middle of
     # the section more than its ends, and a stick-slip run is not stationary (Hann gives

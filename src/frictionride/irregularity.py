@@ -20,11 +20,15 @@ import math
 import numbers
 import os
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.interpolate import CubicSpline, PPoly
 
 from frictionride.errors import ParameterError, ProfileError
 from frictionride.parameters import check_amplitude, check_band, check_seed
+
+if TYPE_CHECKING:  # scipy is imported where a spline is made: the CLI starts without it
+    from scipy.interpolate import PPoly
 
 __all__ = [
     "OMEGA_C_RAD_PER_M",
@@ -177,6 +181,8 @@ class Profile:
             raise ValueError("x_m and r_m must be finite")
         if not np.all(np.diff(x) > 0):
             raise ValueError("x_m must be strictly increasing")
+        from scipy.interpolate import CubicSpline, PPoly
+
         spline = CubicSpline(x, r, bc_type="not-a-knot", extrapolate=True)
         breakpoints = spline.x.copy()
         x_max = x[-1] if x_max_m is None else max(float(x_max_m), x[-1])
@@ -263,7 +269,7 @@ class Profile:
         # only the pieces that meet the window (clipped to the outermost pieces)
         j0 = min(max(np.searchsorted(bp, x0, "right") - 1, 0), bp.size - 2)
         j1 = min(max(np.searchsorted(bp, x1, "left"), j0 + 1), bp.size - 1)
-        piece = PPoly.construct_fast(self._dpp.c[:, j0:j1], bp[j0 : j1 + 1], False)
+        piece = type(self._dpp).construct_fast(self._dpp.c[:, j0:j1], bp[j0 : j1 + 1], False)
         roots = piece.roots(discontinuity=False, extrapolate=False)
         roots = roots[np.isfinite(roots) & (roots > x0) & (roots < x1)]
         candidates = np.concatenate(([x0, x1], roots))
@@ -273,7 +279,7 @@ class Profile:
         """This profile times a finite real factor."""
         if not _is_real_number(factor) or not math.isfinite(factor):
             raise ValueError(f"scale factor must be a finite real number, got {factor!r}")
-        pp = PPoly.construct_fast(self._pp.c * float(factor), self._pp.x.copy(), True)
+        pp = type(self._pp).construct_fast(self._pp.c * float(factor), self._pp.x.copy(), True)
         return Profile(pp, self._x_min_m, self._x_max_m, f"{self._source} *{factor:.6g}")
 
 
@@ -363,6 +369,8 @@ def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length
     pp_coef[2] = (cp - cm) / (2 * step_m)
     pp_coef[3] = (cm + 4 * c0 + cp) / 6
     breakpoints = np.arange(n_pieces + 1) * step_m
+    from scipy.interpolate import PPoly
+
     pp = PPoly.construct_fast(pp_coef, breakpoints, True)
     source = (
         f"ore_b176 seed={seed} A={amplitude:g} m*rad "

@@ -48,7 +48,8 @@ A step is :func:`_predict`, the step of the constant and Lenoir laws with linear
 as if nothing switched (branch-free, so that LLVM vectorises it across lanes), and, only for
 the lanes where it reports a switch or that take the Stribeck law or Hertzian contact,
 :func:`_advance`: the prediction for the lane's laws (:func:`_predict`, or
-:func:`_predict_general` with the law functions above), then the switch. These functions are the only statement of the model's equations in the package.
+:func:`_predict_general` with the law functions above), then the switch. These functions
+are the only statement of the model's equations in the package.
 """
 
 from __future__ import annotations

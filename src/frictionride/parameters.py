@@ -662,13 +662,33 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
 # passes resolve() passes them, and a grid point that passes planning runs.
 
 
+# More samples than this is a dt far below anything the model needs (and gigabytes of memory).
+MAX_GREEN_SAMPLES = 50_000_000
+
+
+def critical_speed_ms(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
+                      foundation_stiffness_n_per_m2: float) -> float:
+    """Critical speed of the undamped beam on its foundation, (4 k EI / m^2)^(1/4), in m/s."""
+    return float((4.0 * foundation_stiffness_n_per_m2 * bending_stiffness_nm2
+                  / mass_per_length_kg_per_m ** 2) ** 0.25)
+
+
+def decay_rate_per_s(mass_per_length_kg_per_m: float,
+                     foundation_damping_ns_per_m2: float) -> float:
+    """Decay rate sigma = c/(2m), in 1/s, shared by every wavenumber of the beam."""
+    return float(foundation_damping_ns_per_m2 / (2.0 * mass_per_length_kg_per_m))
+
+
+def truncation_time_s(sigma: float, tolerance: float) -> float:
+    """Where the envelope exp(-sigma t) of the Green's function falls to ``tolerance`` (s)."""
+    return math.log(1.0 / tolerance) / sigma
+
+
 def check_track(ei, m, k, c, speed_ms) -> tuple[float, float, float, float, float]:
     """The beam on its foundation, and a speed on it, that the Green's function can take:
     EI, m, k > 0; 0 < c < 2 sqrt(k m) (without damping g never decays and cannot be cut; an
     overdamped foundation's long waves decay slower than exp(-c t/2m), which the cut relies
     on); 0 <= V < the critical speed. Returns the values as floats (EI, m, k, c, V in m/s)."""
-    from .track import critical_speed_ms
-
     ei, m, k = (_positive(key, value) for key, value in (
         ("track.bending_stiffness_nm2", ei), ("track.mass_per_length_kg_per_m", m),
         ("track.foundation_stiffness_n_per_m2", k)))
@@ -702,8 +722,6 @@ def green_samples(c: float, m: float, dt_s: float, tolerance: float) -> int:
     """Samples of the Green's function cut where its envelope exp(-c t/2m) falls to
     ``tolerance``, at step ``dt_s``; refuses a tolerance outside (0, 1e-2] and more samples
     than the track module can hold."""
-    from .track import MAX_GREEN_SAMPLES, truncation_time_s
-
     _positive("run.dt_s", dt_s)
     tol = _GREEN_TOLERANCE("track.green_tolerance", tolerance)
     t_cut = truncation_time_s(c / (2.0 * m), tol)
@@ -762,8 +780,6 @@ def static_load_of(v: Mapping[str, Any]) -> float:
 
 
 def _check_consistency(v: Mapping[str, Any]) -> None:
-    from .track import MAX_GREEN_SAMPLES
-
     given = v["vehicle.static_load_n"]
     if given is not None and not math.isclose(given, static_load_of(v), rel_tol=1e-9):
         raise ParameterError(
@@ -807,8 +823,6 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
 def _paper_limits() -> dict[str, str]:
     """The limits that need other keys, as numbers for the paper preset (the functions the
     rules call)."""
-    from .track import critical_speed_ms
-
     v = resolve("paper")
     ei, m, k = (v["track.bending_stiffness_nm2"], v["track.mass_per_length_kg_per_m"],
                 v["track.foundation_stiffness_n_per_m2"])

@@ -30,6 +30,7 @@ import numpy as np
 
 from ._jit import kernel, prange
 from .errors import ParameterError
+from . import parameters as _rules
 from .parameters import check_track, green_samples
 
 __all__ = [
@@ -58,9 +59,12 @@ _U_MIN = 24.0
 _GL_NODES = 8
 _PHASE_PER_PANEL = 2.0 * math.pi
 
-# More samples than this is a dt far below anything the model needs (and gigabytes of memory).
-MAX_GREEN_SAMPLES = 50_000_000
-
+# The track's closed forms that the rules apply live with the rules (frictionride.parameters,
+# which the command line loads without numba); here under their old names too.
+MAX_GREEN_SAMPLES = _rules.MAX_GREEN_SAMPLES
+critical_speed_ms = _rules.critical_speed_ms
+decay_rate_per_s = _rules.decay_rate_per_s
+truncation_time_s = _rules.truncation_time_s
 
 # --------------------------------------------------------------------------------------------
 # compiled kernels (plain floats and arrays in, nothing checked)
@@ -128,19 +132,6 @@ def _green_samples(t_s, sigma, w0sq, a, speed, mass, u_min, phase_per_panel, x_g
 # closed forms
 
 
-def critical_speed_ms(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                      foundation_stiffness_n_per_m2: float) -> float:
-    """Critical speed of the undamped beam on its foundation, (4 k EI / m^2)^(1/4), in m/s."""
-    return float((4.0 * foundation_stiffness_n_per_m2 * bending_stiffness_nm2
-                  / mass_per_length_kg_per_m ** 2) ** 0.25)
-
-
-def decay_rate_per_s(mass_per_length_kg_per_m: float,
-                     foundation_damping_ns_per_m2: float) -> float:
-    """Decay rate sigma = c/(2m), in 1/s, shared by every wavenumber of the beam."""
-    return float(foundation_damping_ns_per_m2 / (2.0 * mass_per_length_kg_per_m))
-
-
 # --------------------------------------------------------------------------------------------
 # validation: the rules are the parameters module's
 
@@ -182,11 +173,6 @@ def green_function_at(times_s, bending_stiffness_nm2: float, mass_per_length_kg_
     if not np.all(np.isfinite(t)):
         raise ParameterError("times_s", "non-finite", "times must be finite")
     return _evaluate(t, ei, m, k, c, v)
-
-
-def truncation_time_s(sigma: float, tolerance: float) -> float:
-    """Where the envelope exp(-sigma t) of g falls to ``tolerance`` (s)."""
-    return math.log(1.0 / tolerance) / sigma
 
 
 #: Samples actually computed (cache misses) in this process; lets tests see cache hits.
