@@ -369,3 +369,32 @@ def test_the_sweep_command_refuses_the_seed_and_writes_nothing(capsys, tmp_path,
                          f'[axes]\n"irregularity.seed" = [0, {2**70}]\n')
     line = refused(capsys, ["sweep", spec_file, "--out", work / "out", "--quiet"], work)
     assert line.startswith(f"irregularity.seed = {2**70}: {SEED_RULE}"), line
+
+
+@pytest.mark.parametrize("key, values", [("run.lead_in_m", ["auto", 0]),
+                                         ("vehicle.friction", [True, 0.5]),
+                                         ("vehicle.friction_law", ["constant", 1])])
+def test_an_axis_mixing_kinds_of_value_is_refused_before_any_run(tmp_path, key, values):
+    """Each group writes its own file; files whose column types differ (a word and numbers)
+    cannot be read back as one table (pyarrow: incompatible types), so such an axis is
+    refused when the spec is read, naming the axis and what to do, and nothing is written."""
+    doc = {"name": "mixed", "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4},
+           "axes": {key: values, "static_friction_kn": [1.0, 2.0]}}
+    with pytest.raises(spec.SpecError) as info:
+        frictionride.sweep(doc, out=tmp_path / "out", jobs=1)
+    assert info.value.key == f"axes.{key}"
+    assert "mixes" in str(info.value) and "one type" in str(info.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_axis_may_mix_numbers_with_unset_but_not_with_a_word(tmp_path):
+    """None (from Python) is a null in a numeric column, and the folder reads back; "none"
+    is stored as written, a word beside numbers, and is refused."""
+    doc = {"name": "unset", "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4, "run.lead_in_m": 0},
+           "axes": {"irregularity.rms_mm": [None, 2.19], "static_friction_kn": [1.0]}}
+    frictionride.sweep(doc, out=tmp_path / "out", jobs=1)
+    column = pd.read_parquet(tmp_path / "out" / "runs")["rms_mm"]
+    assert sorted(column.fillna(-1.0)) == [-1.0, 2.19]
+    doc["axes"]["irregularity.rms_mm"] = ["none", 2.19]
+    with pytest.raises(spec.SpecError, match="mixes number and word"):
+        spec.parse(doc)

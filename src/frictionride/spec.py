@@ -78,12 +78,11 @@ def _preset_axis(raw: Any) -> list[str]:
     key = f"axes.{PRESET_AXIS}"
     if not isinstance(raw, list):
         raise SpecError(key, raw, "must be a list of preset names")
-    values = _axis_values(PRESET_AXIS, raw)
     presets = _presets()
-    for value in values:
+    for value in raw:
         if not isinstance(value, str) or value not in presets:
             raise SpecError(key, value, f"must be one of {', '.join(presets)}")
-    return values
+    return _axis_values(PRESET_AXIS, raw)
 
 
 def _clean(x: float) -> float:
@@ -155,6 +154,14 @@ def _axis_values(key: str, raw: Any) -> list:
         raise SpecError(f"axes.{key}", raw, "is empty; an axis needs at least one value")
     # -0.0 is 0.0 (so that [0.0, -0.0] is one value twice, and no -0.0 reaches a table)
     values = [v + 0.0 if isinstance(v, float) else v for v in values]
+    kinds = {_kind(v) for v in values} - {None}
+    if len(kinds) > 1:
+        # each group writes its own file, and files whose column types differ cannot be read
+        # as one table: refuse before any run rather than leave an unreadable folder
+        raise SpecError(f"axes.{key}", raw,
+                        f"mixes {' and '.join(sorted(kinds))} values; a runs table's column "
+                        "holds one type: give one kind (numbers only, say, for run.lead_in_m "
+                        "instead of auto) or sweep the other in a spec of its own")
     seen = set()
     for v in values:
         marker = json.dumps(v, sort_keys=True)
@@ -162,6 +169,19 @@ def _axis_values(key: str, raw: Any) -> list:
             raise SpecError(f"axes.{key}", v, "appears twice; axis values must be distinct")
         seen.add(marker)
     return values
+
+
+def _kind(value) -> str | None:
+    """What a runs table's column holds for an axis value (the value as written): None for
+    None (from Python: a null in any column), else word, boolean or number ("none" is a
+    word there)."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return "word"
+    if isinstance(value, bool):
+        return "boolean"
+    return "number"
 
 
 def _check_key(where: str, key: str, value) -> None:
