@@ -372,12 +372,13 @@ def test_the_sweep_command_refuses_the_seed_and_writes_nothing(capsys, tmp_path,
 
 
 @pytest.mark.parametrize("key, values", [("run.lead_in_m", ["auto", 0]),
-                                         ("vehicle.friction", [True, 0.5]),
-                                         ("vehicle.friction_law", ["constant", 1])])
+                                         ("run.speed_kmh", ["80", 120]),
+                                         ("vehicle.friction", [True, "false"])])
 def test_an_axis_mixing_kinds_of_value_is_refused_before_any_run(tmp_path, key, values):
     """Each group writes its own file; files whose column types differ (a word and numbers)
     cannot be read back as one table (pyarrow: incompatible types), so such an axis is
-    refused when the spec is read, naming the axis and what to do, and nothing is written."""
+    refused before any run, naming the axis and what to do, and nothing is written. Each
+    value passes its key's own rule (those are checked first, and say more)."""
     doc = {"name": "mixed", "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4},
            "axes": {key: values, "static_friction_kn": [1.0, 2.0]}}
     with pytest.raises(spec.SpecError) as info:
@@ -397,4 +398,4 @@ def test_an_axis_may_mix_numbers_with_unset_but_not_with_a_word(tmp_path):
     assert sorted(column.fillna(-1.0)) == [-1.0, 2.19]
     doc["axes"]["irregularity.rms_mm"] = ["none", 2.19]
     with pytest.raises(spec.SpecError, match="mixes number and word"):
-        spec.parse(doc)
+        sweep.plan(spec.parse(doc))

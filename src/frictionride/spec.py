@@ -154,14 +154,6 @@ def _axis_values(key: str, raw: Any) -> list:
         raise SpecError(f"axes.{key}", raw, "is empty; an axis needs at least one value")
     # -0.0 is 0.0 (so that [0.0, -0.0] is one value twice, and no -0.0 reaches a table)
     values = [v + 0.0 if isinstance(v, float) else v for v in values]
-    kinds = {_kind(v) for v in values} - {None}
-    if len(kinds) > 1:
-        # each group writes its own file, and files whose column types differ cannot be read
-        # as one table: refuse before any run rather than leave an unreadable folder
-        raise SpecError(f"axes.{key}", raw,
-                        f"mixes {' and '.join(sorted(kinds))} values; a runs table's column "
-                        "holds one type: give one kind (numbers only, say, for run.lead_in_m "
-                        "instead of auto) or sweep the other in a spec of its own")
     seen = set()
     for v in values:
         marker = json.dumps(v, sort_keys=True)
@@ -182,6 +174,22 @@ def _kind(value) -> str | None:
     if isinstance(value, bool):
         return "boolean"
     return "number"
+
+
+def check_kinds(spec: "SweepSpec") -> None:
+    """Refuse an axis whose values are of more than one kind (:func:`_kind`): each group
+    writes its own file, and files whose column types differ cannot be read back as one
+    table, so such a sweep would leave an unreadable folder. Checked by
+    :func:`frictionride.sweep.plan` once every point has passed the keys' own rules, whose
+    errors say more about a bad value."""
+    for key, values in spec.axes.items():
+        kinds = {_kind(v) for v in values} - {None}
+        if len(kinds) > 1:
+            raise SpecError(f"axes.{key}", values,
+                            f"mixes {' and '.join(sorted(kinds))} values; a runs table's "
+                            "column holds one type: give one kind (numbers only, say, for "
+                            "run.lead_in_m instead of auto) or sweep the other in a spec of "
+                            "its own")
 
 
 def _check_key(where: str, key: str, value) -> None:

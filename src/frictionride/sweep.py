@@ -34,7 +34,8 @@ from .errors import ParameterError, shown
 from .parameters import LaneError, Parameters, check_lanes, resolve
 from .simulation import (convolution_for, green_for, lane_vehicle, numerics_summary, profile_for,
                          profile_samples, profile_summary, summary_of, time_grid)
-from .spec import PRESET_AXIS, SpecError, SweepSpec, column_name, is_lane_axis, is_vehicle_key
+from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
+                   is_vehicle_key)
 
 RUNS = folder.RUNS
 SPEC_FILE = folder.SPEC_FILE
@@ -193,6 +194,7 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
     except LaneError as exc:
         resolved({**spec.fixed, **combos[exc.group], **lanes[exc.lane]})
         raise  # resolve must refuse what check_lanes refused
+    check_kinds(spec)
     return list(groups.values())
 
 
