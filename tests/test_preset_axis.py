@@ -45,7 +45,7 @@ def _doc(presets=("paper", "heavy"), **axes):
 
 def test_each_preset_runs_as_simulate_runs_it(presets, tmp_path):
     s = spec_mod.parse(_doc())
-    assert s.preset == "paper" and s.presets == ["paper", "heavy"]
+    assert s.preset == "paper" and s.axes["preset"] == ["paper", "heavy"]
     assert s.axis_columns == ["preset", "speed_kmh", "static_friction_kn"]
     tasks = sweep.plan(s)
     # a lane axis: one group per speed, each with both presets' vehicles

@@ -21,7 +21,7 @@ before anything runs.
 left out, and must be one of them where given)::
 
     [axes]
-    preset = ["paper", "empty"]
+    preset = ["y25-laden", "y25-empty"]
     static_friction_kn = { start = 0.5, stop = 6.0, step = 0.5 }
 
 It is a lane axis, like the vehicle keys: the presets must agree on every other key (after
@@ -209,11 +209,6 @@ class SweepSpec:
     @property
     def axis_columns(self) -> list[str]:
         return [column_name(k) for k in self.axes]
-
-    @property
-    def presets(self) -> list[str]:
-        """The presets of the sweep: the preset axis's values, else ``[preset]``."""
-        return list(self.axes.get(PRESET_AXIS, [self.preset]))
 
     @property
     def n_runs(self) -> int:
