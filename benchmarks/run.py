@@ -53,15 +53,19 @@ def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
     vehicle = np.ascontiguousarray(vehicle_of(params), dtype=np.float64)
     n = grid.n_steps + 1
     m = vehicle.shape[0]
-    bufs = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n))]
+    # what a sweep asks of the kernel: the section's sums and the filtered acceleration, no
+    # full-rate series
+    bufs = [np.empty((m, 0)), np.empty((m, 0), dtype=np.uint8), np.empty((m, 0))]
     a2 = np.empty(m)
     loss = np.empty((m, 3))
     out = np.empty((kernel.N_SERIES, n)) if series else _NO_SERIES
+    fir, down = simulation.streamed_filter(params, grid)
+    stats = np.empty((m, kernel.N_STATS))
 
     def call(rr, rows):
+        dec = np.empty((m, -(-rr.size // down)))
         module.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, 0.0, vehicle,
-                         params["run.dt_s"], 0, *[b[:, :rr.size] for b in bufs], a2, loss,
-                         rows)
+                         params["run.dt_s"], 0, *bufs, a2, loss, rows, fir, down, dec, stats)
 
     return call, r, m, grid.n_steps, conv, out, bufs
 
@@ -208,11 +212,10 @@ def sweep_kernel(quick):
 
     previous = numba.get_num_threads()
     try:
-        for threads in (1, 2):
-            numba.set_num_threads(threads)
-            row("recursive", threads, dist,
-                *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive", n_lanes))
+        # one thread: the kernel runs its chunks in turn (a sweep's threads: see "pace")
         numba.set_num_threads(1)
+        row("recursive", 1, dist,
+            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive", n_lanes))
         row("direct", 1, dist,
             *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "direct", n_lanes))
         four = (0, 16, 32, 47)
@@ -411,21 +414,138 @@ def throughput(quick):
             subprocess.run(exe, env=env, check=True, capture_output=True)
             command_s = time.perf_counter() - t0
     # where the time goes in one group: kernel against the rest
-    t0 = time.perf_counter()
-    import cProfile
-    import pstats
-
-    prof = cProfile.Profile()
-    prof.enable()
-    sweep.compute_group(tasks[-1], threads=1)
-    prof.disable()
-    total = time.perf_counter() - t0
-    stats = pstats.Stats(prof)
-    kernel_s = sum(v[3] for k, v in stats.stats.items() if k[2] == "run_lanes")
+    with _KernelClock() as clock:
+        t0 = time.perf_counter()
+        sweep.compute_group(tasks[-1], threads=1)
+        total = time.perf_counter() - t0
+    kernel_s = clock.seconds
     return {"grid": s.to_dict()["axes"] if quick else "examples/fig12.toml", "rows": rows,
             "one_group_s": total, "one_group_kernel_share": kernel_s / total,
             "step_runs": steps, "small_grid": small_rows,
             "command_s": command_s}
+
+
+def _group_shape(speed):
+    """A Fig. 12 group prepared as a sweep prepares it: 40 friction levels, 500 m."""
+    spec = spec_mod.SweepSpec("shape", "paper", {"irregularity.rms_mm": 2.19, "run.speed_kmh": speed},
+                              {"static_friction_kn": [float(v) for v in np.arange(1, 41) * 0.25]})
+    task, = sweep.plan(spec)
+    return sweep.prepare_group(task)
+
+
+class _KernelClock:
+    """Seconds spent in the kernel, summed over threads, while installed (a sweep's runs call
+    the kernel through frictionride.simulation)."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self._lock = __import__("threading").Lock()
+
+    def __enter__(self):
+        real = kernel.run_lanes
+        clock = self
+
+        class Timed:
+            def __getattr__(self, name):
+                return getattr(kernel, name)
+
+            def run_lanes(self, *args):
+                t0 = time.perf_counter()
+                real(*args)
+                with clock._lock:
+                    clock.seconds += time.perf_counter() - t0
+
+        simulation.kernel = Timed()
+        return self
+
+    def __exit__(self, *exc):
+        simulation.kernel = kernel
+
+
+def _command(spec_path, times=2):
+    """Wall time of the whole ``frictionride sweep SPEC`` command, default flags, in a fresh
+    process, ``times`` times into fresh folders (the caches, numba's and the Green's
+    functions', warm after the first); the last, and the first."""
+    walls = []
+    for _ in range(times):
+        with tempfile.TemporaryDirectory() as d:
+            exe = [sys.executable, "-m", "frictionride.cli", "sweep", str(spec_path), "--out",
+                   str(Path(d) / "out"), "--quiet"]
+            t0 = time.perf_counter()
+            subprocess.run(exe, check=True, capture_output=True)
+            walls.append(time.perf_counter() - t0)
+    return walls[-1], walls[0]
+
+
+def pace(quick):
+    """Sweeps at the hardware's pace: the kernel in the Fig. 12 group shape on a pool of 1
+    and 2 threads (both speeds' work items), the whole sweep command for 2 x 61 x 1, fig12
+    and fig12_fast, the kernel's share of a sweep, and the time to accuracy (fig12 at the
+    automatic step against the paper's, with the optima of both)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import pandas as pd
+
+    groups = [_group_shape(80.0), _group_shape(120.0)]
+    items = [(g, lanes) for g in groups for lanes in g.chunks]
+    step_runs = sum(len(g.params) * g.grid.n_steps for g in groups)
+    sweep._warm_kernel()
+    best = {}
+    for _ in range(1 if quick else 3):
+        for threads in (1, 2):
+            with _KernelClock() as clock, ThreadPoolExecutor(threads) as pool:
+                t0 = time.perf_counter()
+                list(pool.map(lambda item: item[0].run(item[1]), items))
+                wall = time.perf_counter() - t0
+            kernel_wall = clock.seconds / threads  # the kernel's share of the wall, per thread
+            best[threads] = min(best.get(threads, (np.inf,)), (wall, kernel_wall))
+    shape = {f"threads_{t}": {"wall_s": w, "ns_per_step_run": w / step_runs * 1e9,
+                              "kernel_ns_per_step_run": k / step_runs * 1e9 * t}
+             for t, (w, k) in best.items()}
+    shape["two_over_one"] = best[1][0] / best[2][0]
+    shape["work_items"] = len(items)
+
+    small = {"name": "fig12-61x1", "preset": "paper", "set": {"irregularity.rms_mm": 2.19},
+             "axes": {"run.speed_kmh": [80, 120], "irregularity.seed": [0],
+                      "static_friction_kn": [float(v) for v in np.linspace(0.25, 10.0, 61)]}}
+    commands = {}
+    with tempfile.TemporaryDirectory() as d:
+        small_path = Path(d) / "small.toml"
+        small_path.write_text(spec_mod.parse(small).to_toml())
+        specs = {"2 x 61 x 1": small_path}
+        if not quick:
+            specs["fig12"] = ROOT / "examples" / "fig12.toml"
+            specs["fig12_fast"] = ROOT / "examples" / "fig12_fast.toml"
+        for name, path in specs.items():
+            warm, first = _command(path)
+            commands[name] = {"warm_s": warm, "first_s": first}
+
+    # a sweep in this process: the kernel's share, and each step's optima
+    accuracy = {}
+    for name in ("fig12", "fig12_fast"):
+        s = _fig12_spec(quick) if name == "fig12" else spec_mod.load(ROOT / "examples" / "fig12_fast.toml")
+        if quick and name == "fig12_fast":
+            axes = dict(s.axes)
+            axes["irregularity.seed"] = [0, 1]
+            s = spec_mod.SweepSpec(s.name, s.preset, s.fixed, axes)
+        jobs = os.cpu_count() or 1
+        with tempfile.TemporaryDirectory() as d, _KernelClock() as clock:
+            t0 = time.perf_counter()
+            sweep.run_sweep(s, Path(d) / "out", progress=False)
+            wall = time.perf_counter() - t0
+            optimum = pd.read_parquet(Path(d) / "out" / "optimum.parquet")
+            dt = float(pd.read_parquet(next((Path(d) / "out" / "runs").glob("*.parquet")),
+                                       columns=["dt_s"])["dt_s"].iloc[0])
+        accuracy[name] = {
+            "dt_s": dt, "wall_s": wall, "jobs": jobs,
+            "kernel_share": clock.seconds / (jobs * wall),
+            "optima": [{"speed_kmh": float(r.speed_kmh),
+                        "static_friction_opt_kn": float(r.static_friction_opt_kn),
+                        "ci_kn": [float(r.static_friction_opt_ci_lo_kn),
+                                  float(r.static_friction_opt_ci_hi_kn)],
+                        "a_eff_min_ms2": float(r.a_eff_min_ms2)}
+                       for r in optimum.itertuples()]}
+    return {"group_shape": shape, "commands": commands, "time_to_accuracy": accuracy}
 
 
 def cold_warm():
@@ -547,6 +667,29 @@ def markdown(res):
             lines.append(f"| {row['law']} | {row['speed_kmh']:g} km/h | {row['lanes']} | "
                          f"{row['steps']} | {row['ns_per_step_run']:.1f} | "
                          f"{row['over_constant']:.2f} |")
+    if res.get("pace"):
+        pc = res["pace"]
+        g = pc["group_shape"]
+        lines += ["", f"Fig. 12 group shape (40 lanes, 500 m, 80 and 120 km/h: "
+                  f"{g['work_items']} work items) on a pool of threads:", "",
+                  "| threads | wall [s] | ns per step·run | of which kernel |",
+                  "| --- | --- | --- | --- |"]
+        for t in (1, 2):
+            row = g[f"threads_{t}"]
+            lines.append(f"| {t} | {row['wall_s']:.2f} | {row['ns_per_step_run']:.1f} | "
+                         f"{row['kernel_ns_per_step_run']:.1f} |")
+        lines += ["", f"Two threads over one: {g['two_over_one']:.2f}x.", "",
+                  "| `frictionride sweep`, whole command, default flags | warm [s] | first [s] |",
+                  "| --- | --- | --- |"]
+        for name, row in pc["commands"].items():
+            lines.append(f"| {name} | {row['warm_s']:.1f} | {row['first_s']:.1f} |")
+        lines += ["", "| time to accuracy, in this process | dt [s] | wall [s] | kernel share "
+                  "| optima (90 % CI) [kN] |", "| --- | --- | --- | --- | --- |"]
+        for name, row in pc["time_to_accuracy"].items():
+            opt = "; ".join(f"{o['speed_kmh']:g} km/h {o['static_friction_opt_kn']:.2f} "
+                            f"({o['ci_kn'][0]:.2f}–{o['ci_kn'][1]:.2f})" for o in row["optima"])
+            lines.append(f"| {name} | {row['dt_s']:.3g} | {row['wall_s']:.1f} | "
+                         f"{100 * row['kernel_share']:.0f} % | {opt} |")
     cw = res.get("cold_warm")
     if cw is None:
         return "\n".join(lines) + "\n"
@@ -557,7 +700,7 @@ def markdown(res):
 
 SECTIONS = {"per_step": per_step, "sweep_kernel": sweep_kernel, "fastmath": fastmath,
             "laws": laws, "growth": growth, "accuracy": accuracy, "convergence": convergence,
-            "throughput": throughput}
+            "throughput": throughput, "pace": pace}
 
 
 def main(argv=None):
@@ -566,7 +709,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(HERE), help="folder for results.json and results.md")
     ap.add_argument("--only", metavar="SECTION", help="run one section and print its JSON "
                     "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-                    "throughput); nothing is written")
+                    "throughput, pace); nothing is written")
     args = ap.parse_args(argv)
     if args.only:
         print(json.dumps(SECTIONS[args.only](args.quick), indent=2))

@@ -326,9 +326,12 @@ SLOW = TWO_GROUPS.replace('"run.distance_m" = 10.0', '"run.distance_m" = 400.0')
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("delay_s", [0.0, 4.0])  # workers starting up; computing
 def test_workers_do_not_outlive_a_killed_sweep(tmp_path, delay_s):
+    """Worker processes (--backend loky; the default thread pool lives and dies with the
+    sweep's own process) exit when the sweep is killed."""
     proc = subprocess.Popen([sys.executable, "-m", "frictionride.cli", "sweep",
                              str(_spec(tmp_path, SLOW)), "--out", str(tmp_path / "o"),
-                             "--jobs", "2", "--quiet"], stdout=subprocess.DEVNULL,
+                             "--jobs", "2", "--backend", "loky", "--quiet"],
+                            stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     workers = []
     deadline = time.time() + 120

@@ -1,12 +1,11 @@
 """The lanes kernel's own contract: a lane's numbers do not depend on the lanes beside it, on
-its place in a chunk or on the threads, and the padded, vectorised tail sums exactly what the
+its place in a chunk or on the threads running chunks at once, and the padded, vectorised tail sums exactly what the
 direct sum of the same weights sums."""
 
-import numba
 import numpy as np
 import pytest
 
-from frictionride import convolution, kernel, resolve, simulation
+from frictionride import comfort, convolution, kernel, resolve, simulation
 
 
 @pytest.fixture(scope="module")
@@ -24,16 +23,21 @@ def case():
 
 
 def _run(case_, vehicle, conv=None, n_lead=0):
+    """Every output of the kernel: the series of the section, the switch correction, the
+    loss of contact, the filtered acceleration and the section's sums."""
     params, r, v0, conv0, _ = case_
     conv = conv0 if conv is None else conv
     n = r.size - n_lead
-    out = [np.empty((len(vehicle), n)), np.empty((len(vehicle), n), dtype=np.uint8),
-           np.empty((len(vehicle), n)), np.empty(len(vehicle)),
-           np.empty((len(vehicle), 3))]
+    m = len(vehicle)
+    fir, down = comfort.streamed_filter(1.0 / params["run.dt_s"])
+    assert down > 1  # the filter is under test too
+    out = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n)), np.empty(m),
+           np.empty((m, 3))]
+    filtered = [np.empty((m, -(-r.size // down))), np.empty((m, kernel.N_STATS))]
     kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
                      np.ascontiguousarray(vehicle), params["run.dt_s"], n_lead, *out,
-                     np.empty((kernel.N_SERIES, 0)))
-    return out
+                     np.empty((kernel.N_SERIES, 0)), fir, down, *filtered)
+    return out + filtered
 
 
 def test_a_lane_does_not_depend_on_its_neighbours_or_place(case):
@@ -51,17 +55,20 @@ def test_a_lane_does_not_depend_on_its_neighbours_or_place(case):
             np.testing.assert_array_equal(b[j], c[0])
 
 
-def test_threads_do_not_change_a_bit(case):
-    previous = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = _run(case, case[4])
-        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = _run(case, case[4])
-    finally:
-        numba.set_num_threads(previous)
-    for a, b in zip(one, two):
-        np.testing.assert_array_equal(a, b)
+def test_chunks_run_at_once_on_threads_do_not_change_a_bit(case):
+    """The kernel releases the GIL and a sweep runs its chunks on a pool of threads: chunks
+    run at the same time give the bits they give one after the other."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    vehicle = case[4]
+    chunks = [vehicle[i:i + kernel.LANE_WIDTH] for i in range(0, len(vehicle), kernel.LANE_WIDTH)]
+    chunks = chunks * 3  # more work items than threads, so that they overlap
+    serial = [_run(case, c) for c in chunks]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        threaded = list(pool.map(lambda c: _run(case, c), chunks))
+    for one, two in zip(serial, threaded):
+        for a, b in zip(one, two):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_evaluated_section_is_the_tail_of_the_whole_run(case):
@@ -71,6 +78,7 @@ def test_evaluated_section_is_the_tail_of_the_whole_run(case):
     section = _run(case, vehicle, n_lead=lead)
     for a, b in zip(whole[:3], section[:3]):  # the series; [3] is the section's own sum
         np.testing.assert_array_equal(a[:, lead:], b)
+    np.testing.assert_array_equal(whole[5], section[5])  # the filter runs over the whole run
 
 
 @pytest.mark.parametrize("n_terms", [3, kernel.TERM_PAD, 21])

@@ -396,8 +396,12 @@ def runs_frame(tables) -> pd.DataFrame:
     how a folder's files and an in-memory sweep become the same table."""
     import pyarrow as pa
 
-    return pa.concat_tables([tables[g] for g in sorted(tables)],
-                            promote_options="default").to_pandas()
+    frame = pa.concat_tables([tables[g] for g in sorted(tables)],
+                             promote_options="default").to_pandas()
+    # files of earlier versions kept the runs' parameters in pandas' attrs too, which pandas
+    # deep-copies into every frame an operation makes; the files' own metadata has them
+    frame.attrs = {}
+    return frame
 
 
 def read_runs(directory: str | os.PathLike) -> pd.DataFrame:

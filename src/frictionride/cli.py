@@ -283,11 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repair", metavar="DIR",
                    help="mend the sweep folder DIR with its own spec: damaged or missing groups "
                         "recomputed, stray copies set aside (a plain rerun does the same)")
-    p.add_argument("--jobs", metavar="N", help="processes (default: all cores)")
+    p.add_argument("--jobs", metavar="N",
+                   help="threads (processes with --backend loky or dask; default: all cores)")
     p.add_argument("--max-runs", dest="max_runs", metavar="N",
                    help="refuse a grid of more runs than N (default: 1000000)")
-    p.add_argument("--backend", choices=("loky", "dask", "serial"), default="loky",
-                   help="loky: local processes (default); dask: a Dask cluster")
+    p.add_argument("--backend", choices=("threads", "serial", "loky", "dask"), default="threads",
+                   help="threads: one pool of threads over every group's lanes (default); "
+                        "serial: one thread; loky: local processes; dask: a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="with --backend dask: the scheduler (default: a local cluster)")
     p.add_argument("--overwrite", action="store_true",

@@ -196,8 +196,35 @@ def wb_sos(fs_hz: float, weighting: str = WB_DEFAULT) -> np.ndarray:
     return _wb_sos(float(fs_hz), wb_parameters(weighting).name).copy()
 
 
+def _designed(design, *args) -> np.ndarray:
+    """``design(*args)``, a filter designed with ``scipy.signal``, from the disk cache of
+    :func:`frictionride.track.cache_dir` where it was designed before (keyed by the
+    arguments and scipy's version), so that a run does not import ``scipy.signal``; read
+    only."""
+    from importlib.metadata import version
+
+    from .track import cached_function
+
+    cached = cached_function(design)
+    out = None
+    if cached is not None:
+        try:
+            out = cached(*args, version("scipy"))
+        except OSError:
+            out = None  # the cache went away or filled the disk: design it here
+    if out is None:
+        out = design(*args, None)
+    out = np.array(out, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
 @lru_cache(maxsize=32)
 def _wb_sos(fs_hz: float, name: str) -> np.ndarray:
+    return _designed(_design_wb_sos, fs_hz, name)
+
+
+def _design_wb_sos(fs_hz: float, name: str, scipy_version) -> np.ndarray:
     import scipy.signal
     sos = []
     for zeros, poles, gain, f_warp in wb_sections(name):
@@ -237,6 +264,10 @@ def resampling_filter(fs_hz: float) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _resampling_filter(fs_hz: float) -> np.ndarray:
+    return _designed(_design_resampling_filter, fs_hz)
+
+
+def _design_resampling_filter(fs_hz: float, scipy_version) -> np.ndarray:
     import scipy.signal
     up, down, fs_work = working_rate(fs_hz)
     if up == down == 1:
@@ -250,6 +281,55 @@ def _resampling_filter(fs_hz: float) -> np.ndarray:
     h = scipy.signal.firwin(taps, 0.5 * (f_pass + f_stop), window=("kaiser", beta),
                             fs=fs_hz * up)
     return h
+
+
+def streamed_filter(fs_hz: float) -> tuple[np.ndarray, int]:
+    """``(fir, down)``: what the kernel applies to the car body acceleration as it steps, so
+    that a sweep keeps one sample in ``down`` and no full-rate series
+    (:func:`frictionride.kernel.run_lanes`): the anti-alias filter of
+    :func:`resampling_filter` and the decimation factor of :func:`working_rate`; ``([1.0],
+    1)``, the signal at its own rate, where no decimation is needed or the working rate
+    needs upsampling (which :func:`finish_streamed` then does). Output k of the kernel is
+    Sum_m fir[m] a[k down - half + m] (half = len(fir) // 2) with a = 0 outside the run."""
+    up, down, _ = working_rate(float(fs_hz))
+    if up != 1 or down == 1:
+        return np.ones(1), 1
+    return _resampling_filter(float(fs_hz)).copy(), down
+
+
+def finish_streamed(y: np.ndarray, fs_hz: float, n_in: int, first: float,
+                    last: float) -> tuple[np.ndarray, float]:
+    """``(a, fs_work_hz)``, as :func:`resampled` gives for the run's whole acceleration,
+    from the kernel's filtered output ``y`` (:func:`streamed_filter`) of a signal of
+    ``n_in`` samples at ``fs_hz`` whose first and last samples are ``first`` and ``last``.
+
+    The kernel takes the signal as zero outside the run; :func:`resampled` extends it by
+    the line through its end samples (``padtype="line"``), so the extension's share of the
+    outputs within half the filter's length of either end is added here (the filter is
+    linear)."""
+    fs_hz = float(fs_hz)
+    up, down, fs_work = working_rate(fs_hz)
+    y = np.asarray(y, dtype=np.float64)
+    if up != 1:
+        return _resampled(y, fs_hz)
+    if down == 1:
+        return y, fs_work
+    h = _resampling_filter(fs_hz)
+    half = h.size // 2
+    slope = (last - first) / (n_in - 1)
+    y = y.copy()
+    offsets = np.arange(-half, half + 1)
+    for k in range(min(y.size, half // down + 1)):  # outputs that reach before sample 0
+        idx = k * down + offsets
+        out = idx < 0
+        y[k] += np.sum(h[out] * (first + idx[out] * slope))
+    k_right = max(0, (n_in - 1 - half) // down)
+    for k in range(k_right, y.size):  # outputs that reach past the last sample
+        idx = k * down + offsets
+        out = idx > n_in - 1
+        if out.any():
+            y[k] += np.sum(h[out] * (last + (idx[out] - (n_in - 1)) * slope))
+    return y, fs_work
 
 
 def resampled(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
@@ -311,17 +391,22 @@ def wb_weighted(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT) -> tuple[np.nd
 
 @lru_cache(maxsize=32)
 def _wb_zi(fs_work: float, name: str) -> np.ndarray:
-    import scipy.signal
     # the filter's steady state for a unit constant input; a sweep asks for it per run
-    zi = scipy.signal.sosfilt_zi(_wb_sos(fs_work, name))
-    zi.setflags(write=False)
-    return zi
+    return _designed(_design_wb_zi, fs_work, name)
+
+
+def _design_wb_zi(fs_work: float, name: str, scipy_version) -> np.ndarray:
+    import scipy.signal
+    return scipy.signal.sosfilt_zi(_wb_sos(fs_work, name))
 
 
 def _wb_weighted(a: np.ndarray, fs_work: float, name: str) -> tuple[np.ndarray, float]:
-    import scipy.signal
-    sos = _wb_sos(fs_work, name)
-    return scipy.signal.sosfilt(sos, a, zi=_wb_zi(fs_work, name) * a[0])[0], fs_work
+    from ._sosfilt import sosfilt
+
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    out = np.empty_like(a)
+    sosfilt(_wb_sos(fs_work, name), a, _wb_zi(fs_work, name) * a[0], out)
+    return out, fs_work
 
 
 def _wb_rms(a: np.ndarray, fs_work: float, name: str, start: int) -> float:
@@ -472,9 +557,7 @@ def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
     name = wb_parameters(wb_weighting).name
     # math.nan, one object: summaries of equal runs compare equal as dicts
     out = {"a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
-    fs = 1.0 / dt_s
     a = np.asarray(a_ms2, dtype=np.float64)
-    settle = wb_settling_s(name)
     if evaluate_from is None:
         n_lead = 0
     else:
@@ -488,16 +571,36 @@ def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
         if not 0 <= n_lead <= a.size:
             raise ParameterError("evaluate_from", evaluate_from,
                                  f"a sample index from 0 to the signal's {a.size} samples")
-    section_s = (a.size - n_lead) * dt_s
-    if evaluate_from is None:
+    if not np.all(np.isfinite(a)):
+        return out
+    return _indices(a, dt_s, a.size, n_lead, evaluate_from is None, name, resampled_signal)
+
+
+def indices_resampled(y: np.ndarray, fs_work_hz: float, n_all: int, dt_s: float, *,
+                      evaluate_from: int, wb_weighting: str = WB_DEFAULT) -> dict:
+    """:func:`indices` of a run of ``n_all`` samples every ``dt_s`` seconds, the first
+    ``evaluate_from`` its lead-in, from its acceleration at the working rate alone (``y``
+    at ``fs_work_hz``, as :func:`resampled` or the kernel's streamed filter with
+    :func:`finish_streamed` gives it; every sample finite)."""
+    name = wb_parameters(wb_weighting).name
+    return _indices(None, dt_s, n_all, int(evaluate_from), False, name, (y, fs_work_hz))
+
+
+def _indices(a, dt_s: float, n_all: int, n_lead: int, whole: bool, name: str,
+             resampled_signal) -> dict:
+    out = {"a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
+    fs = 1.0 / dt_s
+    settle = wb_settling_s(name)
+    section_s = (n_all - n_lead) * dt_s
+    if whole:
         wb_ok = section_s >= settle + WB_MIN_EVALUATED_S
     else:
         wb_ok = n_lead * dt_s >= settle and section_s >= WB_MIN_EVALUATED_S
     wz_ok = section_s >= SPERLING_MIN_DURATION_S
-    if fs < MIN_RATE_HZ or not (wb_ok or wz_ok) or not np.all(np.isfinite(a)):
+    if fs < MIN_RATE_HZ or not (wb_ok or wz_ok):
         return out
     x, fs_work = _resampled(a, fs) if resampled_signal is None else resampled_signal
-    if evaluate_from is None:
+    if whole:
         start, wb_start = 0, math.ceil(settle * fs_work)
     else:
         start = wb_start = working_index(n_lead, fs)

@@ -52,7 +52,7 @@ def study(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any
             raise ParameterError("factors", factors, "each must be half the one before")
     rows, series = [], []
     for f in factors:
-        run = simulate(preset, {**overrides, "run.dt_s": base["run.dt_s"] * f})
+        run = simulate(preset, {**overrides, "run.dt_s": base.dt_s * f})
         s = run.summary
         rows.append({"dt_s": s["dt_s"], "steps": s["steps"],
                      "convolution_method": s["convolution_method"],

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import FASTMATH_MODE, kernel, prange
+from ._jit import FASTMATH_MODE, kernel
 
 #: Rows of the kernel's output array, one per series.
 SERIES = (
@@ -410,7 +410,7 @@ PER_LANE_SUMS = FASTMATH_MODE == "reassoc"
  LS, LK, LAWC, VS, DEX, HZ, CH, D0, Q0, GEN,
  HIST, QP, GAP,
  NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(41)
-N_ROWS = 41
+N_ROWS = 66  # with the section's running sums (A_*, below)
 
 
 @kernel(inline=True)
@@ -524,9 +524,140 @@ def count_loss(lost, w, gap0, gap1):
         lost[w, 0] += gap0 / (gap0 - gap1)
 
 
+#: What the kernel sums over a run's evaluated section (the samples from n_lead to the
+#: end), per lane, into ``stats_out[lane]`` (SI; counts as floats): the sum of the car body
+#: acceleration and of its square, each in the partial-sum order of
+#: :func:`frictionride.metrics.section_stats` (four partials, sample j into partial j % 4,
+#: the last n % 4 samples added after), so that a streamed run's sums have the bits of the
+#: same run's stored series; the samples that stick, the stick -> slip transitions, the
+#: samples with Q0 + dQ <= 0 and, Q0 + dQ linear between samples, the time (in steps) it
+#: spends <= 0 and the times it falls to 0; the first and last acceleration, the
+#: acceleration's and dQ's extremes (NaN once a sample is NaN).
+STATS_FIELDS = ("sum_ac", "sum_sq", "stick_steps", "slip_events", "loss_steps",
+                "loss_time_steps", "loss_events", "ac_first", "ac_last", "ac_max", "ac_min",
+                "dq_min", "dq_max")
+(S_SUM, S_SQ, S_STICK, S_SLIP, S_LOSS, S_LOSS_T, S_LOSS_EV, S_FIRST, S_LAST, S_AMAX, S_AMIN,
+ S_DMIN, S_DMAX) = range(len(STATS_FIELDS))
+N_STATS = len(STATS_FIELDS)
+# rows of a chunk's running sums, in the work array after the step's rows (one allocation,
+# as the work array's comment says): the four partials of each sum, up to three
+# last samples taken after them, the counts, the extremes, and the current sample's car body
+# acceleration, stick flag, Q0 + dQ and those of the sample before
+(A_T0, A_T1, A_T2, A_T3, A_S0, A_S1, A_S2, A_S3, A_R0, A_R1, A_R2, A_STICK, A_SLIP, A_LOSS,
+ A_FIRST, A_LAST, A_AMAX, A_AMIN, A_DMIN, A_DMAX, A_AC, A_Q, A_PREV_ST, A_PREV_Q,
+ A_EDGE) = range(41, 66)
+
+
+@kernel(inline=True)
+def _section_step(acc, lin, x, n_w, j, n_full):
+    """Sample j of the section (j >= 0) into every lane's running sums, from the work
+    array's step (the car body acceleration, the stick flag, dQ over the static load), one
+    loop across the lanes: ``n_full`` samples go into the four partials, the rest (at most
+    three) are kept to be added after them. Branch-free (so that it vectorises), but for
+    the loss of contact's interpolation, taken lane by lane only at the steps where some
+    lane's Q0 + dQ is <= 0 at either end. The extremes ignore NaN: a NaN sample makes the
+    sum of squares NaN, which the metrics read as a run that is not finite."""
+    first = j == 0
+    if first:
+        for w in range(n_w):
+            a = x[AG, w] + x[CC, w] * x[AR, w]
+            acc[A_FIRST, w] = a
+            acc[A_AMAX, w] = a
+            acc[A_AMIN, w] = a
+            acc[A_DMIN, w] = x[NQ, w]
+            acc[A_DMAX, w] = x[NQ, w]
+    if j < n_full:
+        p = j & 3
+        for w in range(n_w):
+            a = x[AG, w] + x[CC, w] * x[AR, w]
+            acc[A_T0 + p, w] += a
+            acc[A_S0 + p, w] += a * a
+    else:
+        for w in range(n_w):
+            acc[A_R0 + j - n_full, w] = x[AG, w] + x[CC, w] * x[AR, w]
+    edge = 0.0
+    for w in range(n_w):
+        a = x[AG, w] + x[CC, w] * x[AR, w]
+        d = x[NQ, w]
+        q = x[Q0, w] + d
+        st = 1.0 if x[SS, w] == 0.0 else 0.0
+        lost = 1.0 if q <= 0.0 else 0.0
+        acc[A_AC, w] = a
+        acc[A_STICK, w] += st
+        acc[A_LOSS, w] += lost
+        # a stick -> slip transition: the sample before stuck (j > 0), this one slips
+        acc[A_SLIP, w] += acc[A_PREV_ST, w] * (1.0 - st)
+        acc[A_AMAX, w] = max(a, acc[A_AMAX, w])
+        acc[A_AMIN, w] = min(a, acc[A_AMIN, w])
+        acc[A_DMAX, w] = max(d, acc[A_DMAX, w])
+        acc[A_DMIN, w] = min(d, acc[A_DMIN, w])
+        acc[A_LAST, w] = a
+        acc[A_PREV_ST, w] = st
+        edge += lost + acc[A_EDGE, w]  # this sample or the one before without contact
+        acc[A_EDGE, w] = lost
+        acc[A_PREV_Q, w] = acc[A_Q, w]
+        acc[A_Q, w] = q
+    if edge > 0.0 and not first:
+        for w in range(n_w):
+            count_loss(lin, w, acc[A_PREV_Q, w], acc[A_Q, w])
+
+
+@kernel(inline=True)
+def _section_stats_out(acc, lin, n_rest, stats_out, n_lanes):
+    """The running sums into stats_out (:data:`STATS_FIELDS`)."""
+    for w in range(n_lanes):
+        total = (acc[A_T0, w] + acc[A_T1, w]) + (acc[A_T2, w] + acc[A_T3, w])
+        sum_sq = (acc[A_S0, w] + acc[A_S1, w]) + (acc[A_S2, w] + acc[A_S3, w])
+        for i in range(n_rest):
+            total += acc[A_R0 + i, w]
+            sum_sq += acc[A_R0 + i, w] * acc[A_R0 + i, w]
+        stats_out[w, S_SUM] = total
+        stats_out[w, S_SQ] = sum_sq
+        stats_out[w, S_STICK] = acc[A_STICK, w]
+        stats_out[w, S_SLIP] = acc[A_SLIP, w]
+        stats_out[w, S_LOSS] = acc[A_LOSS, w]
+        stats_out[w, S_LOSS_T] = lin[w, 0]
+        stats_out[w, S_LOSS_EV] = lin[w, 1]
+        stats_out[w, S_FIRST] = acc[A_FIRST, w]
+        stats_out[w, S_LAST] = acc[A_LAST, w]
+        stats_out[w, S_AMAX] = acc[A_AMAX, w]
+        stats_out[w, S_AMIN] = acc[A_AMIN, w]
+        stats_out[w, S_DMIN] = acc[A_DMIN, w]
+        stats_out[w, S_DMAX] = acc[A_DMAX, w]
+
+
+@kernel(inline=True)
+def _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes):
+    """One sample of every lane's car body acceleration (row A_AC) into the anti-alias
+    filter's outputs it reaches: for sample i, output k takes fir[i - k down + half] a_i
+    into pend[k % rows], from k_hi = floor((i + half)/down) (tap ``phase`` = (i + half) %
+    down, row ``row_hi``) down while the tap stays in the filter; the output that takes the
+    filter's last tap is complete and goes to dec_out[lane, k], its row cleared for output
+    k + rows. Each output thus sums Sum_m fir[m] a[k down - half + m] in the order of m,
+    across the lanes; no integer division (a step of the kernel takes a few dozen cycles)."""
+    n_pend = pend.shape[0]
+    last = fir.shape[0] - 1
+    tap = phase
+    k = k_hi
+    row = row_hi
+    while tap <= last and k >= 0:
+        if k < n_dec:
+            c = fir[tap]
+            for w in range(n_w):
+                pend[row, w] += c * acc[A_AC, w]
+            if tap == last:
+                for w in range(n_lanes):
+                    dec_out[w, k] = pend[row, w]
+                for w in range(n_w):
+                    pend[row, w] = 0.0
+        tap += down
+        k -= 1
+        row = row - 1 if row > 0 else n_pend - 1
+
+
 @kernel
 def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-               dq_out, a2_out, loss_out, series):
+               dq_out, a2_out, loss_out, series, fir, down, dec_out, stats_out):
     """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
     n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
@@ -622,6 +753,26 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
 
     a2_sum = np.zeros(n_lanes)
     lost = np.zeros((n_lanes, 3))
+    # the section's running sums (STATS_FIELDS) and the anti-alias filter's outputs under
+    # way (a row for each output the current sample can reach, and one to spare; nothing
+    # reaches them from before the run: the filter's zero padding)
+    n_section = n_steps + 1 - n_lead
+    n_full = (n_section // 4) * 4
+    acc = x  # the running sums' rows (A_*) are the work array's last
+    lin = np.zeros((LANE_WIDTH, 3))
+    half = fir.shape[0] // 2
+    n_dec = dec_out.shape[1]
+    n_pend = (2 * half) // down + 2 if n_dec > 0 else 1
+    pend = np.zeros((n_pend, LANE_WIDTH))
+    # sample 0's place in the filter: (0 + half) = k_hi down + phase, k_hi's row
+    k_hi = half // down
+    phase = half - k_hi * down
+    row_hi = k_hi % n_pend
+    # sample 0: at rest, a = 0 and dQ = 0 (the work array's step rows are still zero)
+    if n_lead == 0:
+        _section_step(acc, lin, x, n_w, 0, n_full)
+    if n_dec > 0:
+        _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
     slot = 0  # n % n_ring
     for n in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
@@ -678,6 +829,19 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
                 ac_out[w, i] = x[AG, w] + x[CC, w] * x[AR, w]
                 stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
                 dq_out[w, i] = x[NQ, w]
+        if n >= n_lead:
+            _section_step(acc, lin, x, n_w, n - n_lead, n_full)
+        else:
+            for w in range(n_w):
+                acc[A_AC, w] = x[AG, w] + x[CC, w] * x[AR, w]
+        if n_dec > 0:
+            phase += 1
+            if phase == down:
+                phase = 0
+                k_hi += 1
+                row_hi = row_hi + 1 if row_hi + 1 < n_pend else 0
+            _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w,
+                           n_lanes)
         if record:
             zg_n = x[ZG, 0]
             zr_n = x[ZR, 0]
@@ -693,16 +857,30 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             series[DQ, n] = x[NQ, 0]
             series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
             series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
+    # the filter's last outputs, the samples after the run taken as zeros
+    for w in range(n_w):
+        acc[A_AC, w] = 0.0
+    n = n_steps
+    while n_dec > 0 and n < (n_dec - 1) * down + half:
+        n += 1
+        phase += 1
+        if phase == down:
+            phase = 0
+            k_hi += 1
+            row_hi = row_hi + 1 if row_hi + 1 < n_pend else 0
+        _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
+    _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
         for j in range(3):
             loss_out[w, j] = lost[w, j]
 
 
-@kernel(parallel=True)
+@kernel
 def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-              dq_out, a2_out, loss_out, series):
-    """Run vehicles over one track and profile: the lanes of a sweep group, or one run.
+              dq_out, a2_out, loss_out, series, fir, down, dec_out, stats_out):
+    """Run vehicles over one track and profile: the lanes of a sweep group's work item, or
+    one run.
 
     head: reversed exact history weights c_H..c_1 (m/N); c0: weight of dQ_n (m/N); poles,
     residues: the recursive tail c_m = Re(Sum_k residues_k poles_k^(m-H-1)), m > H (empty
@@ -722,15 +900,21 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
     dQ): the time without contact in steps (each loss and re-contact located inside its
     step by the total compression's linear interpolation), the losses, and the steps that
     end without contact; ``series`` (N_SERIES x n+1, or N_SERIES x 0 for none) receives
-    every series of lane 0.
+    every series of lane 0. The outputs ac_out, stick_out and dq_out may be 0 wide: a sweep
+    keeps none of them. Instead, as it steps, the kernel sums the section into
+    stats_out[lane] (:data:`STATS_FIELDS`) and filters the car body acceleration of the
+    whole run with the odd, symmetric FIR ``fir``, keeping one output in ``down``:
+    dec_out[lane, k] = Sum_m fir[m] a[k down - half + m], half = len(fir) // 2, with a = 0
+    outside the run, for k < dec_out.shape[1] (0 wide for none); the metrics take a run's
+    comfort indices and spectrum from that (:func:`frictionride.comfort.streamed_filter`).
 
-    Lanes are integrated LANE_WIDTH at a time: the convolution and the oscillator step are
-    vectorised loops over the lanes, with the lanes that switch redone one by one, and the
-    lanes under the Stribeck law or Hertzian contact taken by the scalar step at every
-    step. Chunks
-    run in parallel, each writing only its own rows; a lane's arithmetic does not depend on
-    its chunk or its place in it, so the result is the same whatever the number of threads
-    or the lanes beside it. By default every sum is taken in the order the code writes it
+    Lanes are integrated LANE_WIDTH at a time (a chunk): the convolution and the oscillator
+    step are vectorised loops over the lanes, with the lanes that switch redone one by one,
+    and the lanes under the Stribeck law or Hertzian contact taken by the scalar step at
+    every step. The chunks run one after the other; the function holds no GIL (``nogil``),
+    so a sweep runs chunks of its groups at once on a pool of threads, each call given its
+    chunk's rows. A lane's arithmetic does not depend on its chunk or its place in it, so
+    the result is the same whatever the number of threads or the lanes beside it. By default every sum is taken in the order the code writes it
     (no loop reduces across a vector, and nothing is contracted), so the result is also the
     same whatever the CPU (:mod:`frictionride._jit`; not so under :data:`PER_LANE_SUMS`).
     """
@@ -738,9 +922,9 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
         raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")
     n_lanes = vehicle.shape[0]
     n_chunks = (n_lanes + LANE_WIDTH - 1) // LANE_WIDTH
-    for c in prange(n_chunks):
+    for c in range(n_chunks):
         lo = c * LANE_WIDTH
         hi = min(lo + LANE_WIDTH, n_lanes)
         _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle[lo:hi], dt, n_lead,
                    ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi],
-                   loss_out[lo:hi], series)
+                   loss_out[lo:hi], series, fir, down, dec_out[lo:hi], stats_out[lo:hi])

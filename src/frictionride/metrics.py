@@ -5,6 +5,8 @@ All inputs are SI arrays sampled at the run's time step; the returned keys carry
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -12,7 +14,7 @@ import scipy.fft
 
 from . import comfort
 from ._jit import kernel
-from .kernel import count_loss
+from .kernel import STATS_FIELDS, count_loss
 
 
 @lru_cache(maxsize=8)
@@ -144,48 +146,124 @@ def _section_stats(ac, stick, dq, static_load_n):
     return sum_sq, var / n, stick_steps, slip_events, loss_steps, lost[0, 0], lost[0, 1]
 
 
-def _spectral(ac: np.ndarray, n_lead: int, dt_s: float, hf_cutoff_hz: float,
-              variance: float, finite: bool, wb_weighting: str) -> dict:
-    """Peak frequency, high-frequency energy share and comfort indices of one section, the
-    last ``ac.size - n_lead`` samples of ``ac`` (the first ``n_lead`` are the lead-in, on which
-    the Wb filter settles).
+@dataclass(frozen=True)
+class Section:
+    """What the metrics need of a run's evaluated section besides its resampled
+    acceleration: ``n`` samples; the sum of the car body acceleration and of its square
+    (m/s^2, m^2/s^4), its mean square about the mean, its first, last and largest absolute
+    sample; the samples that stick and the stick -> slip transitions; dQ's extremes (N);
+    with Q0 + dQ linear between samples, the samples with Q0 + dQ <= 0, the time (in steps)
+    and the times it falls to 0. Taken from the stored series (:meth:`of_series`) or summed
+    by the kernel as it steps (:meth:`of_kernel`), with the same bits for the sums."""
 
-    All three come from the acceleration resampled once to about 1 kHz
-    (:func:`frictionride.comfort.resampled`, flat to 150 Hz): the peak is searched up to
-    150 Hz (the car body's spectrum lives far below), and the energy above V/wavelength_min
-    is the full-rate mean square less the resampled content below it. Twenty times fewer
-    samples make this the cheap part of a sweep's run. ``variance`` is the section's
-    full-rate mean square about its mean, ``finite`` whether every sample is finite.
+    n: int
+    sum_sq: float
+    variance: float
+    ac_first: float
+    ac_last: float
+    a_max: float
+    stick_steps: int
+    slip_events: int
+    dq_min_n: float
+    dq_max_n: float
+    loss_steps: int
+    loss_time_steps: float
+    loss_events: int
+
+    @property
+    def finite(self) -> bool:
+        return bool(np.isfinite(self.sum_sq))
+
+    @classmethod
+    def of_series(cls, ac, stick, dq, static_load_n: float) -> "Section":
+        """From the section's series: ``ac`` (m/s^2), ``stick`` (1 where stuck), ``dq`` (N)."""
+        ac = np.ascontiguousarray(ac, dtype=np.float64)
+        stick = np.ascontiguousarray(stick)
+        dq = np.ascontiguousarray(dq, dtype=np.float64)
+        sum_sq, variance, stick_steps, slip_events, loss_steps, loss_time, loss_events = \
+            _section_stats(ac, stick, dq, float(static_load_n))
+        return cls(ac.size, float(sum_sq), float(variance), float(ac[0]), float(ac[-1]),
+                   float(max(ac.max(), -ac.min())), int(stick_steps), int(slip_events),
+                   float(dq.min()), float(dq.max()), int(loss_steps), float(loss_time),
+                   int(loss_events))
+
+    @classmethod
+    def of_kernel(cls, stats, n: int) -> "Section":
+        """From a lane's ``stats_out`` row of :func:`frictionride.kernel.run_lanes` over a
+        section of ``n`` samples."""
+        s = {name: float(v) for name, v in zip(STATS_FIELDS, stats)}
+        mean = s["sum_ac"] / n
+        # the mean square about the mean from the two sums (the series form takes a second
+        # pass): the car body's mean is near zero, so nothing cancels
+        finite = bool(np.isfinite(s["sum_sq"]))
+        variance = max(s["sum_sq"] / n - mean * mean, 0.0) if finite else math.nan
+        # the kernel's extremes skip NaN; a run with a NaN has none (as numpy's min and max)
+        a_max = max(s["ac_max"], -s["ac_min"]) if finite else math.nan
+        return cls(n, s["sum_sq"], variance, s["ac_first"], s["ac_last"], a_max,
+                   int(s["stick_steps"]), int(s["slip_events"]),
+                   s["dq_min"] if finite else math.nan, s["dq_max"] if finite else math.nan,
+                   int(s["loss_steps"]), s["loss_time_steps"], int(s["loss_events"]))
+
+
+def _spectral(section_n: int, n_all: int, n_lead: int, dt_s: float, hf_cutoff_hz: float,
+              variance: float, finite: bool, wb_weighting: str, resampled=None,
+              ac=None) -> dict:
+    """Peak frequency, high-frequency energy share and comfort indices of one section, the
+    last ``section_n`` of the run's ``n_all`` samples (the first ``n_lead`` are the lead-in,
+    on which the Wb filter settles).
+
+    All three come from the acceleration at its working rate of about 1 kHz
+    (:func:`frictionride.comfort.resampled`, flat to 150 Hz): ``resampled`` ``(y, fs_work)``
+    as the kernel streamed it, or made here from ``ac``, the whole run's full-rate
+    acceleration. The peak is searched up to 150 Hz (the car body's spectrum lives far
+    below), and the energy above V/wavelength_min is the full-rate mean square less the
+    resampled content below it. ``variance`` is the section's full-rate mean square about
+    its mean, ``finite`` whether every sample is finite. A section too short or too coarse
+    to resample (fewer than 8 samples, a rate below the Wb weighting's) is taken at its own
+    rate from ``ac``.
     """
     fs = 1.0 / dt_s
-    section = ac[n_lead:]
-    if section.size < 8 or fs < comfort.MIN_RATE_HZ or not finite:
+    if not finite:
+        return {"peak_frequency_hz": math.nan, "hf_energy_fraction": math.nan,
+                "a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
+    if section_n < 8 or fs < comfort.MIN_RATE_HZ:
+        if ac is None:
+            raise ValueError("a section this short or this coarse needs its full-rate series")
+        section = ac[n_lead:]
         return {"peak_frequency_hz": peak_frequency_hz(section, dt_s, f_min_hz=0.1),
                 "hf_energy_fraction": energy_fraction_above(section, dt_s, hf_cutoff_hz),
                 **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting)}
-    y, fs_work = comfort.resampled(ac, fs)
+    if resampled is None:
+        resampled = comfort.resampled(ac, fs)
+    y, fs_work = resampled
     y_section = y[comfort.working_index(n_lead, fs):]  # as comfort.indices places it
     if variance > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
         low = mean_power_below(y_section, 1.0 / fs_work, hf_cutoff_hz)
         hf = min(max(1.0 - low / variance, 0.0), 1.0)
+    elif variance > 0:  # a cut-off beyond the kept band: the full-rate spectrum
+        if ac is None:
+            raise ValueError(f"a cut-off of {hf_cutoff_hz:g} Hz, beyond the kept band, needs "
+                             "the full-rate series")
+        hf = energy_fraction_above(ac[n_lead:], dt_s, hf_cutoff_hz)
     else:
-        hf = energy_fraction_above(section, dt_s, hf_cutoff_hz)
+        hf = 0.0
     return {"peak_frequency_hz": peak_frequency_hz(y_section, 1.0 / fs_work, f_min_hz=0.1,
                                                    f_max_hz=comfort.KEPT_BAND_HZ),
             "hf_energy_fraction": hf,
             # Wb RMS and Sperling Wz over the same section; NaN where it is too short
-            **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting,
-                              resampled_signal=(y, fs_work))}
+            **comfort.indices_resampled(y, fs_work, n_all, dt_s, evaluate_from=n_lead,
+                                        wb_weighting=wb_weighting)}
 
 
-def _trapezoid_rms(sum_sq: float, ac: np.ndarray) -> float:
+def _trapezoid_rms(sum_sq: float, n: int, first: float, last: float) -> float:
     """sqrt(1/T Int a^2 dt) over the section by the trapezoid rule (the end samples weigh
     half): second order in dt, where the plain mean of the samples' squares is first order
-    (it counts both ends whole). ``sum_sq`` is the sum of the squares of ``ac``."""
-    if ac.size < 2:
+    (it counts both ends whole). ``sum_sq`` is the sum of the squares of the section's ``n``
+    samples, ``first`` and ``last`` its end samples."""
+    if n < 2:
         return float(np.sqrt(sum_sq))
-    ends = 0.5 * (ac[0] * ac[0] + ac[-1] * ac[-1])
-    return float(np.sqrt(max(sum_sq - ends, 0.0) / (ac.size - 1)))
+    ends = 0.5 * (first * first + last * last)
+    return float(np.sqrt(max(sum_sq - ends, 0.0) / (n - 1)))
 
 
 def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n_lead=0,
@@ -203,35 +281,52 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n
     ``contact_loss``: (time without contact in steps, losses) from the kernel under Hertzian
     contact (:func:`frictionride.kernel.run_lanes`); else (linear contact, where the force
     goes into tension) both come from Q0 + dQ, linear between samples.
+
+    A sweep's runs take the same metrics from what the kernel summed and filtered as it
+    stepped (:func:`summarize_section`), with no full-rate series.
     """
     ac_all = np.ascontiguousarray(ac, dtype=np.float64)
     n_all = ac_all.size
     if np.size(stick) != n_all or np.size(dq) != n_all or not 0 <= n_lead < n_all:
         raise ValueError(f"ac, stick and dq of one length > n_lead = {n_lead}, not {n_all}, "
                          f"{np.size(stick)}, {np.size(dq)}")
-    ac = ac_all[n_lead:]
-    stick = np.ascontiguousarray(np.asarray(stick)[n_lead:])
-    dq = np.ascontiguousarray(np.asarray(dq, dtype=np.float64)[n_lead:])
-    n = ac.size
-    sum_sq, variance, stick_steps, slip_events, loss_steps, loss_time, loss_events = \
-        _section_stats(ac, stick, dq, float(static_load_n))
+    section = Section.of_series(ac_all[n_lead:], np.asarray(stick)[n_lead:],
+                                np.asarray(dq)[n_lead:], static_load_n)
+    return summarize_section(section, n_all=n_all, n_lead=n_lead, dt_s=dt_s,
+                             distance_m=distance_m, hf_cutoff_hz=hf_cutoff_hz,
+                             wb_weighting=wb_weighting, a2_correction=a2_correction,
+                             contact_loss=contact_loss, ac=ac_all)
+
+
+def summarize_section(section: Section, *, n_all: int, n_lead: int, dt_s: float,
+                      distance_m: float, hf_cutoff_hz: float,
+                      wb_weighting: str = comfort.WB_DEFAULT, a2_correction: float = 0.0,
+                      contact_loss=None, resampled=None, ac=None) -> dict:
+    """The metrics of :func:`summarize` from a :class:`Section` of a run of ``n_all``
+    samples, the first ``n_lead`` the lead-in, and its acceleration at the working rate
+    (``resampled``, ``(y, fs_work_hz)`` as :func:`frictionride.comfort.resampled` gives) or
+    at full rate (``ac``, the whole run)."""
+    if section.n != n_all - n_lead:
+        raise ValueError(f"a section of {section.n} samples in a run of {n_all} with "
+                         f"{n_lead} lead-in samples")
+    loss_time, loss_events = section.loss_time_steps, section.loss_events
     if contact_loss is not None:
         loss_time, loss_events = contact_loss
-    finite = bool(np.isfinite(sum_sq))
-    stick_fraction = stick_steps / n
+    stick_fraction = section.stick_steps / section.n
     return {
-        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),
-        "a_max_ms2": float(max(ac.max(), -ac.min())),  # NaN if ac has one
+        "a_eff_ms2": _trapezoid_rms(section.sum_sq + a2_correction, section.n,
+                                    section.ac_first, section.ac_last),
+        "a_max_ms2": section.a_max,  # NaN if ac has one
         "stick_fraction": stick_fraction,
         "stick_distance_m": stick_fraction * distance_m,
         # a slip event is a stick -> slip transition inside the section
-        "slip_events": int(slip_events),
-        "dq_min_n": float(dq.min()),
-        "dq_max_n": float(dq.max()),
-        "contact_loss": bool(loss_steps > 0 or loss_events > 0),
-        "contact_loss_steps": int(loss_steps),
+        "slip_events": int(section.slip_events),
+        "dq_min_n": section.dq_min_n,
+        "dq_max_n": section.dq_max_n,
+        "contact_loss": bool(section.loss_steps > 0 or loss_events > 0),
+        "contact_loss_steps": int(section.loss_steps),
         "contact_loss_time_s": float(loss_time) * dt_s,
         "contact_loss_events": int(loss_events),
-        **_spectral(ac_all, n_lead, dt_s, hf_cutoff_hz, variance=float(variance),
-                    finite=finite, wb_weighting=wb_weighting),
+        **_spectral(section.n, n_all, n_lead, dt_s, hf_cutoff_hz, section.variance,
+                    section.finite, wb_weighting, resampled=resampled, ac=ac),
     }

@@ -32,6 +32,11 @@ from .errors import ParameterError
 #: Largest allowed ``dt * omega_max`` (the explicit step is stable below 2; the margin keeps
 #: the stiffest mode, the wheel on its contact spring, resolved by several steps a period).
 STABILITY_LIMIT = 1.0
+#: ``run.accuracy``'s range: finer than 1e-6 asks the step for more than the model's own
+#: sensitivity (a 1e-12 change of input moves a stick-slip run's a_eff by about 1e-4 of it);
+#: coarser than 0.1 leaves the asymptotic range of the error estimate
+MIN_ACCURACY = 1e-6
+MAX_ACCURACY = 0.1
 
 #: Standard gravity (m/s^2) for the static wheel load (Mc + Mw) g.
 GRAVITY_MS2 = 9.81
@@ -354,8 +359,12 @@ _KEYS = [
     Key("run.lead_in_m", "m", _or_auto(_non_negative),
         "distance run before the evaluated section, on which the start transient and the Wb "
         "filter settle; auto: the Wb filter's settling time at the run's speed"),
-    Key("run.dt_s", "s", _positive, "time step",
+    Key("run.dt_s", "s", _or_auto(_positive),
+        "time step; auto: the largest step whose error on the effective acceleration stays "
+        "within run.accuracy (auto_dt_s)",
         f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_STRIBECK}; {_LIMIT_DT_GREEN}"),
+    Key("run.accuracy", "-", Number(MIN_ACCURACY, MAX_ACCURACY),
+        "relative accuracy of the effective acceleration that run.dt_s = auto aims at"),
     Key("run.convolution", "-", _choice("recursive", "direct", "full"),
         "history sum: recursive (exact head + fitted exponentials), direct (sum cut at the "
         "Green's function's length) or full (every step since the start: O(n^2), for checks)",
@@ -421,6 +430,7 @@ _PAPER: Mapping[str, Any] = MappingProxyType({
     "run.convolution": "recursive",
     "run.convolution_tolerance": 1e-10,
     "run.convolution_quadrature": "sqrt",
+    "run.accuracy": 1e-3,
     "comfort.wb_weighting": "en12299",
 })
 
@@ -586,6 +596,12 @@ class Parameters(Mapping[str, Any]):
     @property
     def total_length_m(self) -> float:
         return self.lead_in_m + self["run.distance_m"]
+
+    @property
+    def dt_s(self) -> float:
+        """The time step in s: ``run.dt_s``, or for ``auto`` the step
+        :func:`auto_dt_s` chooses for ``run.accuracy``."""
+        return time_step_s(self._values)
 
 
 def parse_assignment(text: str) -> tuple[str, str]:
@@ -797,10 +813,12 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
                        v["track.foundation_stiffness_n_per_m2"],
                        v["track.foundation_damping_ns_per_m2"])
         check_track(ei, m, k, c, speed_ms)
-        green_samples(c, m, v["run.dt_s"], v["track.green_tolerance"])
+    dt = time_step_s(v)
+    if v["track.model"] == "beam":
+        green_samples(c, m, dt, v["track.green_tolerance"])
         if v["run.convolution"] == "full":
             # sampled over the whole run (simulation.green_for)
-            steps = _total_length_m(v) / (speed_ms * v["run.dt_s"])
+            steps = _total_length_m(v) / (speed_ms * dt)
             if steps + 4 > MAX_GREEN_SAMPLES:
                 raise ParameterError(
                     "run.convolution", "full",
@@ -810,10 +828,10 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
         check_band(v["irregularity.wavelength_min_m"], v["irregularity.wavelength_max_m"],
                    _total_length_m(v))
     stable, stribeck = dt_limits_s(v)
-    if v["run.dt_s"] > stable:
+    if dt > stable:
         raise ParameterError("run.dt_s", v["run.dt_s"],
                              f"must be {_LIMIT_DT_STABLE}, here {stable:.6g} s")
-    if v["run.dt_s"] > stribeck:
+    if dt > stribeck:
         raise ParameterError("run.dt_s", v["run.dt_s"],
                              f"must be {_LIMIT_DT_STRIBECK}, here {stribeck:.6g} s (with "
                              f"vehicle.stribeck_velocity_ms = {v['vehicle.stribeck_velocity_ms']!r}"
@@ -912,6 +930,47 @@ def dt_limits_s(v: Mapping[str, Any]) -> tuple[float, float]:
     return stable, limit
 
 
+def wheel_track_frequency_rad_s(v: Mapping[str, Any]) -> float:
+    """The wheel-track resonance's angular frequency, rad/s, as a bound: the wheel mass on
+    the contact stiffness in series with the beam's static point stiffness 2 k / beta
+    (beta = (k / 4 EI)^(1/4)); no track mass moves with the wheel, which can only lower the
+    frequency. On a rigid track, sqrt(kH / Mw)."""
+    kh = v["vehicle.contact_stiffness_n_per_m"]
+    if v["track.model"] == "beam":
+        k = v["track.foundation_stiffness_n_per_m2"]
+        beta = (k / (4.0 * v["track.bending_stiffness_nm2"])) ** 0.25
+        kh = 1.0 / (1.0 / kh + beta / (2.0 * k))
+    return math.sqrt(kh / v["vehicle.wheel_mass_kg"])
+
+
+def auto_dt_s(v: Mapping[str, Any]) -> float:
+    """``run.dt_s = auto``: the largest time step whose error on the effective acceleration
+    stays within ``run.accuracy`` (eps), s.
+
+    The step is second order: on a motion of angular frequency omega its relative error is
+    (omega dt)^2 / 12 to leading order (the trapezoid rule's error on a sine; velocity
+    Verlet's frequency error is half of it). The fastest motion a run excites is the larger
+    of the irregularity's shortest wave, 2 pi V / wavelength_min, and the wheel-track
+    resonance (:func:`wheel_track_frequency_rad_s`), which the contact force and every
+    stick-slip switch excite; the car body's own modes are far slower. So
+    dt = sqrt(12 eps) / omega, within the stability and Stribeck limits
+    (:func:`dt_limits_s`), rounded down to two significant digits so that the chosen step
+    reads as a number. docs/model.md, "Time step", gives the measurements it was checked
+    against; tests/test_auto_dt.py runs cases it was not derived from."""
+    omega = max(2.0 * math.pi * (v["run.speed_kmh"] / 3.6) / v["irregularity.wavelength_min_m"],
+                wheel_track_frequency_rad_s(v))
+    dt = min(math.sqrt(12.0 * v["run.accuracy"]) / omega, *dt_limits_s(v))
+    exponent = math.floor(math.log10(dt)) - 1
+    mantissa = math.floor(dt / 10.0 ** exponent * (1.0 + 1e-12))
+    return float(f"{mantissa}e{exponent}")
+
+
+def time_step_s(v: Mapping[str, Any]) -> float:
+    """The run's time step, s: ``run.dt_s``, or :func:`auto_dt_s` for ``auto``."""
+    dt = v["run.dt_s"]
+    return auto_dt_s(v) if dt == "auto" else dt
+
+
 class LaneError(Exception):
     """Group ``group`` and vehicle ``lane`` of :func:`check_lanes` do not go together."""
 
@@ -924,7 +983,7 @@ class LaneError(Exception):
 def check_lanes(groups: Sequence[Mapping[str, Any]], lanes: Sequence[Mapping[str, Any]]) -> None:
     """The rules coupling a group's keys with a vehicle's, for every (group, vehicle) pair,
     in O(groups + vehicles): raises :class:`LaneError` with the indices of a failing pair."""
-    dts = [g["run.dt_s"] for g in groups]
+    dts = [time_step_s(g) for g in groups]
     limits = [dt_limit_s(v) for v in lanes]
     g = max(range(len(dts)), key=dts.__getitem__)
     lane = min(range(len(limits)), key=limits.__getitem__)

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import convolution, irregularity, kernel, metrics, track
+from . import comfort, convolution, irregularity, kernel, metrics, track
 from .errors import ParameterError
 from .parameters import Parameters, resolve
 
@@ -26,6 +26,8 @@ class RunResult:
     summary: dict
     series: Any = None
 
+
+_NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 #: below this the envelope exp(-sigma t) of g is no longer a normal double
 _FULL_HISTORY_TOLERANCE = 1e-300
@@ -44,7 +46,7 @@ def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenF
     if params["run.convolution"] == "full":
         sigma = track.decay_rate_per_s(params["track.mass_per_length_kg_per_m"],
                                        params["track.foundation_damping_ns_per_m2"])
-        duration = (time_grid(params).n_steps + 2) * params["run.dt_s"]
+        duration = (time_grid(params).n_steps + 2) * params.dt_s
         tolerance = min(tolerance, max(math.exp(-sigma * duration), _FULL_HISTORY_TOLERANCE))
     return track.compute_green_function(
         params["track.bending_stiffness_nm2"],
@@ -52,7 +54,7 @@ def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenF
         params["track.foundation_stiffness_n_per_m2"],
         params["track.foundation_damping_ns_per_m2"],
         params.speed_ms if speed_ms is None else speed_ms,
-        params["run.dt_s"],
+        params.dt_s,
         tolerance,
     )
 
@@ -62,7 +64,7 @@ def profile_for(params: Parameters) -> irregularity.Profile:
     to ``irregularity.rms_mm`` over the evaluated section."""
     # the time grid's last step can fall up to a step and a half past the run's length
     # (the lead-in and the section are each rounded to whole steps)
-    length = params.total_length_m + 2 * params.speed_ms * params["run.dt_s"]
+    length = params.total_length_m + 2 * params.speed_ms * params.dt_s
     path = params["irregularity.profile_path"]
     if path is not None:
         prof = irregularity.read_profile(path, params.total_length_m,
@@ -98,11 +100,11 @@ class TimeGrid:
 
 
 def time_grid(params: Parameters) -> TimeGrid:
-    step_m = params.speed_ms * params["run.dt_s"]
+    step_m = params.speed_ms * params.dt_s
     # never half a step short: the auto lead-in is exactly the Wb filter's settling time
     n_lead = math.ceil(params.lead_in_m / step_m - 1e-9)
     n_steps = n_lead + max(int(round(params["run.distance_m"] / step_m)), 2)
-    return TimeGrid(params["run.dt_s"], n_steps, n_lead)
+    return TimeGrid(params.dt_s, n_steps, n_lead)
 
 
 def profile_samples(params: Parameters, grid: TimeGrid, profile: irregularity.Profile):
@@ -124,14 +126,14 @@ def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int
     length = max(1, min(length, n_steps))
     tolerance = params["run.convolution_tolerance"]
     try:
-        return convolution.build(green.g_m_per_ns, params["run.dt_s"], length,
+        return convolution.build(green.g_m_per_ns, params.dt_s, length,
                                  params["run.convolution_quadrature"],
                                  method or params["run.convolution"], tolerance, n_steps,
                                  green.tolerance)
     except convolution.ConvolutionFitError as exc:
         raise ParameterError(
             "run.convolution_tolerance", tolerance,
-            f"cannot be met by the recursive convolution at run.dt_s = {params['run.dt_s']:g} s "
+            f"cannot be met by the recursive convolution at run.dt_s = {params.dt_s:g} s "
             f"and run.speed_kmh = {params['run.speed_kmh']:g} on this track (best fit error "
             f"{exc.error:.3g}); use a larger tolerance or run.convolution = direct") from None
 
@@ -180,12 +182,69 @@ def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, 
     if conv is None:
         conv = convolution_for(params, green, n_steps, history_steps, method)
     out = np.empty((kernel.N_SERIES, n_steps + 1))
-    section = [np.empty((1, n_steps + 1)), np.empty((1, n_steps + 1), dtype=np.uint8),
-               np.empty((1, n_steps + 1)), np.zeros(1) if a2_out is None else a2_out,
+    section = [np.empty((1, 0)), np.empty((1, 0), dtype=np.uint8), np.empty((1, 0)),
+               np.zeros(1) if a2_out is None else a2_out,
                np.zeros((1, 3)) if loss_out is None else loss_out]
     kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues,
                      np.ascontiguousarray(r_m, dtype=np.float64), float(v0_ms), float(zr0_m),
-                     np.array([lane_vehicle(params)]), params["run.dt_s"], n_lead, *section, out)
+                     np.array([lane_vehicle(params)]), params.dt_s, n_lead, *section, out,
+                     *_NO_FILTER)
+    return out
+
+
+#: the kernel's filter arguments when no filtered output is wanted
+_NO_FILTER = (np.ones(1), 1, np.empty((1, 0)), np.empty((1, kernel.N_STATS)))
+
+
+def streamed_filter(params: Parameters, grid: "TimeGrid") -> tuple[np.ndarray, int]:
+    """``(fir, down)``: the filter the kernel applies to the car body acceleration of a
+    run with ``params`` as it steps (:func:`frictionride.comfort.streamed_filter`), or
+    ``([1.0], 1)``, the full-rate acceleration, where the metrics need that: a section of
+    fewer than 8 samples, a rate below the Wb weighting's, or a high-frequency cut-off
+    V / wavelength_min beyond the band the working rate keeps."""
+    fs = 1.0 / grid.dt_s
+    hf_cutoff = params.speed_ms / params["irregularity.wavelength_min_m"]
+    if (grid.n_steps + 1 - grid.n_lead < 8 or fs < comfort.MIN_RATE_HZ
+            or hf_cutoff >= comfort.KEPT_BAND_HZ):
+        return np.ones(1), 1
+    return comfort.streamed_filter(fs)
+
+
+def run_group(lane_params: list[Parameters], grid: "TimeGrid", conv: convolution.Convolution,
+              r_m: np.ndarray, v0_ms: float, profile: irregularity.Profile, numerics: dict,
+              profile_stats: dict | None = None, series: np.ndarray | None = None) -> list[dict]:
+    """Run vehicles on one track and profile (one kernel call) and return each one's
+    summary: the one pipeline of :func:`simulate` (a group of one) and of a sweep's groups.
+
+    The runs share ``grid``, ``conv`` and the profile ``r_m`` (with ``v0_ms``); every lane's
+    metrics come from what the kernel summed and filtered as it stepped, with no full-rate
+    series kept (:func:`streamed_filter`). ``series`` (N_SERIES x n+1) receives every series
+    of the first lane."""
+    n_lanes = len(lane_params)
+    n_all = grid.n_steps + 1
+    fir, down = streamed_filter(lane_params[0], grid)
+    dec = np.empty((n_lanes, -(-n_all // down)))
+    stats = np.empty((n_lanes, kernel.N_STATS))
+    a2 = np.empty(n_lanes)
+    loss = np.empty((n_lanes, 3))
+    vehicle = np.array([lane_vehicle(p) for p in lane_params], dtype=np.float64)
+    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r_m, float(v0_ms), 0.0,
+                     vehicle, grid.dt_s, grid.n_lead, np.empty((n_lanes, 0)),
+                     np.empty((n_lanes, 0), dtype=np.uint8), np.empty((n_lanes, 0)), a2, loss,
+                     _NO_SERIES if series is None else series, fir, down, dec, stats)
+    if profile_stats is None:
+        profile_stats = profile_summary(lane_params[0], profile)
+    fs = 1.0 / grid.dt_s
+    out = []
+    for j, params in enumerate(lane_params):
+        section = metrics.Section.of_kernel(stats[j], n_all - grid.n_lead)
+        if down > 1:
+            signal = {"resampled": comfort.finish_streamed(dec[j], fs, n_all, 0.0,
+                                                           section.ac_last)}
+        else:
+            signal = {"ac": dec[j]}
+        out.append(summary_of(params, grid, section, profile, numerics, profile_stats,
+                              float(a2[j]), loss[j], **signal))
     return out
 
 
@@ -209,6 +268,8 @@ def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunct
     achieved fit error) and the Green's function's cut time."""
     return {
         "dt_s": grid.dt_s,
+        # how the step was chosen: the accuracy run.dt_s = auto aimed at, NaN for a given step
+        "dt_accuracy": params["run.accuracy"] if params["run.dt_s"] == "auto" else math.nan,
         "steps": grid.n_steps,
         "lead_in_steps": grid.n_lead,
         "section_start_m": grid.n_lead * grid.dt_s * params.speed_ms,
@@ -222,16 +283,18 @@ def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunct
     }
 
 
-def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.ndarray,
-               dq: np.ndarray, profile: irregularity.Profile, numerics: dict,
-               profile_stats: dict | None = None, a2_correction: float = 0.0,
-               loss: np.ndarray | None = None) -> dict:
-    """The run's summary dict from its series over the whole run (lead-in and section; every
-    metric is taken over the section, the Wb filter settling on the lead-in); ``numerics`` is
-    :func:`numerics_summary`, ``profile_stats`` :func:`profile_summary` of the run's profile,
-    if already known; ``a2_correction`` the kernel's switch correction of the section's mean
-    square and ``loss`` its loss of contact (:func:`frictionride.kernel.run_lanes`; used under
-    Hertzian contact)."""
+def summary_of(params: Parameters, grid: TimeGrid, section: "metrics.Section",
+               profile: irregularity.Profile, numerics: dict, profile_stats: dict | None = None,
+               a2_correction: float = 0.0, loss: np.ndarray | None = None, *,
+               resampled=None, ac: np.ndarray | None = None) -> dict:
+    """The run's summary dict from its evaluated ``section`` (:class:`metrics.Section`)
+    and its car body acceleration over the whole run, at the working rate (``resampled``,
+    ``(y, fs_work_hz)``) or at full rate (``ac``); every metric is taken over the section,
+    the Wb filter settling on the lead-in. ``numerics`` is :func:`numerics_summary`,
+    ``profile_stats`` :func:`profile_summary` of the run's profile, if already known;
+    ``a2_correction`` the kernel's switch correction of the section's mean square and
+    ``loss`` its loss of contact (:func:`frictionride.kernel.run_lanes`; used under Hertzian
+    contact)."""
     summary = {
         "speed_kmh": params["run.speed_kmh"],
         "static_friction_kn": _kn(params.static_friction_n),
@@ -243,11 +306,11 @@ def summary_of(params: Parameters, grid: TimeGrid, ac: np.ndarray, stick: np.nda
         "contact_law": params["contact.law"],
         **numerics,
     }
-    summary.update(metrics.summarize(
-        ac=ac, stick=stick, dq=dq, dt_s=grid.dt_s, distance_m=params["run.distance_m"],
-        static_load_n=params.static_load_n, n_lead=grid.n_lead, a2_correction=a2_correction,
+    summary.update(metrics.summarize_section(
+        section, n_all=grid.n_steps + 1, n_lead=grid.n_lead, dt_s=grid.dt_s,
+        distance_m=params["run.distance_m"], a2_correction=a2_correction,
         hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
-        wb_weighting=params["comfort.wb_weighting"],
+        wb_weighting=params["comfort.wb_weighting"], resampled=resampled, ac=ac,
         contact_loss=(float(loss[0]), int(loss[1])) if (loss is not None and
                                                          params["contact.law"] == "hertz") else None,
     ))
@@ -283,13 +346,9 @@ def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, 
     profile = profile_for(params)
     r, v0 = profile_samples(params, grid, profile)
     conv = convolution_for(params, green, grid.n_steps)
-    a2 = np.zeros(1)
-    loss = np.zeros((1, 3))
-    out = run_kernel(params, green, r, v0, conv=conv, n_lead=grid.n_lead, a2_out=a2,
-                     loss_out=loss)
-    summary = summary_of(params, grid, out[kernel.AC], out[kernel.STICK], out[kernel.DQ],
-                         profile, numerics_summary(params, grid, green, conv),
-                         a2_correction=float(a2[0]), loss=loss[0])
+    out = np.empty((kernel.N_SERIES, grid.n_steps + 1 if series else 0))
+    summary, = run_group([params], grid, conv, r, v0, profile,
+                         numerics_summary(params, grid, green, conv), series=out)
     frame = series_frame(grid, params, r, out) if series else None
     summary["elapsed_s"] = time.perf_counter() - started
     return RunResult(params, summary, frame)

@@ -192,6 +192,22 @@ def check_kinds(spec: "SweepSpec") -> None:
                             "its own")
 
 
+def null_column_types(spec: "SweepSpec") -> dict[str, str]:
+    """The column type of every axis that holds None beside other values (``float64``,
+    ``int64``, ``string`` or ``bool``): a group whose value is None has an all-null column,
+    which its file must store with the type the other groups' files give it, or the folder
+    would not read back as one dataset when that file comes first."""
+    out = {}
+    for key, values in spec.axes.items():
+        given = [v for v in values if v is not None]
+        if len(given) == len(values) or not given:
+            continue
+        kind = _kind(given[0])
+        out[column_name(key)] = {"word": "string", "boolean": "bool"}.get(
+            kind, "int64" if all(isinstance(v, int) for v in given) else "float64")
+    return out
+
+
 def _check_key(where: str, key: str, value) -> None:
     if key not in KEYS and key not in DERIVED_KEYS:
         raise SpecError(f"{where}.{key}", value, suggest_key(key))

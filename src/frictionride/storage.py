@@ -113,7 +113,27 @@ def content_digest(table: pa.Table) -> str:
     return h.hexdigest()
 
 
-def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any]) -> Path:
+def arrow_table(frame, null_types: Mapping[str, str] | None = None) -> pa.Table:
+    """``frame`` as an Arrow table, without the frame's ``attrs`` (which pandas would store
+    in the table's metadata and give back to every frame read from it: a runs table's
+    ``attrs`` hold the runs' parameters, which the file records in its own metadata).
+    ``null_types`` names the Arrow type (``float64``, ``string``, ...) of columns that may
+    be all null here and hold values elsewhere."""
+    attrs = frame.attrs
+    try:
+        frame.attrs = {}
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+    finally:
+        frame.attrs = attrs
+    for name, type_name in (null_types or {}).items():
+        i = table.schema.get_field_index(name)
+        if i >= 0 and pa.types.is_null(table.schema.field(i).type):
+            table = table.set_column(i, name, table.column(i).cast(pa.type_for_alias(type_name)))
+    return table
+
+
+def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any],
+                null_types: Mapping[str, str] | None = None) -> Path:
     """Write ``frame`` (a pandas DataFrame) to ``path`` as Parquet, atomically.
 
     The write is atomic (:func:`write_atomically`). ``metadata`` is stored as JSON under the
@@ -123,7 +143,7 @@ def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any]) -> 
     from . import __version__
 
     path = Path(path)
-    table = pa.Table.from_pandas(frame, preserve_index=False)
+    table = arrow_table(frame, null_types)
     doc = {"version": __version__, **metadata, "n_rows": table.num_rows,
            "content_sha256": content_digest(table)}
     meta = dict(table.schema.metadata or {})

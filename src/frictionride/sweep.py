@@ -5,12 +5,15 @@ This module is also callable: ``frictionride.sweep(spec, out=None, jobs=None)`` 
 
 Runs that share every ``run.*``, ``track.*`` and ``irregularity.*`` value form a *group*: g
 and r are computed once per group, and the group's vehicles (friction above all) run as
-lanes of one parallel numba call. Groups are spread over processes (joblib) or a Dask
-cluster; each finished group is written as one Parquet file, atomically, so an interrupted
-sweep loses nothing already computed and a rerun of the same spec resumes.
+lanes of the kernel, LANE_WIDTH lanes to a work item. Each finished group is written as one
+Parquet file, atomically, so an interrupted sweep loses nothing already computed and a rerun
+of the same spec resumes.
 
-One level of parallelism at a time: with one process, the lanes use all of numba's threads;
-with several processes (or Dask workers), each uses one thread.
+One level of parallelism: by default (``backend="threads"``) every work item of every group
+runs on one pool of ``jobs`` threads in this process (the kernel releases the GIL, and
+computes each run's metrics as it steps). ``loky`` runs groups on processes and ``dask`` on
+a Dask cluster, one group per task, one thread each. A run's numbers depend on its inputs
+only: not on the backend, the number of workers, or the lanes beside it.
 """
 
 from __future__ import annotations
@@ -32,16 +35,13 @@ from ._callable import make_callable
 from ._watch import watch_parent
 from .errors import ParameterError, shown
 from .parameters import LaneError, Parameters, check_lanes, resolve
-from .simulation import (convolution_for, green_for, lane_vehicle, numerics_summary, profile_for,
-                         profile_samples, profile_summary, summary_of, time_grid)
+from .simulation import (convolution_for, green_for, numerics_summary, profile_for,
+                         profile_samples, profile_summary, run_group, time_grid)
 from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
-                   is_vehicle_key)
+                   is_vehicle_key, null_column_types)
 
 RUNS = folder.RUNS
 SPEC_FILE = folder.SPEC_FILE
-#: lanes run by one kernel call; bounds the memory of a group to LANE_BATCH * steps * 17
-#: bytes (the run's car body acceleration, contact force and stick flag of each lane)
-LANE_BATCH = 16
 #: the largest grid a sweep takes unless told otherwise (``max_runs``, ``--max-runs``)
 MAX_RUNS = 1_000_000
 #: what one run costs, for the refusal of a grid above the limit: ns per step and run on
@@ -131,7 +131,7 @@ def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:
     disk_gb = n * _BYTES_PER_ROW / 1e9
     try:  # the time from the first point's steps, where that point is valid
         first = resolve_point(spec.preset, next(iter(spec.points())))
-        steps = first.total_length_m / (first.speed_ms * first["run.dt_s"])
+        steps = first.total_length_m / (first.speed_ms * first.dt_s)
         cost = (f" and take about {n * steps * _NS_PER_STEP * 1e-9 / 3600:.3g} CPU-hours (at "
                 f"{steps:.3g} steps a run, its first point, and about {_NS_PER_STEP:g} ns per "
                 "step)")
@@ -169,6 +169,7 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
 
     first_group = {**spec.fixed, **combos[0]}
     lane_params = [resolved({**first_group, **lane}) for lane in lanes]
+    _check_auto_step_shared(lanes, lane_params)
     if PRESET_AXIS in spec.axes:
         _check_presets_share_groups(spec, lanes, lane_params)
     ids: dict[str, dict] = {}
@@ -196,6 +197,19 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
         raise  # resolve must refuse what check_lanes refused
     check_kinds(spec)
     return list(groups.values())
+
+
+def _check_auto_step_shared(lanes, lane_params) -> None:
+    """Refuse vehicle axes under ``run.dt_s = auto`` that change the step it chooses (the
+    wheel mass, the contact stiffness, a Stribeck limit): a group's runs share one step."""
+    steps = [p.dt_s for p in lane_params]
+    for lane, params, step in zip(lanes, lane_params, steps):
+        if step != steps[0]:
+            raise SpecError("run.dt_s", "auto",
+                            f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and {step:g} s "
+                            f"for {lane}, but a group's runs share one time step: give "
+                            "run.dt_s a number in [set], or sweep these vehicles in separate "
+                            "specs")
 
 
 def _check_presets_share_groups(spec: SweepSpec, lanes, lane_params) -> None:
@@ -255,53 +269,127 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
         bar.close()
 
 
-def compute_group(task: GroupTask, threads: int | None = None):
-    """Run one group's lanes; returns its runs table (a DataFrame, one row per run, with the
-    runs' resolved parameters in ``attrs["parameters"]``)."""
-    import numba
-    import pandas as pd
+@dataclass(frozen=True)
+class PreparedGroup:
+    """What a group's runs share, made once: their parameters, the time grid, the
+    convolution, the profile under the contact point and the summaries' shared parts."""
 
-    previous = numba.get_num_threads()
-    if threads is not None:
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    try:
-        params = task.lane_parameters()
-        for p in params:
-            if group_id(p) != task.group_id:  # the plan's split of the keys is wrong
-                raise RuntimeError(f"a run of group {task.group_id} resolves to group "
-                                   f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
-                                   "out of step with the parameters")
-        p0 = params[0]
-        grid = time_grid(p0)
-        green = green_for(p0)
-        profile = profile_for(p0)
-        r, v0 = profile_samples(p0, grid, profile)
-        conv = convolution_for(p0, green, grid.n_steps)
-        vehicle = np.array([lane_vehicle(p) for p in params], dtype=np.float64)
-        stats = profile_summary(p0, profile)  # the lanes share the profile and the section
-        numerics = numerics_summary(p0, grid, green, conv)
-        n_all = grid.n_steps + 1
-        rows = []
-        for start in range(0, len(params), LANE_BATCH):
-            stop = min(start + LANE_BATCH, len(params))
-            # the whole run: the metrics take the section, the Wb filter settles on the lead-in
-            ac = np.empty((stop - start, n_all))
-            stick = np.empty((stop - start, n_all), dtype=np.uint8)
-            dq = np.empty((stop - start, n_all))
-            a2 = np.empty(stop - start)
-            loss = np.empty((stop - start, 3))
-            kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
-                             np.ascontiguousarray(vehicle[start:stop]),
-                             p0["run.dt_s"], grid.n_lead, ac, stick, dq, a2, loss, _NO_SERIES)
-            for j, lane in enumerate(range(start, stop)):
-                summary = summary_of(params[lane], grid, ac[j], stick[j], dq[j], profile,
-                                     numerics, stats, float(a2[j]), loss[j])
-                rows.append(_row(task, lane, params[lane], summary))
+    task: GroupTask
+    params: list[Parameters]
+    grid: Any
+    conv: Any
+    r: np.ndarray
+    v0: float
+    profile: Any
+    profile_stats: dict
+    numerics: dict
+
+    @property
+    def chunks(self) -> list[slice]:
+        """The group's work items: LANE_WIDTH lanes each (the kernel's chunk), in order."""
+        n = len(self.params)
+        return [slice(lo, min(lo + kernel.LANE_WIDTH, n))
+                for lo in range(0, n, kernel.LANE_WIDTH)]
+
+    def run(self, lanes: slice) -> list[dict]:
+        """The summaries of the runs ``lanes`` (a work item; GIL-free in the kernel)."""
+        return run_group(self.params[lanes], self.grid, self.conv, self.r, self.v0,
+                         self.profile, self.numerics, self.profile_stats)
+
+    def frame(self, summaries: list[dict]):
+        """The group's runs table from every run's summary, in lane order."""
+        import pandas as pd
+
+        rows = [_row(self.task, lane, p, summary)
+                for lane, (p, summary) in enumerate(zip(self.params, summaries))]
         frame = pd.DataFrame(rows)
-        frame.attrs["parameters"] = [p.to_dict() for p in params]
+        frame.attrs["parameters"] = _Shared(p.to_dict() for p in self.params)
         return frame
+
+
+class _Shared(tuple):
+    """The runs' parameters in a runs table's ``attrs``: pandas deep-copies ``attrs`` into
+    every frame an operation makes (each column read), which for a group's dozens of
+    parameter dicts cost more than its kernel; read-only, so a copy may be itself."""
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+def prepare_group(task: GroupTask) -> PreparedGroup:
+    """Resolve a group's runs and make what they share (disk-cached after
+    :func:`preflight`)."""
+    params = task.lane_parameters()
+    for p in params:
+        if group_id(p) != task.group_id:  # the plan's split of the keys is wrong
+            raise RuntimeError(f"a run of group {task.group_id} resolves to group "
+                               f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
+                               "out of step with the parameters")
+    p0 = params[0]
+    grid = time_grid(p0)
+    green = green_for(p0)
+    profile = profile_for(p0)
+    r, v0 = profile_samples(p0, grid, profile)
+    conv = convolution_for(p0, green, grid.n_steps)
+    return PreparedGroup(task, params, grid, conv, r, v0, profile,
+                         profile_summary(p0, profile),  # the lanes share the section
+                         numerics_summary(p0, grid, green, conv))
+
+
+def compute_group(task: GroupTask, threads: int = 1):
+    """Run one group's lanes, its work items on ``threads`` threads; returns its runs table
+    (a DataFrame, one row per run, with the runs' resolved parameters in
+    ``attrs["parameters"]``)."""
+    (_, frame), = _thread_pool([task], threads)
+    return frame
+
+
+def _thread_pool(tasks, threads: int):
+    """Yield ``(task, frame)`` for every group of ``tasks`` (an iterable, taken lazily),
+    every group's work items (:attr:`PreparedGroup.chunks`) run on one pool of ``threads``
+    threads: the kernel releases the GIL, and this thread makes the next groups' shared
+    parts while the pool runs. At most ``2 threads + 1`` work items wait or run at once, so
+    at most that many groups are held (memory: per group its profile, 8 bytes a step; per
+    work item LANE_WIDTH filtered accelerations, 8 bytes per 20 steps at the paper's
+    rate). Groups are yielded as their last item finishes."""
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    limit = 2 * threads + 1
+    pending: dict = {}  # future -> (group, position)
+    groups: dict[str, list] = {}  # group id -> [prepared, summaries by item, items left]
+
+    def harvest(block: bool):
+        done, _ = wait(list(pending), return_when=FIRST_COMPLETED) if block else \
+            ([f for f in pending if f.done()], None)
+        finished = []
+        for future in done:
+            gid, pos = pending.pop(future)
+            entry = groups[gid]
+            entry[1][pos] = future.result()  # a worker's error is raised here
+            entry[2] -= 1
+            if entry[2] == 0:
+                finished.append(gid)
+        for gid in finished:
+            prepared, parts, _ = groups.pop(gid)
+            yield prepared.task, prepared.frame([s for part in parts for s in part])
+
+    pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="frictionride")
+    try:
+        for task in tasks:
+            prepared = prepare_group(task)
+            chunks = prepared.chunks
+            groups[task.group_id] = [prepared, [None] * len(chunks), len(chunks)]
+            for pos, lanes in enumerate(chunks):
+                while len(pending) >= limit:
+                    yield from harvest(block=True)
+                pending[pool.submit(prepared.run, lanes)] = (task.group_id, pos)
+            yield from harvest(block=False)
+        while pending:
+            yield from harvest(block=True)
     finally:
-        numba.set_num_threads(previous)
+        for future in pending:
+            future.cancel()
+        pool.shutdown(wait=True)  # a running work item finishes (a kernel cannot be stopped)
 
 
 def _row(task: GroupTask, lane: int, params: Parameters, summary: dict) -> dict:
@@ -312,6 +400,8 @@ def _row(task: GroupTask, lane: int, params: Parameters, summary: dict) -> dict:
         row.setdefault(column_name(key), value)
     for key, value in summary.items():
         row.setdefault(key, value)
+    if params["run.dt_s"] == "auto":  # the column holds the step used (dt_accuracy: how)
+        row[column_name("run.dt_s")] = summary["dt_s"]
     return row
 
 
@@ -375,7 +465,7 @@ def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Pa
         "group_id": task.group_id,
         "package_version": __version__,
         "parameters": frame.attrs.get("parameters", []),
-    })
+    }, null_column_types(spec))
 
 
 def _clear_temporaries(directory: Path, gid: str) -> None:
@@ -452,14 +542,18 @@ def _task_result(task: GroupTask, threads: int, parent_pid: int | None = None):
     return task, compute_group(task, threads=threads)
 
 
+#: ``--backend`` values: ``threads``, one process with one pool of threads over every work
+#: item of every group (the default); ``serial``, the same on one thread; ``loky``, a pool
+#: of processes, a group each, one thread each; ``dask``, a Dask cluster, a group per task.
+BACKENDS = ("threads", "serial", "loky", "dask")
+
+
 def _executor(backend: str, jobs: int, scheduler: str | None):
     """``(run, close)``: ``run(tasks)`` yields ``(task, frame)`` as groups complete. Made
     before anything is written: a scheduler that cannot be reached is refused here."""
-    if backend == "serial" or (backend == "loky" and jobs == 1):
-        def run(tasks):
-            for task in tasks:
-                yield task, compute_group(task)
-        return run, (lambda: None)
+    if backend in ("threads", "serial"):
+        threads = 1 if backend == "serial" else jobs
+        return (lambda tasks: _thread_pool(tasks, threads)), (lambda: None)
 
     from joblib import Parallel, delayed, parallel_config
 
@@ -507,7 +601,7 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
             if cluster is not None:
                 cluster.close()
         return run, close
-    raise SpecError("--backend", backend, "must be one of loky, dask, serial")
+    raise SpecError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
 
 
 #: seconds to reach a Dask scheduler given by address before the sweep is refused
@@ -519,10 +613,10 @@ def _warm_kernel() -> float:
     started = time.perf_counter()
     lanes = np.zeros((1, len(kernel.LANE_FIELDS)))
     empty = np.empty(0)
-    out = np.empty((1, 2))
     kernel.run_lanes(empty, 0.0, np.empty(0, np.complex128), np.empty(0, np.complex128),
-                     np.zeros(2), 0.0, 0.0, lanes, 1e-4, 0, out, np.empty((1, 2), np.uint8),
-                     np.empty((1, 2)), np.empty(1), np.empty((1, 3)), _NO_SERIES)
+                     np.zeros(2), 0.0, 0.0, lanes, 1e-4, 0, np.empty((1, 0)),
+                     np.empty((1, 0), np.uint8), np.empty((1, 0)), np.empty(1), np.empty((1, 3)),
+                     _NO_SERIES, np.ones(1), 1, np.empty((1, 2)), np.empty((1, kernel.N_STATS)))
     return time.perf_counter() - started
 
 
@@ -554,8 +648,18 @@ def _jobs(jobs) -> int:
     return int(jobs)
 
 
+def _capped(jobs: int, backend: str, tasks: list[GroupTask]) -> int:
+    """No more workers than work: threads beyond the work items, or processes beyond the
+    groups, would idle."""
+    if backend in ("threads", "serial"):
+        items = sum(-(-t.n_runs // kernel.LANE_WIDTH) for t in tasks)
+    else:
+        items = len(tasks)
+    return min(jobs, max(1, items))
+
+
 def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None,
-              backend: str = "loky", scheduler: str | None = None, overwrite: bool = False,
+              backend: str = "threads", scheduler: str | None = None, overwrite: bool = False,
               progress: bool = True, aggregate: bool = True,
               max_runs: int = MAX_RUNS) -> SweepReport:
     """Run every group of ``spec`` not yet soundly in ``directory`` and aggregate the result.
@@ -579,7 +683,7 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
     state = folder.FolderState(directory) if replaced else folder.inspect(directory)
     mending = mending_of(tasks, state)
     pending = [t for t in tasks if t.group_id not in mending.done]
-    jobs = min(jobs, max(1, len(pending)))
+    jobs = _capped(jobs, backend, pending)
     # a Dask scheduler is reached first, then the numerics are made: both can refuse
     run, close = _executor(backend, jobs, scheduler) if pending else (None, lambda: None)
     try:
@@ -672,7 +776,7 @@ def load_spec(spec) -> SweepSpec:
 
 
 def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
-          backend: str = "loky", scheduler: str | None = None, progress: bool = False,
+          backend: str = "threads", scheduler: str | None = None, progress: bool = False,
           max_runs: int = MAX_RUNS, overwrite: bool = False):
     """Run a sweep and return its runs table (a DataFrame sorted by the spec's axes).
 
@@ -681,8 +785,6 @@ def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
     written) and the table is the folder's; without, nothing is written and the table is
     the same one, built in memory (the same Arrow conversion as a group file's round trip).
     """
-    import pyarrow as pa
-
     spec = load_spec(spec)
     if out is not None:
         run_sweep(spec, out, jobs=jobs, backend=backend, scheduler=scheduler,
@@ -690,13 +792,13 @@ def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
         return read_runs(out)
     jobs = _jobs(jobs)
     tasks = plan(spec, max_runs)
-    jobs = min(jobs, len(tasks))
+    jobs = _capped(jobs, backend, tasks)
     run, close = _executor(backend, jobs, scheduler)
     tables = {}
     try:
         preflight(tasks, progress)
         for task, frame in run(tasks):
-            tables[task.group_id] = pa.Table.from_pandas(frame, preserve_index=False)
+            tables[task.group_id] = storage.arrow_table(frame, null_column_types(spec))
     finally:
         close()
     from .aggregate import runs_frame
