@@ -7,10 +7,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
-from frictionride import simulate, spec as spec_mod, sweep
+from frictionride import kernel, simulate, spec as spec_mod, sweep
 from frictionride.spec import SpecError
 
 SMALL = """
@@ -128,9 +129,29 @@ def test_lanes_equal_single_runs_and_rows_carry_everything(tmp_path):
 def test_results_do_not_depend_on_workers_or_backend(tmp_path):
     s = spec_mod.parse(__import__("tomllib").loads(SMALL))
     sweep.run_sweep(s, tmp_path / "one", jobs=1, progress=False)
-    sweep.run_sweep(s, tmp_path / "two", jobs=2, progress=False)
-    a, b = _table(tmp_path / "one"), _table(tmp_path / "two")
-    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    a = _table(tmp_path / "one")
+    for name, backend, jobs in (("two", "threads", 2), ("serial", "serial", 2),
+                                ("loky", "loky", 2)):
+        sweep.run_sweep(s, tmp_path / name, jobs=jobs, backend=backend, progress=False)
+        pd.testing.assert_frame_equal(a, _table(tmp_path / name), check_exact=True)
+
+
+def test_the_thread_pool_keeps_each_groups_lanes_in_order():
+    """More work items than the pool holds at once (2 threads + 1), items of one group
+    finishing out of order: every group's table is its lanes in order, each row the run that
+    lane resolves to, and the same table with one thread."""
+    doc = {"name": "pool", "set": {"run.distance_m": 4.0, "run.lead_in_m": 0.0},
+           "axes": {"run.speed_kmh": [60, 90, 120],
+                    "static_friction_kn": [float(v) for v in np.linspace(0.5, 8.0, 19)]}}
+    tasks = sweep.plan(spec_mod.parse(doc))
+    assert sum(-(-t.n_runs // kernel.LANE_WIDTH) for t in tasks) > 2 * 2 + 1
+    two = {t.group_id: f for t, f in sweep._thread_pool(tasks, 2)}
+    one = {t.group_id: f for t, f in sweep._thread_pool(tasks, 1)}
+    assert set(two) == {t.group_id for t in tasks}
+    for task in tasks:
+        frame = two[task.group_id]
+        assert list(frame["run_id"]) == [sweep.run_id(p) for p in task.lane_parameters()]
+        pd.testing.assert_frame_equal(frame, one[task.group_id], check_exact=True)
 
 
 def test_dask_local_cluster_gives_identical_tables(tmp_path):
