@@ -410,7 +410,7 @@ PER_LANE_SUMS = FASTMATH_MODE == "reassoc"
  LS, LK, LAWC, VS, DEX, HZ, CH, D0, Q0, GEN,
  HIST, QP, GAP,
  NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(41)
-N_ROWS = 66  # with the section's running sums (A_*, below)
+N_ROWS = 63  # with the section's running sums (A_*, below)
 
 
 @kernel(inline=True)
@@ -540,12 +540,12 @@ STATS_FIELDS = ("sum_ac", "sum_sq", "stick_steps", "slip_events", "loss_steps",
  S_DMIN, S_DMAX) = range(len(STATS_FIELDS))
 N_STATS = len(STATS_FIELDS)
 # rows of a chunk's running sums, in the work array after the step's rows (one allocation,
-# as the work array's comment says): the four partials of each sum, up to three
-# last samples taken after them, the counts, the extremes, and the current sample's car body
-# acceleration, stick flag, Q0 + dQ and those of the sample before
+# as the work array's comment says): the four partials of each sum, up to three last
+# samples taken after them, the counts (the stick -> slip transitions counted where a lane
+# switches), the extremes, the current sample's car body acceleration, and Q0 + dQ of the
+# current and the previous sample (in turn)
 (A_T0, A_T1, A_T2, A_T3, A_S0, A_S1, A_S2, A_S3, A_R0, A_R1, A_R2, A_STICK, A_SLIP, A_LOSS,
- A_FIRST, A_LAST, A_AMAX, A_AMIN, A_DMIN, A_DMAX, A_AC, A_Q, A_PREV_ST, A_PREV_Q,
- A_EDGE) = range(41, 66)
+ A_FIRST, A_AMAX, A_AMIN, A_DMIN, A_DMAX, A_AC, A_Q, A_Q1) = range(41, 63)
 
 
 @kernel(inline=True)
@@ -566,40 +566,36 @@ def _section_step(acc, lin, x, n_w, j, n_full):
             acc[A_AMIN, w] = a
             acc[A_DMIN, w] = x[NQ, w]
             acc[A_DMAX, w] = x[NQ, w]
-    if j < n_full:
-        p = j & 3
-        for w in range(n_w):
-            a = x[AG, w] + x[CC, w] * x[AR, w]
-            acc[A_T0 + p, w] += a
-            acc[A_S0 + p, w] += a * a
-    else:
+    if j >= n_full:
         for w in range(n_w):
             acc[A_R0 + j - n_full, w] = x[AG, w] + x[CC, w] * x[AR, w]
+    # a sample in the partials adds a and a^2 to partial j % 4; one of the last n % 4 adds
+    # 0 * a (bit for bit nothing) there instead
+    full = 1.0 if j < n_full else 0.0
+    p = j & 3 if j < n_full else 0
+    cur = A_Q + (j & 1)  # Q0 + dQ of this sample and the one before, in turn
+    prev = A_Q + 1 - (j & 1)
     edge = 0.0
     for w in range(n_w):
         a = x[AG, w] + x[CC, w] * x[AR, w]
         d = x[NQ, w]
         q = x[Q0, w] + d
-        st = 1.0 if x[SS, w] == 0.0 else 0.0
         lost = 1.0 if q <= 0.0 else 0.0
         acc[A_AC, w] = a
-        acc[A_STICK, w] += st
+        acc[A_T0 + p, w] += full * a
+        acc[A_S0 + p, w] += full * (a * a)
+        acc[A_STICK, w] += 1.0 if x[SS, w] == 0.0 else 0.0
         acc[A_LOSS, w] += lost
-        # a stick -> slip transition: the sample before stuck (j > 0), this one slips
-        acc[A_SLIP, w] += acc[A_PREV_ST, w] * (1.0 - st)
         acc[A_AMAX, w] = max(a, acc[A_AMAX, w])
         acc[A_AMIN, w] = min(a, acc[A_AMIN, w])
         acc[A_DMAX, w] = max(d, acc[A_DMAX, w])
         acc[A_DMIN, w] = min(d, acc[A_DMIN, w])
-        acc[A_LAST, w] = a
-        acc[A_PREV_ST, w] = st
-        edge += lost + acc[A_EDGE, w]  # this sample or the one before without contact
-        acc[A_EDGE, w] = lost
-        acc[A_PREV_Q, w] = acc[A_Q, w]
-        acc[A_Q, w] = q
+        # this sample or the one before without contact
+        edge += lost + (1.0 if acc[prev, w] <= 0.0 else 0.0)
+        acc[cur, w] = q
     if edge > 0.0 and not first:
         for w in range(n_w):
-            count_loss(lin, w, acc[A_PREV_Q, w], acc[A_Q, w])
+            count_loss(lin, w, acc[prev, w], acc[cur, w])
 
 
 @kernel(inline=True)
@@ -619,7 +615,7 @@ def _section_stats_out(acc, lin, n_rest, stats_out, n_lanes):
         stats_out[w, S_LOSS_T] = lin[w, 0]
         stats_out[w, S_LOSS_EV] = lin[w, 1]
         stats_out[w, S_FIRST] = acc[A_FIRST, w]
-        stats_out[w, S_LAST] = acc[A_LAST, w]
+        stats_out[w, S_LAST] = acc[AG, w] + acc[CC, w] * acc[AR, w]  # the run's last step
         stats_out[w, S_AMAX] = acc[A_AMAX, w]
         stats_out[w, S_AMIN] = acc[A_AMIN, w]
         stats_out[w, S_DMIN] = acc[A_DMIN, w]
@@ -802,11 +798,14 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
                     zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap = _advance(
                         x, w, rn, dt, c0)
                     _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
-                    x[SS, w] = s_n
                     if n > n_lead:
+                        # a stick -> slip transition between two samples of the section
+                        if x[SS, w] == 0.0 and s_n != 0.0:
+                            acc[A_SLIP, w] += 1.0
                         a2_sum[w] += a2
                         if x[HZ, w] != 0.0:
                             count_loss(lost, w, x[GAP, w], gap)
+                    x[SS, w] = s_n
                     x[GAP, w] = gap
         for w in range(n_w):
             x[ZG, w] = x[NZG, w]
