@@ -117,3 +117,25 @@ def test_the_auto_step_meets_its_accuracy_on_unseen_cases(case, accuracy):
     assert 0 < auto["stick_fraction"].mean() < 1  # stick and slip, not a locked case
     rel = np.abs(auto["a_eff_ms2"].to_numpy() / fine["a_eff_ms2"].to_numpy() - 1.0)
     assert rel.max() <= accuracy, (case, dt, rel)
+
+
+def test_a_group_whose_lanes_would_get_different_auto_steps_is_refused_before_it_runs(tmp_path):
+    """The first group's lanes agree here (the short waves at 200 km/h set the step for both
+    wheel masses) but at 60 km/h the wheel-track resonance sets it, and differs: the plan
+    refuses that group, naming it, before anything is written (rather than run it at its
+    first lane's step)."""
+    spec = {"name": "t", "preset": "paper",
+            "set": {"run.dt_s": "auto", "run.distance_m": 5.0, "run.lead_in_m": 0.0,
+                    "irregularity.wavelength_min_m": 0.3},
+            "axes": {"run.speed_kmh": [200.0, 60.0],
+                     "vehicle.wheel_mass_kg": [650.0, 1300.0]}}
+    fast = [resolve("paper", {**spec["set"], "run.speed_kmh": 200.0,
+                              "vehicle.wheel_mass_kg": m}).dt_s
+            for m in spec["axes"]["vehicle.wheel_mass_kg"]]
+    slow = [resolve("paper", {**spec["set"], "run.speed_kmh": 60.0,
+                              "vehicle.wheel_mass_kg": m}).dt_s
+            for m in spec["axes"]["vehicle.wheel_mass_kg"]]
+    assert fast[0] == fast[1] and slow[0] != slow[1]  # the case is what it says
+    with pytest.raises(SpecError, match="share one time step") as err:
+        fr.sweep(spec, out=tmp_path / "out", jobs=1)
+    assert "60" in str(err.value) and not (tmp_path / "out").exists()

@@ -34,7 +34,7 @@ from . import folder, kernel, storage
 from ._callable import make_callable
 from ._watch import watch_parent
 from .errors import ParameterError, shown
-from .parameters import LaneError, Parameters, check_lanes, resolve
+from .parameters import LaneError, Parameters, auto_dt_s, check_lanes, resolve
 from .simulation import (convolution_for, green_for, numerics_summary, profile_for,
                          profile_samples, profile_summary, run_group, time_grid)
 from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
@@ -169,7 +169,6 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
 
     first_group = {**spec.fixed, **combos[0]}
     lane_params = [resolved({**first_group, **lane}) for lane in lanes]
-    _check_auto_step_shared(lanes, lane_params)
     if PRESET_AXIS in spec.axes:
         _check_presets_share_groups(spec, lanes, lane_params)
     ids: dict[str, dict] = {}
@@ -190,6 +189,7 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
             raise SpecError("axes", combo, "gives the same runs as "
                             f"{dict(groups[gid].overrides)}; axis values must differ")
         groups[gid] = GroupTask(gid, spec.preset, overrides, lanes, tuple(spec.axes))
+    _check_auto_steps(combos, lanes, group_params, lane_params)
     try:
         check_lanes(group_params, lane_params)
     except LaneError as exc:
@@ -197,6 +197,27 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
         raise  # resolve must refuse what check_lanes refused
     check_kinds(spec)
     return list(groups.values())
+
+
+def _check_auto_steps(combos, lanes, group_params, lane_params) -> None:
+    """:func:`_check_auto_step_shared` for every group under ``run.dt_s = auto``, from the
+    groups' and the vehicles' resolved values joined (the automatic step reads both), so
+    that a group the first one does not stand for is refused before anything runs."""
+    if len(lanes) < 2 or not any(g["run.dt_s"] == "auto" for g in group_params):
+        return
+    lane_values = [p.to_dict() for p in lane_params]
+    for combo, g in zip(combos, group_params):
+        if g["run.dt_s"] != "auto":
+            continue
+        own = {k: v for k, v in g.items() if not is_vehicle_key(k)}
+        steps = [auto_dt_s({**v, **own}) for v in lane_values]
+        for lane, step in zip(lanes, steps):
+            if step != steps[0]:
+                raise SpecError("run.dt_s", "auto",
+                                f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and "
+                                f"{step:g} s for {lane} at grid point {combo}, but a group's "
+                                "runs share one time step: give run.dt_s a number in "
+                                "[set], or sweep these vehicles in separate specs")
 
 
 def _check_auto_step_shared(lanes, lane_params) -> None:
@@ -325,6 +346,9 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
             raise RuntimeError(f"a run of group {task.group_id} resolves to group "
                                f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
                                "out of step with the parameters")
+    # run.dt_s = auto: the plan checked every group (_check_auto_steps); a group checks
+    # again, from its own resolved runs, before it runs
+    _check_auto_step_shared(task.lanes, params)
     p0 = params[0]
     grid = time_grid(p0)
     green = green_for(p0)
