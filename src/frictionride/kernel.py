@@ -527,12 +527,12 @@ def count_loss(lost, w, gap0, gap1):
 #: What the kernel sums over a run's evaluated section (the samples from n_lead to the
 #: end), per lane, into ``stats_out[lane]`` (SI; counts as floats): the sum of the car body
 #: acceleration and of its square, each in the partial-sum order of
-#: :func:`frictionride.metrics.section_stats` (four partials, sample j into partial j % 4,
+#: :func:`frictionride.metrics._section_stats` (four partials, sample j into partial j % 4,
 #: the last n % 4 samples added after), so that a streamed run's sums have the bits of the
 #: same run's stored series; the samples that stick, the stick -> slip transitions, the
 #: samples with Q0 + dQ <= 0 and, Q0 + dQ linear between samples, the time (in steps) it
 #: spends <= 0 and the times it falls to 0; the first and last acceleration, the
-#: acceleration's and dQ's extremes (NaN once a sample is NaN).
+#: acceleration's and dQ's extremes (which skip NaN: a NaN sample makes sum_sq NaN).
 STATS_FIELDS = ("sum_ac", "sum_sq", "stick_steps", "slip_events", "loss_steps",
                 "loss_time_steps", "loss_events", "ac_first", "ac_last", "ac_max", "ac_min",
                 "dq_min", "dq_max")
@@ -651,6 +651,16 @@ def _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_
         row = row - 1 if row > 0 else n_pend - 1
 
 
+@kernel(inline=True)
+def _filter_next(phase, k_hi, row_hi, down, n_pend):
+    """The next sample's place in the filter (:func:`_filter_sample`): (i + half) one on,
+    k_hi down + phase, and k_hi's row among the n_pend outputs under way."""
+    phase += 1
+    if phase == down:
+        return 0, k_hi + 1, row_hi + 1 if row_hi + 1 < n_pend else 0
+    return phase, k_hi, row_hi
+
+
 @kernel
 def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
                dq_out, a2_out, loss_out, series, fir, down, dec_out, stats_out):
@@ -754,7 +764,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
     # reaches them from before the run: the filter's zero padding)
     n_section = n_steps + 1 - n_lead
     n_full = (n_section // 4) * 4
-    acc = x  # the running sums' rows (A_*) are the work array's last
+    acc = x  # the running sums' rows (A_*) are the work array's
     lin = np.zeros((LANE_WIDTH, 3))
     half = fir.shape[0] // 2
     n_dec = dec_out.shape[1]
@@ -834,11 +844,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             for w in range(n_w):
                 acc[A_AC, w] = x[AG, w] + x[CC, w] * x[AR, w]
         if n_dec > 0:
-            phase += 1
-            if phase == down:
-                phase = 0
-                k_hi += 1
-                row_hi = row_hi + 1 if row_hi + 1 < n_pend else 0
+            phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
             _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w,
                            n_lanes)
         if record:
@@ -862,11 +868,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
     n = n_steps
     while n_dec > 0 and n < (n_dec - 1) * down + half:
         n += 1
-        phase += 1
-        if phase == down:
-            phase = 0
-            k_hi += 1
-            row_hi = row_hi + 1 if row_hi + 1 < n_pend else 0
+        phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
         _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
     _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
@@ -913,9 +915,10 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
     every step. The chunks run one after the other; the function holds no GIL (``nogil``),
     so a sweep runs chunks of its groups at once on a pool of threads, each call given its
     chunk's rows. A lane's arithmetic does not depend on its chunk or its place in it, so
-    the result is the same whatever the number of threads or the lanes beside it. By default every sum is taken in the order the code writes it
-    (no loop reduces across a vector, and nothing is contracted), so the result is also the
-    same whatever the CPU (:mod:`frictionride._jit`; not so under :data:`PER_LANE_SUMS`).
+    the result is the same whatever the number of threads or the lanes beside it. By
+    default every sum is taken in the order the code writes it (no loop reduces across a
+    vector, and nothing is contracted), so the result is also the same whatever the CPU
+    (:mod:`frictionride._jit`; not so under :data:`PER_LANE_SUMS`).
     """
     if poles.shape[0] > TERMS_CAP:
         raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")

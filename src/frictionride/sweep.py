@@ -35,8 +35,8 @@ from ._callable import make_callable
 from ._watch import watch_parent
 from .errors import ParameterError, shown
 from .parameters import LaneError, Parameters, auto_dt_s, check_lanes, resolve
-from .simulation import (convolution_for, green_for, numerics_summary, profile_for,
-                         profile_samples, profile_summary, run_group, time_grid)
+from .simulation import (_NO_SERIES, convolution_for, green_for, numerics_summary,
+                         profile_for, profile_samples, profile_summary, run_group, time_grid)
 from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
                    is_vehicle_key, null_column_types)
 
@@ -49,7 +49,6 @@ MAX_RUNS = 1_000_000
 #: bytes of its row in a runs file
 _NS_PER_STEP = 20.0
 _BYTES_PER_ROW = 1500
-_NO_SERIES = np.empty((kernel.N_SERIES, 0))
 
 
 def _digest(obj: Any) -> str:
@@ -200,35 +199,28 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
 
 
 def _check_auto_steps(combos, lanes, group_params, lane_params) -> None:
-    """:func:`_check_auto_step_shared` for every group under ``run.dt_s = auto``, from the
+    """:func:`_refuse_split_auto_step` for every group under ``run.dt_s = auto``, from the
     groups' and the vehicles' resolved values joined (the automatic step reads both), so
     that a group the first one does not stand for is refused before anything runs."""
     if len(lanes) < 2 or not any(g["run.dt_s"] == "auto" for g in group_params):
         return
     lane_values = [p.to_dict() for p in lane_params]
     for combo, g in zip(combos, group_params):
-        if g["run.dt_s"] != "auto":
-            continue
-        own = {k: v for k, v in g.items() if not is_vehicle_key(k)}
-        steps = [auto_dt_s({**v, **own}) for v in lane_values]
-        for lane, step in zip(lanes, steps):
-            if step != steps[0]:
-                raise SpecError("run.dt_s", "auto",
-                                f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and "
-                                f"{step:g} s for {lane} at grid point {combo}, but a group's "
-                                "runs share one time step: give run.dt_s a number in "
-                                "[set], or sweep these vehicles in separate specs")
+        if g["run.dt_s"] == "auto":
+            own = {k: v for k, v in g.items() if not is_vehicle_key(k)}
+            _refuse_split_auto_step(lanes, [auto_dt_s({**v, **own}) for v in lane_values],
+                                    f" at grid point {combo}")
 
 
-def _check_auto_step_shared(lanes, lane_params) -> None:
-    """Refuse vehicle axes under ``run.dt_s = auto`` that change the step it chooses (the
-    wheel mass, the contact stiffness, a Stribeck limit): a group's runs share one step."""
-    steps = [p.dt_s for p in lane_params]
-    for lane, params, step in zip(lanes, lane_params, steps):
+def _refuse_split_auto_step(lanes, steps, where: str = "") -> None:
+    """Refuse the vehicles ``lanes`` of one group whose automatic steps ``steps`` differ
+    (a vehicle axis changing the wheel mass, the contact stiffness, a Stribeck limit): a
+    group's runs share one step."""
+    for lane, step in zip(lanes, steps):
         if step != steps[0]:
             raise SpecError("run.dt_s", "auto",
                             f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and {step:g} s "
-                            f"for {lane}, but a group's runs share one time step: give "
+                            f"for {lane}{where}, but a group's runs share one time step: give "
                             "run.dt_s a number in [set], or sweep these vehicles in separate "
                             "specs")
 
@@ -348,7 +340,7 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
                                "out of step with the parameters")
     # run.dt_s = auto: the plan checked every group (_check_auto_steps); a group checks
     # again, from its own resolved runs, before it runs
-    _check_auto_step_shared(task.lanes, params)
+    _refuse_split_auto_step(task.lanes, [p.dt_s for p in params])
     p0 = params[0]
     grid = time_grid(p0)
     green = green_for(p0)
