@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -442,18 +443,22 @@ class _KernelClock:
         self._lock = __import__("threading").Lock()
 
     def __enter__(self):
-        real = kernel.run_lanes
         clock = self
 
-        class Timed:
-            def __getattr__(self, name):
-                return getattr(kernel, name)
-
-            def run_lanes(self, *args):
+        def timed(real):
+            def call(*args):
                 t0 = time.perf_counter()
                 real(*args)
                 with clock._lock:
                     clock.seconds += time.perf_counter() - t0
+            return call
+
+        class Timed:
+            run_lanes = staticmethod(timed(kernel.run_lanes))
+            run_vehicle_lanes = staticmethod(timed(kernel.run_vehicle_lanes))
+
+            def __getattr__(self, name):
+                return getattr(kernel, name)
 
         simulation.kernel = Timed()
         return self
@@ -546,6 +551,49 @@ def pace(quick):
                         "a_eff_min_ms2": float(r.a_eff_min_ms2)}
                        for r in optimum.itertuples()]}
     return {"group_shape": shape, "commands": commands, "time_to_accuracy": accuracy}
+
+
+def vehicles(quick):
+    """The three vehicles in the Fig. 12 group shape (8 friction levels at 80 km/h, one
+    thread): ns per step·run in the kernel, and the eighth through both kernels (the lanes
+    kernel a sweep of the paper's vehicle runs, and the vehicle kernel of the bogie and the
+    wagon), measured side by side."""
+    distance = 60.0 if quick else 300.0
+    fixed = {"irregularity.rms_mm": 2.19, "run.speed_kmh": 80.0, "run.distance_m": distance}
+    axes = {"static_friction_kn": [0.5 * i for i in range(1, 9)]}
+    out = {}
+    groups = {}
+    for preset in ("paper", "bogie", "wagon"):
+        task, = sweep.plan(spec_mod.SweepSpec("vehicles", preset, fixed, axes))
+        groups[preset] = sweep.prepare_group(task)
+    paper = groups["paper"]
+    eighth_coupling = simulation.Coupling(((0, 0),), (paper.conv,), (1.0,), ())
+
+    def eighth_general():
+        simulation.run_vehicle_group(paper.params, paper.grid, eighth_coupling,
+                                     paper.r[None, :], np.array([paper.v0]), paper.profile,
+                                     paper.numerics, paper.profile_stats)
+
+    cases = {"paper (lanes kernel)": lambda: paper.run(slice(0, 8)),
+             "paper (vehicle kernel)": eighth_general,
+             "bogie": lambda: groups["bogie"].run(slice(0, 8)),
+             "wagon": lambda: groups["wagon"].run(slice(0, 8))}
+    for name, run in cases.items():
+        run()  # compile or load
+        best = math.inf
+        for _ in range(1 if quick else 3):
+            with _KernelClock() as clock:
+                t0 = time.perf_counter()
+                run()
+                wall = time.perf_counter() - t0
+            best = min(best, clock.seconds)
+        steps = paper.grid.n_steps * 8
+        group = groups.get(name, paper)
+        out[name] = {"ns_per_step_run": 1e9 * best / steps, "kernel_s": best,
+                     "group_wall_s": wall, "wheels": len(group.r) if group.r.ndim == 2 else 1,
+                     "coupled_pairs": group.numerics.get("coupled_pairs", ""),
+                     "dropped_pairs": group.numerics.get("dropped_pairs", "")}
+    return {"distance_m": distance, "lanes": 8, "steps": paper.grid.n_steps, "cases": out}
 
 
 def cold_warm():
@@ -690,6 +738,14 @@ def markdown(res):
                             f"({o['ci_kn'][0]:.2f}–{o['ci_kn'][1]:.2f})" for o in row["optima"])
             lines.append(f"| {name} | {row['dt_s']:.3g} | {row['wall_s']:.1f} | "
                          f"{100 * row['kernel_share']:.0f} % | {opt} |")
+    veh = res.get("vehicles")
+    if veh is not None:
+        lines += ["", f"| vehicle, {veh['lanes']} friction levels at 80 km/h, "
+                  f"{veh['distance_m']:g} m, one thread | wheels | ns per step·run | coupled "
+                  "pairs | dropped |", "| --- | --- | --- | --- | --- |"]
+        for name, row in veh["cases"].items():
+            lines.append(f"| {name} | {row['wheels']} | {row['ns_per_step_run']:.0f} | "
+                         f"{row['coupled_pairs'] or '–'} | {row['dropped_pairs'] or '–'} |")
     cw = res.get("cold_warm")
     if cw is None:
         return "\n".join(lines) + "\n"
@@ -700,7 +756,7 @@ def markdown(res):
 
 SECTIONS = {"per_step": per_step, "sweep_kernel": sweep_kernel, "fastmath": fastmath,
             "laws": laws, "growth": growth, "accuracy": accuracy, "convergence": convergence,
-            "throughput": throughput, "pace": pace}
+            "throughput": throughput, "pace": pace, "vehicles": vehicles}
 
 
 def main(argv=None):
@@ -709,7 +765,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(HERE), help="folder for results.json and results.md")
     ap.add_argument("--only", metavar="SECTION", help="run one section and print its JSON "
                     "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-                    "throughput, pace); nothing is written")
+                    "throughput, pace, vehicles); nothing is written")
     args = ap.parse_args(argv)
     if args.only:
         print(json.dumps(SECTIONS[args.only](args.quick), indent=2))

@@ -372,3 +372,80 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
             out[k][n] = v
         out["stick"][n] = 1.0 if stuck else 0.0
     return out
+
+
+# ------------------------------------------------------------------------------------------
+# Steady deflection of the damped beam on its foundation at a distance from a moving load:
+# the integral over s of a cross Green's function (tests/test_cross_green.py).
+
+
+def steady_deflection_at_m_per_n(xi_m, EI, m, k, c, V):
+    """Deflection at xi = x - V t (m; ahead of the load positive) under a constant unit load
+    moving at V in +x along the infinite beam (EI w'''' + m w_tt + c w_t + k w = delta(x - V t)),
+    in m/N, in closed form by residues.
+
+    In the load's frame w(x, t) = w(xi): w_t = -V w', w_tt = V^2 w'', so
+    EI w'''' + m V^2 w'' - c V w' + k w = delta(xi) and, with w = (1/2 pi) Int W(b) e^(i b xi) db,
+    W = 1/P(b), P(b) = EI b^4 - m V^2 b^2 - i c V b + k (the sign of the damping term is that
+    of e^(+i b xi); with e^(-i b xi) it would be +i c V b). P has no real root for V > 0 (its
+    imaginary part vanishes only at b = 0, where P = k), so for xi > 0 the contour closes in
+    the upper half plane, w = i Sum_{Im r > 0} e^(i r xi)/P'(r), and for xi < 0 in the lower,
+    w = -i Sum_{Im r < 0} e^(i r xi)/P'(r); both agree at xi = 0 (1/P falls as b^-4). The roots
+    of the quartic come from numpy.roots, polished by two Newton steps."""
+    xi = float(xi_m)
+    coef = np.array([EI, 0.0, -m * V * V, -1j * c * V, k], dtype=complex)
+    dcoef = np.array([4.0 * EI, 0.0, -2.0 * m * V * V, -1j * c * V], dtype=complex)
+    roots = np.roots(coef)
+    for _ in range(2):
+        roots = roots - np.polyval(coef, roots) / np.polyval(dcoef, roots)
+    if xi >= 0.0:
+        sel = roots[roots.imag > 0.0]
+        total = 1j * np.sum(np.exp(1j * sel * xi) / np.polyval(dcoef, sel))
+    else:
+        sel = roots[roots.imag < 0.0]
+        total = -1j * np.sum(np.exp(1j * sel * xi) / np.polyval(dcoef, sel))
+    if sel.size != 2:
+        raise ValueError(f"expected two roots on each side of the real axis, got {roots}")
+    return float(total.real)
+
+
+def steady_deflection_at_quad_m_per_n(xi_m, EI, m, k, c, V):
+    """:func:`steady_deflection_at_m_per_n` by numerical quadrature instead, as a cross-check:
+    P(-b) = conj(P(b)) on the real axis, so w(xi) = (1/pi) Int_0^inf Re(e^(i b xi)/P(b)) db =
+    (1/pi) Int_0^inf (D cos(b xi) - c V b sin(b xi)) / (D^2 + (c V b)^2) db,
+    D = EI b^4 - m V^2 b^2 + k; quad on [0, B] split at multiples of lambda = (k/4EI)^(1/4),
+    QAWF (scipy's Fourier-integral rule) beyond B for xi != 0."""
+    from scipy.integrate import quad
+
+    xi = float(xi_m)
+    lam = (k / (4.0 * EI)) ** 0.25
+
+    def f(b):
+        d = EI * b**4 - m * V * V * b * b + k
+        return (d * np.cos(b * xi) - c * V * b * np.sin(b * xi)) / (d * d + (c * V * b) ** 2)
+
+    pts = [0.0, 0.25 * lam, 0.5 * lam, 0.75 * lam, lam, 1.5 * lam, 2.0 * lam, 3.0 * lam,
+           4.0 * lam, 8.0 * lam, 16.0 * lam]
+    opts = dict(epsabs=1e-14 / k, epsrel=1e-12, limit=500)
+    total = sum(quad(f, lo, hi, **opts)[0] for lo, hi in zip(pts[:-1], pts[1:]))
+    big = pts[-1]
+    if xi == 0.0:
+        def g(b):
+            d = EI * b**4 - m * V * V * b * b + k
+            return d / (d * d + (c * V * b) ** 2)
+        total += quad(g, big, np.inf, **opts)[0]
+    else:
+        def amp_cos(b):
+            d = EI * b**4 - m * V * V * b * b + k
+            return d / (d * d + (c * V * b) ** 2)
+
+        def amp_sin(b):
+            d = EI * b**4 - m * V * V * b * b + k
+            return -c * V * b / (d * d + (c * V * b) ** 2)
+
+        w = abs(xi)
+        sgn = 1.0 if xi > 0 else -1.0
+        fourier = dict(epsabs=opts["epsabs"], limlst=200, limit=500)
+        total += quad(amp_cos, big, np.inf, weight="cos", wvar=w, **fourier)[0]
+        total += sgn * quad(amp_sin, big, np.inf, weight="sin", wvar=w, **fourier)[0]
+    return float(total / np.pi)

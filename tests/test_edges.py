@@ -14,7 +14,7 @@ import frictionride
 from frictionride import ParameterError, ProfileError, resolve, spec, sweep
 from frictionride.cli import main
 from frictionride.errors import shown
-from frictionride.irregularity import read_profile
+from frictionride.profile_file import read_profile
 from frictionride.parameters import DERIVED, KEYS, PRESETS, parse_assignment
 from frictionride.track import MAX_GREEN_SAMPLES
 

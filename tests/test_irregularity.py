@@ -24,10 +24,11 @@ from frictionride.irregularity import (
     band_variance_m2,
     level_amplitude_m_rad,
     ore_b176_psd,
-    read_profile,
     rescaled_to_rms,
     synthesize,
 )
+
+from frictionride.profile_file import read_profile
 
 A_LOW = 4.032e-7
 A_HIGH = 1.080e-6

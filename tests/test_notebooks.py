@@ -13,7 +13,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = ROOT / "notebooks"
-NOTEBOOKS = ["01_paper_figures.ipynb", "02_friction_speed_surface.ipynb", "03_validation.ipynb"]
+NOTEBOOKS = ["01_paper_figures.ipynb", "02_friction_speed_surface.ipynb", "03_validation.ipynb",
+             "04_vehicles.ipynb"]
 KERNEL_NAME = "frictionride-tests"
 CELL_TIMEOUT_S = 600
 

@@ -40,6 +40,9 @@ STATISTIC_METRICS = (
     "a_eff_ms2", "a_max_ms2", "stick_fraction", "stick_distance_m", "slip_events",
     "peak_frequency_hz", "hf_energy_fraction", "dq_min_n", "dq_max_n", "irregularity_rms_mm",
     "a_wb_rms_ms2", "sperling_wz",
+    # the wagon's car body over its pivots (frictionride.vehicle)
+    "a_eff_pivot_front_ms2", "a_wb_rms_pivot_front_ms2", "sperling_wz_pivot_front",
+    "a_eff_pivot_rear_ms2", "a_wb_rms_pivot_rear_ms2", "sperling_wz_pivot_rear",
 )
 
 #: Ride measures whose optimum ``optimum.parquet`` holds side by side (where in the runs table).
@@ -52,6 +55,9 @@ SPERLING_EXPONENT = 0.15
 #: mean square) for the RMS accelerations, 1/0.15 (the weighted spectrum's integral) for
 #: Sperling's Wz. Their ensemble value over seeds is the power mean (mean x^p)^(1/p).
 ENSEMBLE_POWERS = {"a_eff_ms2": 2.0, "a_wb_rms_ms2": 2.0, "sperling_wz": 1.0 / SPERLING_EXPONENT}
+for _side in ("front", "rear"):  # the wagon's car body over its pivots, alike
+    ENSEMBLE_POWERS.update({f"a_eff_pivot_{_side}_ms2": 2.0, f"a_wb_rms_pivot_{_side}_ms2": 2.0,
+                            f"sperling_wz_pivot_{_side}": 1.0 / SPERLING_EXPONENT})
 #: How :func:`optimum` averages over seeds: ``"ensemble"`` (the power mean of
 #: :data:`ENSEMBLE_POWERS`; the plain mean for other metrics) or ``"mean"`` (of the per-seed
 #: values).
@@ -198,7 +204,11 @@ def surface(runs: pd.DataFrame, axes: Sequence[str]) -> pd.DataFrame:
     if "contact_loss" in data.columns:
         data["contact_loss"] = data["contact_loss"].eq(True)  # a missing flag is no loss
     powered = {m: f"_{m}_powered" for m in metrics if m in ENSEMBLE_POWERS}
-    data = data.assign(**{name: data[m] ** ENSEMBLE_POWERS[m] for m, name in powered.items()})
+    # joined at once: a runs table of many columns (a wagon's per-wheel ones) is in many
+    # blocks, where inserting columns one by one is slow (and pandas warns)
+    data = pd.concat([data, pd.DataFrame({name: data[m] ** ENSEMBLE_POWERS[m]
+                                          for m, name in powered.items()}, index=data.index)],
+                     axis=1)
     grouped, keys = _grouped(data, [a for a in axes if a != SEED_AXIS])
     parts = {"n_seeds": grouped.size()}
     for m in metrics:

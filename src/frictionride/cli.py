@@ -90,6 +90,13 @@ def _check_out(path: str | None) -> Path | None:
     return p
 
 
+def _accelerated(column: str) -> bool:
+    """A series column of an acceleration or a contact force (every car body output's,
+    every wheel's on a vehicle with several)."""
+    return (column in ("aw_ms2", "dq_n") or column.startswith("dq_n_")
+            or (column.startswith("ac_") and column.endswith("_ms2")))
+
+
 def _cmd_simulate(args) -> int:
     from . import storage
     from .simulation import simulate
@@ -105,8 +112,7 @@ def _cmd_simulate(args) -> int:
         # for the three keeps dQ's identity). Every other column is a state of the model
         # picked as it is: v_rel = 0 in stick, the friction force within its limits, the
         # stick flag a flag, the identities between them kept.
-        filtered = [c for c in ("ac_ms2", "aw_ms2", "dq_n")
-                    if c in run.series.columns] if every > 1 else []
+        filtered = [c for c in run.series.columns if _accelerated(c)] if every > 1 else []
         series = run.series.iloc[::every].reset_index(drop=True)
         if filtered:
             from scipy.signal import resample_poly

@@ -233,7 +233,7 @@ def _tail_fit(c: np.ndarray, head_steps: int, k: int, rel_tol: float, version: s
 
 
 def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
-             version: str = FIT_VERSION):
+             version: str = FIT_VERSION, min_head_steps: int = 0):
     """The recursive form of the history weights ``c`` = c_1..c_L: ``(head_steps, z, a,
     error, decimation)`` with c_m = Re(Sum_k a_k z_k^(m - head_steps - 1)) for m > head_steps
     and ``error`` the largest error over every weight, relative to max|c|.
@@ -253,7 +253,8 @@ def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
     (:func:`beyond_cut`, relative to Sum |c|), within ``beyond_tol``; ``error`` is the larger
     of the fit's error and that bound scaled by rel_tol / beyond_tol. With 0 (``c`` ends
     with the run, whose history is no longer) nothing lies past the end. ``version`` only
-    keys the cache.
+    keys the cache. Every attempt keeps at least ``min_head_steps`` exact weights (a cross
+    Green's function's early chirp, which no few exponentials follow).
     """
     c = np.asarray(c, dtype=np.float64)
     n_tail = c.size - EXACT_STEPS
@@ -261,7 +262,7 @@ def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
     attempts = [(k0, 1), (k0, 2), (2 * k0, 2), (2 * k0, 4), (4 * k0, 4), (k0, 8)]
     best = None
     for k, head_factor in attempts:
-        head_steps = EXACT_STEPS * k0 * head_factor
+        head_steps = max(EXACT_STEPS * k0 * head_factor, int(min_head_steps))
         if (c.size - head_steps) // k < 3 * MAX_TERMS:
             continue
         try:
@@ -277,25 +278,28 @@ def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
     return best
 
 
-def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float):
+def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float, min_head_steps: int = 0):
     from .track import cached_function
 
+    # the head's floor is passed only where set, so that the cache keys of the fits without
+    # it stay as they were
+    extra = {"min_head_steps": int(min_head_steps)} if min_head_steps else {}
     fn = cached_function(fit_tail)
     if fn is not None:
         try:
-            return fn(c, rel_tol, beyond_tol)
+            return fn(c, rel_tol, beyond_tol, **extra)
         except OSError:
             pass
-    return fit_tail(c, rel_tol, beyond_tol)
+    return fit_tail(c, rel_tol, beyond_tol, **extra)
 
 
 #: below this many history weights the direct sum is as cheap as a fitted tail
 DIRECT_BELOW_STEPS = 4 * EXACT_STEPS + MAX_TERMS
 
 
-def build(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str, method: str,
+def build(g, dt_s: float, history_steps: int, quadrature: str, method: str,
           fit_tolerance: float = 1e-10, run_steps: int | None = None,
-          cut_tolerance: float = 0.0) -> Convolution:
+          cut_tolerance: float = 0.0, min_head_steps: int = 0) -> Convolution:
     """The run's convolution by ``method``: ``direct`` (and ``full``, whose caller passes a
     history as long as the run) sums the history (O(L) a step); ``recursive`` keeps the head
     exact and fits the rest by exponentials updated recursively (O(terms) a step), to
@@ -305,12 +309,30 @@ def build(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str, metho
     g was cut) or with the run (nothing lies past it). Falls back to direct when the history
     is too short to be worth fitting.
 
+    ``g`` holds the samples g(j dt), or is a :class:`frictionride.track.GreenFunction`: a
+    contact's own function is taken by its samples, the same as passing them; a cross
+    function (``offset_m`` != 0) by its exact hat weights (:func:`cross_weights`,
+    ``quadrature`` unused), as :func:`build_cross`.
+
     Raises :class:`ConvolutionFitError` when the fit misses ``fit_tolerance``: a run with a
     tail less accurate than asked is never made.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, not {method!r}")
-    c0, krev = weights(g, dt_s, history_steps, quadrature)
+    if getattr(g, "hat_weights_m_per_n", None) is not None:
+        if float(dt_s) != g.dt_s:
+            raise ValueError(f"the cross Green's function has dt = {g.dt_s:g} s, not {dt_s:g}")
+        c0, krev = cross_weights(g, history_steps)
+    else:
+        c0, krev = weights(getattr(g, "g_m_per_ns", g), dt_s, history_steps, quadrature)
+    return _from_weights(c0, krev, history_steps, method, fit_tolerance, run_steps,
+                         cut_tolerance, min_head_steps)
+
+
+def _from_weights(c0: float, krev: np.ndarray, history_steps: int, method: str,
+                  fit_tolerance: float, run_steps: int | None,
+                  cut_tolerance: float, min_head_steps: int = 0) -> Convolution:
+    """:func:`build` once the weights are known."""
     empty = np.zeros(0, dtype=np.complex128)
     if method in ("direct", "full") or history_steps <= DIRECT_BELOW_STEPS:
         return Convolution("direct" if method != "full" else "full", c0, krev, empty, empty,
@@ -318,7 +340,7 @@ def build(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str, metho
     c = np.ascontiguousarray(krev[::-1])  # c_1..c_L
     past_end = run_steps is None or run_steps > history_steps
     beyond_tol = max(fit_tolerance, cut_tolerance) if past_end else 0.0
-    head_steps, z, a, err, k = _fit_cached(c, fit_tolerance, beyond_tol)
+    head_steps, z, a, err, k = _fit_cached(c, fit_tolerance, beyond_tol, min_head_steps)
     if not err <= fit_tolerance:
         raise ConvolutionFitError(
             f"the recursive tail's best fit has error {err:.3g} (relative to the largest "
@@ -326,3 +348,179 @@ def build(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str, metho
     head = np.ascontiguousarray(c[:head_steps][::-1])
     return Convolution("recursive", c0, head, np.ascontiguousarray(z),
                        np.ascontiguousarray(a), history_steps, float(err), int(k))
+
+
+# --------------------------------------------------------------------------------------------
+# several contacts: cross Green's functions and their coupling
+
+
+def cross_weights(green, history_steps: int):
+    """``(c_0, krev)`` as :func:`weights` gives them, for a cross Green's function
+    (:func:`frictionride.track.compute_green_function` with ``offset_m`` != 0): its exact hat
+    weights c_m = Int g_ij(s) hat_m(s) ds, m = 0 .. history_steps, each wavenumber's wave
+    integrated against the hat in closed form. The samples of g_ij alias near s = 0 (a chirp
+    of phase d^2/(4 a s)), where no quadrature of them is right."""
+    w = getattr(green, "hat_weights_m_per_n", None)
+    if w is None:
+        raise ValueError("not a cross Green's function (offset 0 has no hat weights): use "
+                         "weights() on its samples")
+    big_l = int(history_steps)
+    if w.size < big_l + 1:
+        raise ValueError(f"need {big_l + 1} cross weights, have {w.size}")
+    return float(w[0]), np.ascontiguousarray(np.asarray(w[1:big_l + 1], dtype=np.float64)[::-1])
+
+
+def chirp_head_steps(green) -> int:
+    """The exact head a cross function keeps before its tail is fitted, in steps: its weights
+    open with the chirp of phase d^2/(4 a s) of the bending waves, which arrive the faster the
+    shorter (group velocity 2 sqrt(a w)) down to the foundation's cut-on frequency
+    w0 = sqrt(k/m - sigma^2), at s = |d| / (2 sqrt(a w0)); after it the response rings down at
+    about w0, which a few exponentials follow (the same time as
+    ``frictionride.parameters.chirp_end_s``)."""
+    m = green.mass_per_length_kg_per_m
+    a = math.sqrt(green.bending_stiffness_nm2 / m)
+    sigma = green.foundation_damping_ns_per_m2 / (2.0 * m)
+    w0 = math.sqrt(max(green.foundation_stiffness_n_per_m2 / m - sigma * sigma, 0.0))
+    if w0 == 0.0:
+        return green.g_m_per_ns.size
+    return int(math.ceil(abs(green.offset_m) / (2.0 * math.sqrt(a * w0)) / green.dt_s))
+
+
+def largest_weight(conv) -> float:
+    """max_m |c_m| over the history of the weights a Convolution applies (c_0, the head and
+    a recursive tail's evaluated terms), or of a GreenFunction's weights (:func:`l1_norm`
+    says which)."""
+    if not isinstance(conv, Convolution):
+        return float(np.max(np.abs(_green_weights(conv))))
+    return float(np.max(np.abs(all_weights(conv))))
+
+
+def build_cross(green, history_steps: int, method: str, fit_tolerance: float = 1e-10,
+                run_steps: int | None = None, cut_tolerance: float = 0.0,
+                reference=None) -> Convolution:
+    """The convolution of a cross Green's function ``green`` (``offset_m`` != 0) by
+    :func:`build` (same methods, same fit check and :class:`ConvolutionFitError`, on the exact
+    hat weights of :func:`cross_weights`), with the two settings a cross function needs:
+
+    * the exact head keeps at least :func:`chirp_head_steps` weights (the chirp);
+    * ``fit_tolerance`` is taken relative to the largest weight of the receiving contact's
+      own function, not of the cross function (whose largest is 0.25 of it at 1.8 m, 0.05 at
+      9 m on the paper's track): ``build`` gets ``fit_tolerance`` times largest own / largest
+      cross, so that a weak coupling is not fitted finer than the self term it adds to.
+
+    ``reference``: the contact's own Convolution or GreenFunction; by default the zero-offset
+    function of the same track, speed, dt and tolerance, from the disk cache (computed if
+    absent)."""
+    if getattr(green, "hat_weights_m_per_n", None) is None:
+        raise ValueError("not a cross Green's function (offset 0): use build()")
+    if reference is None:
+        from . import track
+
+        reference = track.compute_green_function(
+            green.bending_stiffness_nm2, green.mass_per_length_kg_per_m,
+            green.foundation_stiffness_n_per_m2, green.foundation_damping_ns_per_m2,
+            green.speed_ms, green.dt_s, green.tolerance)
+    own = largest_weight(reference)
+    cross = float(np.max(np.abs(green.hat_weights_m_per_n[:int(history_steps) + 1])))
+    scale = own / cross if cross > 0.0 else 1.0
+    head = min(chirp_head_steps(green), int(history_steps))
+    return build(green, green.dt_s, history_steps, "sqrt", method, fit_tolerance * scale,
+                 run_steps, cut_tolerance, min_head_steps=head)
+
+
+def all_weights(conv: Convolution, n: int | None = None) -> np.ndarray:
+    """c_0, c_1, .. c_{n-1} that ``conv`` applies (n = history_steps + 1 by default): the
+    head as it is, a recursive tail evaluated from its terms (past the history too)."""
+    n = int(conv.history_steps) + 1 if n is None else int(n)
+    out = np.zeros(n)
+    body = np.concatenate([[conv.c0], np.asarray(conv.head)[::-1]])[:n]
+    out[:body.size] = body
+    if conv.poles.size and n > body.size:
+        out[body.size:] = _evaluate(conv.poles, conv.residues, n - body.size)
+    return out
+
+
+def _green_weights(green, history_steps: int | None = None) -> np.ndarray:
+    """c_0 .. c_L of a GreenFunction: a cross function's hat weights, a contact's own by
+    the trapezoid rule (L = history_steps, default all it has)."""
+    big_l = green.g_m_per_ns.size - 2 if history_steps is None else int(history_steps)
+    w = getattr(green, "hat_weights_m_per_n", None)
+    if w is not None:
+        return np.asarray(w[:big_l + 1], dtype=np.float64)
+    c0, krev = weights(green.g_m_per_ns, green.dt_s, big_l, "trapezoid")
+    return np.concatenate([[c0], krev[::-1]])
+
+
+def l1_norm(conv, beyond: bool = True) -> float:
+    """Sum_m |c_m| (m/N) of the weights ``conv`` applies, c_0 included.
+
+    The head is summed as it is; a recursive tail's weights c_m = Re(Sum_k a_k z_k^j),
+    j = m - H - 1, are evaluated and summed over the history, m = H+1 .. history_steps (the
+    fitted function where the true weights are, within the fit's error of them). The
+    recursion does not stop at the history's end: with ``beyond`` the rest is bounded by
+    :func:`beyond_cut`, Sum_k |a_k| |z_k|^n/(1 - |z_k|) (the geometric series of each term's
+    modulus), and added, so that the result bounds what the recursion applies; without, it
+    is the sum over the history alone. ``conv`` may also be a GreenFunction: the L1 norm of
+    its weights over its whole history (a cross function's hat weights, a contact's own by
+    the trapezoid rule), nothing beyond."""
+    if not isinstance(conv, Convolution):
+        return float(np.sum(np.abs(_green_weights(conv))))
+    total = abs(float(conv.c0)) + float(np.sum(np.abs(conv.head)))
+    if conv.poles.size:
+        n = int(conv.history_steps) - int(conv.head.size)
+        if n > 0:
+            total += float(np.sum(np.abs(_evaluate(conv.poles, conv.residues, n))))
+        if beyond:
+            total += beyond_cut(conv.poles, conv.residues, max(n, 0))
+    return total
+
+
+def weight_sum(conv) -> float:
+    """Sum_m c_m (m/N): the deflection ``conv`` gives under a constant unit force. A
+    recursive tail is summed to infinity in closed form, Re(Sum_k a_k/(1 - z_k)) (each term's
+    geometric series): what the recursion applies, past the history too. A GreenFunction:
+    the sum of its weights over its history."""
+    if not isinstance(conv, Convolution):
+        return float(np.sum(_green_weights(conv)))
+    total = float(conv.c0) + float(np.sum(conv.head))
+    if conv.poles.size:
+        total += float(np.sum(conv.residues / (1.0 - conv.poles)).real)
+    return total
+
+
+#: the norms :func:`coupling_ratio` takes
+COUPLING_NORMS = ("l1", "sum")
+
+
+def coupling_ratio(conv_ij, conv_ii, norm: str = "l1") -> float:
+    """How much contact j's force moves contact i, relative to how much i's own does.
+
+    ``norm = "l1"`` (default): l1_norm(conv_ij) / l1_norm(conv_ii, beyond=False). It bounds
+    the dynamic coupling: |w_i from j| <= Sum_m |c_ij,m| max|dQ_j| for any force history.
+    The cross weights count the recursion's terms past the history too (bounded, see
+    :func:`l1_norm`), the self weights do not: the ratio errs high, so that a pair dropped
+    because its ratio is below a tolerance couples by less than that.
+
+    ``norm = "sum"``: |weight_sum(conv_ij)| / weight_sum(conv_ii), the tails summed to
+    infinity in closed form: the static coupling, the steady deflection at the offset under
+    a constant moving load relative to that under the load.
+
+    The two differ by orders of magnitude: a varying force couples by up to the L1 ratio,
+    which on an Euler-Bernoulli beam stays large far out (its bending waves travel the
+    faster the shorter, and the hat of width dt passes them up to ~1/dt): on the paper's
+    track at 80 km/h and dt = 5e-5 s, 0.30 (ahead) and 0.39 (behind) at 1.8 m and 0.09 at
+    9 m, against 9e-5, 1.0e-2 and 6e-7, 4e-6 for "sum".
+
+    Either argument may be a Convolution or a GreenFunction (:func:`l1_norm`,
+    :func:`weight_sum`), so that a pair can be judged before its tail is fitted."""
+    if norm not in COUPLING_NORMS:
+        raise ValueError(f"norm must be one of {COUPLING_NORMS}, not {norm!r}")
+    if norm == "sum":
+        own = weight_sum(conv_ii)
+        if not own > 0.0:
+            raise ValueError("the self convolution has no positive weight sum (rigid track?)")
+        return abs(weight_sum(conv_ij)) / own
+    own = l1_norm(conv_ii, beyond=False)
+    if not own > 0.0:
+        raise ValueError("the self convolution has no weights (rigid track?)")
+    return l1_norm(conv_ij, beyond=True) / own

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
 
 from typing import TYPE_CHECKING
 
@@ -40,7 +39,8 @@ __all__ = [
     "band_variance_m2",
     "Profile",
     "synthesize",
-    "read_profile",
+    "check_profile_request",
+    "profile_from_columns",
     "rescaled_to_rms",
 ]
 
@@ -148,7 +148,8 @@ class Profile:
     so that x = V*n*dt at the last step does not trip over rounding). ``source`` says where
     the profile came from: "ore_b176 seed=..." or the path of a measured file.
 
-    Build one with :func:`synthesize`, :func:`read_profile` or :meth:`from_samples`.
+    Build one with :func:`synthesize`, :func:`profile_from_columns` (a file's columns, as
+    :func:`frictionride.profile_file.read_profile` reads them) or :meth:`from_samples`.
     """
 
     __slots__ = ("_pp", "_dpp", "_x_min_m", "_x_max_m", "_source")
@@ -393,24 +394,9 @@ def _length(name: str, value, *, positive: bool = True) -> float:
     return float(value)
 
 
-def read_profile(path, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
-    """Measured profile from a CSV (.csv) or Parquet (.parquet, .pq) file.
-
-    Columns ``x_m`` (m, strictly increasing, from the start of the run) and ``r_m`` (m,
-    positive downward); at least 4 finite rows covering [0, length_m]: the run's length, its
-    lead-in ``lead_in_m`` (m, named in the error when given) and then its evaluated section.
-    Either end may miss by a relative 1e-9 of length_m (x written with rounding).
-    Interpolated by a not-a-knot cubic spline (C2); the profile spans the file's x range, and
-    up to ``reach_m`` (m, >= length_m) where the run reads beyond the file's end: the time
-    grid's last step, x = V*n*dt, can fall up to a step and a half past length_m, and there
-    the spline's last piece continues. Raises ProfileError (key irregularity.profile_path,
-    value the path) saying what is wrong.
-    """
-    path_str = os.fspath(path)
-
-    def fail(reason: str):
-        raise ProfileError("irregularity.profile_path", path_str, reason)
-
+def check_profile_request(length_m, lead_in_m=None, reach_m=None):
+    """``(length_m, lead_in_m, reach_m)`` of a measured profile's run, checked
+    (:func:`profile_from_columns`)."""
     length_m = _length("length_m", length_m)
     if lead_in_m is not None:
         lead_in_m = _length("lead_in_m", lead_in_m, positive=False)
@@ -420,33 +406,31 @@ def read_profile(path, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
         reach_m = _length("reach_m", reach_m)
         if reach_m < length_m:
             raise ParameterError("reach_m", reach_m, f"must be >= length_m = {length_m!r} m")
-    ext = os.path.splitext(path_str)[1].lower()
-    if ext not in (".csv", ".parquet", ".pq"):
-        fail(f"unsupported extension {ext!r}; use .csv, .parquet or .pq")
-    if not os.path.exists(path_str):
-        fail("file does not exist")
-    if not os.path.isfile(path_str):
-        fail("not a regular file")
+    return length_m, lead_in_m, reach_m
 
-    import pandas as pd  # only the file reader needs pandas/pyarrow
 
-    try:
-        if ext == ".csv":
-            frame = pd.read_csv(path_str)
-        else:
-            frame = pd.read_parquet(path_str, engine="pyarrow")
-    except Exception as exc:  # any reader failure means the same thing to the user
-        fail(f"cannot be read as {ext[1:]}: {type(exc).__name__}: {exc}")
+def profile_from_columns(x, r, source: str, length_m, *, lead_in_m=None,
+                         reach_m=None) -> Profile:
+    """A measured profile from its columns ``x_m`` and ``r_m`` as read from the file
+    ``source`` (:func:`frictionride.profile_file.read_profile` reads them).
 
-    missing = [name for name in ("x_m", "r_m") if name not in frame.columns]
-    if missing:
-        fail(f"missing column(s) {missing}; found {list(map(str, frame.columns))}")
+    ``x`` (m, strictly increasing, from the start of the run) and ``r`` (m, positive
+    downward); at least 4 finite rows covering [0, length_m]: the run's length, its lead-in
+    ``lead_in_m`` (m, named in the error when given) and then its evaluated section. Either
+    end may miss by a relative 1e-9 of length_m (x written with rounding). Interpolated by a
+    not-a-knot cubic spline (C2); the profile spans the file's x range, and up to ``reach_m``
+    (m, >= length_m) where the run reads beyond the file's end: the time grid's last step,
+    x = V*n*dt, can fall up to a step and a half past length_m, and there the spline's last
+    piece continues. Raises ProfileError (key irregularity.profile_path, value the path)
+    saying what is wrong.
+    """
+    def fail(reason: str):
+        raise ProfileError("irregularity.profile_path", source, reason)
+
+    length_m, lead_in_m, reach_m = check_profile_request(length_m, lead_in_m, reach_m)
     columns = {}
-    for name in ("x_m", "r_m"):
-        try:
-            values = pd.to_numeric(frame[name], errors="raise").to_numpy(dtype=float)
-        except (ValueError, TypeError) as exc:
-            fail(f"column {name!r} is not numeric: {exc}")
+    for name, values in (("x_m", x), ("r_m", r)):
+        values = np.asarray(values, dtype=float)
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             fail(
@@ -472,7 +456,7 @@ def read_profile(path, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
                    f"evaluated section of {length_m - lead_in_m:.12g} m")
         fail(f"too short: x_m spans [{float(x[0])!r}, {float(x[-1])!r}] m but must cover "
              f"[0, {length_m!r}] m ({why})")
-    return Profile.from_samples(x, r, source=path_str, x_max_m=reach_m)
+    return Profile.from_samples(x, r, source=source, x_max_m=reach_m)
 
 
 def rescaled_to_rms(profile: Profile, rms_m, x0_m, x1_m) -> Profile:

@@ -86,6 +86,62 @@ def _zero_crossing(v0, a0, a1, dt):
     return 0.5 * (lo + hi)
 
 
+# The model's equations, each once (docs/model.md, "Equations of motion"); both kernels
+# build their steps from these.
+
+
+@kernel(inline=True)
+def _verlet_position(z, v, a, dt):
+    """Position (m) after a step of dt from position z, velocity v and acceleration a: the
+    explicit half of velocity Verlet."""
+    return z + dt * v + 0.5 * dt * dt * a
+
+
+@kernel(inline=True)
+def _trapezoid_velocity(v, a0, a1, dt):
+    """Velocity (m/s) after a step of dt from v, the acceleration a0 -> a1 over it taken by
+    the trapezoid: velocity Verlet's second half."""
+    return v + 0.5 * dt * (a0 + a1)
+
+
+@kernel(inline=True)
+def _relative_acceleration(ko, zr, co, vr, sf, p, inv_mu):
+    """zr'' of the suspension (m/s^2): mu zr'' = -ko zr - co vr - sf + p, with sf the
+    friction's pull s F (N) and p = (Mc/M) dQ the contact force's share (N)."""
+    return (-ko * zr - co * vr - sf + p) * inv_mu
+
+
+@kernel(inline=True)
+def _required_friction(ko, zr, p):
+    """F_req = ko zr - (Mc/M) dQ (N): the friction force that holds the suspension still."""
+    return ko * zr - p
+
+
+@kernel(inline=True)
+def _exceeds(force, limit):
+    """Whether a stuck friction element's force passes its static limit: it slips."""
+    return abs(force) > limit
+
+
+@kernel(inline=True)
+def _contact_excess(zg, cw, zr, hist, rn):
+    """e = zw - H - r (m): the wheel's position less the rail's known deflection and the
+    profile, from the centre of mass zg and the relative zr (zw = zg - (Mc/M) zr)."""
+    return zg - cw * zr - hist - rn
+
+
+@kernel(inline=True)
+def _linear_contact(e, kh, inv_denom):
+    """dQ of the linear contact, kH (e - c0 dQ), solved: kH e / (1 + kH c0) (N)."""
+    return kh * e * inv_denom
+
+
+@kernel(inline=True)
+def _carbody_acceleration(ag, cc, ar):
+    """The car body's acceleration zg'' + (Mw/M) zr'' (m/s^2)."""
+    return ag + cc * ar
+
+
 #: ``vehicle.friction_law`` codes (the vehicle array's ``law`` column).
 CONSTANT, LENOIR, STRIBECK = 0.0, 1.0, 2.0
 #: Most passes of the slip step's linearised Newton solve under the Stribeck law, and of the
@@ -114,22 +170,23 @@ def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
     switch starts from.
     """
     slip = s * s  # 1.0 in slip, 0.0 in stick
-    zg_n = zg + dt * vg + 0.5 * dt * dt * ag
-    zr_n = zr + dt * vr + 0.5 * dt * dt * ar  # vr = ar = 0 in stick
-    q = kh * (zg_n - cw * zr_n - hist - rn) * inv_denom
+    zg_n = _verlet_position(zg, vg, ag, dt)
+    zr_n = _verlet_position(zr, vr, ar, dt)  # vr = ar = 0 in stick
+    q = _linear_contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom)
     p1 = cw * q
     fs, fk = _limits(fs, fk, ls, lk, zr_n)  # Fs and Fk themselves but under Lenoir
-    vr_s = (vr + 0.5 * dt * (ar + (-ko * zr_n - s * fk + p1) * inv_mu)) * inv_damp
-    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu
-    f_req = ko * zr_n - p1
-    ev_stick = np.float64(abs(f_req) > fs)
+    vr_s = (vr + 0.5 * dt * (ar + _relative_acceleration(ko, zr_n, co, 0.0, s * fk, p1, inv_mu))
+            ) * inv_damp
+    ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * fk, p1, inv_mu)
+    f_req = _required_friction(ko, zr_n, p1)
+    ev_stick = np.float64(_exceeds(f_req, fs))
     ev_slip = friction * np.float64(s * vr_s <= 0.0)
     event = (1.0 - slip) * ev_stick + slip * ev_slip
     vr_n = slip * vr_s
     ar_n = slip * ar_s
     ff = (1.0 - slip) * f_req - s * fk
     ag_n = -q * inv_mtot
-    vg_n = vg + 0.5 * dt * (ag + ag_n)
+    vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s
 
 
@@ -165,17 +222,18 @@ def _slip_velocity(v0, a0, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv
     iterate, started from v0."""
     if law != STRIBECK:
         if whole:
-            v = (v0 + 0.5 * h * (a0 + (-ko * zr_n - s * fk_z + p1) * inv_mu)) * inv_damp
+            v = (v0 + 0.5 * h * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1,
+                                                              inv_mu))) * inv_damp
         else:
-            v = (0.5 * h * (a0 + (-ko * zr_n - s * fk_z + p1) * inv_mu)
+            v = (0.5 * h * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1, inv_mu))
                  / (1.0 + 0.5 * h * co * inv_mu))
         return v, fk_z
     v = v0
     for _ in range(NEWTON_PASSES):
         force, slope = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
         # F(|v_n|) ~ F + slope (s v_n - s v): -s F(|v_n|) = -s (F - s slope v) - slope v_n
-        v_new = ((v0 + 0.5 * h * (a0 + (-ko * zr_n - s * (force - s * slope * v) + p1)
-                                  * inv_mu))
+        v_new = ((v0 + 0.5 * h * (a0 + _relative_acceleration(
+            ko, zr_n, co, 0.0, s * (force - s * slope * v), p1, inv_mu)))
                  / (1.0 + 0.5 * h * (co + slope) * inv_mu))
         done = abs(v_new - v) <= 1e-15 * abs(v_new)
         v = v_new
@@ -194,8 +252,7 @@ def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):
     monotonically). Returns (dQ, d0 + d): the force and the total compression (negative: the
     gap in free flight)."""
     if hertz == 0.0:
-        q = kh * e * inv_denom
-        return q, 0.0
+        return _linear_contact(e, kh, inv_denom), 0.0
     free = e + c0 * q0  # the compression with no force at all
     if free + d0 <= 0.0:
         return -q0, d0 + free
@@ -226,9 +283,10 @@ def _predict_general(x, w, rn, dt, c0):
     ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
     hertz, ch, d0, q0 = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w]
     slip = s * s
-    zg_n = zg + dt * vg + 0.5 * dt * dt * ag
-    zr_n = zr + dt * vr + 0.5 * dt * dt * ar
-    q, gap = _contact(zg_n - cw * zr_n - hist - rn, kh, inv_denom, hertz, ch, d0, q0, c0)
+    zg_n = _verlet_position(zg, vg, ag, dt)
+    zr_n = _verlet_position(zr, vr, ar, dt)
+    q, gap = _contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0,
+                      q0, c0)
     p1 = cw * q
     fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     vr_s = 0.0
@@ -237,11 +295,11 @@ def _predict_general(x, w, rn, dt, c0):
     if slip != 0.0:
         vr_s, f_kin = _slip_velocity(vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs,
                                      dex, inv_mu, inv_damp, True)
-        ar_s = (-ko * zr_n - co * vr_s - s * f_kin + p1) * inv_mu
-    f_req = ko * zr_n - p1
+        ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * f_kin, p1, inv_mu)
+    f_req = _required_friction(ko, zr_n, p1)
     event = 0.0
     if slip == 0.0:
-        if abs(f_req) > fs_z:
+        if _exceeds(f_req, fs_z):
             event = 1.0
     elif friction != 0.0 and s * vr_s <= 0.0:
         event = 1.0
@@ -249,7 +307,7 @@ def _predict_general(x, w, rn, dt, c0):
     ar_n = slip * ar_s
     ff = (1.0 - slip) * f_req - s * f_kin
     ag_n = -q * inv_mtot
-    vg_n = vg + 0.5 * dt * (ag + ag_n)
+    vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap
 
 
@@ -299,19 +357,19 @@ def _advance(x, w, rn, dt, c0):
         # stick -> slip where F_req (linear over the step) reaches +-Fs; the limit is the
         # one at zr, which stands still in stick (so under Lenoir too)
         fs_z, fk_z = _limits(fs, fk, ls, lk, zr)
-        f1 = ko * zr - p1
-        f0 = ko * zr - p0
+        f1 = _required_friction(ko, zr, p1)
+        f0 = _required_friction(ko, zr, p0)
         s_new = -1.0 if f1 > 0.0 else 1.0
         lim = fs_z if f1 > 0.0 else -fs_z
         # already past the limit at the step's start (a release from zr0): slip from its start
-        th = 0.0 if abs(f0) > fs_z else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
+        th = 0.0 if _exceeds(f0, fs_z) else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
         th = min(max(th, 0.0), 1.0)
         u = th
         ar_before = 0.0
         p_th = p0 + th * (p1 - p0)
         h = dt * (1.0 - th)
         f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-        a_start = (-ko * zr - s_new * f_start + p_th) * inv_mu
+        a_start = _relative_acceleration(ko, zr, co, 0.0, s_new * f_start, p_th, inv_mu)
         zr_n = zr + 0.5 * a_start * h * h
         s = s_new
     else:
@@ -322,9 +380,9 @@ def _advance(x, w, rn, dt, c0):
         zr_t = (zr + vr * tau + 0.5 * ar * tau * tau
                 + (ar_s - ar) * tau * tau * tau / (6.0 * dt))
         p_t = p0 + (tau / dt) * (p1 - p0)
-        f_t = ko * zr_t - p_t
+        f_t = _required_friction(ko, zr_t, p_t)
         fs_z, fk_z = _limits(fs, fk, ls, lk, zr_t)
-        if abs(f_t) <= fs_z:
+        if not _exceeds(f_t, fs_z):
             s = 0.0
             zr_n = zr_t
             a_start = 0.0
@@ -332,22 +390,23 @@ def _advance(x, w, rn, dt, c0):
             s = -1.0 if f_t > 0.0 else 1.0
             h = dt - tau
             f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-            a_start = (-ko * zr_t - s * f_start + p_t) * inv_mu
+            a_start = _relative_acceleration(ko, zr_t, co, 0.0, s * f_start, p_t, inv_mu)
             zr_n = zr_t + 0.5 * a_start * h * h
 
     # the wheel moved within the step: solve the contact equation again
-    q, gap = _contact(zg_n - cw * zr_n - hist - rn, kh, inv_denom, hertz, ch, d0, q0, c0)
+    q, gap = _contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0,
+                      q0, c0)
     p1 = cw * q
     fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     if s == 0.0:
         vr_n = 0.0
         ar_n = 0.0
-        ff = ko * zr_n - p1
-        if abs(ff) > fs_z:
+        ff = _required_friction(ko, zr_n, p1)
+        if _exceeds(ff, fs_z):
             # a join inside this step that cannot hold to its end: slip from rest
             s = -1.0 if ff > 0.0 else 1.0
             f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-            ar_n = (-ko * zr_n - s * f_start + p1) * inv_mu
+            ar_n = _relative_acceleration(ko, zr_n, co, 0.0, s * f_start, p1, inv_mu)
             ff = -s * f_start
     else:
         # every switch restarts the slip from v_rel = 0
@@ -356,18 +415,18 @@ def _advance(x, w, rn, dt, c0):
         if s * vr_n < 0.0:
             vr_n = 0.0
             f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-        ar_n = (-ko * zr_n - co * vr_n - s * f_kin + p1) * inv_mu
+        ar_n = _relative_acceleration(ko, zr_n, co, vr_n, s * f_kin, p1, inv_mu)
         ff = -s * f_kin
     ag_n = -q * inv_mtot
-    vg_n = vg + 0.5 * dt * (ag + ag_n)
+    vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
     # the car body's acceleration ag + (Mw/M) ar jumps with ar at the switch, u dt into the
     # step: the trapezoid of its square split there stays second order across the jump
     cc = 1.0 - cw
     ag_u = ag + u * (ag_n - ag)
-    a_prev = ag + cc * ar_in
-    a_minus = ag_u + cc * ar_before
-    a_plus = ag_u + cc * a_start
-    a_end = ag_n + cc * ar_n
+    a_prev = _carbody_acceleration(ag, cc, ar_in)
+    a_minus = _carbody_acceleration(ag_u, cc, ar_before)
+    a_plus = _carbody_acceleration(ag_u, cc, a_start)
+    a_end = _carbody_acceleration(ag_n, cc, ar_n)
     a2 = 0.5 * (u * (a_prev * a_prev + a_minus * a_minus)
                 + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
                 - (a_prev * a_prev + a_end * a_end))
@@ -560,7 +619,7 @@ def _section_step(acc, lin, x, n_w, j, n_full):
     first = j == 0
     if first:
         for w in range(n_w):
-            a = x[AG, w] + x[CC, w] * x[AR, w]
+            a = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
             acc[A_FIRST, w] = a
             acc[A_AMAX, w] = a
             acc[A_AMIN, w] = a
@@ -568,7 +627,7 @@ def _section_step(acc, lin, x, n_w, j, n_full):
             acc[A_DMAX, w] = x[NQ, w]
     if j >= n_full:
         for w in range(n_w):
-            acc[A_R0 + j - n_full, w] = x[AG, w] + x[CC, w] * x[AR, w]
+            acc[A_R0 + j - n_full, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
     # a sample in the partials adds a and a^2 to partial j % 4; one of the last n % 4 adds
     # 0 * a (bit for bit nothing) there instead
     full = 1.0 if j < n_full else 0.0
@@ -577,7 +636,7 @@ def _section_step(acc, lin, x, n_w, j, n_full):
     prev = A_Q + 1 - (j & 1)
     edge = 0.0
     for w in range(n_w):
-        a = x[AG, w] + x[CC, w] * x[AR, w]
+        a = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
         d = x[NQ, w]
         q = x[Q0, w] + d
         lost = 1.0 if q <= 0.0 else 0.0
@@ -835,14 +894,14 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
         if n >= first:
             i = n - first
             for w in range(n_lanes):
-                ac_out[w, i] = x[AG, w] + x[CC, w] * x[AR, w]
+                ac_out[w, i] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
                 stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
                 dq_out[w, i] = x[NQ, w]
         if n >= n_lead:
             _section_step(acc, lin, x, n_w, n - n_lead, n_full)
         else:
             for w in range(n_w):
-                acc[A_AC, w] = x[AG, w] + x[CC, w] * x[AR, w]
+                acc[A_AC, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
         if n_dec > 0:
             phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
             _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w,
@@ -855,7 +914,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             series[ZW, n] = zg_n - x[CW, 0] * zr_n
             series[VC, n] = x[VG, 0] + x[CC, 0] * vr_n
             series[VW, n] = x[VG, 0] - x[CW, 0] * vr_n
-            series[AC, n] = x[AG, 0] + x[CC, 0] * x[AR, 0]
+            series[AC, n] = _carbody_acceleration(x[AG, 0], x[CC, 0], x[AR, 0])
             series[AW, n] = x[AG, 0] - x[CW, 0] * x[AR, 0]
             series[FF, n] = x[NFF, 0]
             series[FE, n] = -x[KO, 0] * zr_n - x[CO, 0] * vr_n
@@ -930,3 +989,382 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
         _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle[lo:hi], dt, n_lead,
                    ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi],
                    loss_out[lo:hi], series, fir, down, dec_out[lo:hi], stats_out[lo:hi])
+
+
+# --------------------------------------------------------------------------------------------
+# Vehicles with several bodies and wheels (frictionride.vehicle): the same model, in matrices
+
+#: Columns of a vehicle's element table, one row per suspension element: spring (N/m),
+#: damper (N s/m), friction element on (1.0) or off, its limits at the static load (N), law
+#: (:data:`CONSTANT`, :data:`LENOIR`, :data:`STRIBECK`), Lenoir slopes of the limits (N/m),
+#: Stribeck velocity (m/s) and exponent.
+ELEMENT_FIELDS = ("k", "c", "friction", "fs", "fk", "law", "lenoir_fs", "lenoir_fk",
+                  "stribeck_v", "stribeck_exp")
+EK, EC, EFRIC, EFS, EFK, ELAW, ELS, ELK, EVS, EDEX = range(len(ELEMENT_FIELDS))
+#: Columns of a vehicle's contact table, one row per wheel: contact stiffness (N/m; of the
+#: Hertz law at the static load), Hertzian contact (1.0) or linear, static load (N).
+CONTACT_FIELDS = ("kh", "hertz", "q0")
+CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
+#: Columns of a vehicle run's counts: steps whose stick/slip states did not settle within
+#: NEWTON_PASSES passes, and steps whose coupled contact equations did not converge.
+COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
+N_COUNTS = len(COUNT_FIELDS)
+
+
+@kernel
+def _solve_small(a, b, n):
+    """Solve a[:n, :n] x = b[:n] by Gaussian elimination with partial pivoting, in place:
+    x is left in b[:n] (a is overwritten). For the few stuck friction elements of a step."""
+    for col in range(n):
+        piv = col
+        big = abs(a[col, col])
+        for row in range(col + 1, n):
+            if abs(a[row, col]) > big:
+                big = abs(a[row, col])
+                piv = row
+        if piv != col:
+            for cc in range(n):
+                tmp = a[col, cc]
+                a[col, cc] = a[piv, cc]
+                a[piv, cc] = tmp
+            tmp = b[col]
+            b[col] = b[piv]
+            b[piv] = tmp
+        for row in range(col + 1, n):
+            f = a[row, col] / a[col, col]
+            for cc in range(col, n):
+                a[row, cc] -= f * a[col, cc]
+            b[row] -= f * b[col]
+    for col in range(n - 1, -1, -1):
+        acc = b[col]
+        for cc in range(col + 1, n):
+            acc -= a[col, cc] * b[cc]
+        b[col] = acc / a[col, col]
+
+
+@kernel(inline=True)
+def _dot_row(mat, row, vec):
+    acc = 0.0
+    for x in range(vec.shape[0]):
+        acc += mat[row, x] * vec[x]
+    return acc
+
+
+@kernel
+def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start, v_start,
+                 brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt, bmb, dt,
+                 acc_out, dq_out, stick_out, coords_out, w_out, ff_out, counts_out):
+    """One vehicle over the run (arguments as for :func:`run_vehicle_lanes`)."""
+    n = q_start.shape[0]
+    n_el = brows.shape[0]
+    n_c = prows.shape[0]
+    n_o = orows.shape[0]
+    n_pairs = pair_i.shape[0]
+    n_head = heads.shape[1]
+    n_terms = poles.shape[1]
+    n_steps = r.shape[1] - 1
+    record = coords_out.shape[1] > 0 and lane == 0
+    el = elements[lane]
+    ct = contacts[lane]
+
+    # contacts: Hertz's static compression and constant (as the lanes kernel's), the
+    # contact equation's coupling at the current step
+    d0 = np.empty(n_c)
+    ch = np.empty(n_c)
+    inv_denom = np.empty(n_c)
+    c0mat = np.zeros((n_c, n_c))
+    for p in range(n_pairs):
+        c0mat[pair_i[p], pair_j[p]] += c0s[p]
+    coupled = False
+    for i in range(n_c):
+        for j in range(n_c):
+            if i != j and c0mat[i, j] != 0.0:
+                coupled = True
+    for i in range(n_c):
+        d0[i] = 1.5 * ct[i, CQ0] / ct[i, CKH]
+        ch[i] = ct[i, CQ0] / (d0[i] * np.sqrt(d0[i]))
+        inv_denom[i] = 1.0 / (1.0 + ct[i, CKH] * c0mat[i, i])
+
+    q = q_start.copy()
+    v = v_start.copy()
+    a = np.zeros(n)
+    qn = np.empty(n)
+    vs_ = np.empty(n)  # v + dt/2 a
+    rhs = np.empty(n)
+    afree = np.empty(n)
+    s = np.empty(n_el)
+    d = np.empty(n_el)
+    ustar = np.empty(n_el)
+    bafree = np.empty(n_el)
+    ba = np.empty(n_el)
+    uend = np.empty(n_el)
+    phi = np.zeros(n_el)
+    phi_prev = np.zeros(n_el)
+    fsz = np.empty(n_el)
+    fkz = np.empty(n_el)
+    switched = np.zeros(n_el)
+    stuck = np.empty(n_el, dtype=np.int64)
+    small = np.empty((n_el, n_el))
+    small_b = np.empty(n_el)
+    for e in range(n_el):
+        fs0, _ = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], 0.0)
+        s[e] = 0.0 if (el[e, EFRIC] != 0.0 and fs0 > 0.0) else 1.0
+    dq = np.zeros(n_c)
+    e0 = np.empty(n_c)
+    hist = np.empty(n_c)
+
+    n_ring = n_head + 1
+    ring = np.zeros((n_c, 2 * n_ring))
+    t_re = np.zeros((n_pairs, n_terms))
+    t_im = np.zeros((n_pairs, n_terms))
+
+    for o in range(n_o):
+        acc_out[lane, o, 0] = 0.0
+    for i in range(n_c):
+        dq_out[lane, i, 0] = 0.0
+    for e in range(n_el):
+        stick_out[lane, e, 0] = 1 if s[e] == 0.0 else 0
+    if record:
+        for x in range(n):
+            coords_out[x, 0] = q[x]
+        for i in range(n_c):
+            w_out[i, 0] = 0.0
+        for e in range(n_el):
+            ff_out[e, 0] = 0.0
+
+    slot = 0
+    for step in range(1, n_steps + 1):
+        slot = slot + 1 if slot + 1 < n_ring else 0
+        # the history of every pair's convolution (the lanes kernel's ring and terms)
+        for i in range(n_c):
+            hist[i] = 0.0
+        for p in range(n_pairs):
+            j = pair_j[p]
+            n_own = head_len[p]
+            # this pair's window, dQ_{n-H}..dQ_{n-1} of its own H, and its tail's entry
+            first = slot - n_own if slot >= n_own else slot - n_own + n_ring
+            # four partial sums in a fixed order (no reduction is reassociated: the same
+            # bits on any CPU), so that the additions do not wait on one another
+            # (as views, so that their indices count from 0 and need no wraparound)
+            weights = heads[p, :n_own]
+            window = ring[j, first:first + n_own]
+            h0 = h1 = h2 = h3 = 0.0
+            n_quads = n_own // 4
+            for b in range(n_quads):
+                m = 4 * b
+                h0 += weights[m] * window[m]
+                h1 += weights[m + 1] * window[m + 1]
+                h2 += weights[m + 2] * window[m + 2]
+                h3 += weights[m + 3] * window[m + 3]
+            h = (h0 + h1) + (h2 + h3)
+            for m in range(4 * n_quads, n_own):
+                h += weights[m] * window[m]
+            entry = ring[j, first - 1 if first > 0 else n_ring - 1]
+            for k in range(n_terms):
+                z = poles[p, k]
+                res = residues[p, k]
+                tr = (z.real * t_re[p, k] + entry) - z.imag * t_im[p, k]
+                ti = z.real * t_im[p, k] + z.imag * t_re[p, k]
+                t_re[p, k] = tr
+                t_im[p, k] = ti
+                h += res.real * tr - res.imag * ti
+            hist[pair_i[p]] += h
+
+        # positions explicit (velocity Verlet), then every contact's equation, together
+        for x in range(n):
+            qn[x] = _verlet_position(q[x], v[x], a[x], dt)
+            vs_[x] = v[x] + 0.5 * dt * a[x]
+        for i in range(n_c):
+            e0[i] = _dot_row(prows, i, qn) - hist[i] - r[i, step]
+        converged = False
+        for _ in range(NEWTON_PASSES):
+            change = 0.0
+            scale = 0.0
+            for i in range(n_c):
+                ei = e0[i]
+                for j in range(n_c):
+                    if j != i:
+                        ei -= c0mat[i, j] * dq[j]
+                qi, _ = _contact(ei, ct[i, CKH], inv_denom[i], ct[i, CHZ], ch[i], d0[i],
+                                 ct[i, CQ0], c0mat[i, i])
+                change = max(change, abs(qi - dq[i]))
+                scale = max(scale, abs(qi))
+                dq[i] = qi
+            if not coupled or change <= 1e-14 * scale:
+                converged = True
+                break
+        if not converged:
+            counts_out[lane, 1] += 1.0
+
+        # the forces known before the friction: springs at q_n, dampers at the
+        # trapezoid's known half, contacts
+        for e in range(n_el):
+            d[e] = _dot_row(brows, e, qn)
+            ustar[e] = _dot_row(brows, e, vs_)
+            fsz[e], fkz[e] = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], d[e])
+        for x in range(n):
+            acc = 0.0
+            for e in range(n_el):
+                acc -= brows[e, x] * (el[e, EK] * d[e] + el[e, EC] * ustar[e])
+            for i in range(n_c):
+                acc -= prows[i, x] * dq[i]
+            rhs[x] = acc
+        for x in range(n):
+            acc = 0.0
+            for y in range(n):
+                acc += a_inv[lane, x, y] * rhs[y]
+            afree[x] = acc
+        for e in range(n_el):
+            bafree[e] = _dot_row(brows, e, afree)
+            uend[e] = ustar[e] + 0.5 * dt * bafree[e]
+            switched[e] = 0.0
+
+        # the friction elements: the stuck ones hold their deflection's acceleration at 0
+        # (their forces solve a small linear system), the slipping ones pull with their
+        # kinetic force against the deflection's rate; each element may switch once a
+        # step, and the passes end when nothing switches and the falling friction settled
+        settled = False
+        for _ in range(NEWTON_PASSES):
+            for e in range(n_el):
+                phi_prev[e] = phi[e]
+                if s[e] != 0.0:
+                    force, _ = _kinetic(fsz[e], fkz[e], max(s[e] * uend[e], 0.0), el[e, ELAW],
+                                        el[e, EVS], el[e, EDEX])
+                    phi[e] = s[e] * force
+            n_s = 0
+            for e in range(n_el):
+                if s[e] == 0.0:
+                    stuck[n_s] = e
+                    n_s += 1
+            for row in range(n_s):
+                e = stuck[row]
+                acc = bafree[e]
+                for f in range(n_el):
+                    if s[f] != 0.0:
+                        acc -= wmat[lane, e, f] * phi[f]
+                small_b[row] = acc
+                for cc in range(n_s):
+                    small[row, cc] = wmat[lane, e, stuck[cc]]
+            if n_s > 0:
+                _solve_small(small, small_b, n_s)
+                for row in range(n_s):
+                    phi[stuck[row]] = small_b[row]
+            for e in range(n_el):
+                acc = bafree[e]
+                for f in range(n_el):
+                    acc -= wmat[lane, e, f] * phi[f]
+                ba[e] = acc
+                uend[e] = ustar[e] + 0.5 * dt * ba[e]
+            changed = False
+            moved = 0.0
+            size = 0.0
+            for e in range(n_el):
+                if s[e] != 0.0:
+                    moved = max(moved, abs(phi[e] - phi_prev[e]))
+                    size = max(size, abs(phi[e]))
+                if switched[e] != 0.0:
+                    continue
+                if s[e] == 0.0:
+                    if _exceeds(phi[e], fsz[e]):
+                        s[e] = 1.0 if phi[e] > 0.0 else -1.0
+                        switched[e] = 1.0
+                        changed = True
+                elif el[e, EFRIC] != 0.0 and s[e] * uend[e] <= 0.0:
+                    s[e] = 0.0
+                    switched[e] = -1.0  # a join
+                    changed = True
+            if not changed and moved <= 1e-13 * size:
+                settled = True
+                break
+        if not settled:
+            counts_out[lane, 0] += 1.0
+
+        for x in range(n):
+            acc = afree[x]
+            for e in range(n_el):
+                acc -= ymat[lane, x, e] * phi[e]
+            v[x] = _trapezoid_velocity(v[x], a[x], acc, dt)
+            a[x] = acc
+            q[x] = qn[x]
+        # a join stops the deflection's rate at once, as an inelastic impulse that keeps the
+        # momentum (the M^-1-weighted projection onto B_S v = 0): the lanes kernel's join
+        joined = False
+        for e in range(n_el):
+            if switched[e] < 0.0:
+                joined = True
+        if joined:
+            n_s = 0
+            for e in range(n_el):
+                if s[e] == 0.0:
+                    stuck[n_s] = e
+                    n_s += 1
+            for row in range(n_s):
+                small_b[row] = _dot_row(brows, stuck[row], v)
+                for cc in range(n_s):
+                    small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
+            _solve_small(small, small_b, n_s)
+            for x in range(n):
+                acc = 0.0
+                for row in range(n_s):
+                    acc += mbt[lane, x, stuck[row]] * small_b[row]
+                v[x] -= acc
+
+        for i in range(n_c):
+            ring[i, slot] = dq[i]
+            ring[i, slot + n_ring] = dq[i]
+        for o in range(n_o):
+            acc_out[lane, o, step] = _dot_row(orows, o, a)
+        for i in range(n_c):
+            dq_out[lane, i, step] = dq[i]
+        for e in range(n_el):
+            stick_out[lane, e, step] = 1 if s[e] == 0.0 else 0
+        if record:
+            for x in range(n):
+                coords_out[x, step] = q[x]
+            for i in range(n_c):
+                acc = hist[i]
+                for j in range(n_c):
+                    acc += c0mat[i, j] * dq[j]
+                w_out[i, step] = acc
+            for e in range(n_el):
+                ff_out[e, step] = -phi[e]
+
+
+@kernel
+def run_vehicle_lanes(heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start,
+                      v_start, brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt,
+                      bmb, dt, acc_out, dq_out, stick_out, coords_out, w_out, ff_out,
+                      counts_out):
+    """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
+    track and profile, one lane (vehicle) after another.
+
+    The step is the lanes kernel's, in matrices: velocity Verlet with the positions
+    explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
+    (:func:`_contact`, the wheels' equations coupled through the beam's weights at the
+    current step and solved together by Gauss-Seidel sweeps), the friction limits of
+    :func:`_limits` and :func:`_kinetic`. Stick and slip switch at the end of a step, not
+    inside it: a stuck element holds its deflection's acceleration at zero, its force
+    found with the other stuck ones' (a small linear system of W = B A^-1 B^T); it slips,
+    from the step on, when that force passes its static limit; a slipping element whose
+    rate would change sign joins, its rate stopped by a momentum-keeping impulse. So a
+    switch is first order in dt where the lanes kernel's is second (it locates the switch
+    inside the step).
+
+    Convolution: pair p adds to the history of wheel pair_i[p] the beam's response to
+    wheel pair_j[p]'s force: heads[p, :head_len[p]] its exact weights c_H..c_1 (reversed,
+    H = head_len[p], each pair its own), c0s[p] the weight of the current force, poles[p],
+    residues[p] the terms of its tail, c_m = Re Sum_k residues_k poles_k^(m-H-1) for m > H
+    (zeros where a pair has fewer). r[i]: the profile under wheel i at every step (m);
+    q_start, v_start the coordinates and their rates at the start; brows, prows, orows the
+    elements', contacts' and outputs' rows over the coordinates; elements[lane],
+    contacts[lane] the tables of :data:`ELEMENT_FIELDS`, :data:`CONTACT_FIELDS`; a_inv,
+    ymat, wmat, mbt, bmb[lane] the step's matrices (:meth:`frictionride.vehicle.Vehicle.
+    step_matrices`). Out, per lane and step: the outputs' accelerations (m/s^2), the
+    contacts' dQ (N), the elements' stick flags; counts_out[lane] (:data:`COUNT_FIELDS`);
+    and for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection
+    under every wheel (m) and the friction forces (N)."""
+    for lane in range(elements.shape[0]):
+        _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start,
+                     v_start,
+                     brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt, bmb, dt,
+                     acc_out, dq_out, stick_out, coords_out, w_out, ff_out, counts_out)

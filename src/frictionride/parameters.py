@@ -45,6 +45,15 @@ GRAVITY_MS2 = 9.81
 #: (:data:`frictionride.kernel.CONSTANT`, ``LENOIR``, ``STRIBECK``).
 FRICTION_LAWS = ("constant", "lenoir", "stribeck")
 
+#: ``vehicle.layout`` values: the vehicles :mod:`frictionride.vehicle` assembles.
+LAYOUTS = ("eighth", "bogie", "wagon")
+#: Keys of a vehicle's geometry: where its contacts sit. They change the Green's functions
+#: between the contacts and the profile under each, so a sweep groups runs by them, as by the
+#: track's keys (:func:`frictionride.spec.is_vehicle_key`).
+GEOMETRY_KEYS = ("vehicle.layout", "vehicle.wheelbase_m", "vehicle.bogie_spacing_m")
+#: Largest ``run.coupling_tolerance``.
+MAX_COUPLING_TOLERANCE = 1.0
+
 #: Largest seed: seeds are stored as 64-bit integers in the runs tables.
 MAX_SEED = 2**63 - 1
 
@@ -226,7 +235,7 @@ class OrWord:
 @dataclass(frozen=True)
 class ProfilePath:
     """None, or the path of a measured profile (read, and judged, when a run is planned:
-    :func:`frictionride.irregularity.read_profile`)."""
+    :func:`frictionride.profile_file.read_profile`)."""
 
     allowed = ("none, or a .csv, .parquet or .pq file with columns x_m and r_m (m), x from "
                "the start of the run covering [0, lead-in + run.distance_m]")
@@ -267,7 +276,9 @@ class Key:
 # The rules that need other keys, in the words their errors use (_check_consistency,
 # check_track, green_samples, check_band and resolve raise them).
 _LIMIT_MU_KINETIC = "<= vehicle.mu_static"
-_LIMIT_STATIC_LOAD = f"equal to (Mc + Mw) g + vehicle.preload_n, g = {GRAVITY_MS2} m/s^2"
+_LIMIT_STATIC_LOAD = (f"equal to (Mc + Mw) g + vehicle.preload_n, g = {GRAVITY_MS2} m/s^2 (on the "
+                      "bogie and wagon: the wheel's share of the sprung weight, plus Mw g and "
+                      "the preload)")
 _LIMIT_DAMPING = "> 0 and < the critical damping 2 sqrt(k m) on a beam track"
 _LIMIT_SPEED = "< the track's critical speed (4 k EI / m^2)^(1/4) on a beam track"
 _LIMIT_DT_STABLE = (f"<= {STABILITY_LIMIT:g} / sqrt((kH + ko) / Mw) for the explicit step to be "
@@ -294,7 +305,26 @@ _LIMIT_STATIC_FRICTION = (f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE
 _GREEN_TOLERANCE = Number(0.0, MAX_GREEN_TOLERANCE, low_open=True)
 
 _KEYS = [
-    Key("vehicle.carbody_mass_kg", "kg", _positive, "car body (upper body) mass Mc"),
+    Key("vehicle.layout", "-", _choice(*LAYOUTS),
+        "eighth: one wheel under its share of the car body (the paper's model); bogie: one "
+        "side of a bogie, its frame (bounce, pitch) carrying its share of the car body at the "
+        "pivot, over two wheels vehicle.wheelbase_m apart; wagon: one side of a four-axle "
+        "wagon, the car body (bounce, pitch) resting at the pivots, vehicle.bogie_spacing_m "
+        "apart, on two bogie frames (each pitching about its pivot) over four wheels. Every "
+        "wheel has the suspension spring, damper and friction element of the vehicle.* keys"),
+    Key("vehicle.wheelbase_m", "m", _positive,
+        "distance between a bogie's two wheels (bogie, wagon)", "< vehicle.bogie_spacing_m"),
+    Key("vehicle.bogie_spacing_m", "m", _positive,
+        "distance between the wagon's two bogie pivots (wagon)"),
+    Key("vehicle.bogie_frame_mass_kg", "kg", _positive,
+        "a bogie frame's mass on this side (bogie, wagon)"),
+    Key("vehicle.bogie_pitch_inertia_kg_m2", "kg m^2", _positive,
+        "a bogie frame's pitch inertia on this side, about its pivot (bogie, wagon)"),
+    Key("vehicle.carbody_pitch_inertia_kg_m2", "kg m^2", _positive,
+        "the car body's pitch inertia on this side, about its centre (wagon)"),
+    Key("vehicle.carbody_mass_kg", "kg", _positive,
+        "car body mass Mc on this vehicle's wheels: eighth, its share on the wheel (the upper "
+        "body); bogie, its share on this side of the bogie; wagon, this side's half"),
     Key("vehicle.wheel_mass_kg", "kg", _positive, "wheel (lower body) mass Mw"),
     Key("vehicle.suspension_stiffness_n_per_m", "N/m", _positive, "suspension spring ko"),
     Key("vehicle.suspension_damping_ns_per_m", "N s/m", _non_negative,
@@ -369,6 +399,9 @@ _KEYS = [
         "history sum: recursive (exact head + fitted exponentials), direct (sum cut at the "
         "Green's function's length) or full (every step since the start: O(n^2), for checks)",
         _LIMIT_FULL),
+    Key("run.coupling_tolerance", "-", Number(0.0, MAX_COUPLING_TOLERANCE),
+        "a vehicle with several wheels: the beam's coupling between two of them is dropped "
+        "where its weights' sum of magnitudes stays below this share of a wheel's own"),
     Key("run.convolution_tolerance", "-",
         Number(MIN_CONVOLUTION_TOLERANCE, MAX_CONVOLUTION_TOLERANCE),
         "largest error of the recursive tail's fit, relative to the largest weight"),
@@ -393,6 +426,14 @@ DERIVED: Mapping[str, Key] = MappingProxyType({
 DERIVED_KEYS = tuple(DERIVED)
 
 _PAPER: Mapping[str, Any] = MappingProxyType({
+    "vehicle.layout": "eighth",
+    # the geometry and bodies of the bogie and wagon layouts (README, "Vehicles", says where
+    # each value comes from); the eighth does not use them
+    "vehicle.wheelbase_m": 1.8,
+    "vehicle.bogie_spacing_m": 9.0,
+    "vehicle.bogie_frame_mass_kg": 800.0,
+    "vehicle.bogie_pitch_inertia_kg_m2": 420.0,
+    "vehicle.carbody_pitch_inertia_kg_m2": 4.8e5,
     "vehicle.carbody_mass_kg": 9350.0,
     "vehicle.wheel_mass_kg": 650.0,
     "vehicle.suspension_stiffness_n_per_m": 2.5e6,
@@ -429,6 +470,7 @@ _PAPER: Mapping[str, Any] = MappingProxyType({
     "run.dt_s": 5e-5,
     "run.convolution": "recursive",
     "run.convolution_tolerance": 1e-10,
+    "run.coupling_tolerance": 1e-6,
     "run.convolution_quadrature": "sqrt",
     "run.accuracy": 1e-3,
     "comfort.wb_weighting": "en12299",
@@ -463,11 +505,32 @@ def _y25(carbody_mass_kg: float, stiffness_n_per_m: float,
     })
 
 
+# The paper's laden wagon, one side of it (one rail): 80 t on eight wheels, the paper's wheel
+# (Mw 650 kg), spring (2.5 MN/m), contact (1.68 GN/m) and damper (constant law) at every
+# wheel, on Y25 geometry: wheels 1.8 m apart in a bogie (Y25 wheelbase 1800 mm) and bogie
+# pivots 9.0 m apart (DB Eaos-x 057, "Drehzapfenabstand 9.000 mm"). A Y25 frame of 1600 kg
+# (as quoted by Dusza et al. 2024; not read at its source) gives 800 kg a side; its pitch
+# inertia is an estimate, a 2.5 m bar of 800 kg, 800 * 2.5^2 / 12 = 420 kg m^2. The car body
+# takes the rest of the 40 t a side: 40000 - 4 * 650 - 2 * 800 = 35800 kg, so that every
+# wheel's spring carries 9350 kg as in the paper's eighth; its pitch inertia, 4.8e5 kg m^2 a
+# side, is an estimate (a uniform 70.3 t load over 12.8 m, I = m L^2 / 12 = 9.6e5 kg m^2,
+# halved). A Y25 has one suspension stage: the car body rests on the frames' pivots.
+_HALF_CARBODY_KG = 40000.0 - 4 * 650.0 - 2 * 800.0
+_BOGIE_SHARE_KG = _HALF_CARBODY_KG / 2
+
+
+def _vehicle(layout: str, carbody_mass_kg: float) -> Mapping[str, Any]:
+    return MappingProxyType({**_PAPER, "vehicle.layout": layout,
+                             "vehicle.carbody_mass_kg": carbody_mass_kg})
+
+
 PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
     "paper": _PAPER,
     "y25-laden": _y25(9350.0, 2.5e6, 1.68e9),
     "y25-empty": _y25(_EMPTY_MC_KG, 2.5e6 * 1017.0 / 2280.0,
                       1.68e9 * ((_EMPTY_MC_KG + 650.0) / (9350.0 + 650.0)) ** (1.0 / 3.0)),
+    "bogie": _vehicle("bogie", _BOGIE_SHARE_KG),
+    "wagon": _vehicle("wagon", _HALF_CARBODY_KG),
 })
 
 
@@ -562,8 +625,9 @@ class Parameters(Mapping[str, Any]):
 
     @property
     def spring_static_force_n(self) -> float:
-        """The suspension spring's static force (N): the car body's weight plus the preload."""
-        return self["vehicle.carbody_mass_kg"] * GRAVITY_MS2 + self["vehicle.preload_n"]
+        """A suspension spring's static force (N): the weight it carries plus the preload
+        (:func:`spring_static_force_of`)."""
+        return spring_static_force_of(self._values)
 
     @property
     def lenoir_slopes_n_per_m(self) -> tuple[float, float]:
@@ -689,6 +753,23 @@ def critical_speed_ms(bending_stiffness_nm2: float, mass_per_length_kg_per_m: fl
                   / mass_per_length_kg_per_m ** 2) ** 0.25)
 
 
+def chirp_end_s(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
+                foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
+                offset_m: float) -> float:
+    """When the beam's response at ``offset_m`` from an impulse has passed its chirp, s: the
+    bending waves arrive fastest first, a wave of angular frequency omega at the group
+    velocity 2 sqrt(a omega) (a = sqrt(EI/m)), down to the foundation's cut-on frequency
+    omega_0 = sqrt(k/m - sigma^2), below which they no longer propagate; the slowest arrives
+    at |d| / (2 sqrt(a omega_0)). Before it the response chirps (phase d^2 / (4 a t)) and
+    after it rings down at about omega_0, which a few exponentials follow."""
+    ei, m = bending_stiffness_nm2, mass_per_length_kg_per_m
+    sigma = foundation_damping_ns_per_m2 / (2.0 * m)
+    omega0 = math.sqrt(max(foundation_stiffness_n_per_m2 / m - sigma * sigma, 0.0))
+    if omega0 == 0.0:
+        return math.inf
+    return abs(offset_m) / (2.0 * math.sqrt(math.sqrt(ei / m) * omega0))
+
+
 def decay_rate_per_s(mass_per_length_kg_per_m: float,
                      foundation_damping_ns_per_m2: float) -> float:
     """Decay rate sigma = c/(2m), in 1/s, shared by every wavenumber of the beam."""
@@ -789,10 +870,33 @@ def _total_length_m(v: Mapping[str, Any]) -> float:
     return Parameters(v).total_length_m
 
 
+def sprung_mass_per_wheel_kg(v: Mapping[str, Any]) -> float:
+    """The mass each wheel's spring carries, kg: Mc on the eighth; the car body's share and
+    the frame over the bogie's two wheels; the car body's half and two frames over the
+    wagon's four (the layouts are symmetric, so every wheel carries the same)."""
+    layout = v.get("vehicle.layout", "eighth")
+    mc = v["vehicle.carbody_mass_kg"]
+    if layout == "eighth":
+        return mc
+    mf = v["vehicle.bogie_frame_mass_kg"]
+    if layout == "bogie":
+        return (mc + mf) / 2.0
+    return (mc + 2.0 * mf) / 4.0
+
+
+def spring_static_force_of(v: Mapping[str, Any]) -> float:
+    """A suspension spring's static force, N: the sprung mass it carries times g, plus the
+    preload (:func:`sprung_mass_per_wheel_kg`)."""
+    return sprung_mass_per_wheel_kg(v) * GRAVITY_MS2 + v["vehicle.preload_n"]
+
+
 def static_load_of(v: Mapping[str, Any]) -> float:
-    """(Mc + Mw) g + preload, in N."""
-    return ((v["vehicle.carbody_mass_kg"] + v["vehicle.wheel_mass_kg"]) * GRAVITY_MS2
-            + v["vehicle.preload_n"])
+    """A wheel's static load, N: its spring's static force plus its own weight; (Mc + Mw) g +
+    preload on the eighth."""
+    if v.get("vehicle.layout", "eighth") == "eighth":
+        return ((v["vehicle.carbody_mass_kg"] + v["vehicle.wheel_mass_kg"]) * GRAVITY_MS2
+                + v["vehicle.preload_n"])
+    return spring_static_force_of(v) + v["vehicle.wheel_mass_kg"] * GRAVITY_MS2
 
 
 def _check_consistency(v: Mapping[str, Any]) -> None:
@@ -804,6 +908,17 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
             "to derive it from the masses, or set vehicle.preload_n for a static load beyond "
             "their weight")
 
+    if v["vehicle.layout"] != "eighth" and v["run.dt_s"] == "auto":
+        raise ParameterError("run.dt_s", "auto",
+                             f"is for vehicle.layout = eighth, whose step is second order "
+                             f"through stick and slip; the {v['vehicle.layout']}'s switches "
+                             "fall at the ends of steps (first order): give run.dt_s a number "
+                             "(5e-05 s is the paper's)")
+    if (v["vehicle.layout"] == "wagon"
+            and v["vehicle.wheelbase_m"] >= v["vehicle.bogie_spacing_m"]):
+        raise ParameterError("vehicle.wheelbase_m", v["vehicle.wheelbase_m"],
+                             f"must be < vehicle.bogie_spacing_m = {v['vehicle.bogie_spacing_m']}"
+                             " m on the wagon (the bogies' wheels would overlap)")
     if v["vehicle.mu_kinetic"] > v["vehicle.mu_static"]:
         raise ParameterError("vehicle.mu_kinetic", v["vehicle.mu_kinetic"],
                              f"must be {_LIMIT_MU_KINETIC} = {v['vehicle.mu_static']}")

@@ -12,9 +12,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import comfort, convolution, irregularity, kernel, metrics, track
+from . import comfort, convolution, irregularity, kernel, metrics, profile_file, track
+from . import vehicle as vehicles
 from .errors import ParameterError
-from .parameters import Parameters, resolve
+from .parameters import Parameters, chirp_end_s, resolve
 
 
 @dataclass(frozen=True)
@@ -33,9 +34,11 @@ _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 _FULL_HISTORY_TOLERANCE = 1e-300
 
 
-def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenFunction | None:
+def green_for(params: Parameters, speed_ms: float | None = None,
+              offset_m: float = 0.0) -> track.GreenFunction | None:
     """The track's moving-frame Green's function for ``params`` (disk-cached); None for a
-    rigid track.
+    rigid track. ``offset_m``: the deflection that far ahead of the impulse (the coupling
+    between two wheels, :func:`coupling_for`).
 
     For ``run.convolution = full`` it is sampled over the whole run (up to where its
     envelope leaves the range of doubles), not cut at ``track.green_tolerance``.
@@ -56,6 +59,7 @@ def green_for(params: Parameters, speed_ms: float | None = None) -> track.GreenF
         params.speed_ms if speed_ms is None else speed_ms,
         params.dt_s,
         tolerance,
+        **({"offset_m": offset_m} if offset_m else {}),
     )
 
 
@@ -63,11 +67,13 @@ def profile_for(params: Parameters) -> irregularity.Profile:
     """The irregularity profile of ``params``: synthesised or read, then optionally rescaled
     to ``irregularity.rms_mm`` over the evaluated section."""
     # the time grid's last step can fall up to a step and a half past the run's length
-    # (the lead-in and the section are each rounded to whole steps)
-    length = params.total_length_m + 2 * params.speed_ms * params.dt_s
+    # (the lead-in and the section are each rounded to whole steps); the front wheel runs
+    # the vehicle's length ahead of the rear one
+    length = (params.total_length_m + 2 * params.speed_ms * params.dt_s
+              + float(np.ptp(vehicles.wheel_positions_m(params))))
     path = params["irregularity.profile_path"]
     if path is not None:
-        prof = irregularity.read_profile(path, params.total_length_m,
+        prof = profile_file.read_profile(path, params.total_length_m,
                                          lead_in_m=params.lead_in_m, reach_m=length)
     else:
         prof = irregularity.synthesize(
@@ -115,21 +121,25 @@ def profile_samples(params: Parameters, grid: TimeGrid, profile: irregularity.Pr
 
 
 def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int,
-                    history_steps: int | None = None,
-                    method: str | None = None) -> convolution.Convolution:
+                    history_steps: int | None = None, method: str | None = None,
+                    fit_scale: float = 1.0, min_head_steps: int = 0) -> convolution.Convolution:
     """The run's convolution (``run.convolution`` unless ``method``), the history cut at
-    the Green's function's length; none at all on a rigid track."""
+    the Green's function's length; none at all on a rigid track. The recursive tail's fit
+    meets ``run.convolution_tolerance`` times ``fit_scale`` of the largest weight (a cross
+    function's is measured against the wheel's own: :func:`coupling_for`)."""
     if green is None:
         return convolution.rigid()
     available = green.g_m_per_ns.size - 2
     length = available if history_steps is None else min(history_steps, available)
     length = max(1, min(length, n_steps))
-    tolerance = params["run.convolution_tolerance"]
+    tolerance = params["run.convolution_tolerance"] * fit_scale
     try:
-        return convolution.build(green.g_m_per_ns, params.dt_s, length,
+        # the Green's function itself: a cross function (offset_m != 0) brings its exact
+        # hat weights, a wheel's own is taken by its samples
+        return convolution.build(green, params.dt_s, length,
                                  params["run.convolution_quadrature"],
                                  method or params["run.convolution"], tolerance, n_steps,
-                                 green.tolerance)
+                                 green.tolerance, min_head_steps=min_head_steps)
     except convolution.ConvolutionFitError as exc:
         raise ParameterError(
             "run.convolution_tolerance", tolerance,
@@ -163,6 +173,60 @@ def lane_vehicle(params: Parameters) -> list[float]:
     return [row[name] for name in kernel.LANE_FIELDS]
 
 
+@dataclass(frozen=True)
+class LaneOutputs:
+    """What the lanes kernel gives of each lane (row): the last ``keep_steps`` steps of the
+    car body acceleration ``ac`` (m/s^2), ``stick`` flags and ``dq`` (N); the switch
+    correction ``a2`` (m^2/s^4 in units of dt); the loss of contact ``loss`` (3 values);
+    the filtered acceleration ``dec``; the section's sums ``stats``
+    (:data:`frictionride.kernel.STATS_FIELDS`). See :func:`frictionride.kernel.run_lanes`."""
+
+    ac: np.ndarray
+    stick: np.ndarray
+    dq: np.ndarray
+    a2: np.ndarray
+    loss: np.ndarray
+    dec: np.ndarray
+    stats: np.ndarray
+
+
+def run_lanes(conv: convolution.Convolution, vehicle: np.ndarray, r_m: np.ndarray,
+              v0_ms: float, dt_s: float, n_lead: int = 0, *, zr0_m: float = 0.0,
+              keep_steps: int = 0, series: np.ndarray | None = None,
+              fir: np.ndarray | None = None, down: int = 1, n_dec: int = 0) -> LaneOutputs:
+    """The compiled lanes kernel (:func:`frictionride.kernel.run_lanes`) on the vehicle
+    table ``vehicle`` (a row of :data:`~frictionride.kernel.LANE_FIELDS` per lane, as
+    :func:`lane_vehicle` makes) over the profile ``r_m`` with the convolution ``conv``: the
+    one place that unpacks a :class:`~frictionride.convolution.Convolution` and makes the
+    kernel's output arrays, checking what the kernel takes on trust. ``series`` (N_SERIES x
+    n+1, or 0 wide) receives every series of lane 0; ``fir``, ``down`` and ``n_dec`` the streamed
+    filter and its outputs (:func:`streamed_filter`; none by default)."""
+    vehicle = np.ascontiguousarray(vehicle, dtype=np.float64)
+    r = np.ascontiguousarray(r_m, dtype=np.float64)
+    if vehicle.ndim != 2 or vehicle.shape[1] != len(kernel.LANE_FIELDS):
+        raise ValueError(f"vehicle must be a table of {len(kernel.LANE_FIELDS)} columns "
+                         f"(kernel.LANE_FIELDS), not of shape {vehicle.shape}")
+    if conv.poles.size > kernel.TERMS_CAP:
+        raise ValueError(f"the kernel takes at most {kernel.TERMS_CAP} exponential terms, "
+                         f"not {conv.poles.size}")
+    if r.ndim != 1 or r.size < 2 or not 0 <= n_lead < r.size or keep_steps > r.size:
+        raise ValueError(f"a profile of at least 2 steps with 0 <= n_lead < its {r.size} "
+                         "steps and at most that many kept")
+    if series is not None and series.shape not in ((kernel.N_SERIES, r.size),
+                                                   (kernel.N_SERIES, 0)):
+        raise ValueError(f"series must be of shape {(kernel.N_SERIES, r.size)} (or 0 wide: "
+                         "none)")
+    n = vehicle.shape[0]
+    out = LaneOutputs(np.empty((n, keep_steps)), np.empty((n, keep_steps), dtype=np.uint8),
+                      np.empty((n, keep_steps)), np.empty(n), np.empty((n, 3)),
+                      np.empty((n, n_dec)), np.empty((n, kernel.N_STATS)))
+    kernel.run_lanes(conv.head, float(conv.c0), conv.poles, conv.residues, r, float(v0_ms),
+                     float(zr0_m), vehicle, float(dt_s), int(n_lead), out.ac, out.stick, out.dq,
+                     out.a2, out.loss, _NO_SERIES if series is None else series,
+                     np.ones(1) if fir is None else fir, int(down), out.dec, out.stats)
+    return out
+
+
 def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, v0_ms: float,
                history_steps: int | None = None, method: str | None = None,
                zr0_m: float = 0.0, conv: convolution.Convolution | None = None,
@@ -182,18 +246,13 @@ def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, 
     if conv is None:
         conv = convolution_for(params, green, n_steps, history_steps, method)
     out = np.empty((kernel.N_SERIES, n_steps + 1))
-    section = [np.empty((1, 0)), np.empty((1, 0), dtype=np.uint8), np.empty((1, 0)),
-               np.zeros(1) if a2_out is None else a2_out,
-               np.zeros((1, 3)) if loss_out is None else loss_out]
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues,
-                     np.ascontiguousarray(r_m, dtype=np.float64), float(v0_ms), float(zr0_m),
-                     np.array([lane_vehicle(params)]), params.dt_s, n_lead, *section, out,
-                     *_NO_FILTER)
+    lanes = run_lanes(conv, [lane_vehicle(params)], r_m, v0_ms, params.dt_s, n_lead,
+                      zr0_m=zr0_m, series=out)
+    if a2_out is not None:
+        a2_out[:] = lanes.a2
+    if loss_out is not None:
+        loss_out[:] = lanes.loss
     return out
-
-
-#: the kernel's filter arguments when no filtered output is wanted
-_NO_FILTER = (np.ones(1), 1, np.empty((1, 0)), np.empty((1, kernel.N_STATS)))
 
 
 def streamed_filter(params: Parameters, grid: "TimeGrid") -> tuple[np.ndarray, int]:
@@ -220,18 +279,11 @@ def run_group(lane_params: list[Parameters], grid: "TimeGrid", conv: convolution
     metrics come from what the kernel summed and filtered as it stepped, with no full-rate
     series kept (:func:`streamed_filter`). ``series`` (N_SERIES x n+1) receives every series
     of the first lane."""
-    n_lanes = len(lane_params)
     n_all = grid.n_steps + 1
     fir, down = streamed_filter(lane_params[0], grid)
-    dec = np.empty((n_lanes, -(-n_all // down)))
-    stats = np.empty((n_lanes, kernel.N_STATS))
-    a2 = np.empty(n_lanes)
-    loss = np.empty((n_lanes, 3))
-    vehicle = np.array([lane_vehicle(p) for p in lane_params], dtype=np.float64)
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r_m, float(v0_ms), 0.0,
-                     vehicle, grid.dt_s, grid.n_lead, np.empty((n_lanes, 0)),
-                     np.empty((n_lanes, 0), dtype=np.uint8), np.empty((n_lanes, 0)), a2, loss,
-                     _NO_SERIES if series is None else series, fir, down, dec, stats)
+    lanes = run_lanes(conv, [lane_vehicle(p) for p in lane_params], r_m, v0_ms, grid.dt_s,
+                      grid.n_lead, series=series, fir=fir, down=down, n_dec=-(-n_all // down))
+    dec, stats, a2, loss = lanes.dec, lanes.stats, lanes.a2, lanes.loss
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
     fs = 1.0 / grid.dt_s
@@ -341,6 +393,10 @@ def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, 
     """
     started = time.perf_counter()
     params = resolve(preset, overrides)
+    if params["vehicle.layout"] != "eighth":
+        summary, frame = simulate_vehicle(params, series)
+        summary["elapsed_s"] = time.perf_counter() - started
+        return RunResult(params, summary, frame)
     grid = time_grid(params)
     green = green_for(params)
     profile = profile_for(params)
@@ -380,3 +436,292 @@ def _is_zero(value) -> bool:
         return float(value) == 0.0
     except (TypeError, ValueError):
         return False
+
+
+# --------------------------------------------------------------------------------------------
+# Vehicles with several wheels (vehicle.layout bogie, wagon): the same pipeline, in matrices
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """The beam under a vehicle's wheels: the convolution of every pair of wheels (i, j)
+    whose coupling is kept (the deflection under wheel i from wheel j's force; i = j the
+    wheel's own), and the pairs dropped with their coupling ratio
+    (:func:`frictionride.convolution.coupling_ratio`), for the summary."""
+
+    pairs: tuple[tuple[int, int], ...]
+    convolutions: tuple[convolution.Convolution, ...]
+    ratios: tuple[float, ...]
+    dropped: tuple[tuple[int, int, float], ...]
+
+    def kernel_arguments(self) -> tuple[np.ndarray, ...]:
+        """``(heads, head_len, c0s, poles, residues, pair_i, pair_j)`` of
+        :func:`frictionride.kernel.run_vehicle_lanes`: every pair's head and terms, padded
+        with zeros to the longest."""
+        n_head = max(max(c.head.size for c in self.convolutions), 1)
+        n_terms = max(c.poles.size for c in self.convolutions)
+        heads = np.zeros((len(self.pairs), n_head))
+        poles = np.zeros((len(self.pairs), n_terms), dtype=np.complex128)
+        residues = np.zeros((len(self.pairs), n_terms), dtype=np.complex128)
+        for p, c in enumerate(self.convolutions):
+            heads[p, :c.head.size] = c.head  # c_H..c_1
+            poles[p, :c.poles.size] = c.poles
+            residues[p, :c.poles.size] = c.residues
+        head_len = np.array([c.head.size for c in self.convolutions], dtype=np.int64)
+        c0s = np.array([c.c0 for c in self.convolutions])
+        pair_i = np.array([i for i, _ in self.pairs], dtype=np.int64)
+        pair_j = np.array([j for _, j in self.pairs], dtype=np.int64)
+        return heads, head_len, c0s, poles, residues, pair_i, pair_j
+
+    def summary(self) -> dict:
+        def names(pairs):
+            return " ".join(f"{i + 1}-{j + 1}" for i, j, *_ in pairs)
+
+        cross = [(i, j) for i, j in self.pairs if i != j]
+        return {"coupled_pairs": names(cross),
+                "dropped_pairs": names(self.dropped),
+                "dropped_coupling_max": max((rt for *_, rt in self.dropped), default=0.0)}
+
+
+def coupling_for(params: Parameters, n_steps: int, positions_m: np.ndarray,
+                 green: track.GreenFunction | None = None,
+                 conv: convolution.Convolution | None = None) -> Coupling:
+    """The beam's coupling of wheels at ``positions_m`` (ahead positive): every wheel's own
+    convolution (``conv``, of ``green``, if already made) and, for every ordered pair, the
+    convolution of the Green's function at their offset, kept where its
+    :func:`~frictionride.convolution.coupling_ratio` reaches ``run.coupling_tolerance``."""
+    if green is None:
+        green = green_for(params)
+    if conv is None:
+        conv = convolution_for(params, green, n_steps)
+    n_c = len(positions_m)
+    tolerance = params["run.coupling_tolerance"]
+    own = convolution_for(params, green, n_steps, method="direct") if green is not None else None
+    pairs, convs, ratios, dropped = [], [], [], []
+    at_offset: dict[float, convolution.Convolution] = {}
+    for i in range(n_c):
+        for j in range(n_c):
+            if i == j:
+                pairs.append((i, j))
+                convs.append(conv)
+                ratios.append(1.0)
+                continue
+            if green is None:  # a rigid track couples nothing
+                continue
+            offset = float(positions_m[i] - positions_m[j])
+            if offset not in at_offset:
+                at_offset[offset] = _cross_convolution(params, green_for(params, offset_m=offset),
+                                                       n_steps, own, tolerance)
+            cross, ratio = at_offset[offset]
+            if ratio < tolerance:
+                dropped.append((i, j, ratio))
+                continue
+            pairs.append((i, j))
+            convs.append(cross)
+            ratios.append(ratio)
+    return Coupling(tuple(pairs), tuple(convs), tuple(ratios), tuple(dropped))
+
+
+def _largest_weight(conv: convolution.Convolution) -> float:
+    return max(abs(conv.c0), float(np.max(np.abs(conv.head), initial=0.0)))
+
+
+def _cross_convolution(params: Parameters, green: track.GreenFunction, n_steps: int,
+                       own: convolution.Convolution, tolerance: float):
+    """``(convolution, coupling ratio)`` of a cross Green's function: its weights summed
+    against the wheel's own ``own`` (both as direct sums over the history, exact); where it
+    is kept, the run's method, its tail fitted to ``run.convolution_tolerance`` of the
+    wheel's own largest weight (a cross function's own largest is far smaller, and the fit
+    need be no finer than the wheel's own)."""
+    direct = convolution_for(params, green, n_steps, method="direct")
+    ratio = convolution.coupling_ratio(direct, own)
+    if ratio < tolerance or params["run.convolution"] != "recursive":
+        return direct, ratio
+    scale = _largest_weight(own) / max(_largest_weight(direct), 1e-300)
+    chirp_s = chirp_end_s(params["track.bending_stiffness_nm2"],
+                          params["track.mass_per_length_kg_per_m"],
+                          params["track.foundation_stiffness_n_per_m2"],
+                          params["track.foundation_damping_ns_per_m2"], green.offset_m)
+    head = min(math.ceil(chirp_s / params.dt_s), direct.head.size)
+    return convolution_for(params, green, n_steps, fit_scale=scale, min_head_steps=head), ratio
+
+
+def wheel_profiles(params: Parameters, grid: TimeGrid, profile: irregularity.Profile,
+                   positions_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(r, slope)``: the profile under every wheel at every step, r(V t + x_i - x_rear)
+    (m; the rear wheel starts at the profile's 0), and each wheel's start velocity
+    V r'(x_i - x_rear) (m/s)."""
+    x = grid.t_s * params.speed_ms
+    shift = positions_m - positions_m.min()
+    r = np.ascontiguousarray([profile(x + dx) for dx in shift], dtype=np.float64)
+    slope = np.array([params.speed_ms * float(profile.slope(dx)) for dx in shift])
+    return r, slope
+
+
+#: The suffix each car body output gives its metrics' keys (the centre's keep theirs).
+def _output_key(key: str, output: str) -> str:
+    for unit in ("_ms2",):
+        if key.endswith(unit):
+            return f"{key[:-len(unit)]}_{output}{unit}"
+    return f"{key}_{output}"
+
+
+#: The metrics reported for each car body output besides the centre.
+_OUTPUT_METRICS = ("a_eff_ms2", "a_max_ms2", "a_wb_rms_ms2", "sperling_wz")
+
+
+def run_vehicle_group(lane_params: list[Parameters], grid: TimeGrid, coupling: Coupling,
+                      r_m: np.ndarray, slope_ms: np.ndarray, profile: irregularity.Profile,
+                      numerics: dict, profile_stats: dict | None = None,
+                      series: dict | None = None,
+                      models: list[vehicles.Vehicle] | None = None) -> list[dict]:
+    """:func:`run_group` for vehicles with several wheels: run every lane's vehicle on the
+    group's track and profile (``r_m``, one row per wheel, and ``slope_ms``) and return each
+    one's summary. ``series``, a dict, receives the first lane's full series. ``models``:
+    the lanes' vehicles, if not those of their parameters' layout (:func:`vehicle.build`;
+    any :class:`~frictionride.vehicle.Vehicle` with the same coordinates, rows and wheels
+    in every lane)."""
+    if models is None:
+        models = [vehicles.build(p) for p in lane_params]
+    for m in models:
+        m.check()
+    m0 = models[0]
+    n_lanes, n_all = len(models), grid.n_steps + 1
+    n_c, n_el, n_o = len(m0.contacts), len(m0.elements), len(m0.outputs)
+    q_start, v_start = m0.start(r_m[:, 0], slope_ms)
+    mats = [m.step_matrices(grid.dt_s) for m in models]
+    a_inv, ymat, wmat, mbt, bmb = (np.ascontiguousarray([mt[k] for mt in mats])
+                                   for k in range(5))
+    acc = np.empty((n_lanes, n_o, n_all))
+    dq = np.empty((n_lanes, n_c, n_all))
+    stick = np.empty((n_lanes, n_el, n_all), dtype=np.uint8)
+    width = n_all if series is not None else 0
+    coords = np.empty((m0.n_coordinates, width))
+    w = np.empty((n_c, width))
+    ff = np.empty((n_el, width))
+    counts = np.zeros((n_lanes, kernel.N_COUNTS))
+    kernel.run_vehicle_lanes(
+        *coupling.kernel_arguments(), r_m, q_start, v_start, m0.element_rows(),
+        m0.contact_rows(), m0.output_rows(),
+        np.ascontiguousarray([m.element_table() for m in models]),
+        np.ascontiguousarray([m.contact_table() for m in models]),
+        a_inv, ymat, wmat, mbt, bmb, grid.dt_s, acc, dq, stick, coords, w, ff, counts)
+    if series is not None:
+        series.update(coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0],
+                      stick=stick[0], model=m0)
+    if profile_stats is None:
+        profile_stats = profile_summary(lane_params[0], profile)
+    out = []
+    for lane, (params, model) in enumerate(zip(lane_params, models)):
+        out.append(_vehicle_summary(params, model, grid, acc[lane], dq[lane], stick[lane],
+                                    counts[lane], profile, numerics, profile_stats))
+    return out
+
+
+def _vehicle_summary(params: Parameters, model: vehicles.Vehicle, grid: TimeGrid,
+                     acc: np.ndarray, dq: np.ndarray, stick: np.ndarray, counts: np.ndarray,
+                     profile: irregularity.Profile, numerics: dict, profile_stats: dict) -> dict:
+    """One vehicle's summary: the metrics of the car body's centre (the summary's own keys),
+    of every other car body output (keys with its name), every wheel's contact force and
+    every friction element's sticking, and the kernel's counts."""
+    common = dict(dt_s=grid.dt_s, distance_m=params["run.distance_m"], n_lead=grid.n_lead,
+                  hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+                  wb_weighting=params["comfort.wb_weighting"])
+    section = slice(grid.n_lead, None)
+    per_contact = [metrics.summarize(ac=acc[0], stick=stick[0], dq=dq[i],
+                                     static_load_n=c.static_load_n, **common)
+                   if i else None for i, c in enumerate(model.contacts)]
+    main = metrics.summarize(ac=acc[0], stick=stick[0], dq=dq[0],
+                             static_load_n=model.contacts[0].static_load_n, **common)
+    per_contact[0] = main
+    summary = {
+        "speed_kmh": params["run.speed_kmh"],
+        "static_friction_kn": _kn(params.static_friction_n),
+        "kinetic_friction_kn": _kn(params.kinetic_friction_n),
+        "seed": params["irregularity.seed"],
+        "distance_m": params["run.distance_m"],
+        "static_load_kn": _kn(params.static_load_n),
+        "friction_law": params["vehicle.friction_law"],
+        "contact_law": params["contact.law"],
+        "layout": model.layout,
+        **numerics,
+        **main,
+    }
+    # the vehicle's sticking: every friction element's, and their mean and sum
+    stuck = stick[:, section].astype(bool)
+    fractions = stuck.mean(axis=1)
+    summary["stick_fraction"] = float(fractions.mean())
+    summary["stick_distance_m"] = summary["stick_fraction"] * params["run.distance_m"]
+    summary["slip_events"] = int(np.sum(stuck[:, :-1] & ~stuck[:, 1:]))
+    for e, fraction in enumerate(fractions):
+        summary[f"stick_fraction_{e + 1}"] = float(fraction)
+    # the wheels: the extremes over all of them, and each one's
+    summary["dq_min_n"] = float(min(s["dq_min_n"] for s in per_contact))
+    summary["dq_max_n"] = float(max(s["dq_max_n"] for s in per_contact))
+    for key in ("contact_loss_steps", "contact_loss_events"):
+        summary[key] = int(sum(s[key] for s in per_contact))
+    summary["contact_loss_time_s"] = float(max(s["contact_loss_time_s"] for s in per_contact))
+    summary["contact_loss"] = bool(any(s["contact_loss"] for s in per_contact))
+    for i, s in enumerate(per_contact):
+        summary[f"dq_min_n_{i + 1}"] = s["dq_min_n"]
+        summary[f"dq_max_n_{i + 1}"] = s["dq_max_n"]
+        summary[f"dq_rms_n_{i + 1}"] = float(np.sqrt(np.mean(dq[i, section] ** 2)))
+        summary[f"contact_loss_time_s_{i + 1}"] = s["contact_loss_time_s"]
+    for o, (name, _) in enumerate(model.outputs[1:], start=1):
+        other = metrics.summarize(ac=acc[o], stick=stick[0], dq=dq[0],
+                                  static_load_n=model.contacts[0].static_load_n, **common)
+        for key in _OUTPUT_METRICS:
+            summary[_output_key(key, name)] = other[key]
+    for name, value in zip(kernel.COUNT_FIELDS, counts):
+        summary[name] = int(value)
+    summary.update(profile_stats)
+    return summary
+
+
+def vehicle_numerics(params: Parameters, grid: TimeGrid, green, conv, coupling: Coupling) -> dict:
+    """:func:`numerics_summary` of a vehicle with several wheels, with its coupling and the
+    order of its switches (1: they fall at the end of a step)."""
+    return {**numerics_summary(params, grid, green, conv), **coupling.summary(),
+            "switch_order": 1}
+
+
+def vehicle_series_frame(grid: TimeGrid, params: Parameters, r_m: np.ndarray,
+                         series: dict):
+    """A vehicle's series as a DataFrame: time and place, the profile under every wheel,
+    the coordinates (their names carry units), every car body output's acceleration, every
+    wheel's contact force and rail deflection, every friction element's force and stick
+    flag."""
+    import pandas as pd
+
+    model = series["model"]
+    t = grid.t_s
+    data = {"t_s": t, "x_m": t * params.speed_ms}
+    for i in range(r_m.shape[0]):
+        data[f"r_m_{i + 1}"] = r_m[i]
+    for x, name in enumerate(model.coordinates):
+        data[name] = series["coordinates"][x]
+    for o, (name, _) in enumerate(model.outputs):
+        data["ac_ms2" if o == 0 else f"ac_{name}_ms2"] = series["acc"][o]
+    for i in range(r_m.shape[0]):
+        data[f"dq_n_{i + 1}"] = series["dq"][i]
+        data[f"w_m_{i + 1}"] = series["w"][i]
+    for e in range(series["friction"].shape[0]):
+        data[f"friction_n_{e + 1}"] = series["friction"][e]
+        data[f"stick_{e + 1}"] = series["stick"][e].astype(bool)
+    return pd.DataFrame(data)
+
+
+def simulate_vehicle(params: Parameters, series: bool = True) -> tuple[dict, Any]:
+    """One run of a vehicle with several wheels: ``(summary, series frame or None)``."""
+    grid = time_grid(params)
+    green = green_for(params)
+    conv = convolution_for(params, green, grid.n_steps)
+    positions = vehicles.wheel_positions_m(params)
+    coupling = coupling_for(params, grid.n_steps, positions, green, conv)
+    profile = profile_for(params)
+    r, slope = wheel_profiles(params, grid, profile, positions)
+    out = {} if series else None
+    summary, = run_vehicle_group([params], grid, coupling, r, slope, profile,
+                                 vehicle_numerics(params, grid, green, conv, coupling),
+                                 series=out)
+    return summary, (vehicle_series_frame(grid, params, r, out) if series else None)

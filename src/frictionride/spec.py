@@ -59,7 +59,10 @@ def column_name(key: str) -> str:
 
 
 def is_vehicle_key(key: str) -> bool:
-    """Keys that change neither the Green's function nor the profile: lanes of one group."""
+    """Keys that change neither the Green's functions nor the profile: lanes of one group
+    (a vehicle's geometry, where its wheels sit, changes both)."""
+    if key in _parameters.GEOMETRY_KEYS:
+        return False
     return key.startswith(("vehicle.", "contact.")) or key == "static_friction_kn"
 
 

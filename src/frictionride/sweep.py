@@ -34,9 +34,13 @@ from . import folder, kernel, storage
 from ._callable import make_callable
 from ._watch import watch_parent
 from .errors import ParameterError, shown
-from .parameters import LaneError, Parameters, auto_dt_s, check_lanes, resolve
-from .simulation import (_NO_SERIES, convolution_for, green_for, numerics_summary,
-                         profile_for, profile_samples, profile_summary, run_group, time_grid)
+from .parameters import GEOMETRY_KEYS, LaneError, Parameters, auto_dt_s, check_lanes, resolve
+from .convolution import rigid
+from .simulation import (Coupling, convolution_for, coupling_for, green_for,
+                         numerics_summary, profile_for, profile_samples, profile_summary,
+                         run_group, run_lanes, run_vehicle_group, time_grid, vehicle_numerics,
+                         wheel_profiles)
+from .vehicle import wheel_positions_m
 from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
                    is_vehicle_key, null_column_types)
 
@@ -250,6 +254,8 @@ def _numerics_key(params: Parameters) -> tuple:
     return tuple((k, v) for k, v in params.items()
                  if k.startswith("track.") or k in ("run.speed_kmh", "run.dt_s", "run.convolution",
                                                     "run.convolution_tolerance",
+                                                    "run.coupling_tolerance",
+                                                    *GEOMETRY_KEYS,
                                                     "run.convolution_quadrature",
                                                     "run.distance_m", "run.lead_in_m"))
 
@@ -267,13 +273,17 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
         p0 = resolve_point(task.preset, task.point(0))
         numerics.setdefault(_numerics_key(p0), p0)
         profiles.setdefault(tuple((k, v) for k, v in p0.items()
-                                  if k.startswith("irregularity.") or k.startswith("run.")), p0)
+                                  if k.startswith("irregularity.") or k.startswith("run.")
+                                  or k in GEOMETRY_KEYS), p0)
     bar = tqdm(total=len(numerics) + len(profiles), disable=not progress, unit="item",
                desc="Green's functions, fits and profiles", dynamic_ncols=True, leave=False)
     try:
         for p in numerics.values():
             grid = time_grid(p)
-            convolution_for(p, green_for(p), grid.n_steps)
+            green = green_for(p)
+            conv = convolution_for(p, green, grid.n_steps)
+            if p["vehicle.layout"] != "eighth":  # and the wheels' coupling
+                coupling_for(p, grid.n_steps, wheel_positions_m(p), green, conv)
             bar.update()
         for p in profiles.values():
             profile_for(p)
@@ -306,6 +316,9 @@ class PreparedGroup:
 
     def run(self, lanes: slice) -> list[dict]:
         """The summaries of the runs ``lanes`` (a work item; GIL-free in the kernel)."""
+        if isinstance(self.conv, Coupling):  # a vehicle with several wheels
+            return run_vehicle_group(self.params[lanes], self.grid, self.conv, self.r,
+                                     self.v0, self.profile, self.numerics, self.profile_stats)
         return run_group(self.params[lanes], self.grid, self.conv, self.r, self.v0,
                          self.profile, self.numerics, self.profile_stats)
 
@@ -345,8 +358,15 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
     grid = time_grid(p0)
     green = green_for(p0)
     profile = profile_for(p0)
-    r, v0 = profile_samples(p0, grid, profile)
     conv = convolution_for(p0, green, grid.n_steps)
+    if p0["vehicle.layout"] != "eighth":  # the layout is a group key: every lane's
+        positions = wheel_positions_m(p0)
+        coupling = coupling_for(p0, grid.n_steps, positions, green, conv)
+        r, slopes = wheel_profiles(p0, grid, profile, positions)
+        return PreparedGroup(task, params, grid, coupling, r, slopes, profile,
+                             profile_summary(p0, profile),
+                             vehicle_numerics(p0, grid, green, conv, coupling))
+    r, v0 = profile_samples(p0, grid, profile)
     return PreparedGroup(task, params, grid, conv, r, v0, profile,
                          profile_summary(p0, profile),  # the lanes share the section
                          numerics_summary(p0, grid, green, conv))
@@ -627,12 +647,9 @@ SCHEDULER_TIMEOUT_S = 10
 def _warm_kernel() -> float:
     """Load the compiled kernel (compiling it on the first run after an install); seconds."""
     started = time.perf_counter()
-    lanes = np.zeros((1, len(kernel.LANE_FIELDS)))
-    empty = np.empty(0)
-    kernel.run_lanes(empty, 0.0, np.empty(0, np.complex128), np.empty(0, np.complex128),
-                     np.zeros(2), 0.0, 0.0, lanes, 1e-4, 0, np.empty((1, 0)),
-                     np.empty((1, 0), np.uint8), np.empty((1, 0)), np.empty(1), np.empty((1, 3)),
-                     _NO_SERIES, np.ones(1), 1, np.empty((1, 2)), np.empty((1, kernel.N_STATS)))
+    # through the wrapper a sweep's groups use, so that its argument types are theirs
+    run_lanes(rigid(), np.zeros((1, len(kernel.LANE_FIELDS))), np.zeros(2), 0.0, 1e-4,
+              n_dec=2)
     return time.perf_counter() - started
 
 

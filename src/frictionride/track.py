@@ -19,6 +19,7 @@ Units: SI throughout; ``g`` in m/(N s) (deflection per unit impulse).
 
 from __future__ import annotations
 
+import cmath
 import math
 import os
 import tempfile
@@ -35,10 +36,12 @@ from .parameters import check_track, green_samples
 
 __all__ = [
     "ALGORITHM_VERSION",
+    "CROSS_ALGORITHM_VERSION",
     "GreenFunction",
     "cache_dir",
     "compute_green_function",
     "critical_speed_ms",
+    "cross_hat_weights",
     "decay_rate_per_s",
     "green_function_at",
 ]
@@ -164,14 +167,18 @@ def _evaluate(t_s, ei, m, k, c, v, *, u_min=_U_MIN, n_nodes=_GL_NODES,
 
 def green_function_at(times_s, bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
                       foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
-                      speed_ms: float) -> np.ndarray:
-    """g(s) in m/(N s) at arbitrary times ``times_s`` (s; g = 0 for s <= 0), not cached."""
+                      speed_ms: float, *, offset_m: float = 0.0) -> np.ndarray:
+    """g(s) in m/(N s) at arbitrary times ``times_s`` (s; g = 0 for s <= 0), not cached;
+    ``offset_m`` != 0: the cross function g_ij at d = offset_m (:func:`compute_green_function`)."""
     ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
                                   foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
                                   speed_ms)
     t = np.asarray(times_s, dtype=np.float64)
     if not np.all(np.isfinite(t)):
         raise ParameterError("times_s", "non-finite", "times must be finite")
+    offset = _check_offset(offset_m)
+    if offset != 0.0:
+        return _evaluate_cross(t, ei, m, k, c, v, offset)
     return _evaluate(t, ei, m, k, c, v)
 
 
@@ -263,7 +270,8 @@ class GreenFunction:
     contact point; ``g_m_per_ns[0] = 0``. Arrays are read-only.
 
     ``integral_m_per_n`` is Int_0^T g ds (m/N) from the samples: trapezoid rule plus the
-    correction for the sqrt(s) start (see :func:`compute_green_function`).
+    correction for the sqrt(s) start (see :func:`compute_green_function`); for a cross
+    function (``offset_m`` != 0) the sum of its exact ``hat_weights_m_per_n``.
     ``peak_m_per_ns`` is the sample of largest magnitude, at ``peak_time_s``.
     """
 
@@ -284,6 +292,14 @@ class GreenFunction:
     elapsed_s: float = field(default=float("nan"))
     cache_hit: bool = False
     algorithm_version: str = ALGORITHM_VERSION
+    #: d = x_i - x_j (m): the function is the deflection under a contact d ahead of (d < 0:
+    #: behind) the impulsed one, both moving at V; 0 for the contact's own function.
+    offset_m: float = 0.0
+    #: For d != 0 only (None otherwise): the convolution weights c_m = Int g(s) hat_m(s) ds,
+    #: m = 0 .. n_samples - 2 (m/N), integrated mode by mode in closed form
+    #: (:func:`cross_hat_weights`); the samples alias near s = 0 and no quadrature of them
+    #: gives these.
+    hat_weights_m_per_n: np.ndarray | None = None
 
     @property
     def decay_rate_per_s(self) -> float:
@@ -310,6 +326,7 @@ class GreenFunction:
             "elapsed_s": float(self.elapsed_s),
             "cache_hit": bool(self.cache_hit),
             "algorithm_version": self.algorithm_version,
+            **({"offset_m": float(self.offset_m)} if self.offset_m != 0.0 else {}),
         }
 
 
@@ -335,7 +352,8 @@ def _sqrt_start_correction(ei, m, sigma, v, dt):
 def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
                            foundation_stiffness_n_per_m2: float,
                            foundation_damping_ns_per_m2: float, speed_ms: float, dt_s: float,
-                           tolerance: float = 1e-10, cache: bool = True) -> GreenFunction:
+                           tolerance: float = 1e-10, cache: bool = True, *,
+                           offset_m: float = 0.0) -> GreenFunction:
     """Sampled Green's function g(j*dt) of the track at the contact point moving at
     ``speed_ms`` (m/s, 0 allowed, below :func:`critical_speed_ms`).
 
@@ -356,8 +374,17 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     :data:`ALGORITHM_VERSION`); ``cache=False`` bypasses it, and an unwritable folder means the
     result is computed without it.
 
+    ``offset_m`` = d = x_i - x_j (m, ahead positive) gives the cross Green's function
+    g_ij(s): the deflection at time s under contact i after a unit impulse at contact j at
+    time 0, both moving at V (the comment above :func:`_cross_green_samples` says how it is
+    computed; :data:`GreenFunction.hat_weights_m_per_n` are its exact convolution weights,
+    and ``integral_m_per_n`` is their sum). 0, the
+    default, is the contact's own function above, computed and cached exactly as without the
+    keyword; any other value is keyed in the cache with the offset.
+
     Raises ParameterError (naming the parameter key) for non-positive EI, m, k or dt, negative
-    or overdamping c, a speed < 0 or >= the critical speed, or a tolerance outside (0, 1e-2].
+    or overdamping c, a speed < 0 or >= the critical speed, a tolerance outside (0, 1e-2],
+    or a non-finite offset.
     """
     started = time.perf_counter()
     ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
@@ -367,6 +394,9 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     dt, tol = float(dt_s), float(tolerance)
     sigma = c / (2.0 * m)
     t_cut = truncation_time_s(sigma, tol)
+    offset = _check_offset(offset_m)
+    if offset != 0.0:
+        return _cross_result(ei, m, k, c, v, dt, tol, offset, n, t_cut, cache, started)
 
     g, hit = _samples((ei, m, k, c, v, dt, tol, _cache_version()), cache)
     g.setflags(write=False)
@@ -382,4 +412,374 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
         peak_time_s=float(t[i_peak]), bending_stiffness_nm2=ei, mass_per_length_kg_per_m=m,
         foundation_stiffness_n_per_m2=k, foundation_damping_ns_per_m2=c,
         elapsed_s=time.perf_counter() - started, cache_hit=hit,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# cross Green's functions: one contact's deflection from another contact's impulse
+#
+# Contacts ride at x_i + V t (x along the vehicle, ahead positive; the load moves towards +x).
+# An impulse at contact j at t = 0 strikes the beam at x_j; at time s contact i is at
+# x_i + V s, a distance V s + d ahead of the struck point (d = x_i - x_j), and each
+# wavenumber's standing wave cos(b (x - x_j)) reaches it as cos(b (V s + d)):
+#
+#     g_ij(s) = (1/pi) Int_0^inf exp(-sigma s) sin(wd(b) s) cos(b (V s + d)) / (m wd(b)) db,
+#
+# the module docstring's formula with cs = (V s + d)/sqrt(a s) (I is even in cs, so |cs| is
+# integrated). For d < 0 the receiving contact runs behind and passes over the struck point at
+# s = -d/V. Int_0^inf g_ij ds is the steady deflection at distance d from a constant unit load
+# moving at V, which on a damped foundation is larger behind the load than ahead
+# (tests/test_cross_green.py against the closed form in tests/naive.py).
+#
+# For s -> 0 the phase W - cs u is stationary at u ~ cs/2, where it is ~ -cs^2/4: g_ij(s)
+# rises as s^(3/2) under a chirp of phase d^2/(4 a s), and the first
+# ~ |d| / (2 sqrt(a dt)) samples advance its phase by more than a radian a step (by
+# d^2/(4 a dt) on the first: 1e2 rad at 1.8 m, 4e3 at 10.8 m at the paper's dt). No
+# quadrature of the samples can give the convolution weights there. The weights are instead
+# integrated mode by mode in closed form: for m >= 1 the hat of width dt about t = m dt takes
+# e^(lambda s) to dt e^(lambda t) (sinh(x/2)/(x/2))^2, x = lambda dt, lambda = -sigma + i w
+# (w = wd +- b V, the frequency the moving contact sees), and the half hat on [0, dt] takes it
+# to dt e^(lambda dt) (1 - (1 + x) e^(-x))/x^2. In the scaled variable of the module docstring
+# (at s = t, and at s = dt for m = 0):
+#
+#     c_m = dt exp(-sigma t) sqrt(t) / (pi M sqrt(a)) *   (M the mass per length)
+#           Int_0^inf (1/(2W)) Sum_+- Im( e^(i (W +- cs u)) H(x+-) ) du,
+#     x+- = -sigma dt + i (W +- cv u)/max(m, 1),   cv = V sqrt(t/a),
+#
+# H the factor above. The filter H falls as (w dt)^-2 where the chirp is faster than the step,
+# so the weights are the exact integrals of g against the hats whatever the sampling; their
+# sum is Int_0^T g ds to the quadrature's accuracy, with no start correction.
+#
+# Quadrature: the panels of _scaled_integral (8 Gauss-Legendre nodes, a bound on the fastest
+# of the phases (1 + k/max(m,1)) W +- (cs + k cv/max(m,1)) u, k = -1, 0, 1, of the terms of H
+# advancing by at most 2 pi a panel) up to U = max(24, 2 q^(1/4), 2 (|cs| + cv)), beyond every
+# stationary point; past U each term of H by two terms of integration by parts (the terms are
+# added in the stable form H on the panels, split only in the tail where |x| >= 576/m). For
+# m <= 1 one term of H, the e^(lambda 0) one of the hat touching s = 0, has the linear phase
+# +-(cs - cv) u = +-d u/sqrt(a dt) and no W: it falls only as u^-4 (m = 0) or u^-6 (m = 1), and
+# is integrated on its own panels from U to _LINEAR_TAIL_SPAN/|cs - cv| (at most
+# _LINEAR_TAIL_CAP), then by parts, so that d -> 0 stays exact too.
+
+#: Bump with any change to the cross function's numbers: part of its cache key.
+CROSS_ALGORITHM_VERSION = "cross-hat-1"
+#: The linear-phase term of c_0, c_1 is integrated on panels up to where its phase
+#: |cs - cv| u reaches this, then by parts; without oscillation (|d| small) up to the cap,
+#: where what is left is below ~ 1/(6 u^3) ~ 1e-15.
+_LINEAR_TAIL_SPAN = 2000.0
+_LINEAR_TAIL_CAP = 6.0e4
+
+
+@kernel(parallel=True)
+def _cross_green_samples(t_s, sigma, w0sq, a, speed, offset, mass, u_min, phase_per_panel,
+                         x_gl, w_gl, order, out):
+    """out[j] = g_ij(t_s[j]) at offset d; ``order`` spreads the costly early samples
+    (cs^2 panels each) over the threads."""
+    scale = 1.0 / (math.pi * mass * math.sqrt(a))
+    for i in prange(order.size):
+        j = order[i]
+        s = t_s[j]
+        if s <= 0.0:
+            out[j] = 0.0
+        else:
+            q = w0sq * s * s
+            cs = abs(speed * s + offset) / math.sqrt(a * s)
+            integral = _scaled_integral(q, cs, u_min, phase_per_panel, x_gl, w_gl)
+            out[j] = math.exp(-sigma * s) * math.sqrt(s) * scale * integral
+
+
+# 1/(2n+1)! for the series of sinh(z)/z
+_S3, _S5, _S7, _S9, _S11, _S13, _S15 = (1.0 / math.factorial(2 * n + 1) for n in range(1, 8))
+
+
+@kernel
+def _hat_factor(x, first, sh_half, ch_half):
+    """H(x), x = lambda dt: (sinh(x/2)/(x/2))^2 for a full hat, (1 - (1 + x) e^(-x))/x^2 for
+    the half hat of c_0 (``first``); series near x = 0. ``sh_half``, ``ch_half``: sinh and
+    cosh of Re(x)/2 = -sigma dt/2, the same for every x."""
+    if first:
+        if abs(x) < 0.5:
+            # Sum_{n >= 2} (n - 1)/n! (-x)^(n - 2)
+            y = -x
+            p = 1.0 + 0.0j
+            inv_fact = 0.5
+            total = 0.0j
+            for n in range(2, 24):
+                total += (n - 1) * inv_fact * p
+                p *= y
+                inv_fact /= n + 1
+            return total
+        return (1.0 - (1.0 + x) * cmath.exp(-x)) / (x * x)
+    z = 0.5 * x
+    if z.real * z.real + z.imag * z.imag < 0.25:
+        # sinh(z)/z = Sum_{n <= 7} z^(2n)/(2n+1)! (the next term is < 4e-19 for |z| < 1/2)
+        z2 = z * z
+        shz = 1.0 + z2 * (_S3 + z2 * (_S5 + z2 * (_S7 + z2 * (_S9 + z2 * (
+            _S11 + z2 * (_S13 + z2 * _S15))))))
+    else:
+        shz = complex(sh_half * math.cos(z.imag), ch_half * math.sin(z.imag)) / z
+    return shz * shz
+
+
+@kernel
+def _hat_integrand(u, q, cs, cv, inv_m, sdt, first, sh_half, ch_half):
+    """(1/(2W)) Sum_+- Im(e^(i (W +- cs u)) H(x+-)), x+- = -sigma dt + i (W +- cv u)/m."""
+    u2 = u * u
+    w = math.sqrt(u2 * u2 + q)
+    hp = _hat_factor(complex(-sdt, (w + cv * u) * inv_m), first, sh_half, ch_half)
+    hm = _hat_factor(complex(-sdt, (w - cv * u) * inv_m), first, sh_half, ch_half)
+    pp = w + cs * u
+    pm = w - cs * u
+    return (math.sin(pp) * hp.real + math.cos(pp) * hp.imag
+            + math.sin(pm) * hm.real + math.cos(pm) * hm.imag) / (2.0 * w)
+
+
+@kernel
+def _hat_term_tail(u, q, cs, cv, inv_m, sdt, sgn, k, first):
+    """Int_U^inf Im(A e^(i psi)) du by two terms of integration by parts, for the term k of H
+    (e^(k x) times P_k(x)) on the branch ``sgn`` (+-): psi = W + sgn cs u + k (W + sgn cv u)/m,
+    A = e^(-k sigma dt) P_k(x) / (2W)."""
+    u2 = u * u
+    w = math.sqrt(u2 * u2 + q)
+    dw = 2.0 * u2 * u / w
+    d2w = 6.0 * u2 / w - 4.0 * u2 * u2 * u2 / (w * w * w)
+    x = complex(-sdt, (w + sgn * cv * u) * inv_m)
+    dx = complex(0.0, (dw + sgn * cv) * inv_m)
+    if first and k == -1:  # -(1 + x)/x^2
+        p = -(1.0 + x) / (x * x)
+        dp = 2.0 / (x * x * x) + 1.0 / (x * x)
+    else:
+        coef = -2.0 if k == 0 and not first else 1.0
+        p = coef / (x * x)
+        dp = -2.0 * coef / (x * x * x)
+    damp = math.exp(-k * sdt)
+    amp = damp * p / (2.0 * w)
+    damp_du = damp * (dp * dx / (2.0 * w) - p * dw / (2.0 * w * w))
+    rate = 1.0 + k * inv_m
+    dpsi = rate * dw + sgn * (cs + k * cv * inv_m)
+    d2psi = rate * d2w
+    psi = rate * w + sgn * (cs + k * cv * inv_m) * u
+    b = amp / dpsi
+    db = damp_du / dpsi - amp * d2psi / (dpsi * dpsi)
+    val = cmath.exp(1j * psi) * (1j * b - db / dpsi)
+    return val.imag
+
+
+@kernel
+def _linear_term(u, q, cs, cv, sdt, sgn, first):
+    """Im(A e^(i psi)) of the e^(lambda 0) term of c_0 or c_1 (m <= 1, scaled at s = dt):
+    psi = sgn (cs - cv) u, A = e^(sigma dt) P(x)/(2W)."""
+    u2 = u * u
+    w = math.sqrt(u2 * u2 + q)
+    x = complex(-sdt, w + sgn * cv * u)
+    if first:
+        p = -(1.0 + x) / (x * x)
+    else:
+        p = 1.0 / (x * x)
+    val = math.exp(sdt) * p / (2.0 * w) * cmath.exp(1j * sgn * (cs - cv) * u)
+    return val.imag
+
+
+@kernel
+def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, w_gl):
+    """Int_0^inf (1/(2W)) Sum_+- Im(e^(i (W +- cs u)) H(x+-)) du for the weight c_m."""
+    first = m_index == 0
+    inv_m = 1.0 if m_index <= 1 else 1.0 / m_index
+    acs = abs(cs)
+    u_cut = max(u_min, 2.0 * math.sqrt(math.sqrt(q)), 2.0 * (acs + cv))
+    n = x_gl.size
+    sh_half = math.sinh(-0.5 * sdt)
+    ch_half = math.cosh(-0.5 * sdt)
+    rate = 2.0 * (1.0 + inv_m)
+    cb = acs + cv * inv_m
+    total = 0.0
+    u = 0.0
+    while u < u_cut:
+        # every phase's rate is <= rate u + cb (W' <= 2u): rate h^2 + (rate u + cb) h = phase
+        b = rate * u + cb
+        h = (math.sqrt(b * b + 4.0 * rate * phase_per_panel) - b) / (2.0 * rate)
+        if u + h > u_cut:
+            h = u_cut - u
+        half = 0.5 * h
+        mid = u + half
+        acc = 0.0
+        for i in range(n):
+            acc += w_gl[i] * _hat_integrand(mid + half * x_gl[i], q, cs, cv, inv_m, sdt, first,
+                                             sh_half, ch_half)
+        total += half * acc
+        u += h
+    # the tails of the terms of H that carry W in their phase
+    for sgn in (1.0, -1.0):
+        total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, 0, first)
+        if not first:
+            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, 1, first)
+        if m_index >= 2:
+            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, -1, first)
+    if m_index <= 1:
+        # the linear-phase term: panels to U2, then by parts (or nothing, if it barely turns)
+        clin = abs(cs - cv)
+        u_end = _LINEAR_TAIL_CAP
+        if clin * _LINEAR_TAIL_CAP > _LINEAR_TAIL_SPAN:
+            u_end = max(u_cut, _LINEAR_TAIL_SPAN / clin)
+        u = u_cut
+        while u < u_end:
+            h = 0.5 * u
+            if clin * h > phase_per_panel:
+                h = phase_per_panel / clin
+            if u + h > u_end:
+                h = u_end - u
+            half = 0.5 * h
+            mid = u + half
+            acc = 0.0
+            for i in range(n):
+                x = mid + half * x_gl[i]
+                acc += w_gl[i] * (_linear_term(x, q, cs, cv, sdt, 1.0, first)
+                                  + _linear_term(x, q, cs, cv, sdt, -1.0, first))
+            total += half * acc
+            u += h
+        if clin * u_end >= _LINEAR_TAIL_SPAN:
+            for sgn in (1.0, -1.0):
+                total += _hat_term_tail(u_end, q, cs, cv, 1.0, sdt, sgn, -1, first)
+    return total
+
+
+@kernel(parallel=True)
+def _hat_weights(dt, n_weights, sigma, w0sq, a, speed, offset, mass, u_min, phase_per_panel,
+                 x_gl, w_gl, order, out):
+    """out[m] = c_m = Int g_ij(s) hat_m(s) ds, m = 0 .. n_weights - 1 (``order`` as above)."""
+    scale = dt / (math.pi * mass * math.sqrt(a))
+    sdt = sigma * dt
+    for i in prange(order.size):
+        m = order[i]
+        t = dt * max(m, 1)
+        q = w0sq * t * t
+        root = math.sqrt(a * t)
+        cs = (speed * t + offset) / root
+        cv = speed * t / root
+        integral = _hat_scaled_integral(q, cs, cv, m, sdt, u_min, phase_per_panel, x_gl, w_gl)
+        out[m] = math.exp(-sigma * t) * math.sqrt(t) * scale * integral
+
+
+def _thread_order(n: int) -> np.ndarray:
+    """0 .. n-1 reordered so that each thread's contiguous share of a prange holds every
+    P-th index: the costly early samples and weights are spread over the P threads."""
+    import numba
+
+    p = max(1, int(numba.get_num_threads()))
+    return np.ascontiguousarray(np.concatenate([np.arange(r, n, p) for r in range(p)]),
+                                dtype=np.int64)
+
+
+def _evaluate_cross(t_s, ei, m, k, c, v, offset, *, u_min=_U_MIN, n_nodes=_GL_NODES,
+                    phase_per_panel=_PHASE_PER_PANEL):
+    """g_ij at the times ``t_s`` for the offset d (validated inputs)."""
+    shape = np.shape(t_s)
+    t = np.ascontiguousarray(np.ravel(t_s), dtype=np.float64)
+    sigma = c / (2.0 * m)
+    w0sq = k / m - sigma * sigma
+    a = math.sqrt(ei / m)
+    x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
+    out = np.empty_like(t)
+    _cross_green_samples(t, sigma, w0sq, a, v, float(offset), m, float(u_min),
+                         float(phase_per_panel), x_gl, w_gl, _thread_order(t.size), out)
+    return out.reshape(shape)
+
+
+def _hat_weights_of(ei, m, k, c, v, dt, n_weights, offset, *, u_min=_U_MIN,
+                    n_nodes=_GL_NODES, phase_per_panel=_PHASE_PER_PANEL):
+    """c_0 .. c_{n_weights-1} (validated inputs); quadrature settings exposed for tests."""
+    sigma = c / (2.0 * m)
+    w0sq = k / m - sigma * sigma
+    a = math.sqrt(ei / m)
+    x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
+    n = int(n_weights)
+    out = np.empty(n)
+    _hat_weights(float(dt), n, sigma, w0sq, a, v, float(offset), m, float(u_min),
+                 float(phase_per_panel), x_gl, w_gl, _thread_order(n), out)
+    return out
+
+
+def _check_offset(offset_m) -> float:
+    try:
+        d = float(offset_m)
+    except (TypeError, ValueError):
+        raise ParameterError("offset_m", offset_m, "must be a number (m)") from None
+    if not math.isfinite(d):
+        raise ParameterError("offset_m", offset_m, "must be finite (m)")
+    return d
+
+
+def cross_hat_weights(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
+                      foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
+                      speed_ms: float, dt_s: float, n_weights: int,
+                      offset_m: float) -> np.ndarray:
+    """The convolution weights c_m = Int_0^inf g_ij(s) hat_m(s) ds, m = 0 .. n_weights - 1,
+    in m/N, of the Green's function at offset ``offset_m`` (d = x_i - x_j, ahead positive;
+    0 allowed: the contact's own function, exactly, without its sqrt(s) start's quadrature
+    error). hat_m is the hat of half-width dt about m dt; c_0's is the half hat 1 - s/dt on
+    [0, dt], so that w_n = Sum_m c_m dQ_{n-m} for dQ linear on each step. Each wavenumber's
+    damped wave is integrated against the hat in closed form (see the comment above
+    :func:`_hat_factor`), so no sampling of g enters, and Sum_m c_m = Int_0^{(L+1) dt} g ds
+    but for the last hat's half. Not cached (:func:`compute_green_function` caches them)."""
+    ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
+                                  foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
+                                  speed_ms)
+    dt = float(dt_s)
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ParameterError("run.dt_s", dt_s, "must be > 0")
+    return _hat_weights_of(ei, m, k, c, v, dt, int(n_weights), _check_offset(offset_m))
+
+
+def _cross_cache_version() -> str:
+    """The cross function's cache version: the sample quadrature's, and the weights'."""
+    return (f"{_cache_version()}:{CROSS_ALGORITHM_VERSION}:L{_LINEAR_TAIL_SPAN!r}"
+            f":C{_LINEAR_TAIL_CAP!r}")
+
+
+def _sampled_cross_green(ei, m, k, c, v, dt, tolerance, offset, version):
+    """(g_ij(j dt) for j = 0 .. ceil(T/dt) + 1, c_0 .. c_ceil(T/dt)); ``version`` only keys
+    the cache."""
+    global _computations
+    _computations += 1
+    sigma = c / (2.0 * m)
+    n = math.ceil(truncation_time_s(sigma, tolerance) / dt) + 2
+    g = _evaluate_cross(np.arange(n) * dt, ei, m, k, c, v, offset)
+    g[0] = 0.0
+    weights = _hat_weights_of(ei, m, k, c, v, dt, n - 1, offset)
+    return g, weights
+
+
+def _cross_samples(args, use_cache):
+    """(g, weights, cache_hit) of :func:`_sampled_cross_green`, as :func:`_samples`."""
+    if use_cache:
+        func = cached_function(_sampled_cross_green, cache_dir())
+        if func is not None:
+            before = _computations
+            try:
+                g, weights = func(*args)
+            except OSError:
+                pass
+            else:
+                return (np.array(g, dtype=np.float64), np.array(weights, dtype=np.float64),
+                        _computations == before)
+    g, weights = _sampled_cross_green(*args)
+    return g, weights, False
+
+
+def _cross_result(ei, m, k, c, v, dt, tol, offset, n, t_cut, cache, started):
+    """:func:`compute_green_function` for an offset d != 0."""
+    g, weights, hit = _cross_samples((ei, m, k, c, v, dt, tol, offset, _cross_cache_version()),
+                                     cache)
+    g.setflags(write=False)
+    weights.setflags(write=False)
+    t = np.arange(n) * dt
+    t.setflags(write=False)
+    i_peak = int(np.argmax(np.abs(g)))
+    return GreenFunction(
+        t_s=t, g_m_per_ns=g, dt_s=dt, speed_ms=v, tolerance=tol, truncation_time_s=t_cut,
+        n_samples=n, integral_m_per_n=float(np.sum(weights)), peak_m_per_ns=float(g[i_peak]),
+        peak_time_s=float(t[i_peak]), bending_stiffness_nm2=ei, mass_per_length_kg_per_m=m,
+        foundation_stiffness_n_per_m2=k, foundation_damping_ns_per_m2=c,
+        elapsed_s=time.perf_counter() - started, cache_hit=hit,
+        algorithm_version=f"{ALGORITHM_VERSION}+{CROSS_ALGORITHM_VERSION}", offset_m=offset,
+        hat_weights_m_per_n=weights,
     )

@@ -1,0 +1,524 @@
+"""The vehicles with several bodies and wheels (frictionride.vehicle and the general kernel,
+frictionride.kernel.run_vehicle_lanes) against independent references.
+
+1. The locked and the free linear bogie and wagon on a sine profile, in the time domain,
+   against the harmonic steady state of tests/naive_vehicle.py (the vehicles and the beam's
+   moving-frame receptance derived again), on a rigid track and on the beam.
+2. The bogie's wheelbase filter: a wavelength of twice the wheelbase puts the wheels in
+   antiphase, so the frame's bounce is not excited.
+3. Two eighths 300 m apart in one vehicle are two independent eighths.
+4. The general kernel on the paper's eighth against the fast lanes kernel.
+5. The general kernel's time-step convergence through stick and slip.
+"""
+
+import numpy as np
+import pytest
+
+import naive_vehicle as nv
+from frictionride import irregularity, simulate, simulation, vehicle
+from frictionride.parameters import resolve
+
+AMPLITUDE_M = 1e-3
+WAVELENGTHS_M = (3.0, 7.0, 20.0)
+#: the free suspension's viscous damper: the start's free vibration dies within the run
+FREE_DAMPING_NS_PER_M = 100e3
+LOCKED = {"static_friction_kn": 1000.0}
+FREE = {"vehicle.friction": False, "vehicle.suspension_damping_ns_per_m": FREE_DAMPING_NS_PER_M}
+
+
+def _track(params):
+    if params["track.model"] == "rigid":
+        return None
+    return (
+        params["track.bending_stiffness_nm2"],
+        params["track.mass_per_length_kg_per_m"],
+        params["track.foundation_stiffness_n_per_m2"],
+        params["track.foundation_damping_ns_per_m2"],
+    )
+
+
+def _naive(params):
+    return {"bogie": nv.naive_bogie, "wagon": nv.naive_wagon}[params["vehicle.layout"]](params)
+
+
+def _sine_run(
+    preset,
+    overrides,
+    wavelengths,
+    duration_s=5.0,
+    ramp_s=1.0,
+    amplitude_m=AMPLITUDE_M,
+    model=None,
+):
+    """Run ``preset`` (its vehicle, or ``model``) through run_vehicle_group on the profile
+    r(x) = ramp(t) Sum A sin(2 pi x / lambda), the wheel at x_i riding x = V t + x_i - x_rear;
+    the smooth ramp starts the run at rest and leaves next to no free vibration."""
+    params = resolve(
+        preset,
+        {
+            "run.lead_in_m": 0.0,
+            "run.distance_m": 10.0,
+            "run.coupling_tolerance": 0.0,
+            **overrides,
+        },
+    )
+    dt = params.dt_s
+    grid = simulation.TimeGrid(dt, int(round(duration_s / dt)), 0)
+    model = vehicle.build(params) if model is None else model
+    x = model.contact_positions_m
+    coupling = simulation.coupling_for(params, grid.n_steps, x)
+    t = grid.t_s
+    ramp = nv.smooth_ramp(t, ramp_s)
+    shift = x - x.min()
+    r = np.array(
+        [
+            ramp
+            * sum(
+                amplitude_m * np.sin(2 * np.pi * (params.speed_ms * t + s) / lam)
+                for lam in wavelengths
+            )
+            for s in shift
+        ]
+    )
+    series = {}
+    (summary,) = simulation.run_vehicle_group(
+        [params],
+        grid,
+        coupling,
+        r,
+        np.zeros(len(x)),
+        None,
+        {},
+        profile_stats={},
+        series=series,
+        models=[model],
+    )
+    return params, t, series, summary, x, coupling
+
+
+def _fit_window(t, omegas, start_s):
+    """The samples from ``start_s`` over whole periods of the slowest harmonic."""
+    period = 2 * np.pi / min(omegas)
+    n_periods = int((t[-1] - start_s) / period)
+    assert n_periods >= 2
+    return (t >= start_s) & (t < start_s + n_periods * period)
+
+
+def _compare_harmonics(params, t, series, x, wavelengths, start_s=2.5):
+    """For every harmonic: the time-domain amplitudes (least squares over the steady state)
+    and the naive frequency-domain ones of each wheel's dQ and each car body output's
+    acceleration; returns the largest relative errors (of |Y| and of the complex Y)."""
+    veh = _naive(params)
+    np.testing.assert_allclose(veh.x_wheels, x)
+    v = params.speed_ms
+    omegas = [2 * np.pi * v / lam for lam in wavelengths]
+    sel = _fit_window(t, omegas, start_s)
+    locked = bool(params["vehicle.friction"])
+    fit_dq = np.array([nv.harmonic_fit(t[sel], y[sel], omegas) for y in series["dq"]])
+    fit_acc = np.array([nv.harmonic_fit(t[sel], y[sel], omegas) for y in series["acc"]])
+    errors = []
+    for k, (w, lam) in enumerate(zip(omegas, wavelengths)):
+        r = -1j * AMPLITUDE_M * np.exp(2j * np.pi * (x - x.min()) / lam)
+        alpha = nv.receptance_matrix(_track(params), v, w, x)
+        _, dq, acc = nv.harmonic_response(
+            veh, w, r, alpha, kh=params["vehicle.contact_stiffness_n_per_m"], locked=locked
+        )
+        for got, ref in ((fit_dq[:, k], dq), (fit_acc[:, k], acc)):
+            errors.append(
+                (
+                    lam,
+                    float(np.max(np.abs(np.abs(got) - np.abs(ref)) / np.abs(ref))),
+                    float(np.max(np.abs(got - ref) / np.abs(ref))),
+                )
+            )
+    return errors
+
+
+# --------------------------------------------------------------------------------------------
+# 1. frequency domain
+
+
+def test_naive_receptance_residues_against_the_integral():
+    """The residue sum of the receptance against a numerical integral over the wavenumber,
+    at the wheels' offsets ahead and behind."""
+    params = resolve("bogie", {"run.speed_kmh": 120.0})
+    tr = _track(params)
+    v = params.speed_ms
+    for w in (2 * np.pi * v / 3.0, 2 * np.pi * v / 20.0):
+        for d in (0.0, 1.8, -1.8, -9.0):
+            a = nv.beam_receptance(*tr, v, w, d)
+            b = nv.beam_receptance_quad(*tr, v, w, d)
+            assert abs(a - b) <= 1e-6 * abs(a), (w, d, a, b)
+    # the cross receptance is not symmetric: the beam moves with the load
+    a_ahead = nv.beam_receptance(*tr, v, 2 * np.pi * v / 7.0, 1.8)
+    a_behind = nv.beam_receptance(*tr, v, 2 * np.pi * v / 7.0, -1.8)
+    assert abs(a_ahead - a_behind) > 0.1 * abs(a_ahead)
+
+
+CASES = [
+    (preset, kmh, mode)
+    for preset in ("bogie", "wagon")
+    for kmh in (80.0, 120.0)
+    for mode in ("locked", "free")
+]
+
+
+def _case_overrides(track, kmh, mode):
+    return {"track.model": track, "run.speed_kmh": kmh, **(LOCKED if mode == "locked" else FREE)}
+
+
+def _check_frequency_domain(track, preset, kmh, mode, tol):
+    params, t, series, summary, x, _ = _sine_run(
+        preset, _case_overrides(track, kmh, mode), WAVELENGTHS_M
+    )
+    if mode == "locked":
+        assert summary["stick_fraction"] == 1.0
+    else:
+        assert summary["stick_fraction"] == 0.0
+    errors = _compare_harmonics(params, t, series, x, WAVELENGTHS_M)
+    worst_abs = max(e[1] for e in errors)
+    worst_complex = max(e[2] for e in errors)
+    assert worst_abs < tol, errors
+    assert worst_complex < tol, errors
+    return worst_abs, worst_complex
+
+
+@pytest.mark.parametrize("preset,kmh,mode", CASES)
+def test_frequency_domain_rigid_track(preset, kmh, mode):
+    """On a rigid track (alpha = 0): measured 1e-6 (locked) to 2.4e-5 (free, the complex
+    amplitudes) of |dQ_i| and of the accelerations."""
+    _check_frequency_domain("rigid", preset, kmh, mode, 1e-4)
+
+
+@pytest.mark.parametrize("preset,kmh,mode", CASES)
+def test_frequency_domain_beam(preset, kmh, mode):
+    """On the beam, with every pair of wheels coupled: measured 3e-5 of |dQ_i| and of the
+    accelerations (4e-5 of the complex amplitudes); at lambda = 3 m the time step's (second
+    order: 8e-6, 2.1e-6, 6.2e-7 at dt = 5e-5, 2.5e-5, 1.25e-5 on the locked bogie at 80
+    km/h), at 20 m what the start leaves in the fitted window. The issue's target is 1e-3;
+    2e-4 also catches the cross coupling taken the wrong way round (ahead for behind:
+    3e-4 to 3e-3)."""
+    _check_frequency_domain("beam", preset, kmh, mode, 2e-4)
+
+
+# --------------------------------------------------------------------------------------------
+# 2. the wheelbase filter
+
+
+def _bounce_amplitude(track, wavelength, kmh, model=None):
+    params, t, series, summary, x, _ = _sine_run(
+        "bogie",
+        {"track.model": track, "run.speed_kmh": kmh, **LOCKED},
+        (wavelength,),
+        duration_s=2.0,
+        ramp_s=0.5,
+        model=model,
+    )
+    assert summary["stick_fraction"] == 1.0
+    omega = 2 * np.pi * params.speed_ms / wavelength
+    sel = _fit_window(t, [omega], 1.0)
+    return abs(nv.harmonic_fit(t[sel], series["acc"][0][sel], [omega])[0])
+
+
+def _wheelbase_ratio(track, model=None):
+    # lambda = L (both wheels in phase) at V, and lambda = 2 L (antiphase) at 2 V: the same
+    # frequency V / L
+    wb = resolve("bogie")["vehicle.wheelbase_m"]
+    in_phase = _bounce_amplitude(track, wb, 60.0, model)
+    antiphase = _bounce_amplitude(track, 2 * wb, 120.0, model)
+    return antiphase / in_phase
+
+
+def test_wheelbase_filter_rigid_track():
+    assert _wheelbase_ratio("rigid") < 0.05
+
+
+def test_wheelbase_filter_beam():
+    assert _wheelbase_ratio("beam") < 0.05
+
+
+# --------------------------------------------------------------------------------------------
+# 3. two eighths far apart are two eighths
+
+#: How far apart the two eighths run: 300 m on a rigid track. On the beam 50 m, with the
+#: coupling's tolerance raised to 1e-2: the beam's cross Green's function 300 m on takes
+#: ~640 s to compute (50 m: ~16 s, once, then cached), and the coupling ratio (the L1 norm of
+#: the cross weights, which the bending waves' fast chirp keeps up) falls only slowly with
+#: the distance: 2.2e-2 at 25 m, 6.1e-3 at 50 m, 1.0e-3 at 100 m, 1.6e-5 at 300 m.
+SEPARATION_M = {"rigid": 300.0, "beam": 50.0}
+BEAM_COUPLING_TOLERANCE = 1e-2
+
+
+def _two_eighths(eighth, separation_m):
+    """A vehicle of two of ``eighth`` (a built eighth: car body over a wheel, its spring,
+    damper and friction element, its contact), the front one ``separation_m`` ahead of the
+    rear one, nothing between them. Coordinates: front car body, front wheel, rear car body,
+    rear wheel; outputs: the front car body ("centre") and the rear one ("rear")."""
+    n = 4
+    carbody, wheel = eighth.bodies
+    (element,) = eighth.elements
+    (contact,) = eighth.contacts
+    bodies, elements, contacts, outputs = [], [], [], []
+    for k, (x, name) in enumerate(((separation_m, "front"), (0.0, "rear"))):
+
+        def embed(row, k=k):
+            out = np.zeros(n)
+            out[2 * k : 2 * k + 2] = row
+            return out
+
+        for body in (carbody, wheel):
+            bodies.append(
+                vehicle.Body(
+                    f"{body.name}_{name}", body.mass_kg, 0.0, embed(body.bounce), np.zeros(n)
+                )
+            )
+        elements.append(
+            vehicle.Element(
+                f"suspension_{name}",
+                embed(element.deflection),
+                element.stiffness_n_per_m,
+                element.damping_ns_per_m,
+                element.friction,
+            )
+        )
+        contacts.append(
+            vehicle.Contact(
+                f"wheel_{name}",
+                x,
+                embed(contact.wheel),
+                contact.static_load_n,
+                contact.stiffness_n_per_m,
+                contact.law,
+            )
+        )
+        outputs.append(("centre" if k == 0 else "rear", embed(eighth.outputs[0][1])))
+    coordinates = ("carbody_front_z_m", "wheel_front_z_m", "carbody_rear_z_m", "wheel_rear_z_m")
+    return vehicle.Vehicle(
+        "two_eighths", coordinates, tuple(bodies), tuple(elements), tuple(contacts), tuple(outputs)
+    )
+
+
+def _independent_runs(overrides, separation_m):
+    """The two eighths ``separation_m`` apart in one run of the general kernel, and each eighth alone:
+    through the general kernel (layout eighth) and through the fast one (``simulate`` for the
+    rear, whose profile is the run's own; run_group on the front one's samples)."""
+    params = resolve("paper", overrides)
+    grid = simulation.time_grid(params)
+    green = simulation.green_for(params)
+    conv = simulation.convolution_for(params, green, grid.n_steps)
+    # the same synthesised profile, long enough for the front wheel (a longer synthesis
+    # starts bit for bit as the run's own)
+    profile = irregularity.synthesize(
+        params.irregularity_amplitude_m_rad,
+        params["irregularity.wavelength_min_m"],
+        params["irregularity.wavelength_max_m"],
+        params["irregularity.seed"],
+        params.total_length_m + separation_m + 10.0,
+    )
+    x = grid.t_s * params.speed_ms
+    v = params.speed_ms
+    rows = {"front": profile(x + separation_m), "rear": profile(x)}
+    slopes = {
+        "front": v * float(profile.slope(separation_m)),
+        "rear": v * float(profile.slope(0.0)),
+    }
+
+    two = _two_eighths(vehicle.build(params), separation_m)
+    coupling = simulation.coupling_for(params, grid.n_steps, two.contact_positions_m, green, conv)
+    numerics = simulation.vehicle_numerics(params, grid, green, conv, coupling)
+    both = {}
+    (summary_both,) = simulation.run_vehicle_group(
+        [params],
+        grid,
+        coupling,
+        np.ascontiguousarray([rows["front"], rows["rear"]]),
+        np.array([slopes["front"], slopes["rear"]]),
+        None,
+        numerics,
+        profile_stats={},
+        series=both,
+        models=[two],
+    )
+    alone, alone_summary, fast, fast_summary = {}, {}, {}, {}
+    own = simulation.coupling_for(params, grid.n_steps, np.zeros(1), green, conv)
+    for name in ("front", "rear"):
+        series = {}
+        (alone_summary[name],) = simulation.run_vehicle_group(
+            [params],
+            grid,
+            own,
+            np.ascontiguousarray(rows[name][None, :]),
+            np.array([slopes[name]]),
+            None,
+            {},
+            profile_stats={},
+            series=series,
+        )
+        alone[name] = series
+    run = simulate("paper", overrides)
+    np.testing.assert_array_equal(run.series["r_m"].to_numpy(), rows["rear"])
+    fast["rear"] = {"ac": run.series["ac_ms2"].to_numpy(), "dq": run.series["dq_n"].to_numpy()}
+    fast_summary["rear"] = run.summary
+    out = np.empty((len(simulation.kernel.SERIES), grid.n_steps + 1))
+    (fast_summary["front"],) = simulation.run_group(
+        [params],
+        grid,
+        conv,
+        np.ascontiguousarray(rows["front"]),
+        slopes["front"],
+        None,
+        {},
+        profile_stats={},
+        series=out,
+    )
+    fast["front"] = {"ac": out[simulation.kernel.AC], "dq": out[simulation.kernel.DQ]}
+    return summary_both, both, coupling, alone_summary, alone, fast_summary, fast
+
+
+def _rel(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+
+
+def _check_independent(track, overrides):
+    ov = {"track.model": track, "run.distance_m": 200.0, "run.speed_kmh": 80.0, **overrides}
+    if track == "beam":
+        ov["run.coupling_tolerance"] = BEAM_COUPLING_TOLERANCE
+    summary, both, coupling, alone_summary, alone, fast_summary, fast = _independent_runs(
+        ov, SEPARATION_M[track]
+    )
+    if track == "beam":
+        # both cross pairs dropped, their coupling below the tolerance
+        assert coupling.pairs == ((0, 0), (1, 1))
+        assert summary["dropped_pairs"] == "1-2 2-1"
+        assert summary["coupled_pairs"] == ""
+        assert 0.0 < summary["dropped_coupling_max"] < BEAM_COUPLING_TOLERANCE
+    diffs = {}
+    for k, name in enumerate(("front", "rear")):
+        diffs[name] = {
+            "dq_general": _rel(both["dq"][k], alone[name]["dq"][0]),
+            "acc_general": _rel(both["acc"][k], alone[name]["acc"][0]),
+            "dq_fast": _rel(both["dq"][k], fast[name]["dq"]),
+            "acc_fast": _rel(both["acc"][k], fast[name]["ac"]),
+        }
+    a_eff = {"front": summary["a_eff_ms2"], "rear": summary["a_eff_rear_ms2"]}
+    a_eff_diffs = {
+        name: (
+            abs(a_eff[name] / alone_summary[name]["a_eff_ms2"] - 1.0),
+            abs(a_eff[name] / fast_summary[name]["a_eff_ms2"] - 1.0),
+        )
+        for name in a_eff
+    }
+    return summary, diffs, a_eff_diffs
+
+
+LINEAR_EIGHTH = {"vehicle.friction": False, "vehicle.suspension_damping_ns_per_m": 20e3}
+
+
+@pytest.mark.parametrize("track", ["rigid", "beam"])
+def test_far_apart_contacts_linear(track):
+    summary, diffs, a_eff_diffs = _check_independent(track, LINEAR_EIGHTH)
+    for name, d in diffs.items():
+        for key, value in d.items():
+            assert value < 1e-10, (name, key, value)
+
+
+@pytest.mark.parametrize("track", ["rigid", "beam"])
+def test_far_apart_contacts_stick_slip(track):
+    summary, diffs, a_eff_diffs = _check_independent(track, {"static_friction_kn": 1.5})
+    assert 0.0 < summary["stick_fraction"] < 1.0
+    for name, (general, fast) in a_eff_diffs.items():
+        assert general < 1e-3, (name, general)
+        assert fast < 1e-3, (name, fast)
+
+
+# --------------------------------------------------------------------------------------------
+# 4. the general kernel on the paper's eighth against the fast kernel
+
+#: the fast kernel's series and the general kernel's
+SERIES_PAIRS = (
+    ("ac_ms2", "ac_ms2"),
+    ("dq_n", "dq_n_1"),
+    ("w_m", "w_m_1"),
+    ("zc_m", "carbody_z_m"),
+    ("zw_m", "wheel_z_m"),
+    ("friction_n", "friction_n_1"),
+)
+
+BASE_EIGHTH = {"run.speed_kmh": 120.0, "run.distance_m": 200.0}
+
+
+def _both_kernels(overrides):
+    fast = simulate("paper", overrides)
+    summary, frame = simulation.simulate_vehicle(resolve("paper", overrides))
+    return fast, summary, frame
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"vehicle.friction": False},
+        {"vehicle.friction": False, "vehicle.suspension_damping_ns_per_m": 20e3},
+        {**LOCKED},
+        {**LOCKED, "run.speed_kmh": 60.0, "track.model": "rigid"},
+    ],
+    ids=["free", "free-damped", "locked", "locked-rigid"],
+)
+def test_general_kernel_on_the_eighth_linear(overrides):
+    """Measured: 8e-13 of each series' largest value on the beam. On a rigid track with the
+    suspension locked nothing damps the vehicle bouncing on its contact spring, and the two
+    kernels' roundings (absolute against relative coordinates) add up over the run: 3e-11."""
+    fast, summary, frame = _both_kernels({**BASE_EIGHTH, **overrides})
+    tol = 1e-10 if overrides.get("track.model") == "rigid" else 1e-12
+    for a, b in SERIES_PAIRS:
+        x, y = fast.series[a].to_numpy(), frame[b].to_numpy()
+        if not np.any(x):
+            assert not np.any(y), b
+            continue
+        assert _rel(y, x) < tol, (a, _rel(y, x))
+    np.testing.assert_array_equal(fast.series["stick"].to_numpy(), frame["stick_1"].to_numpy())
+
+
+def test_general_kernel_on_the_eighth_stick_slip():
+    ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 200.0}
+    fast, summary, frame = _both_kernels(ov)
+    assert 0.0 < fast.summary["stick_fraction"] < 1.0 and fast.summary["slip_events"] > 20
+    assert abs(summary["a_eff_ms2"] / fast.summary["a_eff_ms2"] - 1.0) < 1e-4
+    assert abs(summary["slip_events"] - fast.summary["slip_events"]) <= 3
+    assert abs(summary["stick_fraction"] - fast.summary["stick_fraction"]) < 1e-2
+
+
+# --------------------------------------------------------------------------------------------
+# 5. the general kernel's time step through stick and slip
+
+DT_LADDER_S = (5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+
+
+def dt_ladder():
+    """a_eff of the bogie in stick-slip at every step of :data:`DT_LADDER_S`."""
+    out = {}
+    for dt in DT_LADDER_S:
+        ov = {
+            "static_friction_kn": 1.5,
+            "run.speed_kmh": 80.0,
+            "run.distance_m": 150.0,
+            "run.dt_s": dt,
+        }
+        summary, _ = simulation.simulate_vehicle(resolve("bogie", ov), series=False)
+        out[dt] = summary
+    return out
+
+
+def test_dt_convergence_through_stick_slip():
+    """The general kernel switches at the end of a step (first order at the switches).
+    Measured a_eff = 0.188077, 0.1880665, 0.1880661, 0.1880663 m/s^2: successive differences
+    1.0e-5, 3.0e-7, 1.5e-7 (observed orders 5.1 and 1.0); the error at 5e-5 against the
+    finest 5.6e-5 relative."""
+    runs = dt_ladder()
+    a = np.array([runs[dt]["a_eff_ms2"] for dt in DT_LADDER_S])
+    slips = [runs[dt]["slip_events"] for dt in DT_LADDER_S]
+    assert all(0.0 < runs[dt]["stick_fraction"] < 1.0 for dt in DT_LADDER_S)
+    assert all(runs[dt]["unsettled_steps"] == 0 for dt in DT_LADDER_S)
+    errors = np.abs(a[:-1] / a[-1] - 1.0)
+    assert errors[0] < 1e-3, errors
+    assert errors[-1] < errors[0], errors
+    assert max(slips) - min(slips) <= 3, slips
