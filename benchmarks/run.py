@@ -65,8 +65,26 @@ def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
 
     def call(rr, rows):
         dec = np.empty((m, -(-rr.size // down)))
-        module.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, rr, v0, 0.0, vehicle,
-                         params["run.dt_s"], 0, *bufs, a2, loss, rows, fir, down, dec, stats)
+        module.run_lanes(
+            conv.head,
+            conv.c0,
+            conv.poles,
+            conv.residues,
+            rr,
+            v0,
+            0.0,
+            vehicle,
+            params["run.dt_s"],
+            0,
+            *bufs,
+            a2,
+            loss,
+            rows,
+            fir,
+            down,
+            dec,
+            stats,
+        )
 
     return call, r, m, grid.n_steps, conv, out, bufs
 
@@ -86,16 +104,20 @@ def _timed_kernel(overrides, method, vehicle_of, series=False, repeat=3):
 
 def _time_run(overrides, method, repeat=3):
     """One run, every series recorded: (seconds, steps, series)."""
-    t, _, n, _, out = _timed_kernel(overrides, method,
-                                    lambda p: [simulation.lane_vehicle(p)], True, repeat)
+    t, _, n, _, out = _timed_kernel(
+        overrides, method, lambda p: [simulation.lane_vehicle(p)], True, repeat
+    )
     return t, n, out
 
 
 def _friction_lanes(n_lanes, only=None):
     """``vehicle_of`` for ``n_lanes`` friction lanes of one group (or the lanes ``only``)."""
+
     def vehicle_of(params):
-        rows = [simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
-                for f in np.linspace(0.25, 10.0, n_lanes)]
+        rows = [
+            simulation.lane_vehicle(params.replace({"static_friction_kn": f}))
+            for f in np.linspace(0.25, 10.0, n_lanes)
+        ]
         return rows if only is None else [rows[i] for i in only]
 
     return vehicle_of
@@ -153,24 +175,34 @@ def fastmath(quick):
     modules = {mode: _kernel_compiled_with(mode) for mode in modes}
     one_lane = lambda p: [simulation.lane_vehicle(p)]  # noqa: E731
     # (method, lanes, vehicle_of, series, steps, rounds)
-    cases = [("recursive", 48, _friction_lanes(48), False, 2000 if quick else 6000,
-              40 if quick else 150),
-             ("direct", 48, _friction_lanes(48), False, 400, 5 if quick else 20),
-             ("recursive", 1, one_lane, True, 2000 if quick else 6000, 60 if quick else 300),
-             ("direct", 1, one_lane, True, 1000, 10 if quick else 40)]
+    cases = [
+        (
+            "recursive",
+            48,
+            _friction_lanes(48),
+            False,
+            2000 if quick else 6000,
+            40 if quick else 150,
+        ),
+        ("direct", 48, _friction_lanes(48), False, 400, 5 if quick else 20),
+        ("recursive", 1, one_lane, True, 2000 if quick else 6000, 60 if quick else 300),
+        ("direct", 1, one_lane, True, 1000, 10 if quick else 40),
+    ]
     rows = []
     previous = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
         for method, n_lanes, vehicle_of, series, steps, rounds in cases:
             over = {**PAPER_120, "run.distance_m": 50.0}
-            runs = {mode: _kernel_case(over, method, vehicle_of, series, mod)
-                    for mode, mod in modules.items()}
+            runs = {
+                mode: _kernel_case(over, method, vehicle_of, series, mod)
+                for mode, mod in modules.items()
+            }
             # a stretch from the middle of the run, where the lanes stick and slip (the
             # kernel starts it in equilibrium on its first sample)
             whole = runs[modes[0]][1]
             mid = max(0, (whole.size - steps - 1) // 2)
-            r = np.ascontiguousarray(whole[mid:mid + steps + 1])
+            r = np.ascontiguousarray(whole[mid : mid + steps + 1])
             for call, *_ in runs.values():
                 call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled, cached
             rows_out = np.empty((kernel.N_SERIES, r.size)) if series else _NO_SERIES
@@ -180,10 +212,15 @@ def fastmath(quick):
                     t0 = time.process_time()
                     call(r, rows_out)
                     best[mode] = min(best[mode], time.process_time() - t0)
-            outputs = [[b[:, :r.size] for b in runs[mode][6]] for mode in modes]
-            row = {"method": method, "lanes": n_lanes, "series": series, "steps": steps,
-                   "rounds": rounds,
-                   "same_bits": all(np.array_equal(a, b) for a, b in zip(*outputs))}
+            outputs = [[b[:, : r.size] for b in runs[mode][6]] for mode in modes]
+            row = {
+                "method": method,
+                "lanes": n_lanes,
+                "series": series,
+                "steps": steps,
+                "rounds": rounds,
+                "same_bits": all(np.array_equal(a, b) for a, b in zip(*outputs)),
+            }
             for mode in modes:
                 row[f"{mode}_ns_per_step_run"] = best[mode] / (n_lanes * steps) * 1e9
             row["reassoc_over_deterministic"] = best["reassoc"] / best["deterministic"]
@@ -206,42 +243,76 @@ def sweep_kernel(quick):
 
     def row(method, threads, d, t, m, n, conv):
         per = t / (m * n) * 1e9
-        rows.append({"method": method, "threads": threads, "lanes": m, "distance_m": d,
-                     "steps": n, "ns_per_step_run": per,
-                     "ns_per_step_run_per_core": per * threads,
-                     "exponential_terms": conv.n_terms, "exact_steps": int(conv.head.size)})
+        rows.append(
+            {
+                "method": method,
+                "threads": threads,
+                "lanes": m,
+                "distance_m": d,
+                "steps": n,
+                "ns_per_step_run": per,
+                "ns_per_step_run_per_core": per * threads,
+                "exponential_terms": conv.n_terms,
+                "exact_steps": int(conv.head.size),
+            }
+        )
 
     previous = numba.get_num_threads()
     try:
         # one thread: the kernel runs its chunks in turn (a sweep's threads: see "pace")
         numba.set_num_threads(1)
-        row("recursive", 1, dist,
-            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive", n_lanes))
-        row("direct", 1, dist,
-            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "direct", n_lanes))
+        row(
+            "recursive",
+            1,
+            dist,
+            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "recursive", n_lanes),
+        )
+        row(
+            "direct",
+            1,
+            dist,
+            *_lanes_timing({**PAPER_120, "run.distance_m": dist}, "direct", n_lanes),
+        )
         four = (0, 16, 32, 47)
-        row("full", 1, full_dist, *_lanes_timing({**PAPER_120, "run.distance_m": full_dist},
-                                                 "full", n_lanes, repeat=1, only=four))
-        row("recursive", 1, full_dist, *_lanes_timing(
-            {**PAPER_120, "run.distance_m": full_dist}, "recursive", n_lanes, only=four))
+        row(
+            "full",
+            1,
+            full_dist,
+            *_lanes_timing(
+                {**PAPER_120, "run.distance_m": full_dist}, "full", n_lanes, repeat=1, only=four
+            ),
+        )
+        row(
+            "recursive",
+            1,
+            full_dist,
+            *_lanes_timing(
+                {**PAPER_120, "run.distance_m": full_dist}, "recursive", n_lanes, only=four
+            ),
+        )
     finally:
         numba.set_num_threads(previous)
-    by = {(r["method"], r["distance_m"], r["lanes"], r["threads"]): r["ns_per_step_run"]
-          for r in rows}
-    ratios = {"direct_over_recursive": by[("direct", dist, n_lanes, 1)]
-              / by[("recursive", dist, n_lanes, 1)],
-              "full_over_recursive": by[("full", full_dist, 4, 1)]
-              / by[("recursive", full_dist, 4, 1)],
-              "full_over_recursive_48_lanes": by[("full", full_dist, 4, 1)]
-              / by[("recursive", dist, n_lanes, 1)]}
+    by = {
+        (r["method"], r["distance_m"], r["lanes"], r["threads"]): r["ns_per_step_run"] for r in rows
+    }
+    ratios = {
+        "direct_over_recursive": by[("direct", dist, n_lanes, 1)]
+        / by[("recursive", dist, n_lanes, 1)],
+        "full_over_recursive": by[("full", full_dist, 4, 1)] / by[("recursive", full_dist, 4, 1)],
+        "full_over_recursive_48_lanes": by[("full", full_dist, 4, 1)]
+        / by[("recursive", dist, n_lanes, 1)],
+    }
     return {"rows": rows, "ratios": ratios}
 
 
 #: The laws the kernel takes, as overrides of the paper preset.
-LAWS = {"constant": {}, "lenoir": {"vehicle.friction_law": "lenoir"},
-        "stribeck": {"vehicle.friction_law": "stribeck"},
-        "hertz": {"contact.law": "hertz"},
-        "lenoir_hertz": {"vehicle.friction_law": "lenoir", "contact.law": "hertz"}}
+LAWS = {
+    "constant": {},
+    "lenoir": {"vehicle.friction_law": "lenoir"},
+    "stribeck": {"vehicle.friction_law": "stribeck"},
+    "hertz": {"contact.law": "hertz"},
+    "lenoir_hertz": {"vehicle.friction_law": "lenoir", "contact.law": "hertz"},
+}
 
 
 def laws(quick):
@@ -262,9 +333,13 @@ def laws(quick):
             over = {**PAPER_120, "run.speed_kmh": speed, "run.distance_m": dist}
             calls = {}
             for name, law in LAWS.items():
+
                 def vehicle_of(params, law=law):
-                    return [simulation.lane_vehicle(params.replace({**law, "static_friction_kn": f}))
-                            for f in np.linspace(0.25, 10.0, 40)]
+                    return [
+                        simulation.lane_vehicle(params.replace({**law, "static_friction_kn": f}))
+                        for f in np.linspace(0.25, 10.0, 40)
+                    ]
+
                 call, r, m, n_steps, *_ = _kernel_case(over, "recursive", vehicle_of)
                 call(np.ascontiguousarray(r[:50]), _NO_SERIES)  # warm-up: compiled, cached
                 calls[name] = (call, r, m, n_steps)
@@ -275,9 +350,16 @@ def laws(quick):
                     call(r, _NO_SERIES)
                     best[name] = min(best[name], time.process_time() - t0)
             for name, (_, _, m, n_steps) in calls.items():
-                rows.append({"law": name, "speed_kmh": speed, "lanes": m, "steps": n_steps,
-                             "ns_per_step_run": best[name] / (m * n_steps) * 1e9,
-                             "over_constant": best[name] / best["constant"]})
+                rows.append(
+                    {
+                        "law": name,
+                        "speed_kmh": speed,
+                        "lanes": m,
+                        "steps": n_steps,
+                        "ns_per_step_run": best[name] / (m * n_steps) * 1e9,
+                        "over_constant": best[name] / best["constant"],
+                    }
+                )
     finally:
         numba.set_num_threads(previous)
     return rows
@@ -298,8 +380,12 @@ def per_step(quick):
         rows["full"]["note"] = f"on {full_dist:g} m only: its cost per step grows with distance"
     for method in ("recursive", "direct") if full_dist != dist else ():
         t, n, _ = _time_run({**PAPER_120, "run.distance_m": full_dist}, method, repeat=3)
-        rows[f"{method}_on_full_section"] = {"distance_m": full_dist, "steps": n, "seconds": t,
-                                             "ns_per_step": t / n * 1e9}
+        rows[f"{method}_on_full_section"] = {
+            "distance_m": full_dist,
+            "steps": n,
+            "seconds": t,
+            "ns_per_step": t / n * 1e9,
+        }
     rec = rows["recursive"]["ns_per_step"]
     same = "" if full_dist == dist else "_on_full_section"
     ratios = {
@@ -320,8 +406,9 @@ def growth(quick):
         for method in ("recursive", "full"):
             if method == "full" and d > (100.0 if quick else 500.0):
                 continue  # minutes, and the trend is clear
-            t, n, _ = _time_run({**PAPER_120, "run.distance_m": d}, method,
-                                repeat=1 if method == "full" else 3)
+            t, n, _ = _time_run(
+                {**PAPER_120, "run.distance_m": d}, method, repeat=1 if method == "full" else 3
+            )
             row[f"{method}_s"] = t
             row["steps"] = n
         out.append(row)
@@ -336,28 +423,42 @@ def accuracy(quick):
     """Each fast method against the full-history sum."""
     dist = 30.0 if quick else 100.0
     linear = {}
-    for case, extra in (("locked", {"static_friction_kn": 1e9}),
-                        ("no_friction", {"vehicle.friction": False})):
+    for case, extra in (
+        ("locked", {"static_friction_kn": 1e9}),
+        ("no_friction", {"vehicle.friction": False}),
+    ):
         ref = _time_run({**PAPER_120, **extra, "run.distance_m": dist}, "full", repeat=1)[2]
         for method in ("direct", "recursive"):
             out = _time_run({**PAPER_120, **extra, "run.distance_m": dist}, method, repeat=1)[2]
-            linear[f"{case}/{method}"] = {"dq_rel": _rel(out[kernel.DQ], ref[kernel.DQ]),
-                                          "ac_rel": _rel(out[kernel.AC], ref[kernel.AC])}
+            linear[f"{case}/{method}"] = {
+                "dq_rel": _rel(out[kernel.DQ], ref[kernel.DQ]),
+                "ac_rel": _rel(out[kernel.AC], ref[kernel.AC]),
+            }
     n_runs = 8 if quick else 64
     fs = np.linspace(1.0, 6.0, 8)
     rel = {"direct": [], "recursive": []}
     for i in range(n_runs):
-        over = {**PAPER_120, "run.distance_m": 20.0 if quick else 50.0,
-                "static_friction_kn": float(fs[i % fs.size]), "irregularity.seed": i // fs.size}
+        over = {
+            **PAPER_120,
+            "run.distance_m": 20.0 if quick else 50.0,
+            "static_friction_kn": float(fs[i % fs.size]),
+            "irregularity.seed": i // fs.size,
+        }
         a = {}
         for method in ("full", "direct", "recursive"):
             out = _time_run(over, method, repeat=1)[2]
             a[method] = float(np.sqrt(np.mean(out[kernel.AC] ** 2)))
         for method in rel:
             rel[method].append(a[method] / a["full"] - 1.0)
-    stick_slip = {m: {"runs": n_runs, "max_abs_rel": float(np.max(np.abs(v))),
-                      "mean_abs_rel": float(np.mean(np.abs(v))), "mean_rel": float(np.mean(v))}
-                  for m, v in rel.items()}
+    stick_slip = {
+        m: {
+            "runs": n_runs,
+            "max_abs_rel": float(np.max(np.abs(v))),
+            "mean_abs_rel": float(np.mean(np.abs(v))),
+            "mean_rel": float(np.mean(v)),
+        }
+        for m, v in rel.items()
+    }
     return {"linear": linear, "stick_slip_a_eff": stick_slip, "linear_distance_m": dist}
 
 
@@ -392,24 +493,43 @@ def throughput(quick):
     for jobs in (1, 2):
         walls = _sweep_walls(s, jobs)
         wall = walls[1]
-        rows.append({"jobs": jobs, "runs": s.n_runs, "wall_s": wall, "first_wall_s": walls[0],
-                     "runs_per_s": s.n_runs / wall, "ns_per_step_run": wall / steps * 1e9,
-                     "ns_per_step_run_per_core": wall * jobs / steps * 1e9})
+        rows.append(
+            {
+                "jobs": jobs,
+                "runs": s.n_runs,
+                "wall_s": wall,
+                "first_wall_s": walls[0],
+                "runs_per_s": s.n_runs / wall,
+                "ns_per_step_run": wall / steps * 1e9,
+                "ns_per_step_run_per_core": wall * jobs / steps * 1e9,
+            }
+        )
     # the target's small grid: fig12's speeds x 61 friction values x 1 seed, warm
     axes = dict(s.axes)
     axes["irregularity.seed"] = [0]
     axes["static_friction_kn"] = [float(v) for v in np.linspace(0.25, 10.0, 61)]
     small = spec_mod.SweepSpec("fig12-61x1", s.preset, s.fixed, axes)
-    small_rows = [{"jobs": jobs, "runs": small.n_runs, "wall_s": min(_sweep_walls(small, jobs))}
-                  for jobs in (1, 2)]
+    small_rows = [
+        {"jobs": jobs, "runs": small.n_runs, "wall_s": min(_sweep_walls(small, jobs))}
+        for jobs in (1, 2)
+    ]
     # the whole command in a fresh process, compiled code cached but the Green's functions
     # and fits computed afresh
     command_s = None
     if not quick:
         with tempfile.TemporaryDirectory() as d:
-            exe = [sys.executable, "-m", "frictionride.cli", "sweep",
-                   str(ROOT / "examples" / "fig12.toml"), "--out", str(Path(d) / "out"),
-                   "--jobs", "2", "--quiet"]
+            exe = [
+                sys.executable,
+                "-m",
+                "frictionride.cli",
+                "sweep",
+                str(ROOT / "examples" / "fig12.toml"),
+                "--out",
+                str(Path(d) / "out"),
+                "--jobs",
+                "2",
+                "--quiet",
+            ]
             env = {**os.environ, "FRICTIONRIDE_CACHE_DIR": str(Path(d) / "fr")}
             t0 = time.perf_counter()
             subprocess.run(exe, env=env, check=True, capture_output=True)
@@ -420,17 +540,26 @@ def throughput(quick):
         sweep.compute_group(tasks[-1], threads=1)
         total = time.perf_counter() - t0
     kernel_s = clock.seconds
-    return {"grid": s.to_dict()["axes"] if quick else "examples/fig12.toml", "rows": rows,
-            "one_group_s": total, "one_group_kernel_share": kernel_s / total,
-            "step_runs": steps, "small_grid": small_rows,
-            "command_s": command_s}
+    return {
+        "grid": s.to_dict()["axes"] if quick else "examples/fig12.toml",
+        "rows": rows,
+        "one_group_s": total,
+        "one_group_kernel_share": kernel_s / total,
+        "step_runs": steps,
+        "small_grid": small_rows,
+        "command_s": command_s,
+    }
 
 
 def _group_shape(speed):
     """A Fig. 12 group prepared as a sweep prepares it: 40 friction levels, 500 m."""
-    spec = spec_mod.SweepSpec("shape", "paper", {"irregularity.rms_mm": 2.19, "run.speed_kmh": speed},
-                              {"static_friction_kn": [float(v) for v in np.arange(1, 41) * 0.25]})
-    task, = sweep.plan(spec)
+    spec = spec_mod.SweepSpec(
+        "shape",
+        "paper",
+        {"irregularity.rms_mm": 2.19, "run.speed_kmh": speed},
+        {"static_friction_kn": [float(v) for v in np.arange(1, 41) * 0.25]},
+    )
+    (task,) = sweep.plan(spec)
     return sweep.prepare_group(task)
 
 
@@ -451,6 +580,7 @@ class _KernelClock:
                 real(*args)
                 with clock._lock:
                     clock.seconds += time.perf_counter() - t0
+
             return call
 
         class Timed:
@@ -474,8 +604,16 @@ def _command(spec_path, times=2):
     walls = []
     for _ in range(times):
         with tempfile.TemporaryDirectory() as d:
-            exe = [sys.executable, "-m", "frictionride.cli", "sweep", str(spec_path), "--out",
-                   str(Path(d) / "out"), "--quiet"]
+            exe = [
+                sys.executable,
+                "-m",
+                "frictionride.cli",
+                "sweep",
+                str(spec_path),
+                "--out",
+                str(Path(d) / "out"),
+                "--quiet",
+            ]
             t0 = time.perf_counter()
             subprocess.run(exe, check=True, capture_output=True)
             walls.append(time.perf_counter() - t0)
@@ -504,15 +642,27 @@ def pace(quick):
                 wall = time.perf_counter() - t0
             kernel_wall = clock.seconds / threads  # the kernel's share of the wall, per thread
             best[threads] = min(best.get(threads, (np.inf,)), (wall, kernel_wall))
-    shape = {f"threads_{t}": {"wall_s": w, "ns_per_step_run": w / step_runs * 1e9,
-                              "kernel_ns_per_step_run": k / step_runs * 1e9 * t}
-             for t, (w, k) in best.items()}
+    shape = {
+        f"threads_{t}": {
+            "wall_s": w,
+            "ns_per_step_run": w / step_runs * 1e9,
+            "kernel_ns_per_step_run": k / step_runs * 1e9 * t,
+        }
+        for t, (w, k) in best.items()
+    }
     shape["two_over_one"] = best[1][0] / best[2][0]
     shape["work_items"] = len(items)
 
-    small = {"name": "fig12-61x1", "preset": "paper", "set": {"irregularity.rms_mm": 2.19},
-             "axes": {"run.speed_kmh": [80, 120], "irregularity.seed": [0],
-                      "static_friction_kn": [float(v) for v in np.linspace(0.25, 10.0, 61)]}}
+    small = {
+        "name": "fig12-61x1",
+        "preset": "paper",
+        "set": {"irregularity.rms_mm": 2.19},
+        "axes": {
+            "run.speed_kmh": [80, 120],
+            "irregularity.seed": [0],
+            "static_friction_kn": [float(v) for v in np.linspace(0.25, 10.0, 61)],
+        },
+    }
     commands = {}
     with tempfile.TemporaryDirectory() as d:
         small_path = Path(d) / "small.toml"
@@ -528,7 +678,11 @@ def pace(quick):
     # a sweep in this process: the kernel's share, and each step's optima
     accuracy = {}
     for name in ("fig12", "fig12_fast"):
-        s = _fig12_spec(quick) if name == "fig12" else spec_mod.load(ROOT / "examples" / "fig12_fast.toml")
+        s = (
+            _fig12_spec(quick)
+            if name == "fig12"
+            else spec_mod.load(ROOT / "examples" / "fig12_fast.toml")
+        )
         if quick and name == "fig12_fast":
             axes = dict(s.axes)
             axes["irregularity.seed"] = [0, 1]
@@ -539,17 +693,29 @@ def pace(quick):
             sweep.run_sweep(s, Path(d) / "out", progress=False)
             wall = time.perf_counter() - t0
             optimum = pd.read_parquet(Path(d) / "out" / "optimum.parquet")
-            dt = float(pd.read_parquet(next((Path(d) / "out" / "runs").glob("*.parquet")),
-                                       columns=["dt_s"])["dt_s"].iloc[0])
+            dt = float(
+                pd.read_parquet(
+                    next((Path(d) / "out" / "runs").glob("*.parquet")), columns=["dt_s"]
+                )["dt_s"].iloc[0]
+            )
         accuracy[name] = {
-            "dt_s": dt, "wall_s": wall, "jobs": jobs,
+            "dt_s": dt,
+            "wall_s": wall,
+            "jobs": jobs,
             "kernel_share": clock.seconds / (jobs * wall),
-            "optima": [{"speed_kmh": float(r.speed_kmh),
-                        "static_friction_opt_kn": float(r.static_friction_opt_kn),
-                        "ci_kn": [float(r.static_friction_opt_ci_lo_kn),
-                                  float(r.static_friction_opt_ci_hi_kn)],
-                        "a_eff_min_ms2": float(r.a_eff_min_ms2)}
-                       for r in optimum.itertuples()]}
+            "optima": [
+                {
+                    "speed_kmh": float(r.speed_kmh),
+                    "static_friction_opt_kn": float(r.static_friction_opt_kn),
+                    "ci_kn": [
+                        float(r.static_friction_opt_ci_lo_kn),
+                        float(r.static_friction_opt_ci_hi_kn),
+                    ],
+                    "a_eff_min_ms2": float(r.a_eff_min_ms2),
+                }
+                for r in optimum.itertuples()
+            ],
+        }
     return {"group_shape": shape, "commands": commands, "time_to_accuracy": accuracy}
 
 
@@ -564,20 +730,29 @@ def vehicles(quick):
     out = {}
     groups = {}
     for preset in ("paper", "bogie", "wagon"):
-        task, = sweep.plan(spec_mod.SweepSpec("vehicles", preset, fixed, axes))
+        (task,) = sweep.plan(spec_mod.SweepSpec("vehicles", preset, fixed, axes))
         groups[preset] = sweep.prepare_group(task)
     paper = groups["paper"]
     eighth_coupling = simulation.Coupling(((0, 0),), (paper.conv,), (1.0,), ())
 
     def eighth_general():
-        simulation.run_vehicle_group(paper.params, paper.grid, eighth_coupling,
-                                     paper.r[None, :], np.array([paper.v0]), paper.profile,
-                                     paper.numerics, paper.profile_stats)
+        simulation.run_vehicle_group(
+            paper.params,
+            paper.grid,
+            eighth_coupling,
+            paper.r[None, :],
+            np.array([paper.v0]),
+            paper.profile,
+            paper.numerics,
+            paper.profile_stats,
+        )
 
-    cases = {"paper (lanes kernel)": lambda: paper.run(slice(0, 8)),
-             "paper (vehicle kernel)": eighth_general,
-             "bogie": lambda: groups["bogie"].run(slice(0, 8)),
-             "wagon": lambda: groups["wagon"].run(slice(0, 8))}
+    cases = {
+        "paper (lanes kernel)": lambda: paper.run(slice(0, 8)),
+        "paper (vehicle kernel)": eighth_general,
+        "bogie": lambda: groups["bogie"].run(slice(0, 8)),
+        "wagon": lambda: groups["wagon"].run(slice(0, 8)),
+    }
     for name, run in cases.items():
         run()  # compile or load
         best = math.inf
@@ -589,10 +764,14 @@ def vehicles(quick):
             best = min(best, clock.seconds)
         steps = paper.grid.n_steps * 8
         group = groups.get(name, paper)
-        out[name] = {"ns_per_step_run": 1e9 * best / steps, "kernel_s": best,
-                     "group_wall_s": wall, "wheels": len(group.r) if group.r.ndim == 2 else 1,
-                     "coupled_pairs": group.numerics.get("coupled_pairs", ""),
-                     "dropped_pairs": group.numerics.get("dropped_pairs", "")}
+        out[name] = {
+            "ns_per_step_run": 1e9 * best / steps,
+            "kernel_s": best,
+            "group_wall_s": wall,
+            "wheels": len(group.r) if group.r.ndim == 2 else 1,
+            "coupled_pairs": group.numerics.get("coupled_pairs", ""),
+            "dropped_pairs": group.numerics.get("dropped_pairs", ""),
+        }
     return {"distance_m": distance, "lanes": 8, "steps": paper.grid.n_steps, "cases": out}
 
 
@@ -601,8 +780,11 @@ def cold_warm():
     function caches, then again."""
     exe = [sys.executable, "-m", "frictionride.cli", "simulate", "--preset", "paper"]
     with tempfile.TemporaryDirectory() as d:
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(d) / "numba"),
-               "FRICTIONRIDE_CACHE_DIR": str(Path(d) / "fr")}
+        env = {
+            **os.environ,
+            "NUMBA_CACHE_DIR": str(Path(d) / "numba"),
+            "FRICTIONRIDE_CACHE_DIR": str(Path(d) / "fr"),
+        }
         times = []
         for _ in range(2):
             t0 = time.perf_counter()
@@ -617,8 +799,10 @@ def convergence(quick):
     from frictionride import convergence as study
 
     base = {"run.speed_kmh": 80.0, "run.distance_m": 20.0, "irregularity.seed": 3}
-    cases = {"locked": {"static_friction_kn": 1e9}, "stick-slip, Fs 2.6 kN":
-             {"static_friction_kn": 2.6}}
+    cases = {
+        "locked": {"static_friction_kn": 1e9},
+        "stick-slip, Fs 2.6 kN": {"static_friction_kn": 2.6},
+    }
     out = {}
     for name, over in cases.items():
         table = study.study("paper", {**base, **over})
@@ -628,151 +812,258 @@ def convergence(quick):
 
 def markdown(res):
     m = res["per_step"]["methods"]
-    lines = [f"Machine: {res['machine']}; frictionride {res['version']}; "
-             f"{'quick' if res['quick'] else 'full'} mode; `python benchmarks/run.py"
-             f"{' --quick' if res['quick'] else ''}`.", "",
-             "| one run, paper case at 120 km/h | distance | steps | ns per step |",
-             "| --- | --- | --- | --- |"]
+    lines = [
+        f"Machine: {res['machine']}; frictionride {res['version']}; "
+        f"{'quick' if res['quick'] else 'full'} mode; `python benchmarks/run.py"
+        f"{' --quick' if res['quick'] else ''}`.",
+        "",
+        "| one run, paper case at 120 km/h | distance | steps | ns per step |",
+        "| --- | --- | --- | --- |",
+    ]
     for name, row in m.items():
-        lines.append(f"| {name} | {row['distance_m']:g} m | {row['steps']} | "
-                     f"{row['ns_per_step']:.0f} |")
+        lines.append(
+            f"| {name} | {row['distance_m']:g} m | {row['steps']} | {row['ns_per_step']:.0f} |"
+        )
     r = res["per_step"]["ratios"]
-    lines += ["", f"Ratios, one run: direct / recursive {r['direct_over_recursive']:.0f}x; full / "
-              f"recursive {r['full_over_recursive']:.0f}x and full / direct "
-              f"{r['full_over_direct']:.1f}x on the full history's section.", "",
-              "| distance | steps | recursive [s] | full history [s] |", "| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        f"Ratios, one run: direct / recursive {r['direct_over_recursive']:.0f}x; full / "
+        f"recursive {r['full_over_recursive']:.0f}x and full / direct "
+        f"{r['full_over_direct']:.1f}x on the full history's section.",
+        "",
+        "| distance | steps | recursive [s] | full history [s] |",
+        "| --- | --- | --- | --- |",
+    ]
     for row in res["growth"]:
         full = f"{row['full_s']:.3f}" if "full_s" in row else "–"
-        lines.append(f"| {row['distance_m']:g} m | {row['steps']} | {row['recursive_s']:.3f} | {full} |")
-    lines += ["", "| lanes kernel (sweep mode) | history terms | threads | lanes | distance "
-              "| ns per step·run | per core |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines.append(
+            f"| {row['distance_m']:g} m | {row['steps']} | {row['recursive_s']:.3f} | {full} |"
+        )
+    lines += [
+        "",
+        "| lanes kernel (sweep mode) | history terms | threads | lanes | distance "
+        "| ns per step·run | per core |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for row in res["sweep_kernel"]["rows"]:
-        terms = (f"{row['exact_steps']} exact + {row['exponential_terms']} exponential"
-                 if row["exponential_terms"] else "every step of the history" if
-                 row["method"] == "full" else f"{row['exact_steps']} exact")
-        lines.append(f"| {row['method']} | {terms} | {row['threads']} | {row['lanes']} | "
-                     f"{row['distance_m']:g} m | {row['ns_per_step_run']:.1f} | "
-                     f"{row['ns_per_step_run_per_core']:.1f} |")
+        terms = (
+            f"{row['exact_steps']} exact + {row['exponential_terms']} exponential"
+            if row["exponential_terms"]
+            else "every step of the history"
+            if row["method"] == "full"
+            else f"{row['exact_steps']} exact"
+        )
+        lines.append(
+            f"| {row['method']} | {terms} | {row['threads']} | {row['lanes']} | "
+            f"{row['distance_m']:g} m | {row['ns_per_step_run']:.1f} | "
+            f"{row['ns_per_step_run_per_core']:.1f} |"
+        )
     k = res["sweep_kernel"]["ratios"]
-    lines += ["", f"Ratios, sweep mode on the same lanes: direct / recursive "
-              f"{k['direct_over_recursive']:.0f}x; full / recursive "
-              f"{k['full_over_recursive']:.0f}x on the four lanes full history runs, "
-              f"{k['full_over_recursive_48_lanes']:.0f}x against recursive on 48 lanes."]
-    lines += ["", "| Fig. 12 grid, second sweep of the process | runs | wall [s] | first sweep [s] "
-              "| runs/s | ns per step·run | per core |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [
+        "",
+        f"Ratios, sweep mode on the same lanes: direct / recursive "
+        f"{k['direct_over_recursive']:.0f}x; full / recursive "
+        f"{k['full_over_recursive']:.0f}x on the four lanes full history runs, "
+        f"{k['full_over_recursive_48_lanes']:.0f}x against recursive on 48 lanes.",
+    ]
+    lines += [
+        "",
+        "| Fig. 12 grid, second sweep of the process | runs | wall [s] | first sweep [s] "
+        "| runs/s | ns per step·run | per core |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for row in res["throughput"]["rows"]:
-        lines.append(f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.1f} | "
-                     f"{row['first_wall_s']:.1f} | "
-                     f"{row['runs_per_s']:.1f} | {row['ns_per_step_run']:.1f} | "
-                     f"{row['ns_per_step_run_per_core']:.1f} |")
+        lines.append(
+            f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.1f} | "
+            f"{row['first_wall_s']:.1f} | "
+            f"{row['runs_per_s']:.1f} | {row['ns_per_step_run']:.1f} | "
+            f"{row['ns_per_step_run_per_core']:.1f} |"
+        )
     tp = res["throughput"]
     if tp.get("command_s") is not None:
-        lines += ["", f"The whole command `frictionride sweep examples/fig12.toml --jobs 2` in a "
-                  f"fresh process (compiled code cached, Green's functions and fits computed "
-                  f"afresh): {tp['command_s']:.1f} s."]
-    lines += ["", "| fig12's speeds x 61 friction values x 1 seed, warm | runs | wall [s] |",
-              "| --- | --- | --- |"]
+        lines += [
+            "",
+            f"The whole command `frictionride sweep examples/fig12.toml --jobs 2` in a "
+            f"fresh process (compiled code cached, Green's functions and fits computed "
+            f"afresh): {tp['command_s']:.1f} s.",
+        ]
+    lines += [
+        "",
+        "| fig12's speeds x 61 friction values x 1 seed, warm | runs | wall [s] |",
+        "| --- | --- | --- |",
+    ]
     for row in tp["small_grid"]:
         lines.append(f"| --jobs {row['jobs']} | {row['runs']} | {row['wall_s']:.2f} |")
-    lines += ["", f"Kernel share of one group's time: "
-              f"{100 * res['throughput']['one_group_kernel_share']:.0f} %.", "",
-              "| accuracy against full history | largest rel. diff of dQ | of car body acc. |",
-              "| --- | --- | --- |"]
+    lines += [
+        "",
+        f"Kernel share of one group's time: "
+        f"{100 * res['throughput']['one_group_kernel_share']:.0f} %.",
+        "",
+        "| accuracy against full history | largest rel. diff of dQ | of car body acc. |",
+        "| --- | --- | --- |",
+    ]
     for name, row in res["accuracy"]["linear"].items():
         lines.append(f"| {name} | {row['dq_rel']:.1e} | {row['ac_rel']:.1e} |")
-    lines += ["", "| stick–slip a_eff vs full | runs | max per run | mean abs |",
-              "| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "| stick–slip a_eff vs full | runs | max per run | mean abs |",
+        "| --- | --- | --- | --- |",
+    ]
     for name, row in res["accuracy"]["stick_slip_a_eff"].items():
-        lines.append(f"| {name} | {row['runs']} | {row['max_abs_rel']:.1e} | "
-                     f"{row['mean_abs_rel']:.1e} |")
+        lines.append(
+            f"| {name} | {row['runs']} | {row['max_abs_rel']:.1e} | {row['mean_abs_rel']:.1e} |"
+        )
     for name, rows in res.get("convergence", {}).items():
-        lines += ["", f"Convergence in dt, {name}, 80 km/h, 20 m, seed 3 (default method):", "",
-                  "| dt [s] | exact + exponential terms | fit error | a_eff [m/s²] | "
-                  "order z_c | order dQ | order a_eff |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            f"Convergence in dt, {name}, 80 km/h, 20 m, seed 3 (default method):",
+            "",
+            "| dt [s] | exact + exponential terms | fit error | a_eff [m/s²] | "
+            "order z_c | order dQ | order a_eff |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
         for row in rows:
-            orders = " | ".join("–" if row.get(k) is None else f"{row[k]:.3f}"
-                                for k in ("order_zc", "order_dq", "order_a_eff"))
-            lines.append(f"| {row['dt_s']:.4g} | {row['exact_steps']} + "
-                         f"{row['exponential_terms']} | {row['fit_error']:.1e} | "
-                         f"{row['a_eff_ms2']:.9f} | {orders} |")
+            orders = " | ".join(
+                "–" if row.get(k) is None else f"{row[k]:.3f}"
+                for k in ("order_zc", "order_dq", "order_a_eff")
+            )
+            lines.append(
+                f"| {row['dt_s']:.4g} | {row['exact_steps']} + "
+                f"{row['exponential_terms']} | {row['fit_error']:.1e} | "
+                f"{row['a_eff_ms2']:.9f} | {orders} |"
+            )
     if res.get("fastmath"):
-        lines += ["", "| floating-point contract, one core, paper case at 120 km/h | lanes | "
-                  "steps | deterministic (default) ns per step·run | reassoc (per-lane sums) "
-                  "| reassoc / deterministic | same bits |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            "| floating-point contract, one core, paper case at 120 km/h | lanes | "
+            "steps | deterministic (default) ns per step·run | reassoc (per-lane sums) "
+            "| reassoc / deterministic | same bits |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
         for row in res["fastmath"]:
             what = "one run, every series" if row["series"] else "sweep group"
-            lines.append(f"| {row['method']}, {what} | {row['lanes']} | {row['steps']} | "
-                         f"{row['deterministic_ns_per_step_run']:.1f} | "
-                         f"{row['reassoc_ns_per_step_run']:.1f} | "
-                         f"{row['reassoc_over_deterministic']:.2f} | "
-                         f"{'yes' if row['same_bits'] else 'no'} |")
+            lines.append(
+                f"| {row['method']}, {what} | {row['lanes']} | {row['steps']} | "
+                f"{row['deterministic_ns_per_step_run']:.1f} | "
+                f"{row['reassoc_ns_per_step_run']:.1f} | "
+                f"{row['reassoc_over_deterministic']:.2f} | "
+                f"{'yes' if row['same_bits'] else 'no'} |"
+            )
     if res.get("laws"):
-        lines += ["", "| law, Fig. 12 group shape, one core | speed | lanes | steps | "
-                  "ns per step·run | / constant |", "| --- | --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            "| law, Fig. 12 group shape, one core | speed | lanes | steps | "
+            "ns per step·run | / constant |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
         for row in res["laws"]:
-            lines.append(f"| {row['law']} | {row['speed_kmh']:g} km/h | {row['lanes']} | "
-                         f"{row['steps']} | {row['ns_per_step_run']:.1f} | "
-                         f"{row['over_constant']:.2f} |")
+            lines.append(
+                f"| {row['law']} | {row['speed_kmh']:g} km/h | {row['lanes']} | "
+                f"{row['steps']} | {row['ns_per_step_run']:.1f} | "
+                f"{row['over_constant']:.2f} |"
+            )
     if res.get("pace"):
         pc = res["pace"]
         g = pc["group_shape"]
-        lines += ["", f"Fig. 12 group shape (40 lanes, 500 m, 80 and 120 km/h: "
-                  f"{g['work_items']} work items) on a pool of threads:", "",
-                  "| threads | wall [s] | ns per step·run | of which kernel |",
-                  "| --- | --- | --- | --- |"]
+        lines += [
+            "",
+            f"Fig. 12 group shape (40 lanes, 500 m, 80 and 120 km/h: "
+            f"{g['work_items']} work items) on a pool of threads:",
+            "",
+            "| threads | wall [s] | ns per step·run | of which kernel |",
+            "| --- | --- | --- | --- |",
+        ]
         for t in (1, 2):
             row = g[f"threads_{t}"]
-            lines.append(f"| {t} | {row['wall_s']:.2f} | {row['ns_per_step_run']:.1f} | "
-                         f"{row['kernel_ns_per_step_run']:.1f} |")
-        lines += ["", f"Two threads over one: {g['two_over_one']:.2f}x.", "",
-                  "| `frictionride sweep`, whole command, default flags | warm [s] | first [s] |",
-                  "| --- | --- | --- |"]
+            lines.append(
+                f"| {t} | {row['wall_s']:.2f} | {row['ns_per_step_run']:.1f} | "
+                f"{row['kernel_ns_per_step_run']:.1f} |"
+            )
+        lines += [
+            "",
+            f"Two threads over one: {g['two_over_one']:.2f}x.",
+            "",
+            "| `frictionride sweep`, whole command, default flags | warm [s] | first [s] |",
+            "| --- | --- | --- |",
+        ]
         for name, row in pc["commands"].items():
             lines.append(f"| {name} | {row['warm_s']:.1f} | {row['first_s']:.1f} |")
-        lines += ["", "| time to accuracy, in this process | dt [s] | wall [s] | kernel share "
-                  "| optima (90 % CI) [kN] |", "| --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            "| time to accuracy, in this process | dt [s] | wall [s] | kernel share "
+            "| optima (90 % CI) [kN] |",
+            "| --- | --- | --- | --- | --- |",
+        ]
         for name, row in pc["time_to_accuracy"].items():
-            opt = "; ".join(f"{o['speed_kmh']:g} km/h {o['static_friction_opt_kn']:.2f} "
-                            f"({o['ci_kn'][0]:.2f}–{o['ci_kn'][1]:.2f})" for o in row["optima"])
-            lines.append(f"| {name} | {row['dt_s']:.3g} | {row['wall_s']:.1f} | "
-                         f"{100 * row['kernel_share']:.0f} % | {opt} |")
+            opt = "; ".join(
+                f"{o['speed_kmh']:g} km/h {o['static_friction_opt_kn']:.2f} "
+                f"({o['ci_kn'][0]:.2f}–{o['ci_kn'][1]:.2f})"
+                for o in row["optima"]
+            )
+            lines.append(
+                f"| {name} | {row['dt_s']:.3g} | {row['wall_s']:.1f} | "
+                f"{100 * row['kernel_share']:.0f} % | {opt} |"
+            )
     veh = res.get("vehicles")
     if veh is not None:
-        lines += ["", f"| vehicle, {veh['lanes']} friction levels at 80 km/h, "
-                  f"{veh['distance_m']:g} m, one thread | wheels | ns per step·run | coupled "
-                  "pairs | dropped |", "| --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            f"| vehicle, {veh['lanes']} friction levels at 80 km/h, "
+            f"{veh['distance_m']:g} m, one thread | wheels | ns per step·run | coupled "
+            "pairs | dropped |",
+            "| --- | --- | --- | --- | --- |",
+        ]
         for name, row in veh["cases"].items():
-            lines.append(f"| {name} | {row['wheels']} | {row['ns_per_step_run']:.0f} | "
-                         f"{row['coupled_pairs'] or '–'} | {row['dropped_pairs'] or '–'} |")
+            lines.append(
+                f"| {name} | {row['wheels']} | {row['ns_per_step_run']:.0f} | "
+                f"{row['coupled_pairs'] or '–'} | {row['dropped_pairs'] or '–'} |"
+            )
     cw = res.get("cold_warm")
     if cw is None:
         return "\n".join(lines) + "\n"
-    lines += ["", f"`frictionride simulate` (paper preset): cold {cw['cold_s']:.1f} s "
-              f"(empty numba and Green's function caches), warm {cw['warm_s']:.1f} s."]
+    lines += [
+        "",
+        f"`frictionride simulate` (paper preset): cold {cw['cold_s']:.1f} s "
+        f"(empty numba and Green's function caches), warm {cw['warm_s']:.1f} s.",
+    ]
     return "\n".join(lines) + "\n"
 
 
-SECTIONS = {"per_step": per_step, "sweep_kernel": sweep_kernel, "fastmath": fastmath,
-            "laws": laws, "growth": growth, "accuracy": accuracy, "convergence": convergence,
-            "throughput": throughput, "pace": pace, "vehicles": vehicles}
+SECTIONS = {
+    "per_step": per_step,
+    "sweep_kernel": sweep_kernel,
+    "fastmath": fastmath,
+    "laws": laws,
+    "growth": growth,
+    "accuracy": accuracy,
+    "convergence": convergence,
+    "throughput": throughput,
+    "pace": pace,
+    "vehicles": vehicles,
+}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
     ap.add_argument("--out", default=str(HERE), help="folder for results.json and results.md")
-    ap.add_argument("--only", metavar="SECTION", help="run one section and print its JSON "
-                    "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-                    "throughput, pace, vehicles); nothing is written")
+    ap.add_argument(
+        "--only",
+        metavar="SECTION",
+        help="run one section and print its JSON "
+        "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
+        "throughput, pace, vehicles); nothing is written",
+    )
     args = ap.parse_args(argv)
     if args.only:
         print(json.dumps(SECTIONS[args.only](args.quick), indent=2))
         return
-    res = {"version": frictionride.__version__, "quick": args.quick,
-           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-                      f"Python {platform.python_version()}"}
+    res = {
+        "version": frictionride.__version__,
+        "quick": args.quick,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}",
+    }
     for name, fn in SECTIONS.items():
         t0 = time.perf_counter()
         res[name] = fn(args.quick)

@@ -8,7 +8,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 # keep the Green's function cache of the test session out of the user's cache folder
-os.environ.setdefault("FRICTIONRIDE_CACHE_DIR", str(Path(__file__).parent.parent / ".pytest_cache" / "frictionride"))
+os.environ.setdefault(
+    "FRICTIONRIDE_CACHE_DIR", str(Path(__file__).parent.parent / ".pytest_cache" / "frictionride")
+)
 
 
 @pytest.fixture(scope="session")
@@ -16,4 +18,3 @@ def paper():
     from frictionride import resolve
 
     return resolve("paper")
-

@@ -53,72 +53,133 @@ class Mutant:
 
 
 MUTANTS = [
-    Mutant("friction_sign", KERNEL,
-           "    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu",
-           "    ar_s = (-ko * zr_n - co * vr_s + s * fk + p1) * inv_mu",
-           KERNEL_TESTS, why="kinetic friction pushes the slip on instead of opposing it"),
-    Mutant("damper_factor", KERNEL,
-           "        x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])",
-           "        x[IDAMP, w] = 1.0 / (1.0 + dt * x[CO, w] * x[IMU, w])",
-           KERNEL_TESTS, why="the damper taken implicitly over the step, not trapezoidally"),
-    Mutant("convolution_weight", "src/frictionride/convolution.py",
-           "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + g[m + 1])",
-           "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + 2.0 * g[m + 1])",
-           ("tests/test_convolution.py", "tests/test_kernel.py"),
-           why="eq. (13)'s product trapezoid weight"),
-    Mutant("dropped_exponential_term", KERNEL,
-           "    for k in range(n_poles):",
-           "    for k in range(n_poles - 1):",
-           ("tests/test_kernel.py", "tests/test_convolution.py"),
-           why="the recursive tail's last term never set"),
-    Mutant("track_damping_envelope", "src/frictionride/track.py",
-           "            out[j] = math.exp(-sigma * s) * math.sqrt(s) * scale * integral",
-           "            out[j] = math.exp(-0.5 * sigma * s) * math.sqrt(s) * scale * integral",
-           ("tests/test_track.py",), why="exp(-c t / 4m) instead of exp(-c t / 2m)"),
-    Mutant("ore_constant", "src/frictionride/irregularity.py",
-           "OMEGA_C_RAD_PER_M = 0.8246",
-           "OMEGA_C_RAD_PER_M = 0.8",
-           ("tests/test_irregularity.py",), why="ORE B176's Omega_c"),
-    Mutant("a_eff_definition", "src/frictionride/metrics.py",
-           '        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),',
-           '        "a_eff_ms2": float(np.sqrt(variance)),',
-           ("tests/test_metrics.py",), why="RMS about the mean instead of RMS"),
-    Mutant("stick_count", "src/frictionride/metrics.py",
-           "        stick_steps += 1 if stick[i] > 0.5 else 0",
-           "        stick_steps += 1 if stick[i] <= 0.5 else 0",
-           ("tests/test_metrics.py",), why="slip steps counted as stick"),
-    Mutant("slip_events_direction", "src/frictionride/metrics.py",
-           "        slip_events += 1 if (stick[i - 1] > 0.5) & (stick[i] <= 0.5) else 0",
-           "        slip_events += 1 if (stick[i - 1] <= 0.5) & (stick[i] > 0.5) else 0",
-           ("tests/test_metrics.py",), why="slip -> stick transitions counted as slip events"),
-    Mutant("wb_q4", "src/frictionride/comfort.py",
-           "        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
-           "        (np.array([-w3]), np.roots([1.0, w4 * p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
-           ("tests/test_comfort.py",), why="Q4 of the Wb transition factor inverted"),
-    Mutant("optimum_average", "src/frictionride/aggregate.py",
-           "        curve = ensemble_average(values, power)",
-           "        curve = np.nanmedian(values, axis=1)",
-           ("tests/test_aggregate.py",), why="the ensemble median instead of the ensemble value"),
-    Mutant("optimum_vertex", "src/frictionride/aggregate.py",
-           "    x_min = 0.5 * (x0 + x1) - slope01 / (2.0 * curvature)",
-           "    x_min = 0.5 * (x1 + x2) - slope01 / (2.0 * curvature)",
-           ("tests/test_aggregate.py",), why="the parabola's vertex from the wrong pair"),
-    Mutant("breakaway_at_step_start", KERNEL,
-           "        th = min(max(th, 0.0), 1.0)",
-           "        th = 0.0",
-           ("tests/test_friction_references.py",), must_kill=True,
-           why="stick -> slip put at the step's start in _advance"),
-    Mutant("zero_crossing_at_step_end", KERNEL,
-           "    return 0.5 * (lo + hi)",
-           "    return dt",
-           ("tests/test_friction_references.py",), anchor="def _zero_crossing(v0, a0, a1, dt):",
-           must_kill=True, why="slip -> stick join put at the step's end"),
-    Mutant("stick_count_skips_first_sample", "src/frictionride/metrics.py",
-           "        stick_steps += 1 if stick[i] > 0.5 else 0",
-           "        stick_steps += 1 if (stick[i] > 0.5) & (i > 0) else 0",
-           ("tests/test_metrics.py::test_stick_counts_at_the_section_edges",
-            "tests/test_metrics.py::test_a_long_section_stuck_at_its_first_sample_only"),
-           must_kill=True, why="the first sample's stick flag not counted"),
+    Mutant(
+        "friction_sign",
+        KERNEL,
+        "    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu",
+        "    ar_s = (-ko * zr_n - co * vr_s + s * fk + p1) * inv_mu",
+        KERNEL_TESTS,
+        why="kinetic friction pushes the slip on instead of opposing it",
+    ),
+    Mutant(
+        "damper_factor",
+        KERNEL,
+        "        x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])",
+        "        x[IDAMP, w] = 1.0 / (1.0 + dt * x[CO, w] * x[IMU, w])",
+        KERNEL_TESTS,
+        why="the damper taken implicitly over the step, not trapezoidally",
+    ),
+    Mutant(
+        "convolution_weight",
+        "src/frictionride/convolution.py",
+        "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + g[m + 1])",
+        "        c = dt_s / 6.0 * (g[m - 1] + 4.0 * g[m] + 2.0 * g[m + 1])",
+        ("tests/test_convolution.py", "tests/test_kernel.py"),
+        why="eq. (13)'s product trapezoid weight",
+    ),
+    Mutant(
+        "dropped_exponential_term",
+        KERNEL,
+        "    for k in range(n_poles):",
+        "    for k in range(n_poles - 1):",
+        ("tests/test_kernel.py", "tests/test_convolution.py"),
+        why="the recursive tail's last term never set",
+    ),
+    Mutant(
+        "track_damping_envelope",
+        "src/frictionride/track.py",
+        "            out[j] = math.exp(-sigma * s) * math.sqrt(s) * scale * integral",
+        "            out[j] = math.exp(-0.5 * sigma * s) * math.sqrt(s) * scale * integral",
+        ("tests/test_track.py",),
+        why="exp(-c t / 4m) instead of exp(-c t / 2m)",
+    ),
+    Mutant(
+        "ore_constant",
+        "src/frictionride/irregularity.py",
+        "OMEGA_C_RAD_PER_M = 0.8246",
+        "OMEGA_C_RAD_PER_M = 0.8",
+        ("tests/test_irregularity.py",),
+        why="ORE B176's Omega_c",
+    ),
+    Mutant(
+        "a_eff_definition",
+        "src/frictionride/metrics.py",
+        '        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),',
+        '        "a_eff_ms2": float(np.sqrt(variance)),',
+        ("tests/test_metrics.py",),
+        why="RMS about the mean instead of RMS",
+    ),
+    Mutant(
+        "stick_count",
+        "src/frictionride/metrics.py",
+        "        stick_steps += 1 if stick[i] > 0.5 else 0",
+        "        stick_steps += 1 if stick[i] <= 0.5 else 0",
+        ("tests/test_metrics.py",),
+        why="slip steps counted as stick",
+    ),
+    Mutant(
+        "slip_events_direction",
+        "src/frictionride/metrics.py",
+        "        slip_events += 1 if (stick[i - 1] > 0.5) & (stick[i] <= 0.5) else 0",
+        "        slip_events += 1 if (stick[i - 1] <= 0.5) & (stick[i] > 0.5) else 0",
+        ("tests/test_metrics.py",),
+        why="slip -> stick transitions counted as slip events",
+    ),
+    Mutant(
+        "wb_q4",
+        "src/frictionride/comfort.py",
+        "        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+        "        (np.array([-w3]), np.roots([1.0, w4 * p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+        ("tests/test_comfort.py",),
+        why="Q4 of the Wb transition factor inverted",
+    ),
+    Mutant(
+        "optimum_average",
+        "src/frictionride/aggregate.py",
+        "        curve = ensemble_average(values, power)",
+        "        curve = np.nanmedian(values, axis=1)",
+        ("tests/test_aggregate.py",),
+        why="the ensemble median instead of the ensemble value",
+    ),
+    Mutant(
+        "optimum_vertex",
+        "src/frictionride/aggregate.py",
+        "    x_min = 0.5 * (x0 + x1) - slope01 / (2.0 * curvature)",
+        "    x_min = 0.5 * (x1 + x2) - slope01 / (2.0 * curvature)",
+        ("tests/test_aggregate.py",),
+        why="the parabola's vertex from the wrong pair",
+    ),
+    Mutant(
+        "breakaway_at_step_start",
+        KERNEL,
+        "        th = min(max(th, 0.0), 1.0)",
+        "        th = 0.0",
+        ("tests/test_friction_references.py",),
+        must_kill=True,
+        why="stick -> slip put at the step's start in _advance",
+    ),
+    Mutant(
+        "zero_crossing_at_step_end",
+        KERNEL,
+        "    return 0.5 * (lo + hi)",
+        "    return dt",
+        ("tests/test_friction_references.py",),
+        anchor="def _zero_crossing(v0, a0, a1, dt):",
+        must_kill=True,
+        why="slip -> stick join put at the step's end",
+    ),
+    Mutant(
+        "stick_count_skips_first_sample",
+        "src/frictionride/metrics.py",
+        "        stick_steps += 1 if stick[i] > 0.5 else 0",
+        "        stick_steps += 1 if (stick[i] > 0.5) & (i > 0) else 0",
+        (
+            "tests/test_metrics.py::test_stick_counts_at_the_section_edges",
+            "tests/test_metrics.py::test_a_long_section_stuck_at_its_first_sample_only",
+        ),
+        must_kill=True,
+        why="the first sample's stick flag not counted",
+    ),
 ]
 
 
@@ -134,16 +195,20 @@ def _locate(text: str, mutant: Mutant) -> int:
     if mutant.anchor is not None:
         anchors = [i for i, line in enumerate(lines) if line == mutant.anchor]
         if len(anchors) != 1:
-            raise MutantLineError(f"mutant {mutant.name}: anchor {mutant.anchor!r} found "
-                                  f"{len(anchors)} times in {mutant.path}; update the mutant")
+            raise MutantLineError(
+                f"mutant {mutant.name}: anchor {mutant.anchor!r} found "
+                f"{len(anchors)} times in {mutant.path}; update the mutant"
+            )
         start = anchors[0] + 1
     hits = [i for i, line in enumerate(lines) if i >= start and line == mutant.original]
     if mutant.anchor is not None:
         hits = hits[:1]
     if len(hits) != 1:
-        raise MutantLineError(f"mutant {mutant.name}: line {mutant.original!r} found "
-                              f"{len(hits)} times in {mutant.path}; the code moved: update "
-                              "the mutant")
+        raise MutantLineError(
+            f"mutant {mutant.name}: line {mutant.original!r} found "
+            f"{len(hits)} times in {mutant.path}; the code moved: update "
+            "the mutant"
+        )
     return hits[0]
 
 
@@ -174,15 +239,16 @@ def _apply(copy: Path, mutant: Mutant) -> None:
     text = path.read_text()
     lines = text.splitlines(keepends=True)
     i = _locate(text, mutant)
-    ending = lines[i][len(lines[i].rstrip("\r\n")):]
+    ending = lines[i][len(lines[i].rstrip("\r\n")) :]
     lines[i] = mutant.replacement + ending
     path.write_text("".join(lines))
 
 
 def _env(copy: Path) -> dict:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(copy / "src") + (os.pathsep + env["PYTHONPATH"]
-                                             if env.get("PYTHONPATH") else "")
+    env["PYTHONPATH"] = str(copy / "src") + (
+        os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else ""
+    )
     env["NUMBA_CACHE_DIR"] = str(copy / ".numba_cache")
     env["FRICTIONRIDE_CACHE_DIR"] = str(copy / ".frictionride_cache")
     env.pop("NUMBA_DISABLE_JIT", None)
@@ -190,8 +256,13 @@ def _env(copy: Path) -> dict:
 
 
 def _check_import(copy: Path, env: dict) -> None:
-    out = subprocess.run([sys.executable, "-c", "import frictionride; print(frictionride.__file__)"],
-                         cwd=copy, env=env, capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-c", "import frictionride; print(frictionride.__file__)"],
+        cwd=copy,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     where = Path(out.stdout.strip() or "?").resolve()
     if out.returncode != 0 or copy.resolve() not in where.parents:
         raise SystemExit(f"the copy at {copy} is not what Python imports: {where}\n{out.stderr}")
@@ -213,21 +284,31 @@ class PytestRun:
         for line in self.output.splitlines():
             for tag in ("FAILED ", "ERROR "):
                 if line.startswith(tag):
-                    ids.append(line[len(tag):].split(" - ")[0].strip())
+                    ids.append(line[len(tag) :].split(" - ")[0].strip())
         return ids
 
 
-def run_pytest(copy: Path, tests, stop_first: bool, timeout_s: float,
-               deselect=()) -> PytestRun:
+def run_pytest(copy: Path, tests, stop_first: bool, timeout_s: float, deselect=()) -> PytestRun:
     env = _env(copy)
     _check_import(copy, env)
-    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--no-header",
-           "-rfE", *(["-x"] if stop_first else []),
-           *(f"--deselect={node}" for node in deselect), *tests]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "--no-header",
+        "-rfE",
+        *(["-x"] if stop_first else []),
+        *(f"--deselect={node}" for node in deselect),
+        *tests,
+    ]
     started = time.perf_counter()
     try:
-        proc = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True,
-                              timeout=timeout_s)
+        proc = subprocess.run(
+            cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout_s
+        )
     except subprocess.TimeoutExpired as exc:
         return PytestRun("timeout", time.perf_counter() - started, str(exc.stdout or ""))
     status = {0: "passed", 1: "failed"}.get(proc.returncode, "error")
@@ -244,10 +325,16 @@ def main(argv=None) -> int:
     parser.add_argument("--repo", type=Path, default=REPO)
     parser.add_argument("--only", nargs="+", metavar="NAME", help="run these mutants only")
     parser.add_argument("--list", action="store_true", help="list the mutants and stop")
-    parser.add_argument("--all-tests", action="store_true",
-                        help="run every test of the mutant's files (no -x), to see which fail")
-    parser.add_argument("--no-baseline", action="store_true",
-                        help="skip the unmutated run (only if it was just seen to pass)")
+    parser.add_argument(
+        "--all-tests",
+        action="store_true",
+        help="run every test of the mutant's files (no -x), to see which fail",
+    )
+    parser.add_argument(
+        "--no-baseline",
+        action="store_true",
+        help="skip the unmutated run (only if it was just seen to pass)",
+    )
     parser.add_argument("--keep", action="store_true", help="keep the temporary copies")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per pytest")
     args = parser.parse_args(argv)
@@ -299,8 +386,13 @@ def main(argv=None) -> int:
             copy.mkdir()
             _copy_tree(snapshot, copy)
             _apply(copy, m)
-            run = run_pytest(copy, m.tests, stop_first=not args.all_tests,
-                             timeout_s=args.timeout, deselect=deselect)
+            run = run_pytest(
+                copy,
+                m.tests,
+                stop_first=not args.all_tests,
+                timeout_s=args.timeout,
+                deselect=deselect,
+            )
             killed = run.status != "passed"
             results.append((m, run.status, killed))
             verdict = "killed" if killed else "SURVIVED"
@@ -319,8 +411,10 @@ def main(argv=None) -> int:
 
     judged = [(m, k) for m, status, k in results if status != "unjudged"]
     killed = sum(k for _, k in judged)
-    print(f"\nscore: {killed}/{len(judged)} killed"
-          + (f" ({len(results) - len(judged)} not judged)" if len(judged) < len(results) else ""))
+    print(
+        f"\nscore: {killed}/{len(judged)} killed"
+        + (f" ({len(results) - len(judged)} not judged)" if len(judged) < len(results) else "")
+    )
     survivors = [m for m, k in judged if not k]
     for m in survivors:
         print(f"  survived: {m.name} ({m.path}: {m.why}); tests run: {' '.join(m.tests)}")

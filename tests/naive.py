@@ -34,10 +34,12 @@ def _velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, ff, p, dt):
     mc, mw, ko, co = p["mc"], p["mw"], p["ko"], p["co"]
     fe_el = -ko * (zc_n - zw_n)
     # unknowns vc_n, vw_n: vc_n = vc + dt/2 (ac + (fe_el - co (vc_n - vw_n) + ff)/mc)
-    a = np.array([[1 + dt / 2 * co / mc, -dt / 2 * co / mc],
-                  [-dt / 2 * co / mw, 1 + dt / 2 * co / mw]])
-    b = np.array([vc + dt / 2 * (ac + (fe_el + ff) / mc),
-                  vw + dt / 2 * (aw + (-dq_n - fe_el - ff) / mw)])
+    a = np.array(
+        [[1 + dt / 2 * co / mc, -dt / 2 * co / mc], [-dt / 2 * co / mw, 1 + dt / 2 * co / mw]]
+    )
+    b = np.array(
+        [vc + dt / 2 * (ac + (fe_el + ff) / mc), vw + dt / 2 * (aw + (-dq_n - fe_el - ff) / mw)]
+    )
     vc_n, vw_n = np.linalg.solve(a, b)
     fe = fe_el - co * (vc_n - vw_n)
     return vc_n, vw_n, (fe + ff) / mc, (-dq_n - fe - ff) / mw, fe
@@ -52,9 +54,11 @@ def run(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False, his
     n_steps = len(r) - 1
     big_m = mc + mw
     if history is not None:
-        G = np.concatenate([G[:history + 2], np.zeros(max(0, n_steps + 2 - history - 2))])
-    out = {k: np.zeros(n_steps + 1) for k in
-           ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick")}
+        G = np.concatenate([G[: history + 2], np.zeros(max(0, n_steps + 2 - history - 2))])
+    out = {
+        k: np.zeros(n_steps + 1)
+        for k in ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick")
+    }
     zc = zw = r[0]
     vc = vw = v0
     ac = aw = 0.0
@@ -79,7 +83,9 @@ def run(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False, his
         else:
             if not stuck:
                 ff = -sdir * fk
-                vc_n, vw_n, ac_n, aw_n, fe = _velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, ff, p, dt)
+                vc_n, vw_n, ac_n, aw_n, fe = _velocities(
+                    vc, vw, ac, aw, zc_n, zw_n, dq_n, ff, p, dt
+                )
                 if np.sign(vc_n - vw_n) != sdir:
                     # v_rel changed sign within the step: join with the common velocity
                     v = (mc * vc_n + mw * vw_n) / big_m
@@ -102,8 +108,17 @@ def run(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False, his
                     ac_n = (fe + ff) / mc
                     aw_n = (-dq_n - fe - ff) / mw
         zc, zw, vc, vw, ac, aw = zc_n, zw_n, vc_n, vw_n, ac_n, aw_n
-        for k, v in (("zc", zc), ("zw", zw), ("vc", vc), ("vw", vw), ("ac", ac), ("aw", aw),
-                     ("ff", ff), ("fe", fe), ("w", w_n)):
+        for k, v in (
+            ("zc", zc),
+            ("zw", zw),
+            ("vc", vc),
+            ("vw", vw),
+            ("ac", ac),
+            ("aw", aw),
+            ("ff", ff),
+            ("fe", fe),
+            ("w", w_n),
+        ):
             out[k][n] = v
         out["stick"][n] = 1.0 if stuck else 0.0
     return out
@@ -207,8 +222,9 @@ def _history_window(G, dq, n, history):
     top = n if history is None else min(n, history)
     m1 = np.arange(1, min(n - 1, top) + 1)
     m2 = np.arange(1, top + 1)
-    return (((G[m1 + 1] + 2.0 * G[m1]) * dq[n - m1]).sum()
-            + ((G[m2 - 1] + 2.0 * G[m2]) * dq[n - m2]).sum())
+    return ((G[m1 + 1] + 2.0 * G[m1]) * dq[n - m1]).sum() + (
+        (G[m2 - 1] + 2.0 * G[m2]) * dq[n - m2]
+    ).sum()
 
 
 def _contact_force(e, c0, kh, hertz, q0):
@@ -221,13 +237,13 @@ def _contact_force(e, c0, kh, hertz, q0):
     if not hertz:
         return kh * e / (1.0 + kh * c0), 0.0
     d0 = 1.5 * q0 / kh
-    ch = q0 / d0 ** 1.5
+    ch = q0 / d0**1.5
     if c0 == 0.0:  # a rigid rail: the force follows from the compression alone
         return (ch * (d0 + e) ** 1.5 - q0 if d0 + e > 0.0 else -q0), d0 + e
 
     def residual(dq):  # increasing in dq: the force grows, the compression shrinks
         compression = d0 + e - c0 * dq
-        return q0 + dq - (ch * compression ** 1.5 if compression > 0.0 else 0.0)
+        return q0 + dq - (ch * compression**1.5 if compression > 0.0 else 0.0)
 
     if residual(-q0) >= 0.0:  # no compression even without any force: free flight
         return -q0, d0 + e + c0 * q0
@@ -235,9 +251,32 @@ def _contact_force(e, c0, kh, hertz, q0):
     return dq, d0 + e - c0 * dq
 
 
-def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False,
-             history=None, law="constant", kappa=0.0, normal_n=None, vs=None, dex=None,
-             contact="linear", q0=None, zr0=0.0, start_slip=0.0):
+def run_laws(
+    G,
+    dt,
+    r,
+    v0,
+    *,
+    mc,
+    mw,
+    ko,
+    co,
+    fs,
+    fk,
+    kh,
+    friction,
+    locked=False,
+    history=None,
+    law="constant",
+    kappa=0.0,
+    normal_n=None,
+    vs=None,
+    dex=None,
+    contact="linear",
+    q0=None,
+    zr0=0.0,
+    start_slip=0.0,
+):
     """:func:`run` with the other friction and contact laws; the same dict of arrays, and
     ``gap`` (the total compression under Hertzian contact).
 
@@ -261,7 +300,7 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
     big_m = mc + mw
     rigid = G is None
     if not rigid and history is not None:
-        G = np.concatenate([G[:history + 2], np.zeros(max(0, n_steps + 2 - history - 2))])
+        G = np.concatenate([G[: history + 2], np.zeros(max(0, n_steps + 2 - history - 2))])
 
     def limits(zr):
         if law != "lenoir":
@@ -272,7 +311,7 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
     def kinetic(fs_z, fk_z, speed):
         if law != "stribeck":
             return fk_z
-        return fk_z + (fs_z - fk_z) * np.exp(-(speed / vs) ** dex)
+        return fk_z + (fs_z - fk_z) * np.exp(-((speed / vs) ** dex))
 
     # the trapezoidal velocities of the free bodies solve
     # [[1 + h co/mc, -h co/mc], [-h co/mw, 1 + h co/mw]] (vc_n, vw_n) = (bc, bw), h = dt/2
@@ -291,8 +330,10 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
         fe = fe_el - co * (vc_n - vw_n)
         return vc_n, vw_n, (fe + ff) / mc, (-dq_n - fe - ff) / mw, fe
 
-    out = {k: np.zeros(n_steps + 1) for k in
-           ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick", "gap")}
+    out = {
+        k: np.zeros(n_steps + 1)
+        for k in ("zc", "zw", "vc", "vw", "ac", "aw", "ff", "fe", "dq", "w", "stick", "gap")
+    }
     zc, zw = r[0] + zr0, r[0]
     vc = vw = v0
     ac = aw = 0.0
@@ -331,8 +372,10 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
                 if law == "stribeck" and fs_z > fk_z:
                     # the trapezoid's v_rel is linear in the friction force: from its values
                     # at F = fs and F = fk, the F(|v_rel|) that reproduces v_rel
-                    ends = [free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, -sdir * f)
-                            for f in (fs_z, fk_z)]
+                    ends = [
+                        free_velocities(vc, vw, ac, aw, zc_n, zw_n, dq_n, -sdir * f)
+                        for f in (fs_z, fk_z)
+                    ]
                     v_s, v_k = (e[0] - e[1] for e in ends)
 
                     def mismatch(v):  # increasing while dt meets the Stribeck limit
@@ -367,8 +410,18 @@ def run_laws(G, dt, r, v0, *, mc, mw, ko, co, fs, fk, kh, friction, locked=False
                     ac_n = (fe + ff) / mc
                     aw_n = (-dq_n - fe - ff) / mw
         zc, zw, vc, vw, ac, aw = zc_n, zw_n, vc_n, vw_n, ac_n, aw_n
-        for k, v in (("zc", zc), ("zw", zw), ("vc", vc), ("vw", vw), ("ac", ac), ("aw", aw),
-                     ("ff", ff), ("fe", fe), ("w", w_n), ("gap", gap)):
+        for k, v in (
+            ("zc", zc),
+            ("zw", zw),
+            ("vc", vc),
+            ("vw", vw),
+            ("ac", ac),
+            ("aw", aw),
+            ("ff", ff),
+            ("fe", fe),
+            ("w", w_n),
+            ("gap", gap),
+        ):
             out[k][n] = v
         out["stick"][n] = 1.0 if stuck else 0.0
     return out
@@ -424,17 +477,31 @@ def steady_deflection_at_quad_m_per_n(xi_m, EI, m, k, c, V):
         d = EI * b**4 - m * V * V * b * b + k
         return (d * np.cos(b * xi) - c * V * b * np.sin(b * xi)) / (d * d + (c * V * b) ** 2)
 
-    pts = [0.0, 0.25 * lam, 0.5 * lam, 0.75 * lam, lam, 1.5 * lam, 2.0 * lam, 3.0 * lam,
-           4.0 * lam, 8.0 * lam, 16.0 * lam]
+    pts = [
+        0.0,
+        0.25 * lam,
+        0.5 * lam,
+        0.75 * lam,
+        lam,
+        1.5 * lam,
+        2.0 * lam,
+        3.0 * lam,
+        4.0 * lam,
+        8.0 * lam,
+        16.0 * lam,
+    ]
     opts = dict(epsabs=1e-14 / k, epsrel=1e-12, limit=500)
     total = sum(quad(f, lo, hi, **opts)[0] for lo, hi in zip(pts[:-1], pts[1:]))
     big = pts[-1]
     if xi == 0.0:
+
         def g(b):
             d = EI * b**4 - m * V * V * b * b + k
             return d / (d * d + (c * V * b) ** 2)
+
         total += quad(g, big, np.inf, **opts)[0]
     else:
+
         def amp_cos(b):
             d = EI * b**4 - m * V * V * b * b + k
             return d / (d * d + (c * V * b) ** 2)

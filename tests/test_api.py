@@ -7,9 +7,15 @@ import frictionride
 from frictionride import cli, sweep
 from frictionride.spec import SpecError, SweepSpec
 
-DOC = {"name": "api", "set": {"run.distance_m": 8.0, "run.lead_in_m": 0.0},
-       "axes": {"run.speed_kmh": [80, 120], "static_friction_kn": [1.5, 4.0],
-                "irregularity.seed": [0, 1]}}
+DOC = {
+    "name": "api",
+    "set": {"run.distance_m": 8.0, "run.lead_in_m": 0.0},
+    "axes": {
+        "run.speed_kmh": [80, 120],
+        "static_friction_kn": [1.5, 4.0],
+        "irregularity.seed": [0, 1],
+    },
+}
 TOML = """name = "api"
 [set]
 "run.distance_m" = 8.0
@@ -55,8 +61,9 @@ def test_in_memory_sweep_equals_the_cli_folder(tmp_path, capsys):
     other = tmp_path / "other"
     through = frictionride.sweep(spec_path, out=other, jobs=1)
     pd.testing.assert_frame_equal(through, from_files)
-    assert sorted(p.name for p in (other / "runs").iterdir()) == \
-        sorted(p.name for p in (out / "runs").iterdir())
+    assert sorted(p.name for p in (other / "runs").iterdir()) == sorted(
+        p.name for p in (out / "runs").iterdir()
+    )
     assert len(in_memory) == 8 and in_memory["run_id"].is_unique
 
 
@@ -89,12 +96,14 @@ def test_the_readme_duckdb_query_runs_over_two_sweeps(tmp_path, monkeypatch, cap
     assert duckdb is namespace["duckdb"]
     runs = pd.concat([sweep.read_runs(tmp_path / "results" / n) for n in ("fig12", "surface")])
     runs = runs[runs.speed_kmh.isin([80, 120])]
-    expected = (runs.groupby(["speed_kmh", "static_friction_kn"])["a_eff_ms2"]
-                .agg(["mean", "count"]).reset_index())
+    expected = (
+        runs.groupby(["speed_kmh", "static_friction_kn"])["a_eff_ms2"]
+        .agg(["mean", "count"])
+        .reset_index()
+    )
     got = best.sort_values(["speed_kmh", "static_friction_kn"]).reset_index(drop=True)
     assert (got["n_runs"] == expected["count"]).all() and (got["n_runs"] == 4).all()
-    assert got["a_eff_mean_ms2"].to_numpy() == pytest.approx(expected["mean"].to_numpy(),
-                                                             rel=1e-12)
+    assert got["a_eff_mean_ms2"].to_numpy() == pytest.approx(expected["mean"].to_numpy(), rel=1e-12)
 
 
 def test_report_returns_the_tables_the_cli_prints(tmp_path, capsys):
@@ -110,6 +119,7 @@ def test_report_returns_the_tables_the_cli_prints(tmp_path, capsys):
         frame = tables[metric]
         assert list(frame["speed_kmh"]) == [r["speed_kmh"] for r in measure["rows"]]
         assert frame["static_friction_opt_kn"].to_numpy() == pytest.approx(
-            [r["static_friction_opt_kn"] for r in measure["rows"]], rel=1e-12)
+            [r["static_friction_opt_kn"] for r in measure["rows"]], rel=1e-12
+        )
         assert len(tables[f"window_{metric}"]) == len(measure["window"])
     assert callable(frictionride.report) and hasattr(frictionride.report, "build_report")

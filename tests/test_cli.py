@@ -19,23 +19,55 @@ from frictionride import storage
 SHORT = ["--distance-m", "5", "--set", "run.lead_in_m=0"]
 
 SUMMARY_KEYS = (
-    "speed_kmh", "static_friction_kn", "kinetic_friction_kn", "seed", "distance_m", "steps",
-    "a_eff_ms2", "a_max_ms2", "stick_fraction", "stick_distance_m", "slip_events", "dq_min_n",
-    "dq_max_n", "contact_loss", "contact_loss_steps", "peak_frequency_hz", "hf_energy_fraction",
-    "irregularity_rms_mm", "irregularity_peak_mm", "elapsed_s",
+    "speed_kmh",
+    "static_friction_kn",
+    "kinetic_friction_kn",
+    "seed",
+    "distance_m",
+    "steps",
+    "a_eff_ms2",
+    "a_max_ms2",
+    "stick_fraction",
+    "stick_distance_m",
+    "slip_events",
+    "dq_min_n",
+    "dq_max_n",
+    "contact_loss",
+    "contact_loss_steps",
+    "peak_frequency_hz",
+    "hf_energy_fraction",
+    "irregularity_rms_mm",
+    "irregularity_peak_mm",
+    "elapsed_s",
 )
 
 SERIES_COLUMNS = (
-    "t_s", "x_m", "r_m", "zc_m", "zw_m", "w_m", "ac_ms2", "aw_ms2", "v_rel_ms", "friction_n",
-    "elastic_n", "dq_n", "stick",
+    "t_s",
+    "x_m",
+    "r_m",
+    "zc_m",
+    "zw_m",
+    "w_m",
+    "ac_ms2",
+    "aw_ms2",
+    "v_rel_ms",
+    "friction_n",
+    "elastic_n",
+    "dq_n",
+    "stick",
 )
 
 
 def cli(*args, cwd=None):
     """Run ``python -m frictionride.cli ARGS`` (the environment, and so the test session's
     Green's function cache folder, is inherited)."""
-    return subprocess.run([sys.executable, "-m", "frictionride.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "frictionride.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def ok_json(proc) -> dict:
@@ -72,9 +104,23 @@ def ramp_profile(tmp_path_factory):
 
 
 def test_simulate_prints_the_summary_and_the_flags_take_effect():
-    proc = cli("simulate", "--speed-kmh", "80", "--static-friction-kn", "4", "--seed", "3",
-               "--distance-m", "5", "--rms-mm", "2", "--set", "vehicle.mu_kinetic=0.12",
-               "--set", "run.lead_in_m=1")
+    proc = cli(
+        "simulate",
+        "--speed-kmh",
+        "80",
+        "--static-friction-kn",
+        "4",
+        "--seed",
+        "3",
+        "--distance-m",
+        "5",
+        "--rms-mm",
+        "2",
+        "--set",
+        "vehicle.mu_kinetic=0.12",
+        "--set",
+        "run.lead_in_m=1",
+    )
     s = ok_json(proc)
     assert set(SUMMARY_KEYS) <= set(s)
     assert "out" not in s
@@ -92,17 +138,27 @@ def test_simulate_prints_the_summary_and_the_flags_take_effect():
     assert isinstance(s["contact_loss"], bool)
     assert s["elapsed_s"] > 0
     # the same run through the Python API gives the same summary
-    run = frictionride.simulate("paper", {
-        "run.speed_kmh": 80, "static_friction_kn": 4, "irregularity.seed": 3,
-        "run.distance_m": 5, "irregularity.rms_mm": 2, "vehicle.mu_kinetic": 0.12,
-        "run.lead_in_m": 1}, series=False)
+    run = frictionride.simulate(
+        "paper",
+        {
+            "run.speed_kmh": 80,
+            "static_friction_kn": 4,
+            "irregularity.seed": 3,
+            "run.distance_m": 5,
+            "irregularity.rms_mm": 2,
+            "vehicle.mu_kinetic": 0.12,
+            "run.lead_in_m": 1,
+        },
+        series=False,
+    )
     expected = as_printed(without(run.summary, "elapsed_s"))
     nulls = {k for k, v in expected.items() if v is None}
     assert {k for k, v in s.items() if v is None} == nulls
     words = {k for k, v in expected.items() if isinstance(v, str)}  # the numerics' names
     assert {k: s[k] for k in words} == {k: expected[k] for k in words}
     assert without(s, "elapsed_s", *nulls, *words) == pytest.approx(
-        without(expected, *nulls, *words), rel=1e-12, abs=1e-15)
+        without(expected, *nulls, *words), rel=1e-12, abs=1e-15
+    )
 
 
 def test_simulate_no_friction_and_profile(ramp_profile):
@@ -135,8 +191,13 @@ def test_simulate_out_round_trip(tmp_path):
     meta = storage.read_metadata(out)
     assert meta["kind"] == "run_series"
     assert meta["every"] == every
-    overrides = {"run.speed_kmh": "120", "static_friction_kn": "2.6", "irregularity.seed": "2",
-                 "run.distance_m": "5", "run.lead_in_m": "0"}
+    overrides = {
+        "run.speed_kmh": "120",
+        "static_friction_kn": "2.6",
+        "irregularity.seed": "2",
+        "run.distance_m": "5",
+        "run.lead_in_m": "0",
+    }
     assert meta["parameters"] == frictionride.resolve("paper", overrides).to_dict()
     assert meta["summary"] == without(s, "out")
 
@@ -147,8 +208,9 @@ def test_simulate_out_round_trip(tmp_path):
     filtered = ["ac_ms2", "aw_ms2", "dq_n"]
     assert meta["decimation"]["filtered_columns"] == filtered
     for column in filtered:
-        expected[column] = scipy.signal.resample_poly(run.series[column].to_numpy(), 1, every,
-                                                      padtype="line")
+        expected[column] = scipy.signal.resample_poly(
+            run.series[column].to_numpy(), 1, every, padtype="line"
+        )
     pd.testing.assert_frame_equal(frame[list(expected.columns)], expected, check_exact=True)
     assert as_printed(without(run.summary, "elapsed_s")) == without(meta["summary"], "elapsed_s")
 
@@ -213,8 +275,11 @@ BAD = {
     "speed above critical": (["--speed-kmh", "1500"], "run.speed_kmh", "critical speed"),
     "every 0": (["--every", "0"], "--every", "'0'"),
     "out not parquet": (["--out", "{tmp}/run.csv"], "--out", "run.csv"),
-    "malformed profile": (["--profile", "{tmp}/bad.csv"], "irregularity.profile_path",
-                          "missing column"),
+    "malformed profile": (
+        ["--profile", "{tmp}/bad.csv"],
+        "irregularity.profile_path",
+        "missing column",
+    ),
 }
 
 

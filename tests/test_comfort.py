@@ -22,6 +22,7 @@ WEIGHTINGS = ("en12299", "iso2631")
 # significant figures, as transcribed from the standard in jmrplens/phonometry,
 # tests/reference_data/vibration.py (ISO8041_1_ANNEX_B_FACTORS["Wb"],
 # ISO8041_1_ANNEX_B_PHASES_DEG["Wb"]).
+# fmt: off
 ISO8041_WB_TABLE_B1 = (  # (n, factor, phase_deg)
     (-10, 0.02494, 160.0), (-9, 0.03941, 154.5), (-8, 0.06198, 147.4), (-7, 0.09645, 138.1),
     (-6, 0.1464, 126.0), (-5, 0.2113, 110.7), (-4, 0.28, 93.14), (-3, 0.3347, 75.73),
@@ -34,6 +35,7 @@ ISO8041_WB_TABLE_B1 = (  # (n, factor, phase_deg)
     (22, 0.03818, -208.5), (23, 0.01999, -222.2), (24, 0.0102, -232.8),
     (25, 0.005154, -240.8), (26, 0.002591, -247.1),
 )
+# fmt: on
 
 
 def en12299_definition(f_hz):
@@ -45,12 +47,16 @@ def en12299_definition(f_hz):
     s = 2j * np.pi * np.asarray(f_hz, dtype=float)
     w1, w2, w3, w4, w5, w6 = (2 * np.pi * f for f in (0.4, 100.0, 16.0, 16.0, 2.5, 4.0))
     q1, q_av, q5, q6, k = 1 / math.sqrt(2), 0.63, 0.8, 0.8, 0.4
-    numerator = [[w2 ** 2], [1, 0, 0], [w4 ** 2 / w3, w4 ** 2],
-                 [k / w5 ** 2, k / (q5 * w5), k]]
-    denominator = [[1, w2 / q1, w2 ** 2], [1, w1 / q1, w1 ** 2], [1, w4 / q_av, w4 ** 2],
-                   [1 / w6 ** 2, 1 / (q6 * w6), 1]]
-    return (np.prod([np.polyval(c, s) for c in numerator], axis=0)
-            / np.prod([np.polyval(c, s) for c in denominator], axis=0))
+    numerator = [[w2**2], [1, 0, 0], [w4**2 / w3, w4**2], [k / w5**2, k / (q5 * w5), k]]
+    denominator = [
+        [1, w2 / q1, w2**2],
+        [1, w1 / q1, w1**2],
+        [1, w4 / q_av, w4**2],
+        [1 / w6**2, 1 / (q6 * w6), 1],
+    ]
+    return np.prod([np.polyval(c, s) for c in numerator], axis=0) / np.prod(
+        [np.polyval(c, s) for c in denominator], axis=0
+    )
 
 
 def iso2631_definition(f_hz):
@@ -63,8 +69,11 @@ def iso2631_definition(f_hz):
     hh = 1 / (1 + math.sqrt(2) * w1 / s + (w1 / s) ** 2)
     hl = 1 / (1 + math.sqrt(2) * s / w2 + (s / w2) ** 2)
     ht = (1 + s / w3) / (1 + s / (0.55 * w4) + (s / w4) ** 2)
-    hs = (w5 / w6) ** 2 * (1 + s / (0.9 * w5) + (s / w5) ** 2) / (1 + s / (0.95 * w6)
-                                                                  + (s / w6) ** 2)
+    hs = (
+        (w5 / w6) ** 2
+        * (1 + s / (0.9 * w5) + (s / w5) ** 2)
+        / (1 + s / (0.95 * w6) + (s / w6) ** 2)
+    )
     return 1.024 * hh * hl * ht * hs
 
 
@@ -100,8 +109,9 @@ def car_body_noise(duration_s, seed, fs_hz=1 / DT_S):
     f = freq[1:]
     shape[1:] = 1 / np.sqrt((1 + (1.0 / f) ** 8) * (1 + (f / 20.0) ** 8))
     rng = np.random.default_rng(seed)
-    x = np.fft.irfft(shape * (rng.standard_normal(freq.size)
-                              + 1j * rng.standard_normal(freq.size)), n)
+    x = np.fft.irfft(
+        shape * (rng.standard_normal(freq.size) + 1j * rng.standard_normal(freq.size)), n
+    )
     return x / np.sqrt(np.mean(x * x))
 
 
@@ -121,8 +131,7 @@ def frequency_domain_wb_rms(a, dt_s, weighting):
 def test_en12299_is_the_set_the_railway_comfort_codes_implement():
     f = np.geomspace(0.1, 400.0, 200)
     np.testing.assert_allclose(comfort.wb_response(f), en12299_definition(f), rtol=1e-12)
-    np.testing.assert_allclose(comfort.wb_response(f, "en12299"), en12299_definition(f),
-                               rtol=1e-12)
+    np.testing.assert_allclose(comfort.wb_response(f, "en12299"), en12299_definition(f), rtol=1e-12)
     # the other set is not it: 7.5 % at 4 Hz, 13 % at 16 Hz
     iso = comfort.wb_response(f, "iso2631")
     assert np.max(np.abs(np.abs(iso) / np.abs(en12299_definition(f)) - 1)) > 0.1
@@ -132,8 +141,7 @@ def test_en12299_is_the_set_the_railway_comfort_codes_implement():
 
 def test_iso2631_is_the_iso8041_parameter_set():
     f = np.geomspace(0.1, 400.0, 200)
-    np.testing.assert_allclose(comfort.wb_response(f, "iso2631"), iso2631_definition(f),
-                               rtol=1e-12)
+    np.testing.assert_allclose(comfort.wb_response(f, "iso2631"), iso2631_definition(f), rtol=1e-12)
     en = comfort.wb_response(f, "en12299")
     assert np.max(np.abs(np.abs(en) / np.abs(iso2631_definition(f)) - 1)) > 0.1
 
@@ -170,10 +178,18 @@ def test_gain_at_100_rad_s(weighting, expected):
 def test_the_two_sets_share_corners_and_step_gains():
     en, iso = comfort.WB_EN12299, comfort.WB_ISO2631
     assert comfort.WB_DEFAULT == "en12299" and dict(comfort.WB_WEIGHTINGS) == {
-        "en12299": en, "iso2631": iso}
+        "en12299": en,
+        "iso2631": iso,
+    }
     for p in (en, iso):
         assert (p.f1_hz, p.f2_hz, p.f3_hz, p.f4_hz, p.f5_hz, p.f6_hz) == (
-            0.4, 100.0, 16.0, 16.0, 2.5, 4.0)
+            0.4,
+            100.0,
+            16.0,
+            16.0,
+            2.5,
+            4.0,
+        )
         # the step goes from 0.4 to 1.024 in both; K is the low gain of one, the high of
         # the other
         assert p.step_gain_low == pytest.approx(0.4, rel=1e-12)
@@ -185,13 +201,18 @@ def test_the_two_sets_share_corners_and_step_gains():
 
 def test_an_unknown_weighting_is_a_parameter_error():
     a = band_noise(1.0, 10.0, duration_s=8.0)
-    calls = [lambda w: comfort.wb_parameters(w), lambda w: comfort.wb_sections(w),
-             lambda w: comfort.wb_response(2.0, w), lambda w: comfort.wb_sos(1000.0, w),
-             lambda w: comfort.wb_settling_s(w), lambda w: comfort.wb_weighted(a, 1 / DT_S, w),
-             lambda w: comfort.a_wb_rms_ms2(a, 1 / DT_S, w),
-             lambda w: comfort.a_wb_rms_ms2(a, 1 / DT_S, w, lead_in_s=4.0),
-             lambda w: comfort.indices(a, DT_S, wb_weighting=w),
-             lambda w: comfort.indices(a[:10], DT_S, wb_weighting=w)]  # even if NaN anyway
+    calls = [
+        lambda w: comfort.wb_parameters(w),
+        lambda w: comfort.wb_sections(w),
+        lambda w: comfort.wb_response(2.0, w),
+        lambda w: comfort.wb_sos(1000.0, w),
+        lambda w: comfort.wb_settling_s(w),
+        lambda w: comfort.wb_weighted(a, 1 / DT_S, w),
+        lambda w: comfort.a_wb_rms_ms2(a, 1 / DT_S, w),
+        lambda w: comfort.a_wb_rms_ms2(a, 1 / DT_S, w, lead_in_s=4.0),
+        lambda w: comfort.indices(a, DT_S, wb_weighting=w),
+        lambda w: comfort.indices(a[:10], DT_S, wb_weighting=w),
+    ]  # even if NaN anyway
     for call in calls:
         for bad in ("iso2631-1", "EN12299", None, ["en12299"]):
             with pytest.raises(ParameterError) as err:
@@ -205,8 +226,7 @@ def test_an_unknown_weighting_is_a_parameter_error():
 def test_wb_filter_magnitude_matches_the_definition(fs_hz, weighting):
     _, _, fs_work = comfort.working_rate(fs_hz)
     assert 1000.0 - 1e-6 <= fs_work < 2000.0
-    _, h = scipy.signal.sosfreqz(comfort.wb_sos(fs_work, weighting), worN=STANDARD_HZ,
-                                 fs=fs_work)
+    _, h = scipy.signal.sosfreqz(comfort.wb_sos(fs_work, weighting), worN=STANDARD_HZ, fs=fs_work)
     ratio = np.abs(h) / np.abs(DEFINITION[weighting](STANDARD_HZ))
     np.testing.assert_allclose(ratio, 1.0, atol=0.0075)  # 0.72 % at 63 Hz and 1000 Hz
     np.testing.assert_allclose(ratio[STANDARD_HZ <= 16], 1.0, atol=1e-4)
@@ -216,8 +236,9 @@ def test_wb_filter_magnitude_matches_the_definition(fs_hz, weighting):
 @pytest.mark.parametrize("fs_hz", [1 / DT_S, 250.0])
 def test_sine_gives_gain_times_amplitude_over_root_two(fs_hz, weighting):
     _, _, fs_work = comfort.working_rate(fs_hz)
-    _, digital = scipy.signal.sosfreqz(comfort.wb_sos(fs_work, weighting), worN=STANDARD_HZ,
-                                       fs=fs_work)
+    _, digital = scipy.signal.sosfreqz(
+        comfort.wb_sos(fs_work, weighting), worN=STANDARD_HZ, fs=fs_work
+    )
     for f, h in zip(STANDARD_HZ, np.abs(digital)):
         # an offset and a phase: the filter starts settled on the first sample, and the
         # transient of the onset is discarded
@@ -230,8 +251,10 @@ def test_sine_gives_gain_times_amplitude_over_root_two(fs_hz, weighting):
 
 def test_onset_transient_is_discarded():
     """At 0.5 Hz (the slowest mode) the phase of the onset leaves the result alone."""
-    values = [comfort.a_wb_rms_ms2(sine_for_wb(0.5, 1 / DT_S, phase=p), 1 / DT_S)
-              for p in np.linspace(0, np.pi, 5)]
+    values = [
+        comfort.a_wb_rms_ms2(sine_for_wb(0.5, 1 / DT_S, phase=p), 1 / DT_S)
+        for p in np.linspace(0, np.pi, 5)
+    ]
     np.testing.assert_allclose(values, values[0], rtol=2e-4)
     sigma = 2 * np.pi * 0.4 / math.sqrt(2)  # the 0.4 Hz Butterworth high pass
     assert comfort.wb_settling_s() == pytest.approx(math.log(1e3) / sigma)
@@ -246,12 +269,12 @@ def test_wb_over_the_section_equals_its_frequency_domain_weighting(weighting):
     lead_s, section_s = 5.0, 30.0
     a = car_body_noise(lead_s + section_s, seed=3)
     n_lead = round(lead_s / DT_S)
-    time_domain = comfort.indices(a, DT_S, evaluate_from=n_lead,
-                                  wb_weighting=weighting)["a_wb_rms_ms2"]
+    time_domain = comfort.indices(a, DT_S, evaluate_from=n_lead, wb_weighting=weighting)[
+        "a_wb_rms_ms2"
+    ]
     section = a[n_lead:]
     assert section.size * DT_S == pytest.approx(section_s)
-    assert time_domain == pytest.approx(frequency_domain_wb_rms(section, DT_S, weighting),
-                                        rel=0.01)
+    assert time_domain == pytest.approx(frequency_domain_wb_rms(section, DT_S, weighting), rel=0.01)
     assert comfort.a_wb_rms_ms2(a, 1 / DT_S, weighting, lead_in_s=lead_s) == time_domain
     other = WEIGHTINGS[1 - WEIGHTINGS.index(weighting)]
     assert abs(time_domain / frequency_domain_wb_rms(section, DT_S, other) - 1) > 0.02
@@ -270,15 +293,16 @@ def test_the_section_after_a_lead_in_is_evaluated_whole():
     a = amplitude * np.sin(2 * np.pi * f_hz * t)
     n_lead = round(5.0 / DT_S)
     _, h = scipy.signal.sosfreqz(comfort.wb_sos(1000.0), worN=[f_hz], fs=1000.0)
-    expected = abs(h[0]) * math.sqrt((4 * 2.0 ** 2 + 16 * 1.0 ** 2) / 20 / 2)
+    expected = abs(h[0]) * math.sqrt((4 * 2.0**2 + 16 * 1.0**2) / 20 / 2)
     out = comfort.indices(a, DT_S, evaluate_from=n_lead)
     assert out["a_wb_rms_ms2"] == pytest.approx(expected, rel=0.01)
     assert comfort.a_wb_rms_ms2(a, fs, lead_in_s=5.0) == out["a_wb_rms_ms2"]
     # Sperling over the section only: the spectrum's power is the section's mean square
     section_ms = np.mean(a[n_lead:] ** 2)
     assert out["sperling_wz"] == pytest.approx(
-        comfort.SPERLING_FACTOR * (comfort.sperling_weighting(f_hz) ** 2 * section_ms)
-        ** 0.15, rel=2e-3)
+        comfort.SPERLING_FACTOR * (comfort.sperling_weighting(f_hz) ** 2 * section_ms) ** 0.15,
+        rel=2e-3,
+    )
     # what the standalone form makes of the section alone: its first 3.89 s discarded
     standalone = comfort.indices(a[n_lead:], DT_S)["a_wb_rms_ms2"]
     assert standalone == comfort.a_wb_rms_ms2(a[n_lead:], fs)
@@ -299,8 +323,7 @@ def test_the_section_starts_at_the_nearest_working_rate_sample():
     assert out["a_wb_rms_ms2"] == expected_wb
     assert out["sperling_wz"] == comfort.sperling_wz(x[5001:], fs_work)
     assert comfort.indices(a, DT_S, evaluate_from=n_lead, resampled_signal=(x, fs_work)) == out
-    assert comfort.a_wb_rms_ms2(a, fs, lead_in_s=5.0006) == pytest.approx(expected_wb,
-                                                                           rel=1e-15)
+    assert comfort.a_wb_rms_ms2(a, fs, lead_in_s=5.0006) == pytest.approx(expected_wb, rel=1e-15)
     # the full-rate section's own Wz differs only by the resampling at its edges
     assert out["sperling_wz"] == pytest.approx(comfort.sperling_wz(a[n_lead:], fs), rel=1e-3)
 
@@ -344,7 +367,7 @@ def test_sperling_sine_closed_form():
         b_cms2 = 100 * amplitude_ms2
         assert wz == pytest.approx((b_cms2 * comfort.sperling_weighting(f)) ** 0.3, rel=5e-4), f
         if f in (1.0, 2.0, 5.0):  # the classical single-frequency value with the table F(f)
-            classical = 0.896 * (b_cms2 ** 3 * comfort.sperling_table(f) / f) ** 0.1
+            classical = 0.896 * (b_cms2**3 * comfort.sperling_table(f) / f) ** 0.1
             assert wz == pytest.approx(classical, rel=0.01), f
     # the factor: (2 * 100^2)^0.15, amplitude from one-sided power, and cm/s^2
     assert comfort.SPERLING_FACTOR == pytest.approx(4.42, abs=5e-3)
@@ -354,9 +377,9 @@ def test_sperling_weighting_against_the_table():
     """The sine scaling (b B)^0.3 = 0.896 (b^3 F/f)^0.1 asks for B^3 = 0.896^10 F/f, i.e.
     B^2 = (0.896^10 F/f)^(2/3): B^2 follows F/f to the power 2/3, not F/f itself."""
     for f, tol in ((1.0, 0.03), (5.0, 0.01)):
-        table = (0.896 ** 10 * comfort.sperling_table(f) / f) ** (1 / 3)
+        table = (0.896**10 * comfort.sperling_table(f) / f) ** (1 / 3)
         assert comfort.sperling_weighting(f) == pytest.approx(table, rel=tol), f
-        assert comfort.sperling_weighting(f) ** 2 == pytest.approx(table ** 2, rel=2 * tol), f
+        assert comfort.sperling_weighting(f) ** 2 == pytest.approx(table**2, rel=2 * tol), f
     assert comfort.sperling_table(2.0) == pytest.approx(0.325 * 4)
     assert comfort.sperling_table(10.0) == pytest.approx(4.0)
     assert comfort.sperling_table(25.0) == 1.0
@@ -368,16 +391,19 @@ def test_energy_moved_in_frequency_moves_the_weighted_measures():
     ratio, wz = {}, {}
     for name, (lo, hi) in cases.items():
         a = band_noise(lo, hi)
-        evaluated = a[math.ceil(comfort.wb_settling_s() * fs):]  # plain RMS over the same stretch
-        ratio[name] = comfort.a_wb_rms_ms2(a, fs) / np.sqrt(np.mean(evaluated ** 2))
+        evaluated = a[math.ceil(comfort.wb_settling_s() * fs) :]  # plain RMS over the same stretch
+        ratio[name] = comfort.a_wb_rms_ms2(a, fs) / np.sqrt(np.mean(evaluated**2))
         wz[name] = comfort.sperling_wz(a, fs)
         # what the flat band and the analogue weighting say
         f = np.linspace(lo, hi, 2001)
         assert ratio[name] == pytest.approx(
-            np.sqrt(np.mean(abs(en12299_definition(f)) ** 2)), rel=0.01)
+            np.sqrt(np.mean(abs(en12299_definition(f)) ** 2)), rel=0.01
+        )
         in_band = (f >= 0.5) & (f <= 40.0)
-        assert wz[name] == pytest.approx(comfort.SPERLING_FACTOR * np.mean(
-            in_band * comfort.sperling_weighting(f) ** 2) ** 0.15, rel=0.01)
+        assert wz[name] == pytest.approx(
+            comfort.SPERLING_FACTOR * np.mean(in_band * comfort.sperling_weighting(f) ** 2) ** 0.15,
+            rel=0.01,
+        )
     # at one RMS: Wb lifts 4-8 Hz against 1-2 Hz and lowers 0.5 Hz; Sperling likewise
     assert ratio["4-8 Hz"] > ratio["1-2 Hz"] > ratio["0.5 Hz"]
     assert wz["4-8 Hz"] > wz["1-2 Hz"] > wz["0.5 Hz"]
@@ -388,11 +414,12 @@ def test_paper_case_at_120_kmh_reports_both_in_the_direction_of_its_spectrum():
     s = run.summary
     a_eff, a_wb, wz = s["a_eff_ms2"], s["a_wb_rms_ms2"], s["sperling_wz"]
     assert np.isfinite(a_wb) and np.isfinite(wz) and a_wb > 0 and wz > 0
-    ac = run.series["ac_ms2"].to_numpy()[s.get("lead_in_steps", 0):]  # the section
+    ac = run.series["ac_ms2"].to_numpy()[s.get("lead_in_steps", 0) :]  # the section
     power = np.abs(np.fft.rfft(ac - ac.mean())) ** 2
     freq = np.fft.rfftfreq(ac.size, DT_S)
-    predicted = a_eff * np.sqrt(np.sum(abs(en12299_definition(freq[1:])) ** 2 * power[1:])
-                                / np.sum(power[1:]))
+    predicted = a_eff * np.sqrt(
+        np.sum(abs(en12299_definition(freq[1:])) ** 2 * power[1:]) / np.sum(power[1:])
+    )
     assert np.sign(a_wb - a_eff) == np.sign(predicted - a_eff)
     # the filter settled on the lead-in, the RMS over the section: 0.2 % from its spectrum
     assert a_wb == pytest.approx(predicted, rel=0.01)
@@ -402,8 +429,8 @@ def test_paper_case_at_120_kmh_reports_both_in_the_direction_of_its_spectrum():
     df = freq[1]
     weighted = np.sum(comfort.sperling_weighting(freq[band]) ** 2 * density[band]) * df
     plain = np.sum(density[band]) * df
-    assert wz == pytest.approx(comfort.SPERLING_FACTOR * weighted ** 0.15, rel=2e-3)
-    assert np.sign(wz - comfort.SPERLING_FACTOR * plain ** 0.15) == np.sign(weighted - plain)
+    assert wz == pytest.approx(comfort.SPERLING_FACTOR * weighted**0.15, rel=2e-3)
+    assert np.sign(wz - comfort.SPERLING_FACTOR * plain**0.15) == np.sign(weighted - plain)
 
 
 def test_bad_input_is_a_clear_error():

@@ -45,13 +45,15 @@ def test_trapezoid_weights_miss_the_sqrt_start():
     g1 = green.g_m_per_ns[1]
     assert e1 * green.integral_m_per_n == pytest.approx(-0.2079 * g1 * 5e-5, rel=0.05)
     e2, _ = _weight_sum_error(120.0, 2.5e-5, "trapezoid")
-    assert e2 / e1 == pytest.approx(2 ** -1.5, rel=0.05)
+    assert e2 / e1 == pytest.approx(2**-1.5, rel=0.05)
 
 
 def test_recursive_tail_reproduces_the_sampled_weights(green120):
     params, green = green120
     length = green.g_m_per_ns.size - 2
-    rec = convolution.build(green.g_m_per_ns, params["run.dt_s"], length, "sqrt", "recursive", 1e-10)
+    rec = convolution.build(
+        green.g_m_per_ns, params["run.dt_s"], length, "sqrt", "recursive", 1e-10
+    )
     direct = convolution.build(green.g_m_per_ns, params["run.dt_s"], length, "sqrt", "direct")
     c = _all_weights(direct)
     head = rec.head.size
@@ -59,7 +61,7 @@ def test_recursive_tail_reproduces_the_sampled_weights(green120):
     np.testing.assert_array_equal(rec.head, direct.head[-head:])
     j = np.arange(length - head)
     tail = (rec.residues[None, :] * rec.poles[None, :] ** j[:, None]).sum(axis=1).real
-    err = np.max(np.abs(tail - c[head + 1:])) / np.max(np.abs(c))
+    err = np.max(np.abs(tail - c[head + 1 :])) / np.max(np.abs(c))
     assert err <= 1e-10
     assert err == pytest.approx(rec.fit_error, rel=1e-6)
     assert np.all(np.abs(rec.poles) < 1.0)
@@ -72,8 +74,9 @@ def test_recursive_tail_reproduces_the_sampled_weights(green120):
 def test_work_per_step_is_constant_for_recursive_and_grows_for_full(distance_m):
     """The history terms each step touches: EXACT_STEPS + fitted terms whatever the run's
     length (O(n) a run), the decay length for direct, every past step for full (O(n^2))."""
-    params = frictionride.resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": distance_m,
-                                            "run.lead_in_m": 0.0})
+    params = frictionride.resolve(
+        "paper", {"run.speed_kmh": 120.0, "run.distance_m": distance_m, "run.lead_in_m": 0.0}
+    )
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     rec = simulation.convolution_for(params, green, grid.n_steps, method="recursive")
@@ -82,15 +85,17 @@ def test_work_per_step_is_constant_for_recursive_and_grows_for_full(distance_m):
     assert direct.head.size == min(green.g_m_per_ns.size - 2, grid.n_steps)
     if distance_m <= 50.0:
         full_params = params.replace({"run.convolution": "full"})
-        full = simulation.convolution_for(full_params, simulation.green_for(full_params),
-                                          grid.n_steps)
+        full = simulation.convolution_for(
+            full_params, simulation.green_for(full_params), grid.n_steps
+        )
         assert full.head.size == grid.n_steps
 
 
 def _run(overrides, method):
     # no lead-in: the full history is O(n^2), and these runs compare methods from the start
-    params = frictionride.resolve("paper", {"run.lead_in_m": 0.0, **overrides,
-                                            "run.convolution": method})
+    params = frictionride.resolve(
+        "paper", {"run.lead_in_m": 0.0, **overrides, "run.convolution": method}
+    )
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
@@ -112,8 +117,12 @@ def test_stick_slip_effective_acceleration_matches_the_full_history():
     statistical bounds (docs/model.md, "Stick-slip sensitivity")."""
     rel = []
     for i, fs in enumerate((1.0, 2.0, 3.0, 4.5, 6.0, 8.0)):
-        over = {"run.speed_kmh": 120.0, "run.distance_m": 15.0, "static_friction_kn": fs,
-                "irregularity.seed": i}
+        over = {
+            "run.speed_kmh": 120.0,
+            "run.distance_m": 15.0,
+            "static_friction_kn": fs,
+            "irregularity.seed": i,
+        }
         a = [np.sqrt(np.mean(_run(over, m)[kernel.AC] ** 2)) for m in ("recursive", "full")]
         rel.append(a[0] / a[1] - 1)
     rel = np.abs(rel)

@@ -44,8 +44,7 @@ BASELINE_COMMIT = "75e4621"
 
 @functools.lru_cache(maxsize=None)
 def cross(speed_kmh: float, dt_s: float, offset_m: float, c: float = C):
-    return track.compute_green_function(EI, M, K, c, speed_kmh / 3.6, dt_s, TOL,
-                                        offset_m=offset_m)
+    return track.compute_green_function(EI, M, K, c, speed_kmh / 3.6, dt_s, TOL, offset_m=offset_m)
 
 
 @functools.lru_cache(maxsize=None)
@@ -76,8 +75,9 @@ def test_closed_form_residues_match_quadrature(speed_kmh):
     import references as ref
 
     scale = steady(0.0, speed_kmh)
-    assert scale == pytest.approx(ref.steady_deflection_m_per_n(EI, M, K, C, speed_kmh / 3.6),
-                                  rel=1e-12)
+    assert scale == pytest.approx(
+        ref.steady_deflection_m_per_n(EI, M, K, C, speed_kmh / 3.6), rel=1e-12
+    )
     for d in (0.0, 0.5, -0.5) + OFFSETS_M:
         by_quad = naive.steady_deflection_at_quad_m_per_n(d, EI, M, K, C, speed_kmh / 3.6)
         assert abs(steady(d, speed_kmh) - by_quad) <= 1e-13 * scale
@@ -144,8 +144,9 @@ def test_the_lag_comes_from_the_damping():
     for c in (C, C / 4):
         behind = cross(80.0, dt, -1.8, c).integral_m_per_n
         ahead = cross(80.0, dt, 1.8, c).integral_m_per_n
-        assert behind - ahead == pytest.approx(steady(-1.8, 80.0, c) - steady(1.8, 80.0, c),
-                                               rel=1e-5)
+        assert behind - ahead == pytest.approx(
+            steady(-1.8, 80.0, c) - steady(1.8, 80.0, c), rel=1e-5
+        )
         diffs.append(behind - ahead)
     assert 0.0 < diffs[1] < 0.5 * diffs[0]
 
@@ -157,19 +158,23 @@ def test_the_lag_comes_from_the_damping():
 def test_zero_offset_is_the_contact_own_function_bit_for_bit():
     base = track.compute_green_function(EI, M, K, C, 120 / 3.6, 2.7e-4, TOL, cache=False)
     for zero in (0.0, -0.0, 0):
-        same = track.compute_green_function(EI, M, K, C, 120 / 3.6, 2.7e-4, TOL, cache=False,
-                                            offset_m=zero)
+        same = track.compute_green_function(
+            EI, M, K, C, 120 / 3.6, 2.7e-4, TOL, cache=False, offset_m=zero
+        )
         assert same.g_m_per_ns.tobytes() == base.g_m_per_ns.tobytes()
         assert same.integral_m_per_n == base.integral_m_per_n
         assert same.offset_m == 0.0 and same.hat_weights_m_per_n is None
         assert same.algorithm_version == track.ALGORITHM_VERSION
         a, b = same.summary(), base.summary()
         assert a.keys() == b.keys() and "offset_m" not in a
-        assert {k: v for k, v in a.items() if k != "elapsed_s"} == \
-            {k: v for k, v in b.items() if k != "elapsed_s"}
+        assert {k: v for k, v in a.items() if k != "elapsed_s"} == {
+            k: v for k, v in b.items() if k != "elapsed_s"
+        }
     t = np.array([1e-4, 1e-3, 1e-2])
-    np.testing.assert_array_equal(track.green_function_at(t, EI, M, K, C, 30.0, offset_m=0.0),
-                                  track.green_function_at(t, EI, M, K, C, 30.0))
+    np.testing.assert_array_equal(
+        track.green_function_at(t, EI, M, K, C, 30.0, offset_m=0.0),
+        track.green_function_at(t, EI, M, K, C, 30.0),
+    )
 
 
 def test_zero_offset_shares_the_cache_entry_and_an_offset_has_its_own(tmp_path, monkeypatch):
@@ -197,8 +202,13 @@ def _baseline_track():
     root = Path(__file__).resolve().parent.parent
     try:
         source = subprocess.run(
-            ["git", "show", f"{BASELINE_COMMIT}:src/frictionride/track.py"], cwd=root,
-            capture_output=True, text=True, check=True, timeout=30).stdout
+            ["git", "show", f"{BASELINE_COMMIT}:src/frictionride/track.py"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=30,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         pytest.skip(f"git or commit {BASELINE_COMMIT} not available")
     # a stable path, written only when it changes, so that numba's cache of it is reused
@@ -222,8 +232,9 @@ def _baseline_track():
 def test_zero_offset_matches_the_committed_code_bit_for_bit(speed_kmh, dt_s):
     old = _baseline_track()
     a = old.compute_green_function(EI, M, K, C, speed_kmh / 3.6, dt_s, TOL, cache=False)
-    b = track.compute_green_function(EI, M, K, C, speed_kmh / 3.6, dt_s, TOL, cache=False,
-                                     offset_m=0.0)
+    b = track.compute_green_function(
+        EI, M, K, C, speed_kmh / 3.6, dt_s, TOL, cache=False, offset_m=0.0
+    )
     assert a.g_m_per_ns.tobytes() == b.g_m_per_ns.tobytes()
     assert a.integral_m_per_n == b.integral_m_per_n
     # the disk-cache key: same function source, same arguments, same version string
@@ -257,8 +268,11 @@ def _fine_reference(d, dt, n_weights, speed_ms, start_s, phase_rad, version):
     g = track.green_function_at(s, EI, M, K, C, speed_ms, offset_m=d)
     out = np.empty(n_weights)
     for m in range(n_weights):
-        hat = np.clip(1.0 - s / dt, 0.0, None) if m == 0 else \
-            np.clip(1.0 - np.abs(s - m * dt) / dt, 0.0, None)
+        hat = (
+            np.clip(1.0 - s / dt, 0.0, None)
+            if m == 0
+            else np.clip(1.0 - np.abs(s - m * dt) / dt, 0.0, None)
+        )
         out[m] = np.sum(ws * g * hat)
     return out
 
@@ -313,8 +327,9 @@ def test_hat_weights_are_consistent_across_a_four_times_finer_step():
     coarse = track.cross_hat_weights(EI, M, K, C, v, dt, n, d)
     fine = track.cross_hat_weights(EI, M, K, C, v, dt / 4, 4 * n + 4, d)
     j = np.arange(fine.size)
-    built = np.array([np.sum(np.clip(1.0 - np.abs(j / 4.0 - m), 0.0, None) * fine)
-                      for m in range(n)])
+    built = np.array(
+        [np.sum(np.clip(1.0 - np.abs(j / 4.0 - m), 0.0, None) * fine) for m in range(n)]
+    )
     err = np.abs(built - coarse)
     assert np.max(err[:30]) <= 5e-11 * scale and np.max(err) <= 1e-9 * scale
     assert np.max(np.abs(coarse)) > 1e-2 * scale
@@ -329,8 +344,9 @@ def test_samples_at_large_cs_are_converged():
     s = np.arange(1, 31) * dt
     for d in (20.0,):
         g = track.green_function_at(s, EI, M, K, C, v, offset_m=d)
-        fine = track._evaluate_cross(s, EI, M, K, C, v, d, u_min=48.0, n_nodes=12,
-                                     phase_per_panel=math.pi)
+        fine = track._evaluate_cross(
+            s, EI, M, K, C, v, d, u_min=48.0, n_nodes=12, phase_per_panel=math.pi
+        )
         assert np.max(np.abs(g - fine)) <= 1e-9 * 3.57e-6
         assert np.max(np.abs(g)) > 1e-4 * 3.57e-6
 
@@ -341,8 +357,11 @@ def test_samples_layout():
     assert not g.g_m_per_ns.flags.writeable and not g.hat_weights_m_per_n.flags.writeable
     j = np.array([1, 2, 50, 400, g.n_samples - 1])
     np.testing.assert_allclose(
-        g.g_m_per_ns[j], track.green_function_at(j * 5e-5, EI, M, K, C, 120 / 3.6,
-                                                 offset_m=-9.0), rtol=0, atol=1e-20)
+        g.g_m_per_ns[j],
+        track.green_function_at(j * 5e-5, EI, M, K, C, 120 / 3.6, offset_m=-9.0),
+        rtol=0,
+        atol=1e-20,
+    )
     assert g.summary()["offset_m"] == -9.0
     with pytest.raises(track.ParameterError):
         track.compute_green_function(EI, M, K, C, 30.0, 5e-5, TOL, offset_m=math.nan)
@@ -370,9 +389,10 @@ def test_recursive_cross_convolution_meets_the_tolerance(offset_m):
     rec = convolution.build_cross(g, big_l, "recursive", 1e-10, reference=direct)
     assert rec.method == "recursive" and rec.n_terms > 0
     assert rec.head.size >= convolution.chirp_head_steps(g)
-    exact = np.asarray(g.hat_weights_m_per_n[:big_l + 1])
-    assert np.max(np.abs(convolution.all_weights(rec) - exact)) <= \
-        1e-10 * convolution.largest_weight(direct) * (1 + 1e-9)
+    exact = np.asarray(g.hat_weights_m_per_n[: big_l + 1])
+    assert np.max(
+        np.abs(convolution.all_weights(rec) - exact)
+    ) <= 1e-10 * convolution.largest_weight(direct) * (1 + 1e-9)
     # build() on the GreenFunction takes the same exact weights
     plain = convolution.build(g, 2.7e-4, big_l, "trapezoid", "direct")
     np.testing.assert_array_equal(convolution.all_weights(plain), exact)

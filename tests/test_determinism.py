@@ -52,8 +52,11 @@ def _targets():
 
 
 def _child_env(tmp: Path, name: str, extra: dict, numba_cache: str | None = None) -> dict:
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(("NUMBA_CPU_", "NUMBA_CACHE_DIR", "FRICTIONRIDE_CACHE_DIR"))}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("NUMBA_CPU_", "NUMBA_CACHE_DIR", "FRICTIONRIDE_CACHE_DIR"))
+    }
     env.update(extra)
     env["NUMBA_CACHE_DIR"] = str(tmp / (numba_cache or name) / "numba")
     env["FRICTIONRIDE_CACHE_DIR"] = str(tmp / name / "frictionride")  # nothing from elsewhere
@@ -62,8 +65,13 @@ def _child_env(tmp: Path, name: str, extra: dict, numba_cache: str | None = None
 
 
 def _spawn(args, env):
-    return subprocess.Popen([sys.executable, str(HERE), *args], env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return subprocess.Popen(
+        [sys.executable, str(HERE), *args],
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
 
 
 def _finish(proc, what):
@@ -76,14 +84,14 @@ def test_results_are_bit_identical_for_avx2_and_avx512_builds(tmp_path):
     targets, reason = _targets()
     if targets is None:
         pytest.skip(reason)
-    procs = [(name, _spawn(["group"], _child_env(tmp_path, name, env)))
-             for name, env in targets]
+    procs = [(name, _spawn(["group"], _child_env(tmp_path, name, env))) for name, env in targets]
     (name_a, a), (name_b, b) = [(name, _finish(p, name)) for name, p in procs]
     # the host's build again, loaded from its cache (the Green's function and fit computed
     # afresh with that code)
     host_env = dict(targets)["host"]
-    cached = _finish(_spawn(["group"], _child_env(tmp_path, "host-cached", host_env, "host")),
-                     "host, cached")
+    cached = _finish(
+        _spawn(["group"], _child_env(tmp_path, "host-cached", host_env, "host")), "host, cached"
+    )
     assert cached["cache_hits"] > 0 and not b["cache_hits"]
 
     # the two builds really differ: no 512-bit registers for Haswell, the host's build uses them
@@ -95,8 +103,10 @@ def test_results_are_bit_identical_for_avx2_and_avx512_builds(tmp_path):
     assert a["slip_events"] > 0
     for name, other in ((name_b, b), ("cached host", cached)):
         differing = [key for key in a["sha256"] if a["sha256"][key] != other["sha256"][key]]
-        assert not differing, (f"{name_a} and {name} builds differ in {differing}; a_eff "
-                               f"{a['a_eff_ms2']} against {other['a_eff_ms2']}")
+        assert not differing, (
+            f"{name_a} and {name} builds differ in {differing}; a_eff "
+            f"{a['a_eff_ms2']} against {other['a_eff_ms2']}"
+        )
 
 
 def test_switching_the_fastmath_contract_does_not_reuse_cached_code(tmp_path):
@@ -142,10 +152,17 @@ def _group_child() -> dict:
 
     from frictionride import kernel, metrics, simulation, spec, sweep
 
-    s = spec.SweepSpec("determinism", "paper",
-                       {"run.speed_kmh": 120.0, "run.distance_m": 3.0, "run.lead_in_m": 1.0,
-                        "run.convolution": "recursive"},  # on the paper's beam track
-                       {"static_friction_kn": [0.5, 1.0, 1.5, 2.5, 4.0, 8.0]})
+    s = spec.SweepSpec(
+        "determinism",
+        "paper",
+        {
+            "run.speed_kmh": 120.0,
+            "run.distance_m": 3.0,
+            "run.lead_in_m": 1.0,
+            "run.convolution": "recursive",
+        },  # on the paper's beam track
+        {"static_friction_kn": [0.5, 1.0, 1.5, 2.5, 4.0, 8.0]},
+    )
     (task,) = sweep.plan(s)
     table = sweep.compute_group(task)
 
@@ -160,7 +177,8 @@ def _group_child() -> dict:
         np.ascontiguousarray(series[kernel.AC, section]),
         np.ascontiguousarray(series[kernel.STICK, section]),
         np.ascontiguousarray(series[kernel.DQ, section]),
-        98.1e3)  # the paper's static wheel load (N)
+        98.1e3,
+    )  # the paper's static wheel load (N)
 
     numeric = table.select_dtypes(include=[np.number, bool])
     asm = "".join(kernel._run_chunk.inspect_asm().values())
@@ -177,8 +195,9 @@ def _group_child() -> dict:
             "exponential_fit": _digest(conv.head, conv.poles, conv.residues),
             "lane_series": _digest(series),
             "section_stats": _digest(np.array(stats, dtype=np.float64)),
-            "group_table": _digest(*[numeric[c].to_numpy(dtype=np.float64)
-                                     for c in numeric.columns]),
+            "group_table": _digest(
+                *[numeric[c].to_numpy(dtype=np.float64) for c in numeric.columns]
+            ),
             "group_columns": hashlib.sha256(" ".join(numeric.columns).encode()).hexdigest(),
         },
     }
@@ -192,8 +211,11 @@ def _cache_child() -> dict:
     ac = np.linspace(-1.0, 1.0, 101)
     metrics._section_stats(ac, np.zeros(101, dtype=np.uint8), ac, 1.0)
     stats = metrics._section_stats.stats
-    return {"mode": _jit.FASTMATH_MODE, "hits": sum(stats.cache_hits.values()),
-            "misses": sum(stats.cache_misses.values())}
+    return {
+        "mode": _jit.FASTMATH_MODE,
+        "hits": sum(stats.cache_hits.values()),
+        "misses": sum(stats.cache_misses.values()),
+    }
 
 
 if __name__ == "__main__":

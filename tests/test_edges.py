@@ -14,8 +14,8 @@ import frictionride
 from frictionride import ParameterError, ProfileError, resolve, spec, sweep
 from frictionride.cli import main
 from frictionride.errors import shown
-from frictionride.profile_file import read_profile
 from frictionride.parameters import DERIVED, KEYS, PRESETS, parse_assignment
+from frictionride.profile_file import read_profile
 from frictionride.track import MAX_GREEN_SAMPLES
 
 SHORT = ["--distance-m", "5", "--set", "run.lead_in_m=0"]
@@ -62,14 +62,16 @@ def write_csv(path, x, r=None):
 # 1. keys are matched exactly
 
 
-@pytest.mark.parametrize("text, typed", [
-    ("run.speed_kmh =80", "run.speed_kmh "),
-    (" run.speed_kmh=80", " run.speed_kmh"),
-    ("run.speed_kmh\t= 80", "run.speed_kmh\t"),
-])
+@pytest.mark.parametrize(
+    "text, typed",
+    [
+        ("run.speed_kmh =80", "run.speed_kmh "),
+        (" run.speed_kmh=80", " run.speed_kmh"),
+        ("run.speed_kmh\t= 80", "run.speed_kmh\t"),
+    ],
+)
 def test_a_key_with_a_stray_space_is_refused_on_the_command_line(capsys, work, text, typed):
-    line = refused(capsys, ["simulate", *SHORT, "--set", text, "--out", work / "run.parquet"],
-                   work)
+    line = refused(capsys, ["simulate", *SHORT, "--set", text, "--out", work / "run.parquet"], work)
     assert line.startswith(f"{typed!r} = '80': unknown key"), line  # quoted: the space shows
     assert "matched exactly" in line and "did you mean run.speed_kmh?" in line
 
@@ -135,22 +137,34 @@ def test_no_negative_zero_reaches_the_summary(capsys):
 # 3. numbers in messages are plain numbers
 
 
-@pytest.mark.parametrize("value, text", [
-    (np.float64("nan"), "nan"), (np.float64(0.1), "0.1"), (np.float32(0.5), "0.5"),
-    (np.int64(3), "3"), (np.bool_(True), "True"), (float("inf"), "inf"), (-0.0, "-0.0"),
-    ("80 ", "'80 '"), ([np.float64(1.0), 2], "[1.0, 2]"), ((np.int64(1),), "(1,)"),
-])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (np.float64("nan"), "nan"),
+        (np.float64(0.1), "0.1"),
+        (np.float32(0.5), "0.5"),
+        (np.int64(3), "3"),
+        (np.bool_(True), "True"),
+        (float("inf"), "inf"),
+        (-0.0, "-0.0"),
+        ("80 ", "'80 '"),
+        ([np.float64(1.0), 2], "[1.0, 2]"),
+        ((np.int64(1),), "(1,)"),
+    ],
+)
 def test_error_messages_show_numbers_plainly_and_strings_quoted(value, text):
     assert shown(value) == text
     assert str(ParameterError("some.key", value, "what is allowed")) == (
-        f"some.key = {text}: what is allowed")
+        f"some.key = {text}: what is allowed"
+    )
 
 
 def test_a_numpy_nan_is_shown_as_nan():
     with pytest.raises(ParameterError) as info:
         resolve("paper", {"vehicle.carbody_mass_kg": np.float64("nan")})
-    assert str(info.value) == ("vehicle.carbody_mass_kg = nan: must be a finite number > 0 "
-                               "(not NaN or infinity)")
+    assert str(info.value) == (
+        "vehicle.carbody_mass_kg = nan: must be a finite number > 0 (not NaN or infinity)"
+    )
 
 
 def test_profile_messages_show_plain_numbers(tmp_path):
@@ -177,7 +191,8 @@ def test_a_profile_covering_exactly_the_run_is_read_and_reaches_the_last_step(tm
     h = 1e-6
     assert prof.slope(500.0 + h) == pytest.approx(ends.slope(500.0), abs=1e-8)
     assert prof(500.0 + 2 * step_m) == pytest.approx(
-        ends(500.0) + 2 * step_m * ends.slope(500.0), abs=1e-8)
+        ends(500.0) + 2 * step_m * ends.slope(500.0), abs=1e-8
+    )
 
 
 def test_the_coverage_needed_is_stated_exactly_and_a_profile_covering_it_is_accepted(tmp_path):
@@ -212,8 +227,11 @@ def test_the_cli_runs_on_a_profile_exactly_as_long_as_the_run(capsys, tmp_path):
 
 def test_the_cli_states_the_coverage_with_the_lead_in_and_takes_it(capsys, tmp_path, work):
     short = write_csv(tmp_path / "short.csv", np.linspace(0.0, 5.0, 51))
-    line = refused(capsys, ["simulate", "--distance-m", "5", "--profile", short,
-                            "--out", work / "run.parquet"], work)
+    line = refused(
+        capsys,
+        ["simulate", "--distance-m", "5", "--profile", short, "--out", work / "run.parquet"],
+        work,
+    )
     p = resolve("paper", {"run.distance_m": 5})
     assert f"must cover [0, {p.total_length_m!r}] m" in line
     assert f"lead-in of {p.lead_in_m!r} m" in line
@@ -265,10 +283,12 @@ def test_keys_lists_unit_paper_value_allowed_and_doc(capsys):
         assert f"[{r['unit']}]" in line and f"allowed: {r['allowed']}  -- {r['doc']}" in line
 
 
-_CLAUSE = re.compile(r"^(?:none, or |auto, or )?(?:"
-                     r"(?P<op>>=|>) (?P<low>\S+?)(?:; |$)"
-                     r"|(?P<lb>[\[(])(?P<lo>\S+), (?P<hi>\S+?)(?P<rb>[\])])"
-                     r"|an integer >= (?P<ilow>\d+) and <= 2\^63 - 1)")
+_CLAUSE = re.compile(
+    r"^(?:none, or |auto, or )?(?:"
+    r"(?P<op>>=|>) (?P<low>\S+?)(?:; |$)"
+    r"|(?P<lb>[\[(])(?P<lo>\S+), (?P<hi>\S+?)(?P<rb>[\])])"
+    r"|an integer >= (?P<ilow>\d+) and <= 2\^63 - 1)"
+)
 
 
 def stated_bounds(allowed: str):
@@ -285,10 +305,16 @@ def stated_bounds(allowed: str):
             return [(low, math.nextafter(low, math.inf))]
         return [(math.nextafter(low, -math.inf), low)]
     lo, hi = float(m["lo"]), float(m["hi"])
-    pairs = [(lo, math.nextafter(lo, math.inf)) if m["lb"] == "("
-             else (math.nextafter(lo, -math.inf), lo)]
-    pairs.append((hi, math.nextafter(hi, -math.inf)) if m["rb"] == ")"
-                 else (math.nextafter(hi, math.inf), hi))
+    pairs = [
+        (lo, math.nextafter(lo, math.inf))
+        if m["lb"] == "("
+        else (math.nextafter(lo, -math.inf), lo)
+    ]
+    pairs.append(
+        (hi, math.nextafter(hi, -math.inf))
+        if m["rb"] == ")"
+        else (math.nextafter(hi, math.inf), hi)
+    )
     return pairs
 
 
@@ -317,8 +343,11 @@ def test_every_stated_range_is_the_applied_one(capsys):
                 limits = [t for t in key.limit.split("; ") if t]
                 assert exc.key != name or any(t in str(exc) for t in limits), str(exc)
         checked.append(name)
-    numeric = {n for n, k in [*KEYS.items(), *DERIVED.items()]
-               if type(getattr(k.parse, "rule", k.parse)).__name__ in ("Number", "Integer")}
+    numeric = {
+        n
+        for n, k in [*KEYS.items(), *DERIVED.items()]
+        if type(getattr(k.parse, "rule", k.parse)).__name__ in ("Number", "Integer")
+    }
     assert set(checked) == numeric  # every numeric key states a range the test could read
 
 
@@ -328,12 +357,14 @@ def test_the_stated_limits_that_need_other_keys_are_the_applied_ones():
     v_cr_kmh = 3.6 * (4 * 70e6 * 6.4e6 / 268.0**2) ** 0.25
     c_crit = 2 * math.sqrt(70e6 * 268.0)
     dt_max = 1 / math.sqrt((1.68e9 + 2.5e6) / 650.0)
-    cases = [("run.speed_kmh", v_cr_kmh * (1 - 1e-12), v_cr_kmh * (1 + 1e-12)),
-             ("track.foundation_damping_ns_per_m2", c_crit * (1 - 1e-12), c_crit),
-             # just above 0 the Green's function would be too long to hold: refused for dt
-             ("track.foundation_damping_ns_per_m2", None, 0.0),
-             ("run.dt_s", dt_max * (1 - 1e-12), dt_max * (1 + 1e-12)),
-             ("vehicle.mu_kinetic", 0.18, math.nextafter(0.18, 1.0))]
+    cases = [
+        ("run.speed_kmh", v_cr_kmh * (1 - 1e-12), v_cr_kmh * (1 + 1e-12)),
+        ("track.foundation_damping_ns_per_m2", c_crit * (1 - 1e-12), c_crit),
+        # just above 0 the Green's function would be too long to hold: refused for dt
+        ("track.foundation_damping_ns_per_m2", None, 0.0),
+        ("run.dt_s", dt_max * (1 - 1e-12), dt_max * (1 + 1e-12)),
+        ("vehicle.mu_kinetic", 0.18, math.nextafter(0.18, 1.0)),
+    ]
     for name, inside, outside in cases:
         if inside is not None:
             assert resolve("paper", {name: inside})[name] == inside
@@ -348,15 +379,19 @@ def test_the_stated_limits_that_need_other_keys_are_the_applied_ones():
 
 
 def test_a_seed_beyond_64_bits_is_refused_by_simulate(capsys, work):
-    line = refused(capsys, ["simulate", *SHORT, "--seed", 2**70, "--out", work / "r.parquet"],
-                   work)
+    line = refused(capsys, ["simulate", *SHORT, "--seed", 2**70, "--out", work / "r.parquet"], work)
     assert line.startswith(f"irregularity.seed = '{2**70}': {SEED_RULE}"), line
 
 
 @pytest.mark.parametrize("axis", [[0, 2**70], {"start": 2**63 - 1, "count": 2}])
 def test_a_seed_beyond_64_bits_is_refused_by_a_sweep_before_it_runs(axis):
-    s = spec.parse({"name": "seeds", "set": {"run.distance_m": 5.0, "run.lead_in_m": 0.0},
-                    "axes": {"irregularity.seed": axis}})
+    s = spec.parse(
+        {
+            "name": "seeds",
+            "set": {"run.distance_m": 5.0, "run.lead_in_m": 0.0},
+            "axes": {"irregularity.seed": axis},
+        }
+    )
     with pytest.raises(ParameterError) as info:
         sweep.plan(s)
     assert info.value.key == "irregularity.seed"
@@ -365,22 +400,32 @@ def test_a_seed_beyond_64_bits_is_refused_by_a_sweep_before_it_runs(axis):
 
 def test_the_sweep_command_refuses_the_seed_and_writes_nothing(capsys, tmp_path, work):
     spec_file = tmp_path / "seeds.toml"
-    spec_file.write_text('name = "seeds"\n[set]\n"run.distance_m" = 5.0\n'
-                         f'[axes]\n"irregularity.seed" = [0, {2**70}]\n')
+    spec_file.write_text(
+        'name = "seeds"\n[set]\n"run.distance_m" = 5.0\n'
+        f'[axes]\n"irregularity.seed" = [0, {2**70}]\n'
+    )
     line = refused(capsys, ["sweep", spec_file, "--out", work / "out", "--quiet"], work)
     assert line.startswith(f"irregularity.seed = {2**70}: {SEED_RULE}"), line
 
 
-@pytest.mark.parametrize("key, values", [("run.lead_in_m", ["auto", 0]),
-                                         ("run.speed_kmh", ["80", 120]),
-                                         ("vehicle.friction", [True, "false"])])
+@pytest.mark.parametrize(
+    "key, values",
+    [
+        ("run.lead_in_m", ["auto", 0]),
+        ("run.speed_kmh", ["80", 120]),
+        ("vehicle.friction", [True, "false"]),
+    ],
+)
 def test_an_axis_mixing_kinds_of_value_is_refused_before_any_run(tmp_path, key, values):
     """Each group writes its own file; files whose column types differ (a word and numbers)
     cannot be read back as one table (pyarrow: incompatible types), so such an axis is
     refused before any run, naming the axis and what to do, and nothing is written. Each
     value passes its key's own rule (those are checked first, and say more)."""
-    doc = {"name": "mixed", "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4},
-           "axes": {key: values, "static_friction_kn": [1.0, 2.0]}}
+    doc = {
+        "name": "mixed",
+        "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4},
+        "axes": {key: values, "static_friction_kn": [1.0, 2.0]},
+    }
     with pytest.raises(spec.SpecError) as info:
         frictionride.sweep(doc, out=tmp_path / "out", jobs=1)
     assert info.value.key == f"axes.{key}"
@@ -391,8 +436,11 @@ def test_an_axis_mixing_kinds_of_value_is_refused_before_any_run(tmp_path, key, 
 def test_an_axis_may_mix_numbers_with_unset_but_not_with_a_word(tmp_path):
     """None (from Python) is a null in a numeric column, and the folder reads back; "none"
     is stored as written, a word beside numbers, and is refused."""
-    doc = {"name": "unset", "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4, "run.lead_in_m": 0},
-           "axes": {"irregularity.rms_mm": [None, 2.19], "static_friction_kn": [1.0]}}
+    doc = {
+        "name": "unset",
+        "set": {"run.distance_m": 5.0, "run.dt_s": 2e-4, "run.lead_in_m": 0},
+        "axes": {"irregularity.rms_mm": [None, 2.19], "static_friction_kn": [1.0]},
+    }
     frictionride.sweep(doc, out=tmp_path / "out", jobs=1)
     column = pd.read_parquet(tmp_path / "out" / "runs")["rms_mm"]
     assert sorted(column.fillna(-1.0)) == [-1.0, 2.19]

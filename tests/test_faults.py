@@ -54,8 +54,13 @@ def _refused(capsys, *args, key):
 
 
 def _cli(*args, timeout=300, **kw):
-    return subprocess.run([sys.executable, "-m", "frictionride.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "frictionride.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +68,7 @@ def clean_sweep(tmp_path_factory):
     """A finished sweep of TWO_GROUPS, never modified: the reference tables."""
     tmp = tmp_path_factory.mktemp("clean")
     out = tmp / "out"
-    assert cli.main(["sweep", str(_spec(tmp)), "--out", str(out), "--jobs", "1",
-                     "--quiet"]) == 0
+    assert cli.main(["sweep", str(_spec(tmp)), "--out", str(out), "--jobs", "1", "--quiet"]) == 0
     return out
 
 
@@ -75,7 +79,9 @@ def _copy(clean_sweep, tmp_path):
 
 
 def _runs(directory):
-    return sweep.read_runs(directory).drop(columns="elapsed_s", errors="ignore").reset_index(drop=True)
+    return (
+        sweep.read_runs(directory).drop(columns="elapsed_s", errors="ignore").reset_index(drop=True)
+    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -83,23 +89,27 @@ def _runs(directory):
 
 
 def test_a_grid_of_a_billion_points_is_refused_at_once_with_what_it_would_take(tmp_path, capsys):
-    text = ('name = "huge"\n[axes]\n'
-            '"run.speed_kmh" = {start = 1, stop = 1000, step = 1}\n'
-            'static_friction_kn = {start = 0.01, stop = 10.0, num = 1000}\n'
-            '"irregularity.seed" = {start = 0, count = 1000}\n')
+    text = (
+        'name = "huge"\n[axes]\n'
+        '"run.speed_kmh" = {start = 1, stop = 1000, step = 1}\n'
+        "static_friction_kn = {start = 0.01, stop = 10.0, num = 1000}\n"
+        '"irregularity.seed" = {start = 0, count = 1000}\n'
+    )
     started = time.perf_counter()
-    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o",
-                    key="axes")
+    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o", key="axes")
     assert time.perf_counter() - started < 30  # a complexity guard, not a benchmark
     assert "1e+09 runs" in line and "--max-runs" in line and "GB" in line and "CPU-hours" in line
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("key,axis", [
-    ("vehicle.carbody_mass_kg", "{start = 1000, stop = 9000, num = 1000000000}"),
-    ("irregularity.seed", "{start = 0, count = 1000000000}"),
-    ("vehicle.carbody_mass_kg", "{start = 1000.0, stop = 9000.0, step = 1e-6}"),
-])
+@pytest.mark.parametrize(
+    "key,axis",
+    [
+        ("vehicle.carbody_mass_kg", "{start = 1000, stop = 9000, num = 1000000000}"),
+        ("irregularity.seed", "{start = 0, count = 1000000000}"),
+        ("vehicle.carbody_mass_kg", "{start = 1000.0, stop = 9000.0, step = 1e-6}"),
+    ],
+)
 def test_every_axis_form_has_the_same_cap(tmp_path, capsys, key, axis):
     text = f'name = "a"\n[axes]\n"{key}" = {axis}\n'
     line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o", key="axes.")
@@ -108,11 +118,13 @@ def test_every_axis_form_has_the_same_cap(tmp_path, capsys, key, axis):
 
 
 def test_max_runs_raises_and_lowers_the_limit(tmp_path, capsys):
-    line = _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 7,
-                    key="axes")
+    line = _refused(
+        capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 7, key="axes"
+    )
     assert "8 runs" in line and "--max-runs 8" in line
-    _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 0,
-             key="--max-runs")
+    _refused(
+        capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--max-runs", 0, key="--max-runs"
+    )
     assert not (tmp_path / "o").exists()
 
 
@@ -127,11 +139,16 @@ def test_planning_grows_with_groups_and_vehicles_not_with_points(monkeypatch):
         return real(preset, overrides)
 
     monkeypatch.setattr(sweep, "resolve", counting)
-    s = spec_mod.parse({"axes": {"irregularity.seed": {"start": 0, "count": 2000},
-                                 "static_friction_kn": {"start": 0.01, "stop": 5.0,
-                                                        "num": 500}}})
+    s = spec_mod.parse(
+        {
+            "axes": {
+                "irregularity.seed": {"start": 0, "count": 2000},
+                "static_friction_kn": {"start": 0.01, "stop": 5.0, "num": 500},
+            }
+        }
+    )
     tasks = sweep.plan(s)
-    assert len(tasks) == 2000 and sum(t.n_runs for t in tasks) == 10 ** 6
+    assert len(tasks) == 2000 and sum(t.n_runs for t in tasks) == 10**6
     assert len(calls) == 2000 + 500
     assert all(t.lanes is tasks[0].lanes for t in tasks)
 
@@ -146,17 +163,23 @@ def _naive_first_error(s):
     return None
 
 
-@pytest.mark.parametrize("axes", [
-    # the coupled rule: a time step too long for a light wheel, only at one corner
-    {"run.dt_s": [5e-5, 4e-4], "vehicle.wheel_mass_kg": [500.0, 150.0]},
-    {"run.dt_s": [5e-5, 1e-4], "vehicle.wheel_mass_kg": [500.0, 800.0]},
-    {"run.dt_s": [5e-5, 2e-4], "vehicle.contact_stiffness_n_per_m": [1e8, 1e9],
-     "run.speed_kmh": [80, 120]},
-    # vehicle-only and group-only rules
-    {"vehicle.mu_kinetic": [0.2, 0.35], "run.speed_kmh": [80, 1500]},
-    {"vehicle.mu_kinetic": [0.2, 0.5], "run.speed_kmh": [80, 120]},
-    {"irregularity.seed": [0, 1], "static_friction_kn": [1.0, -1.0]},
-])
+@pytest.mark.parametrize(
+    "axes",
+    [
+        # the coupled rule: a time step too long for a light wheel, only at one corner
+        {"run.dt_s": [5e-5, 4e-4], "vehicle.wheel_mass_kg": [500.0, 150.0]},
+        {"run.dt_s": [5e-5, 1e-4], "vehicle.wheel_mass_kg": [500.0, 800.0]},
+        {
+            "run.dt_s": [5e-5, 2e-4],
+            "vehicle.contact_stiffness_n_per_m": [1e8, 1e9],
+            "run.speed_kmh": [80, 120],
+        },
+        # vehicle-only and group-only rules
+        {"vehicle.mu_kinetic": [0.2, 0.35], "run.speed_kmh": [80, 1500]},
+        {"vehicle.mu_kinetic": [0.2, 0.5], "run.speed_kmh": [80, 120]},
+        {"irregularity.seed": [0, 1], "static_friction_kn": [1.0, -1.0]},
+    ],
+)
 def test_planning_by_parts_refuses_exactly_what_resolving_every_point_refuses(axes):
     s = spec_mod.parse({"set": {"run.distance_m": 10.0}, "axes": axes})
     expected = _naive_first_error(s)
@@ -178,7 +201,8 @@ def _half(path):
 
 
 def test_a_truncated_group_file_is_refused_by_aggregate_and_plot_and_mended_by_a_rerun(
-        clean_sweep, tmp_path, capsys):
+    clean_sweep, tmp_path, capsys
+):
     out = _copy(clean_sweep, tmp_path)
     victim = sorted((out / "runs").glob("group-*.parquet"))[1]
     _half(victim)
@@ -194,15 +218,19 @@ def test_a_truncated_group_file_is_refused_by_aggregate_and_plot_and_mended_by_a
     pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
 
 
-def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(clean_sweep, tmp_path,
-                                                                     capsys):
+def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(
+    clean_sweep, tmp_path, capsys
+):
     out = _copy(clean_sweep, tmp_path)
     victim = sorted((out / "runs").glob("group-*.parquet"))[0]
     table = pq.read_table(victim)
     frame = table.to_pandas()
     frame.loc[0, "a_eff_ms2"] *= 1.01  # a plausible number, still a valid Parquet file
-    changed = type(table).from_pandas(frame, preserve_index=False).replace_schema_metadata(
-        table.schema.metadata)
+    changed = (
+        type(table)
+        .from_pandas(frame, preserve_index=False)
+        .replace_schema_metadata(table.schema.metadata)
+    )
     pq.write_table(changed, victim)
     line = _refused(capsys, "aggregate", out, key="DIR")
     assert victim.name in line and "checksum" in line
@@ -211,8 +239,9 @@ def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(clean_swee
     pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
 
 
-def test_a_stray_copy_is_refused_then_set_aside_and_never_counted_twice(clean_sweep, tmp_path,
-                                                                        capsys):
+def test_a_stray_copy_is_refused_then_set_aside_and_never_counted_twice(
+    clean_sweep, tmp_path, capsys
+):
     out = _copy(clean_sweep, tmp_path)
     original = sorted((out / "runs").glob("group-*.parquet"))[0]
     shutil.copy(original, out / "runs" / "copy of group.parquet")
@@ -240,8 +269,20 @@ def test_a_group_file_of_another_sweep_is_set_aside(clean_sweep, tmp_path, capsy
     out = _copy(clean_sweep, tmp_path)
     other = tmp_path / "other"
     other_text = TWO_GROUPS.replace('"run.speed_kmh" = [80, 120]', '"run.speed_kmh" = [100]')
-    assert cli.main(["sweep", str(_spec(tmp_path, other_text, "other.toml")), "--out",
-                     str(other), "--jobs", "1", "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                str(_spec(tmp_path, other_text, "other.toml")),
+                "--out",
+                str(other),
+                "--jobs",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     foreign = next((other / "runs").glob("group-*.parquet"))
     shutil.copy(foreign, out / "runs" / foreign.name)
     code, stdout, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
@@ -261,8 +302,9 @@ def test_repair_needs_a_sweep_folder(tmp_path, capsys):
 def test_output_paths_that_cannot_be_written_are_refused_before_the_run(tmp_path, capsys):
     a_file = tmp_path / "file"
     a_file.write_text("not a folder")
-    line = _refused(capsys, "simulate", "--distance-m", 5, "--out", a_file / "run.parquet",
-                    key="--out")
+    line = _refused(
+        capsys, "simulate", "--distance-m", 5, "--out", a_file / "run.parquet", key="--out"
+    )
     assert str(a_file) in line and "is a file" in line
     line = _refused(capsys, "sweep", _spec(tmp_path), "--out", a_file, key="--out")
     assert "is a file" in line
@@ -270,24 +312,34 @@ def test_output_paths_that_cannot_be_written_are_refused_before_the_run(tmp_path
     assert a_file.read_text() == "not a folder"
 
 
-def test_a_seed_beyond_64_bits_is_refused_in_a_sweep_before_anything_is_written(tmp_path,
-                                                                                capsys):
-    text = TWO_GROUPS.replace('"irregularity.seed" = [0, 1]',
-                              f'"irregularity.seed" = [0, {2 ** 70}]')
-    line = _refused(capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o",
-                    key="irregularity.seed")
+def test_a_seed_beyond_64_bits_is_refused_in_a_sweep_before_anything_is_written(tmp_path, capsys):
+    text = TWO_GROUPS.replace('"irregularity.seed" = [0, 1]', f'"irregularity.seed" = [0, {2**70}]')
+    line = _refused(
+        capsys, "sweep", _spec(tmp_path, text), "--out", tmp_path / "o", key="irregularity.seed"
+    )
     assert "2^63 - 1" in line
     assert not (tmp_path / "o").exists()
-    line = _refused(capsys, "simulate", "--seed", 2 ** 70, key="irregularity.seed")
+    line = _refused(capsys, "simulate", "--seed", 2**70, key="irregularity.seed")
     assert "2^63 - 1" in line
 
 
-def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys,
-                                                                        monkeypatch):
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(
+    tmp_path, capsys, monkeypatch
+):
     pytest.importorskip("dask.distributed")
     monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 2)
-    line = _refused(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--backend",
-                    "dask", "--scheduler", "tcp://127.0.0.1:9", key="--scheduler")
+    line = _refused(
+        capsys,
+        "sweep",
+        _spec(tmp_path),
+        "--out",
+        tmp_path / "o",
+        "--backend",
+        "dask",
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+        key="--scheduler",
+    )
     assert "cannot be reached" in line
     assert not (tmp_path / "o").exists()
 
@@ -320,7 +372,8 @@ def _alive(pid):
 
 
 SLOW = TWO_GROUPS.replace('"run.distance_m" = 10.0', '"run.distance_m" = 400.0').replace(
-    '"irregularity.seed" = [0, 1]', '"irregularity.seed" = [0, 1, 2, 3]')
+    '"irregularity.seed" = [0, 1]', '"irregularity.seed" = [0, 1, 2, 3]'
+)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -328,17 +381,33 @@ SLOW = TWO_GROUPS.replace('"run.distance_m" = 10.0', '"run.distance_m" = 400.0')
 def test_workers_do_not_outlive_a_killed_sweep(tmp_path, delay_s):
     """Worker processes (--backend loky; the default thread pool lives and dies with the
     sweep's own process) exit when the sweep is killed."""
-    proc = subprocess.Popen([sys.executable, "-m", "frictionride.cli", "sweep",
-                             str(_spec(tmp_path, SLOW)), "--out", str(tmp_path / "o"),
-                             "--jobs", "2", "--backend", "loky", "--quiet"],
-                            stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "sweep",
+            str(_spec(tmp_path, SLOW)),
+            "--out",
+            str(tmp_path / "o"),
+            "--jobs",
+            "2",
+            "--backend",
+            "loky",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     workers = []
     deadline = time.time() + 120
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.2)
-        workers = [k for k in _children(proc.pid) if "LokyProcess" in
-                   Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
+        workers = [
+            k
+            for k in _children(proc.pid)
+            if "LokyProcess" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")
+        ]
     assert len(workers) >= 2, "the loky workers did not start"
     time.sleep(delay_s)
     workers = _children(proc.pid)  # the workers and loky's resource trackers
@@ -357,12 +426,24 @@ def test_two_sweeps_of_one_folder_never_compute_a_group_twice(tmp_path):
     spec = _spec(tmp_path, SLOW)
     out = tmp_path / "o"
     env = dict(os.environ)
-    args = [sys.executable, "-m", "frictionride.cli", "sweep", str(spec), "--out", str(out),
-            "--jobs", "1", "--quiet"]
-    first = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             env=env)
-    second = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              env=env)
+    args = [
+        sys.executable,
+        "-m",
+        "frictionride.cli",
+        "sweep",
+        str(spec),
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+        "--quiet",
+    ]
+    first = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
+    second = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
     reports = []
     for p in (first, second):
         stdout, stderr = p.communicate(timeout=600)
@@ -375,10 +456,19 @@ def test_two_sweeps_of_one_folder_never_compute_a_group_twice(tmp_path):
 
 def test_a_claim_is_released_when_its_holder_dies(tmp_path):
     (tmp_path / "runs").mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", (
-        "import sys, time; from frictionride import folder; "
-        f"l = folder.GroupLock({str(tmp_path)!r}, 'g'); assert l.acquire(); "
-        "print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            (
+                "import sys, time; from frictionride import folder; "
+                f"l = folder.GroupLock({str(tmp_path)!r}, 'g'); assert l.acquire(); "
+                "print('held', flush=True); time.sleep(60)"
+            ),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     assert holder.stdout.readline().strip() == "held"
     lock = folder.GroupLock(tmp_path, "g")
     assert not lock.acquire()
@@ -397,8 +487,13 @@ def test_a_claim_is_released_when_its_holder_dies(tmp_path):
 def test_the_progress_names_its_phases(tmp_path, capsys):
     code, _, err = _main(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--jobs", 1)
     assert code == 0
-    for phase in ("8 runs in 4 groups; 4 groups to run", "Green's functions",
-                  "loading the compiled kernel", "kernel ready in", "faults: runs"):
+    for phase in (
+        "8 runs in 4 groups; 4 groups to run",
+        "Green's functions",
+        "loading the compiled kernel",
+        "kernel ready in",
+        "faults: runs",
+    ):
         assert phase in err, err
     code, _, err = _main(capsys, "sweep", _spec(tmp_path), "--out", tmp_path / "o", "--jobs", 1)
     assert code == 0 and "0 groups to run" in err and "kernel ready" not in err
@@ -409,8 +504,14 @@ def test_the_warm_up_compiles_the_signature_a_sweep_uses(tmp_path):
 
     sweep._warm_kernel()
     before = set(kernel.run_lanes.signatures)
-    (task,) = sweep.plan(spec_mod.parse({"set": {"run.distance_m": 5.0, "run.lead_in_m": 0.0},
-                                          "axes": {"static_friction_kn": [2.0]}}))
+    (task,) = sweep.plan(
+        spec_mod.parse(
+            {
+                "set": {"run.distance_m": 5.0, "run.lead_in_m": 0.0},
+                "axes": {"static_friction_kn": [2.0]},
+            }
+        )
+    )
     sweep.compute_group(task)
     assert set(kernel.run_lanes.signatures) == before
 
@@ -423,9 +524,15 @@ def test_negative_zero_on_an_axis_is_zero(tmp_path):
 
 
 def test_an_oversized_grid_is_refused_for_its_size_even_if_its_first_point_is_bad():
-    s = spec_mod.parse({"axes": {"run.speed_kmh": [0.0, 80.0],
-                                 "irregularity.seed": {"start": 0, "count": 600},
-                                 "static_friction_kn": {"start": 0.5, "stop": 5.0, "num": 1000}}})
+    s = spec_mod.parse(
+        {
+            "axes": {
+                "run.speed_kmh": [0.0, 80.0],
+                "irregularity.seed": {"start": 0, "count": 600},
+                "static_friction_kn": {"start": 0.5, "stop": 5.0, "num": 1000},
+            }
+        }
+    )
     with pytest.raises(spec_mod.SpecError) as info:
         sweep.plan(s)
     assert info.value.key == "axes" and "1.2e+06 runs" in str(info.value)

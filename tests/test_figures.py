@@ -15,9 +15,15 @@ from matplotlib.image import imread
 
 from frictionride import figures, storage
 from frictionride.cli import main
-from frictionride.figures import (RUN_FIGURES, acceleration_figure, forces_figure,
-                                  irregularity_figure, relative_velocity_figure,
-                                  spectrum_figure, stick_intervals)
+from frictionride.figures import (
+    RUN_FIGURES,
+    acceleration_figure,
+    forces_figure,
+    irregularity_figure,
+    relative_velocity_figure,
+    spectrum_figure,
+    stick_intervals,
+)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 UNIT = re.compile(r"\[[^\]]+\]$")
@@ -25,8 +31,13 @@ SPEED_MS = 120 / 3.6
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "frictionride.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "frictionride.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def check_png(path):
@@ -41,11 +52,18 @@ def small_series(n=400, dt_s=1e-3, stick=None):
     if stick is None:
         stick = np.sin(2 * np.pi * 7.0 * t) > 0.3
     v_rel = np.where(stick, 0.0, 0.01 * np.cos(2 * np.pi * 7.0 * t))
-    return pd.DataFrame({
-        "t_s": t, "x_m": SPEED_MS * t, "r_m": 1e-3 * np.sin(2 * np.pi * SPEED_MS * t / 10.0),
-        "ac_ms2": 0.5 * np.sin(2 * np.pi * 25.0 * t), "friction_n": np.where(stick, 3e3, 5.5e3),
-        "elastic_n": np.linspace(-2e3, 2e3, n), "v_rel_ms": v_rel, "stick": stick,
-    })
+    return pd.DataFrame(
+        {
+            "t_s": t,
+            "x_m": SPEED_MS * t,
+            "r_m": 1e-3 * np.sin(2 * np.pi * SPEED_MS * t / 10.0),
+            "ac_ms2": 0.5 * np.sin(2 * np.pi * 25.0 * t),
+            "friction_n": np.where(stick, 3e3, 5.5e3),
+            "elastic_n": np.linspace(-2e3, 2e3, n),
+            "v_rel_ms": v_rel,
+            "stick": stick,
+        }
+    )
 
 
 def labels_of(fig):
@@ -77,13 +95,16 @@ def test_every_figure_labels_its_axes_with_units():
         fig.canvas.draw()  # lays out without warnings (filterwarnings = error)
     assert labels_of(figs["irregularity"]) == [("distance x [m]", "irregularity r [mm]")]
     assert labels_of(figs["acceleration"]) == [("time t [s]", "car body acceleration [m/s²]")]
-    assert labels_of(figs["spectrum"]) == [("frequency [Hz]",
-                                            "amplitude of car body acceleration [m/s²]")]
-    assert [ax.get_ylabel() for ax in figs["forces"].axes] == 2 * ["friction force Ff [kN]"] \
-        + 2 * ["elastic force Fe [kN]"]
+    assert labels_of(figs["spectrum"]) == [
+        ("frequency [Hz]", "amplitude of car body acceleration [m/s²]")
+    ]
+    assert [ax.get_ylabel() for ax in figs["forces"].axes] == 2 * ["friction force Ff [kN]"] + 2 * [
+        "elastic force Fe [kN]"
+    ]
     assert [ax.get_xlabel() for ax in figs["forces"].axes[2:]] == 2 * ["time t [s]"]
-    assert labels_of(figs["relative velocity"]) == [("time t [s]",
-                                                     "relative velocity zc' − zw' [m/s]")]
+    assert labels_of(figs["relative velocity"]) == [
+        ("time t [s]", "relative velocity zc' − zw' [m/s]")
+    ]
 
 
 def test_irregularity_in_mm_over_distance():
@@ -152,8 +173,9 @@ def test_forces_zoom_on_a_few_seconds_with_stick_shaded():
     fig.canvas.draw()
     # a chosen start is kept (and moved inside the run)
     assert forces_figure(s, zoom_start_s=3.0).axes[1].get_xlim() == pytest.approx((3.0, 5.0))
-    assert forces_figure(s, zoom_start_s=100.0).axes[1].get_xlim() == \
-        pytest.approx((t[-1] - 2.0, t[-1]))
+    assert forces_figure(s, zoom_start_s=100.0).axes[1].get_xlim() == pytest.approx(
+        (t[-1] - 2.0, t[-1])
+    )
 
 
 def test_zoom_window():
@@ -183,14 +205,17 @@ def test_spectrum_peaks_at_the_signal_frequency_and_marks_v_over_3_m():
     assert labels[0] == "fast" and labels[1] == "V / 3 m = 11.1 Hz"
 
 
-@pytest.mark.parametrize("pattern", [
-    [False, True, True, False, False, True, False],
-    [True, True, False, True],
-    [True] * 5,
-    [False] * 5,
-    [True],
-    [False, True],
-])
+@pytest.mark.parametrize(
+    "pattern",
+    [
+        [False, True, True, False, False, True, False],
+        [True, True, False, True],
+        [True] * 5,
+        [False] * 5,
+        [True],
+        [False, True],
+    ],
+)
 def test_stick_intervals_cover_exactly_the_stick_samples(pattern):
     stick = np.array(pattern)
     t = np.cumsum(np.r_[0.0, np.linspace(1.0, 2.0, stick.size - 1)])  # uneven spacing
@@ -265,8 +290,9 @@ def test_stick_shading_is_visible_and_in_the_legend():
     (bars,) = [c for c in ax.collections if c.get_gid() == "stick"]
     assert bars.get_alpha() == figures.STICK_ALPHA
     legend = ax.get_legend()
-    (handle,) = [h for h, x in zip(legend.legend_handles, legend.get_texts())
-                 if x.get_text() == "stick"]
+    (handle,) = [
+        h for h, x in zip(legend.legend_handles, legend.get_texts()) if x.get_text() == "stick"
+    ]
     assert handle.get_facecolor()[3] == pytest.approx(figures.STICK_ALPHA)  # as drawn
 
 
@@ -277,13 +303,15 @@ def test_no_shading_without_stick():
 
 
 def test_figures_use_no_pyplot():
-    code = ("import sys, numpy as np, pandas as pd\n"
-            "from frictionride import figures\n"
-            "t = np.arange(100) * 1e-3\n"
-            "s = pd.DataFrame({'t_s': t, 'x_m': 30 * t, 'r_m': 0 * t, 'ac_ms2': np.sin(90 * t),\n"
-            "                  'friction_n': 0 * t, 'elastic_n': t, 'v_rel_ms': t, 'stick': t > 0.05})\n"
-            "figures.run_figures(figures.RunSeries(s))\n"
-            "assert 'matplotlib.pyplot' not in sys.modules\n")
+    code = (
+        "import sys, numpy as np, pandas as pd\n"
+        "from frictionride import figures\n"
+        "t = np.arange(100) * 1e-3\n"
+        "s = pd.DataFrame({'t_s': t, 'x_m': 30 * t, 'r_m': 0 * t, 'ac_ms2': np.sin(90 * t),\n"
+        "                  'friction_n': 0 * t, 'elastic_n': t, 'v_rel_ms': t, 'stick': t > 0.05})\n"
+        "figures.run_figures(figures.RunSeries(s))\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
 
@@ -295,8 +323,19 @@ def test_figures_use_no_pyplot():
 @pytest.fixture(scope="module")
 def run_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("run") / "run.parquet"
-    proc = cli("simulate", "--speed-kmh", "120", "--distance-m", "20", "--set", "run.lead_in_m=2",
-               "--out", path, "--every", "2")
+    proc = cli(
+        "simulate",
+        "--speed-kmh",
+        "120",
+        "--distance-m",
+        "20",
+        "--set",
+        "run.lead_in_m=2",
+        "--out",
+        path,
+        "--every",
+        "2",
+    )
     assert proc.returncode == 0, proc.stderr
     return path
 
@@ -352,9 +391,11 @@ def test_plot_a_no_friction_run(tmp_path):
 
 def test_plot_a_sweep_folder_writes_pngs(tmp_path):
     spec = tmp_path / "small.toml"
-    spec.write_text('name = "small"\npreset = "paper"\n[set]\n"run.distance_m" = 5.0\n'
-                    '[axes]\n"run.speed_kmh" = [80, 120]\n'
-                    'static_friction_kn = [1.0, 2.0, 3.0]\n"irregularity.seed" = { start = 0, count = 2 }\n')
+    spec.write_text(
+        'name = "small"\npreset = "paper"\n[set]\n"run.distance_m" = 5.0\n'
+        '[axes]\n"run.speed_kmh" = [80, 120]\n'
+        'static_friction_kn = [1.0, 2.0, 3.0]\n"irregularity.seed" = { start = 0, count = 2 }\n'
+    )
     d = tmp_path / "sweep"
     proc = cli("sweep", spec, "--out", d, "--jobs", "1", "--quiet")
     assert proc.returncode == 0, proc.stderr
@@ -367,14 +408,17 @@ def test_plot_a_sweep_folder_writes_pngs(tmp_path):
         check_png(p)
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda d: d / "missing.parquet", "must be a sweep folder"),
-    (lambda d: d, "must be a sweep folder"),  # a folder without spec.toml
-    (lambda d: _text(d / "notes.txt"), "must be a sweep folder"),
-    (lambda d: _text(d / "broken.parquet"), "cannot be read as Parquet"),
-    (lambda d: _green(d / "green.parquet"), "kind 'green_function', not a run series"),
-    (lambda d: _table(d / "plain.parquet"), "kind None, not a run series"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d: d / "missing.parquet", "must be a sweep folder"),
+        (lambda d: d, "must be a sweep folder"),  # a folder without spec.toml
+        (lambda d: _text(d / "notes.txt"), "must be a sweep folder"),
+        (lambda d: _text(d / "broken.parquet"), "cannot be read as Parquet"),
+        (lambda d: _green(d / "green.parquet"), "kind 'green_function', not a run series"),
+        (lambda d: _table(d / "plain.parquet"), "kind None, not a run series"),
+    ],
+)
 def test_plot_refuses_anything_else(tmp_path, capsys, make, message):
     target = make(tmp_path)
     before = sorted(tmp_path.rglob("*"))
@@ -391,8 +435,11 @@ def _text(path):
 
 
 def _green(path):
-    storage.write_table(pd.DataFrame({"t_s": [0.0, 1.0], "g_m_per_ns": [0.0, 1.0]}), path,
-                        {"kind": "green_function"})
+    storage.write_table(
+        pd.DataFrame({"t_s": [0.0, 1.0], "g_m_per_ns": [0.0, 1.0]}),
+        path,
+        {"kind": "green_function"},
+    )
     return path
 
 

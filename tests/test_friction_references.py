@@ -37,8 +37,11 @@ def _params(overrides):
 
 def _relative(out):
     """Relative displacement, velocity and acceleration zc - zw, vc - vw, ac - aw."""
-    return (out[kernel.ZC] - out[kernel.ZW], out[kernel.VC] - out[kernel.VW],
-            out[kernel.AC] - out[kernel.AW])
+    return (
+        out[kernel.ZC] - out[kernel.ZW],
+        out[kernel.VC] - out[kernel.VW],
+        out[kernel.AC] - out[kernel.AW],
+    )
 
 
 def _orders(errors):
@@ -76,8 +79,7 @@ def _in_step_turns(out, dt):
         roots = np.roots([0.5 * jerk, a[n - 1], v[n - 1]])
         roots = roots[np.isreal(roots)].real
         tau = roots[(roots >= 0.0) & (roots <= 1.0001 * dt)].min()
-        z_turn = (z[n - 1] + v[n - 1] * tau + 0.5 * a[n - 1] * tau ** 2
-                  + jerk * tau ** 3 / 6.0)
+        z_turn = z[n - 1] + v[n - 1] * tau + 0.5 * a[n - 1] * tau**2 + jerk * tau**3 / 6.0
         turns.append(((n - 1) * dt + tau, z_turn, bool(stick[n])))
     return turns
 
@@ -107,15 +109,24 @@ DECAY = dict(x0_m=0.017, fs_kn=6.0, duration_s=0.9)
 
 
 def _free_decay(dt_s):
-    params = _params({"vehicle.wheel_mass_kg": FIXED_WHEEL_KG,
-                      "static_friction_kn": DECAY["fs_kn"], "run.dt_s": dt_s})
+    params = _params(
+        {
+            "vehicle.wheel_mass_kg": FIXED_WHEEL_KG,
+            "static_friction_kn": DECAY["fs_kn"],
+            "run.dt_s": dt_s,
+        }
+    )
     n = int(round(DECAY["duration_s"] / dt_s))
     out = simulation.run_kernel(params, None, np.zeros(n + 1), 0.0, zr0_m=DECAY["x0_m"])
     mc, mw = params["vehicle.carbody_mass_kg"], params["vehicle.wheel_mass_kg"]
     # the relative coordinate's mass Mc Mw / (Mc + Mw): Mc to 1e-8
-    reference = _coulomb_free_decay(DECAY["x0_m"], params["vehicle.suspension_stiffness_n_per_m"],
-                                    mc * mw / (mc + mw), params.static_friction_n,
-                                    params.kinetic_friction_n)
+    reference = _coulomb_free_decay(
+        DECAY["x0_m"],
+        params["vehicle.suspension_stiffness_n_per_m"],
+        mc * mw / (mc + mw),
+        params.static_friction_n,
+        params.kinetic_friction_n,
+    )
     return out, reference
 
 
@@ -150,7 +161,7 @@ def test_free_decay_stop_converges_at_second_order():
     order (3.9-4.8 measured), because the scheme keeps the harmonic oscillator's amplitude
     between switches: it is asserted to be at least second order, on the steps where its
     error is still far above rounding (it is 5e-14 m at 0.25 ms)."""
-    dts = [2e-3 / 2 ** j for j in range(5)]
+    dts = [2e-3 / 2**j for j in range(5)]
     stop_t, stop_x = [], []
     for dt in dts:
         out, (t_ref, x_ref) = _free_decay(dt)
@@ -159,7 +170,7 @@ def test_free_decay_stop_converges_at_second_order():
         stop_t.append(turns[-1][0])
         stop_x.append((out[kernel.ZC] - out[kernel.ZW])[-1])
         # the reconstruction of the series agrees (both are O(dt^3) within the step)
-        assert turns[-1][1] == pytest.approx(stop_x[-1], abs=1e-4 * dt ** 2)
+        assert turns[-1][1] == pytest.approx(stop_x[-1], abs=1e-4 * dt**2)
     stop_t, stop_x = np.array(stop_t), np.array(stop_x)
     t_err = np.abs(stop_t - t_ref[-1])
     assert np.all(np.abs(_orders(t_err) - 2.0) < 0.2), _orders(t_err)
@@ -192,9 +203,10 @@ def den_hartog_steady(mass_kg, k_n_per_m, c_ns_per_m, friction_n, force_n, omega
     gives Den Hartog's closed form (tested below)."""
     m, k, c, f, p0 = mass_kg, k_n_per_m, c_ns_per_m, friction_n, force_n
     sigma = c / (2.0 * m)
-    wd = math.sqrt(k / m - sigma ** 2)
-    b1, b2 = np.linalg.solve([[k - m * omega ** 2, -c * omega], [c * omega, k - m * omega ** 2]],
-                             [p0, 0.0])
+    wd = math.sqrt(k / m - sigma**2)
+    b1, b2 = np.linalg.solve(
+        [[k - m * omega**2, -c * omega], [c * omega, k - m * omega**2]], [p0, 0.0]
+    )
     half = math.pi / omega
     eh, ch, sh = math.exp(-sigma * half), math.cos(wd * half), math.sin(wd * half)
 
@@ -203,9 +215,11 @@ def den_hartog_steady(mass_kg, k_n_per_m, c_ns_per_m, friction_n, force_n, omega
         vp0 = omega * (b1 * math.cos(phi) - b2 * math.sin(phi))  # the harmonic part's
         # velocity; at T/2 both harmonic parts have changed sign
         # z(0) = -X, z'(0) = 0, z'(T/2) = 0 for X, C1, C2
-        a = [[1.0, 1.0, 0.0],
-             [0.0, -sigma, wd],
-             [0.0, eh * (-sigma * ch - wd * sh), eh * (wd * ch - sigma * sh)]]
+        a = [
+            [1.0, 1.0, 0.0],
+            [0.0, -sigma, wd],
+            [0.0, eh * (-sigma * ch - wd * sh), eh * (wd * ch - sigma * sh)],
+        ]
         x, c1, c2 = np.linalg.solve(a, [f / k - zp0, -vp0, vp0])
         z_half = -f / k - zp0 + eh * (c1 * ch + c2 * sh)
         return x, c1, c2, z_half - x
@@ -215,9 +229,11 @@ def den_hartog_steady(mass_kg, k_n_per_m, c_ns_per_m, friction_n, force_n, omega
             th = omega * tau + phi
             e, cw, sw = np.exp(-sigma * tau), np.cos(wd * tau), np.sin(wd * tau)
             pos = -f / k + b1 * np.sin(th) + b2 * np.cos(th) + e * (c1 * cw + c2 * sw)
-            vel = (omega * (b1 * np.cos(th) - b2 * np.sin(th))
-                   + e * ((wd * c2 - sigma * c1) * cw - (wd * c1 + sigma * c2) * sw))
+            vel = omega * (b1 * np.cos(th) - b2 * np.sin(th)) + e * (
+                (wd * c2 - sigma * c1) * cw - (wd * c1 + sigma * c2) * sw
+            )
             return pos, vel
+
         return z
 
     grid = np.linspace(-math.pi, math.pi, 721)
@@ -243,9 +259,9 @@ def test_den_hartog_solver_gives_his_closed_form_without_viscous_friction(beta, 
     k, m, p0 = KO_N_PER_M, MC_KG, 1e4
     omega = beta * math.sqrt(k / m)
     x, _, _ = den_hartog_steady(m, k, 0.0, friction_ratio * p0, p0, omega)
-    v0 = 1.0 / (1.0 - beta ** 2)
+    v0 = 1.0 / (1.0 - beta**2)
     u = math.sin(math.pi / beta) / (beta * (1.0 + math.cos(math.pi / beta)))
-    assert x * k / p0 == pytest.approx(math.sqrt(v0 ** 2 - (friction_ratio * u) ** 2), rel=1e-10)
+    assert x * k / p0 == pytest.approx(math.sqrt(v0**2 - (friction_ratio * u) ** 2), rel=1e-10)
 
 
 #: (beta = omega/omega_0, base amplitude Y m, static friction kN): F/P0 = 0.15, 0.30 and 0.16,
@@ -270,12 +286,17 @@ def test_steady_response_to_a_sine_profile_is_den_hartogs(beta, base_m, fs_kn):
     zeta = 0.1
     c = 2.0 * zeta * math.sqrt(KO_N_PER_M * MC_KG)
     dt, duration, ramp_s = 5e-5, 8.0, 1.0
-    params = _params({"vehicle.wheel_mass_kg": FIXED_WHEEL_KG,
-                      "vehicle.contact_stiffness_n_per_m": 1e20,
-                      "vehicle.suspension_damping_ns_per_m": c,
-                      "static_friction_kn": fs_kn, "run.dt_s": dt})
+    params = _params(
+        {
+            "vehicle.wheel_mass_kg": FIXED_WHEEL_KG,
+            "vehicle.contact_stiffness_n_per_m": 1e20,
+            "vehicle.suspension_damping_ns_per_m": c,
+            "static_friction_kn": fs_kn,
+            "run.dt_s": dt,
+        }
+    )
     omega = beta * math.sqrt(KO_N_PER_M / MC_KG)
-    p0 = MC_KG * omega ** 2 * base_m
+    p0 = MC_KG * omega**2 * base_m
     fk, fs = params.kinetic_friction_n, params.static_friction_n
     amplitude, phi, half_cycle = den_hartog_steady(MC_KG, KO_N_PER_M, c, fk, p0, omega)
     assert KO_N_PER_M * amplitude + p0 * math.sin(phi) > 1.5 * fs  # the turns break away
@@ -291,12 +312,15 @@ def test_steady_response_to_a_sine_profile_is_den_hartogs(beta, base_m, fs_kn):
     # Den Hartog's z at the run's times: the lowest point where the excitation's phase is phi
     s = (t[steady] - phi / omega) % period
     first = s < period / 2
-    want = np.where(first, half_cycle(np.where(first, s, 0.0))[0],
-                    -half_cycle(np.where(first, 0.0, s - period / 2))[0])
+    want = np.where(
+        first,
+        half_cycle(np.where(first, s, 0.0))[0],
+        -half_cycle(np.where(first, 0.0, s - period / 2))[0],
+    )
     # the top, refined by the parabola through the highest sample and its neighbours (the
     # sample alone is up to omega dt / 2 = 6.5e-4 rad off in phase)
     i = np.flatnonzero(steady)[0] + np.argmax(z[steady])
-    lo, mid, hi = z[i - 1:i + 2]
+    lo, mid, hi = z[i - 1 : i + 2]
     shift = 0.5 * (lo - hi) / (lo - 2.0 * mid + hi)
     got_amplitude = mid - 0.25 * (lo - hi) * shift
     phase_at_top = (omega * (t[i] + shift * dt)) % (2 * math.pi)
@@ -326,11 +350,18 @@ def _stick_slip_case(dt_s):
 
 def _naive_rigid(params, r):
     return naive.run_rigid(
-        params["run.dt_s"], r, 0.0, mc=params["vehicle.carbody_mass_kg"],
-        mw=params["vehicle.wheel_mass_kg"], ko=params["vehicle.suspension_stiffness_n_per_m"],
-        co=params["vehicle.suspension_damping_ns_per_m"], fs=params.static_friction_n,
-        fk=params.kinetic_friction_n, kh=params["vehicle.contact_stiffness_n_per_m"],
-        friction=params["vehicle.friction"])
+        params["run.dt_s"],
+        r,
+        0.0,
+        mc=params["vehicle.carbody_mass_kg"],
+        mw=params["vehicle.wheel_mass_kg"],
+        ko=params["vehicle.suspension_stiffness_n_per_m"],
+        co=params["vehicle.suspension_damping_ns_per_m"],
+        fs=params.static_friction_n,
+        fk=params.kinetic_friction_n,
+        kh=params["vehicle.contact_stiffness_n_per_m"],
+        friction=params["vehicle.friction"],
+    )
 
 
 def _breakaways(stick):
@@ -338,21 +369,29 @@ def _breakaways(stick):
     return int(np.count_nonzero(stick[:-1] & ~stick[1:]))
 
 
-@pytest.mark.parametrize("extra", [{}, {"vehicle.suspension_damping_ns_per_m": 4e4},
-                                   {"vehicle.friction": False}])
+@pytest.mark.parametrize(
+    "extra", [{}, {"vehicle.suspension_damping_ns_per_m": 4e4}, {"vehicle.friction": False}]
+)
 def test_fast_naive_is_the_naive_on_a_rigid_track(extra):
     """``naive.run_rigid`` (for small steps) against ``naive.run`` with a zero Green's
     function, on the whole stick-slip case below at 5e-5 s (over its first third only, a
     breakaway threshold moved by 1 % went unnoticed)."""
     _, r = _stick_slip_case(5e-5)
     params = _params({"run.speed_kmh": 120.0, "run.dt_s": 5e-5, **extra})
-    slow = naive.run(np.zeros(r.size + 2), 5e-5, r, 0.0, mc=params["vehicle.carbody_mass_kg"],
-                     mw=params["vehicle.wheel_mass_kg"],
-                     ko=params["vehicle.suspension_stiffness_n_per_m"],
-                     co=params["vehicle.suspension_damping_ns_per_m"],
-                     fs=params.static_friction_n, fk=params.kinetic_friction_n,
-                     kh=params["vehicle.contact_stiffness_n_per_m"],
-                     friction=params["vehicle.friction"])
+    slow = naive.run(
+        np.zeros(r.size + 2),
+        5e-5,
+        r,
+        0.0,
+        mc=params["vehicle.carbody_mass_kg"],
+        mw=params["vehicle.wheel_mass_kg"],
+        ko=params["vehicle.suspension_stiffness_n_per_m"],
+        co=params["vehicle.suspension_damping_ns_per_m"],
+        fs=params.static_friction_n,
+        fk=params.kinetic_friction_n,
+        kh=params["vehicle.contact_stiffness_n_per_m"],
+        friction=params["vehicle.friction"],
+    )
     fast = _naive_rigid(params, r)
     if params["vehicle.friction"]:
         assert _breakaways(slow["stick"]) >= 6
@@ -378,12 +417,12 @@ def test_in_step_switching_is_second_order_where_step_boundaries_are_first():
     with a coefficient that wanders with where in its step each switch falls (error/dt
     measured 0.006-0.010, single orders 1.31, 0.27, 1.02), so its order is taken over the
     three halvings together (measured 0.86); at 2.5e-6 s its error is 29 times the kernel's."""
-    dts = [2e-5 / 2 ** j for j in range(5)]
+    dts = [2e-5 / 2**j for j in range(5)]
     kernel_z, naive_err = [], []
     ref_dt = dts[-1] / 2
     ref_params, ref_r = _stick_slip_case(ref_dt)
     ref = simulation.run_kernel(ref_params, None, ref_r, 0.0)
-    ref_z = (ref[kernel.ZC] - ref[kernel.ZW])
+    ref_z = ref[kernel.ZC] - ref[kernel.ZW]
     n_breakaways = _breakaways(ref[kernel.STICK])
     assert n_breakaways == 8
     for j, dt in enumerate(dts):
@@ -396,14 +435,14 @@ def test_in_step_switching_is_second_order_where_step_boundaries_are_first():
             slow = _naive_rigid(params, r)
             assert _breakaways(slow["stick"]) == n_breakaways
             naive_z = slow["zc"] - slow["zw"]
-            naive_err.append(np.max(np.abs(naive_z - ref_z[::round(dt / ref_dt)])))
+            naive_err.append(np.max(np.abs(naive_z - ref_z[:: round(dt / ref_dt)])))
     diffs = [np.max(np.abs(a - b)) for a, b in zip(kernel_z[:-1], kernel_z[1:])]
     kernel_orders = _orders(diffs)
     assert np.all(np.abs(kernel_orders - 2.0) < 0.2), kernel_orders
     naive_order = math.log2(naive_err[0] / naive_err[-1]) / (len(naive_err) - 1)
     assert 0.5 < naive_order < 1.5, (naive_order, naive_err)
     # and at the smallest step the boundary switching is well behind
-    kernel_err = np.max(np.abs(kernel_z[3] - ref_z[::round(dts[0] / ref_dt)]))
+    kernel_err = np.max(np.abs(kernel_z[3] - ref_z[:: round(dts[0] / ref_dt)]))
     assert naive_err[-1] > 10 * kernel_err
 
 
@@ -439,11 +478,14 @@ def test_zero_crossing_is_the_root_of_the_steps_velocity():
         assert abs(got - inside[0]) <= 1e-9 * dt, (v0, a0, a1, dt, got, inside[0])
 
 
-@pytest.mark.parametrize("v0,a0,a1,dt,want", [
-    (1.0, -2.0, -2.0, 1.0, 0.5),  # linear
-    (-1.0, 0.0, 4.0, 1.0, math.sqrt(0.5)),  # from a standstill of the acceleration
-    (1e-3, -1e3, -1e3, 1e-4, 1e-6),  # early in the step
-    (1.0, -1.0, -1.0, 1.0 + 1e-12, 1.0),  # at its end
-])
+@pytest.mark.parametrize(
+    "v0,a0,a1,dt,want",
+    [
+        (1.0, -2.0, -2.0, 1.0, 0.5),  # linear
+        (-1.0, 0.0, 4.0, 1.0, math.sqrt(0.5)),  # from a standstill of the acceleration
+        (1e-3, -1e3, -1e3, 1e-4, 1e-6),  # early in the step
+        (1.0, -1.0, -1.0, 1.0 + 1e-12, 1.0),  # at its end
+    ],
+)
 def test_zero_crossing_edge_cases(v0, a0, a1, dt, want):
     assert kernel._zero_crossing(v0, a0, a1, dt) == pytest.approx(want, rel=1e-12, abs=1e-15)

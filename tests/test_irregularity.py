@@ -27,7 +27,6 @@ from frictionride.irregularity import (
     rescaled_to_rms,
     synthesize,
 )
-
 from frictionride.profile_file import read_profile
 
 A_LOW = 4.032e-7
@@ -143,8 +142,12 @@ def test_one_period_has_exactly_the_band_lines():
     k = np.arange(line_variance.size)
     lo = np.clip((k - 0.5) * d_omega, OMEGA_1, OMEGA_2)
     hi = np.clip((k + 0.5) * d_omega, OMEGA_1, OMEGA_2)
-    expected = np.array([integrate.quad(ore_b176_psd, a, b, args=(A_LOW,))[0]
-                         if b > a else 0.0 for a, b in zip(lo, hi)])
+    expected = np.array(
+        [
+            integrate.quad(ore_b176_psd, a, b, args=(A_LOW,))[0] if b > a else 0.0
+            for a, b in zip(lo, hi)
+        ]
+    )
     expected[0] = 0.0  # no mean
     inside = expected > 0
     assert inside.sum() > 2000
@@ -195,8 +198,9 @@ def test_welch_spectrum_follows_psd_in_band_and_vanishes_outside():
     estimates = []
     for seed in range(100, 100 + n_seeds):
         r = synthesize(A_LOW, W_MIN, W_MAX, seed, PERIOD_M)(x)
-        f, p = signal.welch(r, fs=fs, window="hann", nperseg=nperseg,
-                            noverlap=nperseg // 2, detrend=False)
+        f, p = signal.welch(
+            r, fs=fs, window="hann", nperseg=nperseg, noverlap=nperseg // 2, detrend=False
+        )
         estimates.append(p)  # m^2/(cycle/m)
     p = np.mean(estimates, axis=0)
     df = f[1] - f[0]
@@ -206,8 +210,12 @@ def test_welch_spectrum_follows_psd_in_band_and_vanishes_outside():
     for lo, hi in zip(edges[:-1], edges[1:]):
         sel = np.flatnonzero((omega >= lo) & (omega < hi))
         measured = p[sel].sum() * df
-        expected = integrate.quad(ore_b176_psd, 2 * np.pi * (f[sel[0]] - df / 2),
-                                  2 * np.pi * (f[sel[-1]] + df / 2), args=(A_LOW,))[0]
+        expected = integrate.quad(
+            ore_b176_psd,
+            2 * np.pi * (f[sel[0]] - df / 2),
+            2 * np.pi * (f[sel[-1]] + df / 2),
+            args=(A_LOW,),
+        )[0]
         tolerance = 4 / np.sqrt(sel.size * n_segments * n_seeds)
         assert abs(measured / expected - 1) < tolerance, (lo, hi, measured / expected)
 
@@ -254,8 +262,9 @@ def test_physics_md_rms_of_a_500_m_low_level_sample():
     scatter.
     """
     assert_allclose(math.sqrt(band_variance_m2(A_LOW, OMEGA_1, OMEGA_2)), 2.568e-3, rtol=1e-3)
-    rms_mm = np.array([synthesize(A_LOW, W_MIN, W_MAX, s, 500.0).rms_m(0, 500) * 1e3
-                       for s in range(200)])
+    rms_mm = np.array(
+        [synthesize(A_LOW, W_MIN, W_MAX, s, 500.0).rms_m(0, 500) * 1e3 for s in range(200)]
+    )
     assert 2.3 < rms_mm.mean() < 2.9
     assert 0.05 < rms_mm.std() / rms_mm.mean() < 0.25
     assert np.quantile(rms_mm, 0.025) < 2.19 < np.quantile(rms_mm, 0.975)
@@ -296,8 +305,9 @@ def test_bad_synthesis_inputs_name_the_key(args, key):
 
 def test_numpy_integer_seed_is_accepted():
     x = np.linspace(0, 100, 11)
-    assert_array_equal(synthesize(A_LOW, 3, 120, np.int64(9), 100)(x),
-                       synthesize(A_LOW, 3, 120, 9, 100)(x))
+    assert_array_equal(
+        synthesize(A_LOW, 3, 120, np.int64(9), 100)(x), synthesize(A_LOW, 3, 120, 9, 100)(x)
+    )
 
 
 # ------------------------------------------------------------------------------- Profile
@@ -332,8 +342,7 @@ def test_rms_and_peak_against_a_dense_grid():
     assert peak - np.max(np.abs(r)) < 1e-9 * peak
     # a window inside a single spline piece
     inside_one_piece = np.linspace(100.01, 100.02, 1001)
-    assert_allclose(prof.peak_m(100.01, 100.02), np.max(np.abs(prof(inside_one_piece))),
-                    rtol=1e-9)
+    assert_allclose(prof.peak_m(100.01, 100.02), np.max(np.abs(prof(inside_one_piece))), rtol=1e-9)
     with pytest.raises(ValueError):
         prof.rms_m(300.0, 200.0)
 

@@ -8,20 +8,33 @@ from frictionride import kernel, resolve, simulation
 from frictionride.track import compute_green_function
 from util import rel_max_diff
 
-PAIRS = (("zc", kernel.ZC), ("zw", kernel.ZW), ("ac", kernel.AC), ("aw", kernel.AW),
-         ("dq", kernel.DQ), ("w", kernel.W), ("ff", kernel.FF))
+PAIRS = (
+    ("zc", kernel.ZC),
+    ("zw", kernel.ZW),
+    ("ac", kernel.AC),
+    ("aw", kernel.AW),
+    ("dq", kernel.DQ),
+    ("w", kernel.W),
+    ("ff", kernel.FF),
+)
 
 
 def _setup(overrides, tolerance=None):
     # the naive reference writes the paper's eq. (15), i.e. the trapezoid weights
-    params = resolve("paper", {"run.convolution_quadrature": "trapezoid", "run.lead_in_m": 0.0,
-                               **overrides})
+    params = resolve(
+        "paper", {"run.convolution_quadrature": "trapezoid", "run.lead_in_m": 0.0, **overrides}
+    )
     grid = simulation.time_grid(params)
     tol = params["track.green_tolerance"] if tolerance is None else tolerance
     green = compute_green_function(
-        params["track.bending_stiffness_nm2"], params["track.mass_per_length_kg_per_m"],
-        params["track.foundation_stiffness_n_per_m2"], params["track.foundation_damping_ns_per_m2"],
-        params.speed_ms, params["run.dt_s"], tol)
+        params["track.bending_stiffness_nm2"],
+        params["track.mass_per_length_kg_per_m"],
+        params["track.foundation_stiffness_n_per_m2"],
+        params["track.foundation_damping_ns_per_m2"],
+        params.speed_ms,
+        params["run.dt_s"],
+        tol,
+    )
     prof = simulation.profile_for(params)
     r = prof(grid.t_s * params.speed_ms)
     v0 = params.speed_ms * float(prof.slope(0.0))
@@ -30,13 +43,21 @@ def _setup(overrides, tolerance=None):
 
 def _naive(params, green, r, v0, *, locked=False, history=None):
     return naive.run(
-        green.g_m_per_ns, params["run.dt_s"], r, v0,
-        mc=params["vehicle.carbody_mass_kg"], mw=params["vehicle.wheel_mass_kg"],
+        green.g_m_per_ns,
+        params["run.dt_s"],
+        r,
+        v0,
+        mc=params["vehicle.carbody_mass_kg"],
+        mw=params["vehicle.wheel_mass_kg"],
         ko=params["vehicle.suspension_stiffness_n_per_m"],
         co=params["vehicle.suspension_damping_ns_per_m"],
-        fs=params.static_friction_n, fk=params.kinetic_friction_n,
-        kh=params["vehicle.contact_stiffness_n_per_m"], friction=params["vehicle.friction"],
-        locked=locked, history=history)
+        fs=params.static_friction_n,
+        fk=params.kinetic_friction_n,
+        kh=params["vehicle.contact_stiffness_n_per_m"],
+        friction=params["vehicle.friction"],
+        locked=locked,
+        history=history,
+    )
 
 
 LINEAR_CASES = {
@@ -55,8 +76,14 @@ def test_linear_cases_match_naive_full_history(case, speed_kmh, method):
     history, as in the naive eq. (15); the recursive one replaces all but its first weights
     by fitted exponentials (fit tolerance 1e-10 of the largest weight)."""
     extra, locked = LINEAR_CASES[case]
-    params, grid, green, r, v0 = _setup({"run.speed_kmh": speed_kmh, "run.convolution": method,
-                                         "run.distance_m": speed_kmh / 3.6 * 0.15, **extra})
+    params, grid, green, r, v0 = _setup(
+        {
+            "run.speed_kmh": speed_kmh,
+            "run.convolution": method,
+            "run.distance_m": speed_kmh / 3.6 * 0.15,
+            **extra,
+        }
+    )
     assert grid.n_steps < green.g_m_per_ns.size - 2
     out = simulation.run_kernel(params, green, r, v0)
     ref = _naive(params, green, r, v0, locked=locked)
@@ -74,8 +101,10 @@ def test_truncated_history_matches_naive_truncated(case):
     the tolerance."""
     extra, locked = LINEAR_CASES[case]
     tol = 1e-4
-    params, grid, green, r, v0 = _setup({"run.speed_kmh": 120.0, "run.distance_m": 10.0,
-                                         "run.convolution": "direct", **extra}, tolerance=tol)
+    params, grid, green, r, v0 = _setup(
+        {"run.speed_kmh": 120.0, "run.distance_m": 10.0, "run.convolution": "direct", **extra},
+        tolerance=tol,
+    )
     big_l = green.g_m_per_ns.size - 2
     assert grid.n_steps > 3 * big_l
     out = simulation.run_kernel(params, green, r, v0)
@@ -85,10 +114,17 @@ def test_truncated_history_matches_naive_truncated(case):
             continue
         assert rel_max_diff(out[row], cut[name]) < 1e-9, name
     # the whole history, with a Green's function long enough for the run
-    *_, long_green, _, _ = _setup({"run.speed_kmh": 120.0, "run.distance_m": 10.0, **extra},
-                                  tolerance=1e-14)
-    full = _naive(params, long_green, r, v0, locked=locked,
-                  history=min(long_green.g_m_per_ns.size - 2, grid.n_steps))
+    *_, long_green, _, _ = _setup(
+        {"run.speed_kmh": 120.0, "run.distance_m": 10.0, **extra}, tolerance=1e-14
+    )
+    full = _naive(
+        params,
+        long_green,
+        r,
+        v0,
+        locked=locked,
+        history=min(long_green.g_m_per_ns.size - 2, grid.n_steps),
+    )
     err = rel_max_diff(out[kernel.DQ], full["dq"])
     assert err < 20 * tol
 
@@ -107,7 +143,9 @@ def _invariants(out, fs, fk):
     assert np.all(np.sign(ff[moving]) == -np.sign(v_rel[moving]))
 
 
-@pytest.mark.parametrize("speed_kmh,fs_kn", [(120.0, None), (120.0, 2.6), (80.0, 1.0), (160.0, 4.0)])
+@pytest.mark.parametrize(
+    "speed_kmh,fs_kn", [(120.0, None), (120.0, 2.6), (80.0, 1.0), (160.0, 4.0)]
+)
 def test_friction_invariants_on_every_step(speed_kmh, fs_kn):
     over = {"run.speed_kmh": speed_kmh, "run.distance_m": 150.0}
     if fs_kn is not None:
@@ -141,8 +179,9 @@ def test_stick_slip_agrees_statistically_with_naive():
     "Stick-slip sensitivity"). The bound is 1e-3 run by run (measured here: under 1e-4)."""
     rel = []
     for seed in range(4):
-        params, grid, green, r, v0 = _setup({"run.speed_kmh": 120.0, "run.distance_m": 40.0,
-                                             "irregularity.seed": seed})
+        params, grid, green, r, v0 = _setup(
+            {"run.speed_kmh": 120.0, "run.distance_m": 40.0, "irregularity.seed": seed}
+        )
         out = simulation.run_kernel(params, green, r, v0)
         ref = _naive(params, green, r, v0, history=green.g_m_per_ns.size - 2)
         stick = out[kernel.STICK] > 0.5

@@ -10,7 +10,9 @@ from frictionride import comfort, convolution, kernel, resolve, simulation
 
 @pytest.fixture(scope="module")
 def case():
-    params = resolve("paper", {"run.speed_kmh": 120.0, "run.distance_m": 20.0, "run.lead_in_m": 0.0})
+    params = resolve(
+        "paper", {"run.speed_kmh": 120.0, "run.distance_m": 20.0, "run.lead_in_m": 0.0}
+    )
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
@@ -31,12 +33,31 @@ def _run(case_, vehicle, conv=None, n_lead=0):
     m = len(vehicle)
     fir, down = comfort.streamed_filter(1.0 / params["run.dt_s"])
     assert down > 1  # the filter is under test too
-    out = [np.empty((m, n)), np.empty((m, n), dtype=np.uint8), np.empty((m, n)), np.empty(m),
-           np.empty((m, 3))]
+    out = [
+        np.empty((m, n)),
+        np.empty((m, n), dtype=np.uint8),
+        np.empty((m, n)),
+        np.empty(m),
+        np.empty((m, 3)),
+    ]
     filtered = [np.empty((m, -(-r.size // down))), np.empty((m, kernel.N_STATS))]
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
-                     np.ascontiguousarray(vehicle), params["run.dt_s"], n_lead, *out,
-                     np.empty((kernel.N_SERIES, 0)), fir, down, *filtered)
+    kernel.run_lanes(
+        conv.head,
+        conv.c0,
+        conv.poles,
+        conv.residues,
+        r,
+        v0,
+        0.0,
+        np.ascontiguousarray(vehicle),
+        params["run.dt_s"],
+        n_lead,
+        *out,
+        np.empty((kernel.N_SERIES, 0)),
+        fir,
+        down,
+        *filtered,
+    )
     return out + filtered
 
 
@@ -49,7 +70,7 @@ def test_a_lane_does_not_depend_on_its_neighbours_or_place(case):
     reordered = list(range(len(vehicle)))[::-1]
     backwards = _run(case, vehicle[reordered])
     for j, lane in enumerate(reordered):
-        alone = _run(case, vehicle[lane:lane + 1])
+        alone = _run(case, vehicle[lane : lane + 1])
         for a, b, c in zip(together, backwards, alone):
             np.testing.assert_array_equal(a[lane], c[0])
             np.testing.assert_array_equal(b[j], c[0])
@@ -61,7 +82,7 @@ def test_chunks_run_at_once_on_threads_do_not_change_a_bit(case):
     from concurrent.futures import ThreadPoolExecutor
 
     vehicle = case[4]
-    chunks = [vehicle[i:i + kernel.LANE_WIDTH] for i in range(0, len(vehicle), kernel.LANE_WIDTH)]
+    chunks = [vehicle[i : i + kernel.LANE_WIDTH] for i in range(0, len(vehicle), kernel.LANE_WIDTH)]
     chunks = chunks * 3  # more work items than threads, so that they overlap
     serial = [_run(case, c) for c in chunks]
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -91,17 +112,20 @@ def test_exponential_tail_equals_the_direct_sum_of_its_weights(case, n_terms):
     radius = rng.uniform(0.990, 0.9995, n_terms)
     angle = rng.uniform(0.0, 0.05, n_terms)
     poles = radius * np.exp(1j * angle)
-    residues = 1e-3 * conv.head.max() * (rng.standard_normal(n_terms)
-                                         + 1j * rng.standard_normal(n_terms))
+    residues = (
+        1e-3 * conv.head.max() * (rng.standard_normal(n_terms) + 1j * rng.standard_normal(n_terms))
+    )
     length = 20000  # every term below 1e-4 of its start by then
     m = np.arange(length)
     tail = (residues[None, :] * poles[None, :] ** m[:, None]).sum(axis=1).real
     weights = np.concatenate([conv.head[::-1], tail])  # c_1..c_L
     empty = np.zeros(0, dtype=np.complex128)
-    direct = convolution.Convolution("direct", conv.c0, np.ascontiguousarray(weights[::-1]),
-                                     empty, empty, weights.size)
-    recursive = convolution.Convolution("recursive", conv.c0, conv.head, poles, residues,
-                                        weights.size)
+    direct = convolution.Convolution(
+        "direct", conv.c0, np.ascontiguousarray(weights[::-1]), empty, empty, weights.size
+    )
+    recursive = convolution.Convolution(
+        "recursive", conv.c0, conv.head, poles, residues, weights.size
+    )
     locked = case[4][-2:-1].copy()
     locked[0, 4] = locked[0, 5] = 1e12  # a static friction no force reaches
     a = _run(case, locked, recursive)
@@ -118,7 +142,6 @@ def test_the_fit_never_asks_for_more_terms_than_the_kernel_takes():
 def test_more_terms_than_the_kernel_holds_are_refused(case):
     conv = case[3]
     poles = np.full(kernel.TERMS_CAP + 1, 0.5 + 0j)
-    too_many = convolution.Convolution("recursive", conv.c0, conv.head, poles, poles,
-                                       10 ** 4)
+    too_many = convolution.Convolution("recursive", conv.c0, conv.head, poles, poles, 10**4)
     with pytest.raises(ValueError, match="TERMS_CAP"):
         _run(case, case[4][:1], too_many)

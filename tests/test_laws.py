@@ -52,25 +52,36 @@ def _normal_force_n(p):
 
 def _static_load_n(p):
     """Q0 = (Mc + Mw) g + preload (N)."""
-    return ((p["vehicle.carbody_mass_kg"] + p["vehicle.wheel_mass_kg"]) * G_MS2
-            + p["vehicle.preload_n"])
+    return (p["vehicle.carbody_mass_kg"] + p["vehicle.wheel_mass_kg"]) * G_MS2 + p[
+        "vehicle.preload_n"
+    ]
 
 
 def _setup(overrides):
     """Parameters, time grid, Green's function (None on a rigid rail), profile samples and
     start velocity; the paper's eq. (15) (trapezoid weights) and the direct sum, as the naive
     reference writes them."""
-    params = frictionride.resolve("paper", {"run.convolution_quadrature": "trapezoid",
-                                            "run.convolution": "direct", "run.lead_in_m": 0.0,
-                                            **overrides})
+    params = frictionride.resolve(
+        "paper",
+        {
+            "run.convolution_quadrature": "trapezoid",
+            "run.convolution": "direct",
+            "run.lead_in_m": 0.0,
+            **overrides,
+        },
+    )
     grid = simulation.time_grid(params)
     green = None
     if params["track.model"] == "beam":
         green = compute_green_function(
-            params["track.bending_stiffness_nm2"], params["track.mass_per_length_kg_per_m"],
+            params["track.bending_stiffness_nm2"],
+            params["track.mass_per_length_kg_per_m"],
             params["track.foundation_stiffness_n_per_m2"],
-            params["track.foundation_damping_ns_per_m2"], params.speed_ms, params["run.dt_s"],
-            params["track.green_tolerance"])
+            params["track.foundation_damping_ns_per_m2"],
+            params.speed_ms,
+            params["run.dt_s"],
+            params["track.green_tolerance"],
+        )
     prof = simulation.profile_for(params)
     r = prof(grid.t_s * params.speed_ms)
     return params, grid, green, r, params.speed_ms * float(prof.slope(0.0))
@@ -81,21 +92,40 @@ def _naive(params, green, r, v0, **extra):
     friction = p["vehicle.friction"]
     n_static = _normal_force_n(p)
     return naive.run_laws(
-        None if green is None else green.g_m_per_ns, p["run.dt_s"], r, v0,
-        mc=p["vehicle.carbody_mass_kg"], mw=p["vehicle.wheel_mass_kg"],
+        None if green is None else green.g_m_per_ns,
+        p["run.dt_s"],
+        r,
+        v0,
+        mc=p["vehicle.carbody_mass_kg"],
+        mw=p["vehicle.wheel_mass_kg"],
         ko=p["vehicle.suspension_stiffness_n_per_m"],
         co=p["vehicle.suspension_damping_ns_per_m"],
         fs=p["vehicle.mu_static"] * n_static if friction else 0.0,
         fk=p["vehicle.mu_kinetic"] * n_static if friction else 0.0,
-        kh=p["vehicle.contact_stiffness_n_per_m"], friction=friction,
-        law=p["vehicle.friction_law"], kappa=p["vehicle.lenoir_factor"], normal_n=n_static,
-        vs=p["vehicle.stribeck_velocity_ms"], dex=p["vehicle.stribeck_exponent"],
-        contact=p["contact.law"], q0=_static_load_n(p), **extra)
+        kh=p["vehicle.contact_stiffness_n_per_m"],
+        friction=friction,
+        law=p["vehicle.friction_law"],
+        kappa=p["vehicle.lenoir_factor"],
+        normal_n=n_static,
+        vs=p["vehicle.stribeck_velocity_ms"],
+        dex=p["vehicle.stribeck_exponent"],
+        contact=p["contact.law"],
+        q0=_static_load_n(p),
+        **extra,
+    )
 
 
-PAIRS = (("zc", kernel.ZC), ("zw", kernel.ZW), ("vc", kernel.VC), ("vw", kernel.VW),
-         ("ac", kernel.AC), ("aw", kernel.AW), ("dq", kernel.DQ), ("w", kernel.W),
-         ("ff", kernel.FF))
+PAIRS = (
+    ("zc", kernel.ZC),
+    ("zw", kernel.ZW),
+    ("vc", kernel.VC),
+    ("vw", kernel.VW),
+    ("ac", kernel.AC),
+    ("aw", kernel.AW),
+    ("dq", kernel.DQ),
+    ("w", kernel.W),
+    ("ff", kernel.FF),
+)
 
 
 def _breakaways(stick):
@@ -113,8 +143,12 @@ def _orders(errors):
 
 
 #: the paper's vehicle at 120 km/h on 100 m of its profile scaled to 2.19 mm RMS: stick-slip
-STICK_SLIP_RUN = {"run.speed_kmh": SPEED_KMH, "run.distance_m": 100.0,
-                  "irregularity.rms_mm": 2.19, "run.lead_in_m": 0.0}
+STICK_SLIP_RUN = {
+    "run.speed_kmh": SPEED_KMH,
+    "run.distance_m": 100.0,
+    "irregularity.rms_mm": 2.19,
+    "run.lead_in_m": 0.0,
+}
 
 
 def _assert_same_run(a, b, allowed_to_differ):
@@ -131,8 +165,9 @@ def _assert_same_run(a, b, allowed_to_differ):
     keys = set(a.summary) | set(b.summary)
     for key in keys - set(allowed_to_differ) - {"elapsed_s"}:
         u, v = a.summary[key], b.summary[key]
-        same = u == v or (isinstance(u, float) and isinstance(v, float)
-                          and math.isnan(u) and math.isnan(v))
+        same = u == v or (
+            isinstance(u, float) and isinstance(v, float) and math.isnan(u) and math.isnan(v)
+        )
         assert same, (key, u, v)
 
 
@@ -141,9 +176,15 @@ def test_lenoir_without_a_link_is_the_constant_law_bit_for_bit():
     constant ones exactly, on a case that sticks and slips."""
     const = frictionride.simulate("paper", STICK_SLIP_RUN)
     assert 0.2 < const.summary["stick_fraction"] < 0.8 and const.summary["slip_events"] > 20
-    lenoir = frictionride.simulate("paper", {
-        **STICK_SLIP_RUN, "vehicle.friction_law": "lenoir", "vehicle.lenoir_factor": 0.0,
-        "vehicle.lenoir_base_force_n": frictionride.resolve("paper")["vehicle.normal_force_n"]})
+    lenoir = frictionride.simulate(
+        "paper",
+        {
+            **STICK_SLIP_RUN,
+            "vehicle.friction_law": "lenoir",
+            "vehicle.lenoir_factor": 0.0,
+            "vehicle.lenoir_base_force_n": frictionride.resolve("paper")["vehicle.normal_force_n"],
+        },
+    )
     assert lenoir.summary["friction_law"] == "lenoir"
     _assert_same_run(const, lenoir, {"friction_law"})
 
@@ -154,9 +195,15 @@ def test_stribeck_with_an_infinite_velocity_is_constant_friction_at_mu_s():
     vectorised step, the Stribeck lane the scalar one with its Newton solve)."""
     const = frictionride.simulate("paper", {**STICK_SLIP_RUN, "vehicle.mu_kinetic": 0.18})
     assert 0.2 < const.summary["stick_fraction"] < 0.8 and const.summary["slip_events"] > 20
-    stribeck = frictionride.simulate("paper", {
-        **STICK_SLIP_RUN, "vehicle.friction_law": "stribeck",
-        "vehicle.stribeck_velocity_ms": 1e300, "vehicle.stribeck_exponent": 2.0})
+    stribeck = frictionride.simulate(
+        "paper",
+        {
+            **STICK_SLIP_RUN,
+            "vehicle.friction_law": "stribeck",
+            "vehicle.stribeck_velocity_ms": 1e300,
+            "vehicle.stribeck_exponent": 2.0,
+        },
+    )
     assert stribeck.summary["kinetic_friction_kn"] < const.summary["kinetic_friction_kn"]
     _assert_same_run(const, stribeck, {"friction_law", "kinetic_friction_kn"})
 
@@ -164,8 +211,12 @@ def test_stribeck_with_an_infinite_velocity_is_constant_friction_at_mu_s():
 #: Free decay with Coulomb friction (tests/test_friction_references.py): the car body released
 #: 17 mm above an immovable wheel on a rigid rail, Fs = 6 kN, Fk = 5 kN; it turns three times
 #: and stops at the fourth turn.
-DECAY = {"track.model": "rigid", "vehicle.wheel_mass_kg": 1e12, "static_friction_kn": 6.0,
-         "run.dt_s": 2.5e-5}
+DECAY = {
+    "track.model": "rigid",
+    "vehicle.wheel_mass_kg": 1e12,
+    "static_friction_kn": 6.0,
+    "run.dt_s": 2.5e-5,
+}
 DECAY_ZR0_M, DECAY_S = 0.017, 0.9
 
 
@@ -221,21 +272,33 @@ def test_stribeck_tends_to_the_constant_law_as_v_s_falls():
 #: critical 2 sqrt(ko Mc)) that keeps it sliding down the whole run: v_rel < 0 from the first
 #: step to the last, no switch. The naive starts it sliding from rest with the slip's
 #: accelerations, which is what the kernel's release (a breakaway at the start of step 1) is.
-RELEASE = {"track.model": "beam", "run.speed_kmh": SPEED_KMH,
-           "run.distance_m": SPEED_MS * 0.15, "irregularity.rms_mm": 1.0,
-           "vehicle.suspension_damping_ns_per_m": 6e5}
+RELEASE = {
+    "track.model": "beam",
+    "run.speed_kmh": SPEED_KMH,
+    "run.distance_m": SPEED_MS * 0.15,
+    "irregularity.rms_mm": 1.0,
+    "vehicle.suspension_damping_ns_per_m": 6e5,
+}
 RELEASE_ZR0_M = 0.012
 PERMANENT_SLIP = {
     "lenoir": {"vehicle.friction_law": "lenoir", "vehicle.lenoir_factor": 0.4},
     "stribeck": {"vehicle.friction_law": "stribeck", "vehicle.stribeck_velocity_ms": 3e-3},
     # delta = 1: the curve's slope at v = 0 is finite, -(Fs - Fk)/v_s, where the slip starts
-    "stribeck-delta-1": {"vehicle.friction_law": "stribeck", "vehicle.stribeck_velocity_ms": 3e-3,
-                         "vehicle.stribeck_exponent": 1.0},
-    "stribeck-delta-3.5": {"vehicle.friction_law": "stribeck",
-                           "vehicle.stribeck_velocity_ms": 3e-3,
-                           "vehicle.stribeck_exponent": 3.5},
-    "lenoir-hertz": {"vehicle.friction_law": "lenoir", "vehicle.lenoir_factor": 0.4,
-                     "contact.law": "hertz"},
+    "stribeck-delta-1": {
+        "vehicle.friction_law": "stribeck",
+        "vehicle.stribeck_velocity_ms": 3e-3,
+        "vehicle.stribeck_exponent": 1.0,
+    },
+    "stribeck-delta-3.5": {
+        "vehicle.friction_law": "stribeck",
+        "vehicle.stribeck_velocity_ms": 3e-3,
+        "vehicle.stribeck_exponent": 3.5,
+    },
+    "lenoir-hertz": {
+        "vehicle.friction_law": "lenoir",
+        "vehicle.lenoir_factor": 0.4,
+        "contact.law": "hertz",
+    },
 }
 
 
@@ -271,8 +334,13 @@ HARSH_AMPLITUDE_M = 4e-3
 def harsh_profile(tmp_path_factory):
     x = np.arange(0.0, 12.0, 0.01)
     path = tmp_path_factory.mktemp("profiles") / "harsh.csv"
-    np.savetxt(path, np.column_stack([x, HARSH_AMPLITUDE_M * np.sin(2 * np.pi * x)]),
-               delimiter=",", header="x_m,r_m", comments="")
+    np.savetxt(
+        path,
+        np.column_stack([x, HARSH_AMPLITUDE_M * np.sin(2 * np.pi * x)]),
+        delimiter=",",
+        header="x_m,r_m",
+        comments="",
+    )
     return path
 
 
@@ -285,10 +353,15 @@ def test_hertz_contact_matches_naive_to_rounding_through_flight(case, harsh_prof
     steps off the rail) agree to rounding (measured 1e-12), and so does the kernel's count of
     the steps that end off the rail."""
     extra = {"vehicle.friction": False} if case == "no friction" else {"static_friction_kn": 1e9}
-    params, grid, green, r, v0 = _setup({"run.speed_kmh": SPEED_KMH,
-                                         "run.distance_m": SPEED_MS * 0.15,
-                                         "irregularity.profile_path": str(harsh_profile),
-                                         "contact.law": "hertz", **extra})
+    params, grid, green, r, v0 = _setup(
+        {
+            "run.speed_kmh": SPEED_KMH,
+            "run.distance_m": SPEED_MS * 0.15,
+            "irregularity.profile_path": str(harsh_profile),
+            "contact.law": "hertz",
+            **extra,
+        }
+    )
     loss = np.zeros((1, 3))
     out = simulation.run_kernel(params, green, r, v0, loss_out=loss)
     ref = _naive(params, green, r, v0, locked=case == "locked")
@@ -321,9 +394,16 @@ def test_stick_slip_under_each_law_agrees_statistically_with_naive(law):
     constant law 1e-4 to 3e-4 alike; the bound is 1e-3."""
     rel = []
     for seed in range(3):
-        params, grid, green, r, v0 = _setup({
-            "run.speed_kmh": SPEED_KMH, "run.distance_m": 40.0, "run.dt_s": 2e-4,
-            "run.convolution": "recursive", "irregularity.seed": seed, **STATISTICAL_LAWS[law]})
+        params, grid, green, r, v0 = _setup(
+            {
+                "run.speed_kmh": SPEED_KMH,
+                "run.distance_m": 40.0,
+                "run.dt_s": 2e-4,
+                "run.convolution": "recursive",
+                "irregularity.seed": seed,
+                **STATISTICAL_LAWS[law],
+            }
+        )
         out = simulation.run_kernel(params, green, r, v0)
         ref = _naive(params, green, r, v0, history=green.g_m_per_ns.size - 2)
         stick = out[kernel.STICK] > 0.5
@@ -352,9 +432,17 @@ def test_hertz_departs_from_linear_in_proportion_to_the_amplitude():
     rel, dq = {}, {}
     for rms in (2.0, 1.0):
         for law in ("linear", "hertz"):
-            run = frictionride.simulate("paper", {
-                "run.speed_kmh": SPEED_KMH, "run.distance_m": 60.0, "run.lead_in_m": 0.0,
-                "static_friction_kn": 1e4, "irregularity.rms_mm": rms, "contact.law": law})
+            run = frictionride.simulate(
+                "paper",
+                {
+                    "run.speed_kmh": SPEED_KMH,
+                    "run.distance_m": 60.0,
+                    "run.lead_in_m": 0.0,
+                    "static_friction_kn": 1e4,
+                    "irregularity.rms_mm": rms,
+                    "contact.law": law,
+                },
+            )
             assert run.summary["stick_fraction"] == 1.0
             dq[rms, law] = run.series["dq_n"].to_numpy()
         lin, hz = dq[rms, "linear"], dq[rms, "hertz"]
@@ -396,7 +484,8 @@ def _flight_time_s(drop_m):
 
     def compression(t):
         zw = 0.5 * G_MS2 * t * t + (MC_KG / m_tot) * (MC_KG * G_MS2 / KO_N_PER_M) * (
-            1.0 - math.cos(omega * t))
+            1.0 - math.cos(omega * t)
+        )
         return d0 + zw - drop_m
 
     assert compression(0.0) < 0.0 < compression(0.1)  # off the rail at once, down in 0.1 s
@@ -405,7 +494,7 @@ def _flight_time_s(drop_m):
 
 def _smoothstep(s):
     s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def _step_profile(path, drop_m, x_mid_m, width_m=5e-5):
@@ -414,16 +503,27 @@ def _step_profile(path, drop_m, x_mid_m, width_m=5e-5):
     so that the spline's ringing at the ramp's ends dies within a few um."""
     x = np.arange(0.0, 0.4, 1e-5)
     r = drop_m * _smoothstep((x - x_mid_m) / width_m + 0.5)
-    np.savetxt(path, np.column_stack([x, r]), delimiter=",", header="x_m,r_m", comments="",
-               fmt="%.17g")
+    np.savetxt(
+        path, np.column_stack([x, r]), delimiter=",", header="x_m,r_m", comments="", fmt="%.17g"
+    )
     return str(path)
 
 
 def _flight_run(profile, law, distance_m):
-    return frictionride.simulate("paper", {
-        "track.model": "rigid", "vehicle.friction": False, "contact.law": law,
-        "run.speed_kmh": SPEED_KMH, "run.dt_s": FLIGHT_DT_S, "run.distance_m": distance_m,
-        "run.lead_in_m": 0.0, "irregularity.profile_path": profile}, series=False).summary
+    return frictionride.simulate(
+        "paper",
+        {
+            "track.model": "rigid",
+            "vehicle.friction": False,
+            "contact.law": law,
+            "run.speed_kmh": SPEED_KMH,
+            "run.dt_s": FLIGHT_DT_S,
+            "run.distance_m": distance_m,
+            "run.lead_in_m": 0.0,
+            "irregularity.profile_path": profile,
+        },
+        series=False,
+    ).summary
 
 
 def test_free_flight_after_a_step_down_lands_at_the_closed_form_time(tmp_path):
@@ -479,8 +579,10 @@ LENOIR_CASE = {"vehicle.friction_law": "lenoir", "vehicle.lenoir_factor": 0.4}
 
 
 def _lenoir_stick_slip(dt_s):
-    params = frictionride.resolve("paper", {"track.model": "rigid", "run.speed_kmh": SPEED_KMH,
-                                            "run.dt_s": dt_s, **LENOIR_CASE})
+    params = frictionride.resolve(
+        "paper",
+        {"track.model": "rigid", "run.speed_kmh": SPEED_KMH, "run.dt_s": dt_s, **LENOIR_CASE},
+    )
     t = np.arange(int(round(0.3 / dt_s)) + 1) * dt_s
     ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / 0.05, 0.0, 1.0)))
     return params, 1e-3 * ramp * np.cos(2 * np.pi * SPEED_MS * t / 3.0)
@@ -495,7 +597,7 @@ def test_lenoir_switching_is_second_order_where_step_boundaries_are_first():
     run at dt = 6.25e-7 s taken over three halvings together (measured 1.7e-7 ... 3.2e-8 m,
     order 0.79; at 2.5e-6 s 30 times the kernel's 1.1e-9 m). A limit off by a factor in its
     slope would leave the naive's error standing at the two models' difference."""
-    dts = [2e-5 / 2 ** j for j in range(5)]
+    dts = [2e-5 / 2**j for j in range(5)]
     ref_dt = dts[-1] / 2
     ref_params, ref_r = _lenoir_stick_slip(ref_dt)
     ref = simulation.run_kernel(ref_params, None, ref_r, 0.0)
@@ -510,17 +612,17 @@ def test_lenoir_switching_is_second_order_where_step_boundaries_are_first():
         params, r = _lenoir_stick_slip(dt)
         out = simulation.run_kernel(params, None, r, 0.0)
         assert _breakaways(out[kernel.STICK]) == n_breakaways
-        kernel_z.append((out[kernel.ZC] - out[kernel.ZW])[::round(dts[0] / dt)])
+        kernel_z.append((out[kernel.ZC] - out[kernel.ZW])[:: round(dts[0] / dt)])
         if j < 4:
             slow = _naive(params, None, r, 0.0)
             assert _breakaways(slow["stick"]) == n_breakaways
-            naive_err.append(np.max(np.abs(slow["zc"] - slow["zw"] - ref_z[::round(dt / ref_dt)])))
+            naive_err.append(np.max(np.abs(slow["zc"] - slow["zw"] - ref_z[:: round(dt / ref_dt)])))
     diffs = [np.max(np.abs(a - b)) for a, b in zip(kernel_z[:-1], kernel_z[1:])]
     orders = _orders(diffs)
     assert np.all(np.abs(orders - 2.0) < 0.2), orders
     naive_order = math.log2(naive_err[0] / naive_err[-1]) / (len(naive_err) - 1)
     assert 0.5 < naive_order < 1.5, (naive_order, naive_err)
-    kernel_err = np.max(np.abs(kernel_z[3] - ref_z[::round(dts[0] / ref_dt)]))
+    kernel_err = np.max(np.abs(kernel_z[3] - ref_z[:: round(dts[0] / ref_dt)]))
     assert naive_err[-1] > 10 * kernel_err
 
 
@@ -537,22 +639,32 @@ def _stribeck_dt_limit_s(params):
     mc, mw = p["vehicle.carbody_mass_kg"], p["vehicle.wheel_mass_kg"]
     delta = p["vehicle.stribeck_exponent"]
     drop = (p["vehicle.mu_static"] - p["vehicle.mu_kinetic"]) * _normal_force_n(p)
-    best = optimize.minimize_scalar(lambda x: -delta * x ** (delta - 1) * math.exp(-x ** delta),
-                                    bounds=(0.0, 3.0), method="bounded",
-                                    options={"xatol": 1e-12})
+    best = optimize.minimize_scalar(
+        lambda x: -delta * x ** (delta - 1) * math.exp(-(x**delta)),
+        bounds=(0.0, 3.0),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
     slope = max(-best.fun, 1.0 if delta == 1.0 else 0.0)
     return mc * mw / (mc + mw) * p["vehicle.stribeck_velocity_ms"] / (drop * slope)
 
 
-@pytest.mark.parametrize("overrides,key,value,allowed", [
-    ({"vehicle.friction_law": "bogus"}, "vehicle.friction_law", "bogus",
-     "constant | lenoir | stribeck"),
-    ({"vehicle.stribeck_exponent": 0.5}, "vehicle.stribeck_exponent", 0.5, "[1, 10]"),
-    ({"vehicle.stribeck_exponent": 10.5}, "vehicle.stribeck_exponent", 10.5, "[1, 10]"),
-    ({"vehicle.stribeck_velocity_ms": 0.0}, "vehicle.stribeck_velocity_ms", 0.0, "> 0"),
-    ({"vehicle.lenoir_factor": -0.1}, "vehicle.lenoir_factor", -0.1, "[0, 10]"),
-    ({"contact.law": "x"}, "contact.law", "x", "linear | hertz"),
-])
+@pytest.mark.parametrize(
+    "overrides,key,value,allowed",
+    [
+        (
+            {"vehicle.friction_law": "bogus"},
+            "vehicle.friction_law",
+            "bogus",
+            "constant | lenoir | stribeck",
+        ),
+        ({"vehicle.stribeck_exponent": 0.5}, "vehicle.stribeck_exponent", 0.5, "[1, 10]"),
+        ({"vehicle.stribeck_exponent": 10.5}, "vehicle.stribeck_exponent", 10.5, "[1, 10]"),
+        ({"vehicle.stribeck_velocity_ms": 0.0}, "vehicle.stribeck_velocity_ms", 0.0, "> 0"),
+        ({"vehicle.lenoir_factor": -0.1}, "vehicle.lenoir_factor", -0.1, "[0, 10]"),
+        ({"contact.law": "x"}, "contact.law", "x", "linear | hertz"),
+    ],
+)
 def test_bad_law_values_are_refused_naming_key_value_and_rule(overrides, key, value, allowed):
     with pytest.raises(ParameterError) as info:
         frictionride.resolve("paper", overrides)
@@ -568,8 +680,9 @@ def test_a_stribeck_velocity_too_small_for_the_step_is_refused_at_the_limit(delt
     unit = frictionride.resolve("paper", {**over, "vehicle.stribeck_velocity_ms": 1.0})
     dt = unit["run.dt_s"]
     v_at_limit = dt / _stribeck_dt_limit_s(unit)  # the limit is proportional to v_s
-    ok = frictionride.resolve("paper", {**over, "vehicle.stribeck_velocity_ms":
-                                        v_at_limit * (1 + 1e-6)})
+    ok = frictionride.resolve(
+        "paper", {**over, "vehicle.stribeck_velocity_ms": v_at_limit * (1 + 1e-6)}
+    )
     assert _stribeck_dt_limit_s(ok) > dt
     v_small = v_at_limit * (1 - 1e-6)
     with pytest.raises(ParameterError) as info:
@@ -587,9 +700,21 @@ def test_a_stribeck_velocity_too_small_for_the_step_is_refused_at_the_limit(delt
 
 
 def test_the_cli_refuses_a_bad_law_with_exit_status_2():
-    proc = subprocess.run([sys.executable, "-m", "frictionride.cli", "simulate",
-                           "--set", "run.distance_m=5", "--set", "vehicle.stribeck_exponent=0.5"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "simulate",
+            "--set",
+            "run.distance_m=5",
+            "--set",
+            "vehicle.stribeck_exponent=0.5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     assert "vehicle.stribeck_exponent" in proc.stderr and "[1, 10]" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -603,19 +728,38 @@ def test_law_axes_sweep_as_simulate_runs_them(tmp_path):
     """friction_law x contact.law x static friction: vehicle keys all, so one group of 12
     lanes, the paper's laws beside the others in the same chunks; each row's a_eff is
     ``simulate``'s for its point (a lane's arithmetic is the same whatever its neighbours)."""
-    fixed = {"run.speed_kmh": SPEED_KMH, "run.distance_m": 30.0, "run.lead_in_m": 0.0,
-             "run.dt_s": 2e-4, "vehicle.stribeck_velocity_ms": 0.02}
-    spec = {"name": "laws", "set": fixed,
-            "axes": {"vehicle.friction_law": ["constant", "lenoir", "stribeck"],
-                     "contact.law": ["linear", "hertz"], "static_friction_kn": [2.0, 5.0]}}
+    fixed = {
+        "run.speed_kmh": SPEED_KMH,
+        "run.distance_m": 30.0,
+        "run.lead_in_m": 0.0,
+        "run.dt_s": 2e-4,
+        "vehicle.stribeck_velocity_ms": 0.02,
+    }
+    spec = {
+        "name": "laws",
+        "set": fixed,
+        "axes": {
+            "vehicle.friction_law": ["constant", "lenoir", "stribeck"],
+            "contact.law": ["linear", "hertz"],
+            "static_friction_kn": [2.0, 5.0],
+        },
+    }
     runs = frictionride.sweep(spec, out=tmp_path / "laws", jobs=1)
     assert len(runs) == 12 and runs["group_id"].nunique() == 1
     assert set(zip(runs["friction_law"], runs["contact_law"])) == {
-        (f, c) for f in ("constant", "lenoir", "stribeck") for c in ("linear", "hertz")}
+        (f, c) for f in ("constant", "lenoir", "stribeck") for c in ("linear", "hertz")
+    }
     for row in runs.itertuples():
-        one = frictionride.simulate("paper", {
-            **fixed, "vehicle.friction_law": row.friction_law, "contact.law": row.contact_law,
-            "static_friction_kn": row.static_friction_kn}, series=False).summary
+        one = frictionride.simulate(
+            "paper",
+            {
+                **fixed,
+                "vehicle.friction_law": row.friction_law,
+                "contact.law": row.contact_law,
+                "static_friction_kn": row.static_friction_kn,
+            },
+            series=False,
+        ).summary
         assert one["friction_law"] == row.friction_law and one["contact_law"] == row.contact_law
         assert row.a_eff_ms2 == pytest.approx(one["a_eff_ms2"], rel=1e-12, abs=0.0)
         assert row.stick_fraction == one["stick_fraction"]

@@ -10,8 +10,9 @@ def _numpy_reference(ac, stick, dq, static_load_n):
     st = np.asarray(stick) > 0.5
     return {
         # sqrt(1/T Int a^2 dt) by the trapezoid rule (numpy's), the time mean over the section
-        "a_eff_ms2": (np.sqrt(np.trapezoid(ac * ac) / (ac.size - 1)) if ac.size > 1
-                      else abs(ac[0])),
+        "a_eff_ms2": (
+            np.sqrt(np.trapezoid(ac * ac) / (ac.size - 1)) if ac.size > 1 else abs(ac[0])
+        ),
         "a_max_ms2": np.max(np.abs(ac)),
         "stick_fraction": st.mean(),
         "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
@@ -30,8 +31,10 @@ def _loss_reference(force, dt):
     with np.errstate(divide="ignore", invalid="ignore"):
         cross = np.abs(np.minimum(f0, f1)) / np.abs(f1 - f0)  # share of the interval below 0
     below = np.where((f0 > 0) != (f1 > 0), cross, below)
-    return {"contact_loss_time_s": below.sum() * dt,
-            "contact_loss_events": int(np.count_nonzero((f0 > 0) & (f1 <= 0)))}
+    return {
+        "contact_loss_time_s": below.sum() * dt,
+        "contact_loss_events": int(np.count_nonzero((f0 > 0) & (f1 <= 0))),
+    }
 
 
 @pytest.mark.parametrize("stick_dtype", [np.uint8, np.float64])
@@ -41,8 +44,9 @@ def test_plain_statistics_match_numpy(stick_dtype, n):
     ac = 0.4 * rng.standard_normal(n) + 0.01
     stick = (rng.random(n) < 0.6).astype(stick_dtype)
     dq = 3e4 * rng.standard_normal(n)
-    got = metrics.summarize(ac=ac, stick=stick, dq=dq, dt_s=5e-5, distance_m=10.0,
-                            static_load_n=5e4, hf_cutoff_hz=33.0)
+    got = metrics.summarize(
+        ac=ac, stick=stick, dq=dq, dt_s=5e-5, distance_m=10.0, static_load_n=5e4, hf_cutoff_hz=33.0
+    )
     ref = _numpy_reference(ac, stick, dq, 5e4)
     for key, value in ref.items():
         assert got[key] == pytest.approx(value, rel=1e-12), key
@@ -56,8 +60,15 @@ def test_hf_share_uses_the_variance_about_the_mean():
     dt = 5e-5
     t = np.arange(200_000) * dt
     ac = 3.0 + 0.2 * np.sin(2 * np.pi * 80.0 * t) + 0.05 * np.sin(2 * np.pi * 2.0 * t)
-    got = metrics.summarize(ac=ac, stick=np.zeros(t.size), dq=np.zeros(t.size), dt_s=dt,
-                            distance_m=1.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+    got = metrics.summarize(
+        ac=ac,
+        stick=np.zeros(t.size),
+        dq=np.zeros(t.size),
+        dt_s=dt,
+        distance_m=1.0,
+        static_load_n=1.0,
+        hf_cutoff_hz=33.0,
+    )
     ref = metrics.energy_fraction_above(ac, dt, 33.0)
     assert got["hf_energy_fraction"] == pytest.approx(ref, abs=2e-3)
     assert got["hf_energy_fraction"] == pytest.approx(0.2**2 / (0.2**2 + 0.05**2), abs=5e-3)
@@ -66,26 +77,43 @@ def test_hf_share_uses_the_variance_about_the_mean():
 def test_a_non_finite_section_gives_nan_not_a_number_that_looks_right():
     ac = np.ones(1000)
     ac[500] = np.nan
-    got = metrics.summarize(ac=ac, stick=np.zeros(1000), dq=np.zeros(1000), dt_s=5e-5,
-                            distance_m=1.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+    got = metrics.summarize(
+        ac=ac,
+        stick=np.zeros(1000),
+        dq=np.zeros(1000),
+        dt_s=5e-5,
+        distance_m=1.0,
+        static_load_n=1.0,
+        hf_cutoff_hz=33.0,
+    )
     assert np.isnan(got["a_eff_ms2"]) and np.isnan(got["a_max_ms2"])
 
 
 def test_sections_of_different_lengths_are_refused():
     with pytest.raises(ValueError, match="one length"):
-        metrics.summarize(ac=np.ones(10), stick=np.ones(9), dq=np.ones(10), dt_s=5e-5,
-                          distance_m=1.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+        metrics.summarize(
+            ac=np.ones(10),
+            stick=np.ones(9),
+            dq=np.ones(10),
+            dt_s=5e-5,
+            distance_m=1.0,
+            static_load_n=1.0,
+            hf_cutoff_hz=33.0,
+        )
 
 
 # --- the stick counts on sections whose flags sit at the edges --------------------------------
+
 
 def _stick_reference(stick, distance_m):
     """Stick fraction, stick -> slip transitions and stick distance, restated with numpy."""
     st = np.asarray(stick) > 0.5
     fraction = np.count_nonzero(st) / st.size
-    return {"stick_fraction": fraction,
-            "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
-            "stick_distance_m": fraction * distance_m}
+    return {
+        "stick_fraction": fraction,
+        "slip_events": int(np.count_nonzero(st[:-1] & ~st[1:])),
+        "stick_distance_m": fraction * distance_m,
+    }
 
 
 def _flags(n, stuck):
@@ -121,8 +149,15 @@ def test_stick_counts_at_the_section_edges(case, stick_dtype):
     distance = 12.5
     _, _, steps, events, *_ = metrics._section_stats(ac, stick, dq, 1.0)
     assert (steps, events) == (stick_steps, slip_events)
-    got = metrics.summarize(ac=ac, stick=stick, dq=dq, dt_s=5e-5, distance_m=distance,
-                            static_load_n=1.0, hf_cutoff_hz=33.0)
+    got = metrics.summarize(
+        ac=ac,
+        stick=stick,
+        dq=dq,
+        dt_s=5e-5,
+        distance_m=distance,
+        static_load_n=1.0,
+        hf_cutoff_hz=33.0,
+    )
     ref = _stick_reference(stick, distance)
     assert ref["slip_events"] == slip_events and ref["stick_fraction"] == stick_steps / n
     assert got["slip_events"] == ref["slip_events"]
@@ -136,8 +171,15 @@ def test_a_long_section_stuck_at_its_first_sample_only():
     n = 100_003
     for stuck in ([0], [0, n - 1], list(range(0, n, 7))):
         stick = _flags(n, stuck).astype(np.uint8)
-        got = metrics.summarize(ac=np.full(n, 0.1), stick=stick, dq=np.zeros(n), dt_s=5e-5,
-                                distance_m=500.0, static_load_n=1.0, hf_cutoff_hz=33.0)
+        got = metrics.summarize(
+            ac=np.full(n, 0.1),
+            stick=stick,
+            dq=np.zeros(n),
+            dt_s=5e-5,
+            distance_m=500.0,
+            static_load_n=1.0,
+            hf_cutoff_hz=33.0,
+        )
         ref = _stick_reference(stick, 500.0)
         assert got["stick_fraction"] == ref["stick_fraction"] == len(stuck) / n
         assert got["slip_events"] == ref["slip_events"]

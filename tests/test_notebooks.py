@@ -13,8 +13,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = ROOT / "notebooks"
-NOTEBOOKS = ["01_paper_figures.ipynb", "02_friction_speed_surface.ipynb", "03_validation.ipynb",
-             "04_vehicles.ipynb"]
+NOTEBOOKS = [
+    "01_paper_figures.ipynb",
+    "02_friction_speed_surface.ipynb",
+    "03_validation.ipynb",
+    "04_vehicles.ipynb",
+]
 KERNEL_NAME = "frictionride-tests"
 CELL_TIMEOUT_S = 600
 
@@ -46,10 +50,15 @@ def jupyter_path(tmp_path_factory):
     folder = tmp_path_factory.mktemp("jupyter")
     spec = folder / "kernels" / KERNEL_NAME
     spec.mkdir(parents=True)
-    (spec / "kernel.json").write_text(json.dumps({
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "display_name": "frictionride tests", "language": "python",
-    }))
+    (spec / "kernel.json").write_text(
+        json.dumps(
+            {
+                "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+                "display_name": "frictionride tests",
+                "language": "python",
+            }
+        )
+    )
     return folder
 
 
@@ -64,15 +73,28 @@ def test_notebook_runs_clean_in_quick_mode(name, jupyter_path, tmp_path, monkeyp
     monkeypatch.setenv("IPYTHONDIR", str(tmp_path / "ipython"))
     monkeypatch.setenv("PYDEVD_DISABLE_FILE_VALIDATION", "1")  # debugpy's frozen-modules note
     nb = _read(NOTEBOOK_DIR / name)
-    client = NotebookClient(nb, kernel_name=KERNEL_NAME, timeout=CELL_TIMEOUT_S,
-                            resources={"metadata": {"path": str(NOTEBOOK_DIR)}})
+    client = NotebookClient(
+        nb,
+        kernel_name=KERNEL_NAME,
+        timeout=CELL_TIMEOUT_S,
+        resources={"metadata": {"path": str(NOTEBOOK_DIR)}},
+    )
     client.execute()  # raises CellExecutionError naming the cell on any error
 
-    stderr = [(i, out.text) for i, cell in enumerate(nb.cells) if cell.cell_type == "code"
-              for out in cell.outputs if out.output_type == "stream" and out.name == "stderr"]
+    stderr = [
+        (i, out.text)
+        for i, cell in enumerate(nb.cells)
+        if cell.cell_type == "code"
+        for out in cell.outputs
+        if out.output_type == "stream" and out.name == "stderr"
+    ]
     assert not stderr, stderr
-    images = sum("image/png" in out.get("data", {}) for cell in nb.cells
-                 if cell.cell_type == "code" for out in cell.outputs)
+    images = sum(
+        "image/png" in out.get("data", {})
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
     assert images >= 5
     # everything it made went to the results folder it was given
     if name != "03_validation.ipynb":

@@ -14,8 +14,9 @@ PAPER_DT = 5e-5
 def _direct_weights(params, green):
     """c_1..c_L of the direct sum, straight from the quadrature."""
     length = green.g_m_per_ns.size - 2
-    _, krev = convolution.weights(green.g_m_per_ns, params["run.dt_s"], length,
-                                  params["run.convolution_quadrature"])
+    _, krev = convolution.weights(
+        green.g_m_per_ns, params["run.dt_s"], length, params["run.convolution_quadrature"]
+    )
     return krev[::-1]
 
 
@@ -39,9 +40,14 @@ CASES = [
 def test_recursive_tail_meets_its_tolerance_at_any_step_and_speed(factor, speed_kmh, tolerance):
     """The tail the kernel is given, evaluated term by term, against every weight of the direct
     sum: within the tolerance, and the error the run records is the one measured here."""
-    params = frictionride.resolve("paper", {"run.dt_s": PAPER_DT * factor,
-                                            "run.speed_kmh": speed_kmh,
-                                            "run.convolution_tolerance": tolerance})
+    params = frictionride.resolve(
+        "paper",
+        {
+            "run.dt_s": PAPER_DT * factor,
+            "run.speed_kmh": speed_kmh,
+            "run.convolution_tolerance": tolerance,
+        },
+    )
     green = simulation.green_for(params)
     conv = simulation.convolution_for(params, green, 10**9)
     assert conv.method == "recursive"
@@ -56,7 +62,7 @@ def test_recursive_tail_meets_its_tolerance_at_any_step_and_speed(factor, speed_
     # past the cut the true weights end and the recursion goes on: what the terms add there,
     # summed to infinity (|z|^j falls monotonically), relative to the whole history
     r = np.abs(conv.poles)
-    beyond = np.sum(np.abs(conv.residues) * r ** j.size / (1 - r)) / np.sum(np.abs(c))
+    beyond = np.sum(np.abs(conv.residues) * r**j.size / (1 - r)) / np.sum(np.abs(c))
     assert beyond <= tolerance
     assert max(err, beyond) == pytest.approx(conv.fit_error, rel=1e-6)
 
@@ -87,8 +93,11 @@ def test_a_fit_that_misses_its_tolerance_is_refused_before_any_run(monkeypatch, 
 
 
 def test_the_fit_error_is_recorded_in_every_summary():
-    run = frictionride.simulate("paper", {"run.speed_kmh": 120.0, "run.distance_m": 5.0,
-                                          "run.dt_s": PAPER_DT / 2}, series=False)
+    run = frictionride.simulate(
+        "paper",
+        {"run.speed_kmh": 120.0, "run.distance_m": 5.0, "run.dt_s": PAPER_DT / 2},
+        series=False,
+    )
     s = run.summary
     assert s["convolution_method"] == "recursive"
     assert 0 < s["fit_error"] <= 1e-10
@@ -131,10 +140,16 @@ def test_default_method_is_second_order_in_dt(study):
 
 @pytest.mark.parametrize("factor", convergence.DEFAULT_FACTORS)
 def test_recursive_and_direct_agree_at_every_dt_on_the_linear_case(factor):
-    over = {**_BASE, **CONVERGENCE_CASES["locked"], "run.lead_in_m": 0.0,
-            "run.dt_s": PAPER_DT * factor}
-    runs = [frictionride.simulate("paper", {**over, "run.convolution": m}).series
-            for m in ("recursive", "direct")]
+    over = {
+        **_BASE,
+        **CONVERGENCE_CASES["locked"],
+        "run.lead_in_m": 0.0,
+        "run.dt_s": PAPER_DT * factor,
+    }
+    runs = [
+        frictionride.simulate("paper", {**over, "run.convolution": m}).series
+        for m in ("recursive", "direct")
+    ]
     for column in ("zc_m", "dq_n", "ac_ms2"):
         a, b = (r[column].to_numpy() for r in runs)
         assert np.max(np.abs(a - b)) / np.max(np.abs(b)) < 1e-9, column

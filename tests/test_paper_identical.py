@@ -40,21 +40,29 @@ print(json.dumps(out))
 
 @pytest.fixture(scope="module")
 def now(tmp_path_factory):
-    env = {**__import__("os").environ,
-           "FRICTIONRIDE_CACHE_DIR": str(tmp_path_factory.mktemp("fresh_cache"))}
+    env = {
+        **__import__("os").environ,
+        "FRICTIONRIDE_CACHE_DIR": str(tmp_path_factory.mktemp("fresh_cache")),
+    }
     cases = json.dumps([c["overrides"] for c in REFERENCE["cases"]])
-    done = subprocess.run([sys.executable, "-c", _RUN, cases], env=env, capture_output=True,
-                          text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", _RUN, cases], env=env, capture_output=True, text=True, check=True
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("index", range(len(REFERENCE["cases"])),
-                         ids=lambda i: str(REFERENCE["cases"][i]["overrides"]))
+@pytest.mark.parametrize(
+    "index", range(len(REFERENCE["cases"])), ids=lambda i: str(REFERENCE["cases"][i]["overrides"])
+)
 def test_paper_vehicle_bit_identical_to_before(now, index):
     before, after = REFERENCE["cases"][index], now[index]
-    moved = {key: (float.fromhex(hexed), float.fromhex(after["summary"][key]))
-             for key, hexed in before["summary"].items() if after["summary"][key] != hexed}
+    moved = {
+        key: (float.fromhex(hexed), float.fromhex(after["summary"][key]))
+        for key, hexed in before["summary"].items()
+        if after["summary"][key] != hexed
+    }
     assert not moved, f"summary values moved from {REFERENCE['commit']}: {moved}"
-    changed = [c for c, digest in before["series_sha256"].items()
-               if after["series_sha256"][c] != digest]
+    changed = [
+        c for c, digest in before["series_sha256"].items() if after["series_sha256"][c] != digest
+    ]
     assert not changed, f"series columns changed from {REFERENCE['commit']}: {changed}"

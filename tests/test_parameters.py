@@ -47,7 +47,7 @@ def assert_names(exc: ParameterError, key: str, value, allowed: str) -> None:
     msg = str(exc)
     assert exc.key == key
     assert msg.startswith(f"{key} = "), msg
-    shown = msg[len(key) + 3:]
+    shown = msg[len(key) + 3 :]
     assert shown.startswith((repr(value), str(value))), msg
     assert allowed.lower() in msg.lower(), msg
 
@@ -111,8 +111,9 @@ def test_static_friction_kn_sets_the_normal_force_with_mu_fixed(fs_kn):
 
 
 def test_static_friction_kn_keeps_other_mu_values_fixed_too():
-    p = resolve("paper", {"static_friction_kn": 3.0, "vehicle.mu_static": 0.3,
-                          "vehicle.mu_kinetic": 0.1})
+    p = resolve(
+        "paper", {"static_friction_kn": 3.0, "vehicle.mu_static": 0.3, "vehicle.mu_kinetic": 0.1}
+    )
     assert p.static_friction_n == pytest.approx(3000.0, rel=1e-14)
     assert p.kinetic_friction_n == pytest.approx(1000.0, rel=1e-14)
     assert p["vehicle.normal_force_n"] == pytest.approx(10000.0, rel=1e-14)
@@ -134,8 +135,10 @@ def test_static_friction_kn_with_the_normal_force_is_an_error():
 
 def test_static_friction_kn_needs_a_positive_static_coefficient():
     with pytest.raises(ParameterError) as info:
-        resolve("paper", {"static_friction_kn": 5.0, "vehicle.mu_static": 0.0,
-                          "vehicle.mu_kinetic": 0.0})
+        resolve(
+            "paper",
+            {"static_friction_kn": 5.0, "vehicle.mu_static": 0.0, "vehicle.mu_kinetic": 0.0},
+        )
     assert_names(info.value, "static_friction_kn", 5.0, "mu_static > 0")
 
 
@@ -144,101 +147,233 @@ def test_static_friction_kn_needs_a_positive_static_coefficient():
 
 BAD = {
     "typo suggests": ({"run.sped_kmh": 80}, "run.sped_kmh", 80, "did you mean run.speed_kmh"),
-    "typo suggests derived": ({"static_friction_k": 2}, "static_friction_k", 2,
-                              "did you mean static_friction_kn"),
+    "typo suggests derived": (
+        {"static_friction_k": 2},
+        "static_friction_k",
+        2,
+        "did you mean static_friction_kn",
+    ),
     "unknown lists keys": ({"xyzzy": 1}, "xyzzy", 1, "known keys are vehicle.carbody_mass_kg"),
-    "non-numeric str": ({"vehicle.carbody_mass_kg": "heavy"}, "vehicle.carbody_mass_kg",
-                        "heavy", "must be a number"),
-    "non-numeric None": ({"vehicle.wheel_mass_kg": None}, "vehicle.wheel_mass_kg", None,
-                         "must be a number"),
+    "non-numeric str": (
+        {"vehicle.carbody_mass_kg": "heavy"},
+        "vehicle.carbody_mass_kg",
+        "heavy",
+        "must be a number",
+    ),
+    "non-numeric None": (
+        {"vehicle.wheel_mass_kg": None},
+        "vehicle.wheel_mass_kg",
+        None,
+        "must be a number",
+    ),
     "non-numeric list": ({"run.dt_s": [1e-5]}, "run.dt_s", [1e-5], "must be a number"),
     "boolean number": ({"run.speed_kmh": True}, "run.speed_kmh", True, "not a boolean"),
-    "nan": ({"vehicle.carbody_mass_kg": float("nan")}, "vehicle.carbody_mass_kg",
-            float("nan"), "finite"),
-    "nan string": ({"track.foundation_stiffness_n_per_m2": "nan"},
-                   "track.foundation_stiffness_n_per_m2", "nan", "finite"),
-    "inf": ({"track.bending_stiffness_nm2": float("inf")}, "track.bending_stiffness_nm2",
-            float("inf"), "finite"),
+    "nan": (
+        {"vehicle.carbody_mass_kg": float("nan")},
+        "vehicle.carbody_mass_kg",
+        float("nan"),
+        "finite",
+    ),
+    "nan string": (
+        {"track.foundation_stiffness_n_per_m2": "nan"},
+        "track.foundation_stiffness_n_per_m2",
+        "nan",
+        "finite",
+    ),
+    "inf": (
+        {"track.bending_stiffness_nm2": float("inf")},
+        "track.bending_stiffness_nm2",
+        float("inf"),
+        "finite",
+    ),
     "-inf string": ({"run.distance_m": "-inf"}, "run.distance_m", "-inf", "finite"),
-    "zero carbody mass": ({"vehicle.carbody_mass_kg": 0.0}, "vehicle.carbody_mass_kg", 0.0,
-                          "must be > 0"),
-    "negative wheel mass": ({"vehicle.wheel_mass_kg": -650.0}, "vehicle.wheel_mass_kg",
-                            -650.0, "must be > 0"),
-    "zero beam mass": ({"track.mass_per_length_kg_per_m": 0}, "track.mass_per_length_kg_per_m",
-                       0, "must be > 0"),
-    "zero suspension stiffness": ({"vehicle.suspension_stiffness_n_per_m": 0},
-                                  "vehicle.suspension_stiffness_n_per_m", 0, "must be > 0"),
-    "negative contact stiffness": ({"vehicle.contact_stiffness_n_per_m": -1.0},
-                                   "vehicle.contact_stiffness_n_per_m", -1.0, "must be > 0"),
-    "zero EI": ({"track.bending_stiffness_nm2": 0.0}, "track.bending_stiffness_nm2", 0.0,
-                "must be > 0"),
-    "negative foundation": ({"track.foundation_stiffness_n_per_m2": -70e6},
-                            "track.foundation_stiffness_n_per_m2", -70e6, "must be > 0"),
+    "zero carbody mass": (
+        {"vehicle.carbody_mass_kg": 0.0},
+        "vehicle.carbody_mass_kg",
+        0.0,
+        "must be > 0",
+    ),
+    "negative wheel mass": (
+        {"vehicle.wheel_mass_kg": -650.0},
+        "vehicle.wheel_mass_kg",
+        -650.0,
+        "must be > 0",
+    ),
+    "zero beam mass": (
+        {"track.mass_per_length_kg_per_m": 0},
+        "track.mass_per_length_kg_per_m",
+        0,
+        "must be > 0",
+    ),
+    "zero suspension stiffness": (
+        {"vehicle.suspension_stiffness_n_per_m": 0},
+        "vehicle.suspension_stiffness_n_per_m",
+        0,
+        "must be > 0",
+    ),
+    "negative contact stiffness": (
+        {"vehicle.contact_stiffness_n_per_m": -1.0},
+        "vehicle.contact_stiffness_n_per_m",
+        -1.0,
+        "must be > 0",
+    ),
+    "zero EI": (
+        {"track.bending_stiffness_nm2": 0.0},
+        "track.bending_stiffness_nm2",
+        0.0,
+        "must be > 0",
+    ),
+    "negative foundation": (
+        {"track.foundation_stiffness_n_per_m2": -70e6},
+        "track.foundation_stiffness_n_per_m2",
+        -70e6,
+        "must be > 0",
+    ),
     "zero dt": ({"run.dt_s": 0.0}, "run.dt_s", 0.0, "must be > 0"),
     "negative dt": ({"run.dt_s": -5e-5}, "run.dt_s", -5e-5, "must be > 0"),
     "zero distance": ({"run.distance_m": 0}, "run.distance_m", 0, "must be > 0"),
     "negative distance": ({"run.distance_m": "-5"}, "run.distance_m", "-5", "must be > 0"),
-    "negative suspension damping": ({"vehicle.suspension_damping_ns_per_m": -1.0},
-                                    "vehicle.suspension_damping_ns_per_m", -1.0, "must be >= 0"),
-    "negative foundation damping": ({"track.foundation_damping_ns_per_m2": -54.821e3},
-                                    "track.foundation_damping_ns_per_m2", -54.821e3,
-                                    "must be >= 0"),
+    "negative suspension damping": (
+        {"vehicle.suspension_damping_ns_per_m": -1.0},
+        "vehicle.suspension_damping_ns_per_m",
+        -1.0,
+        "must be >= 0",
+    ),
+    "negative foundation damping": (
+        {"track.foundation_damping_ns_per_m2": -54.821e3},
+        "track.foundation_damping_ns_per_m2",
+        -54.821e3,
+        "must be >= 0",
+    ),
     "negative lead-in": ({"run.lead_in_m": -1.0}, "run.lead_in_m", -1.0, "must be >= 0"),
-    "negative normal force": ({"vehicle.normal_force_n": -1.0}, "vehicle.normal_force_n",
-                              -1.0, "must be >= 0"),
-    "negative static friction kn": ({"static_friction_kn": -2.0}, "static_friction_kn", -2.0,
-                                    "must be >= 0"),
-    "mu_kinetic above mu_static": ({"vehicle.mu_kinetic": 0.2}, "vehicle.mu_kinetic", 0.2,
-                                   "must be <= vehicle.mu_static = 0.18"),
-    "mu_static below mu_kinetic": ({"vehicle.mu_static": 0.1}, "vehicle.mu_kinetic", 0.15,
-                                   "must be <= vehicle.mu_static = 0.1"),
-    "negative mu_static": ({"vehicle.mu_static": -0.18}, "vehicle.mu_static", -0.18,
-                           "must be >= 0"),
-    "negative mu_kinetic": ({"vehicle.mu_kinetic": -0.15}, "vehicle.mu_kinetic", -0.15,
-                            "must be >= 0"),
+    "negative normal force": (
+        {"vehicle.normal_force_n": -1.0},
+        "vehicle.normal_force_n",
+        -1.0,
+        "must be >= 0",
+    ),
+    "negative static friction kn": (
+        {"static_friction_kn": -2.0},
+        "static_friction_kn",
+        -2.0,
+        "must be >= 0",
+    ),
+    "mu_kinetic above mu_static": (
+        {"vehicle.mu_kinetic": 0.2},
+        "vehicle.mu_kinetic",
+        0.2,
+        "must be <= vehicle.mu_static = 0.18",
+    ),
+    "mu_static below mu_kinetic": (
+        {"vehicle.mu_static": 0.1},
+        "vehicle.mu_kinetic",
+        0.15,
+        "must be <= vehicle.mu_static = 0.1",
+    ),
+    "negative mu_static": (
+        {"vehicle.mu_static": -0.18},
+        "vehicle.mu_static",
+        -0.18,
+        "must be >= 0",
+    ),
+    "negative mu_kinetic": (
+        {"vehicle.mu_kinetic": -0.15},
+        "vehicle.mu_kinetic",
+        -0.15,
+        "must be >= 0",
+    ),
     "zero speed": ({"run.speed_kmh": 0.0}, "run.speed_kmh", 0.0, "must be > 0"),
     "negative speed": ({"run.speed_kmh": -60.0}, "run.speed_kmh", -60.0, "must be > 0"),
-    "speed above critical": ({"run.speed_kmh": 1500.0}, "run.speed_kmh", 1500.0,
-                             "critical speed (4 k EI / m^2)^(1/4) on a beam track, "
-                             "here 1430.77 km/h"),
-    "critical speed of a softer track": ({"run.speed_kmh": 1000.0,
-                                          "track.foundation_stiffness_n_per_m2": 10e6},
-                                         "run.speed_kmh", 1000.0, "here 879.62 km/h"),
-    "dt too large": ({"run.dt_s": 1e-3}, "run.dt_s", 1e-3,
-                     "must be <= 1 / sqrt((kH + ko) / Mw) for the explicit step to be stable, "
-                     "here 0.000621554 s"),
-    "dt too large for a stiffer contact": ({"run.dt_s": 5e-5,
-                                            "vehicle.contact_stiffness_n_per_m": 1e12},
-                                           "run.dt_s", 5e-5, "stable"),
-    "wavelengths equal": ({"irregularity.wavelength_min_m": 120.0}, "irregularity.wavelength_min_m",
-                          120.0, "must be < irregularity.wavelength_max_m = 120.0"),
-    "wavelengths reversed": ({"irregularity.wavelength_min_m": 50.0,
-                              "irregularity.wavelength_max_m": 10.0},
-                             "irregularity.wavelength_min_m", 50.0,
-                             "must be < irregularity.wavelength_max_m = 10.0"),
-    "bad level": ({"irregularity.level": "medium"}, "irregularity.level", "medium",
-                  "must be one of low | high"),
-    "bad quadrature": ({"run.convolution_quadrature": "simpson"}, "run.convolution_quadrature",
-                       "simpson", "must be one of trapezoid | sqrt"),
+    "speed above critical": (
+        {"run.speed_kmh": 1500.0},
+        "run.speed_kmh",
+        1500.0,
+        "critical speed (4 k EI / m^2)^(1/4) on a beam track, here 1430.77 km/h",
+    ),
+    "critical speed of a softer track": (
+        {"run.speed_kmh": 1000.0, "track.foundation_stiffness_n_per_m2": 10e6},
+        "run.speed_kmh",
+        1000.0,
+        "here 879.62 km/h",
+    ),
+    "dt too large": (
+        {"run.dt_s": 1e-3},
+        "run.dt_s",
+        1e-3,
+        "must be <= 1 / sqrt((kH + ko) / Mw) for the explicit step to be stable, "
+        "here 0.000621554 s",
+    ),
+    "dt too large for a stiffer contact": (
+        {"run.dt_s": 5e-5, "vehicle.contact_stiffness_n_per_m": 1e12},
+        "run.dt_s",
+        5e-5,
+        "stable",
+    ),
+    "wavelengths equal": (
+        {"irregularity.wavelength_min_m": 120.0},
+        "irregularity.wavelength_min_m",
+        120.0,
+        "must be < irregularity.wavelength_max_m = 120.0",
+    ),
+    "wavelengths reversed": (
+        {"irregularity.wavelength_min_m": 50.0, "irregularity.wavelength_max_m": 10.0},
+        "irregularity.wavelength_min_m",
+        50.0,
+        "must be < irregularity.wavelength_max_m = 10.0",
+    ),
+    "bad level": (
+        {"irregularity.level": "medium"},
+        "irregularity.level",
+        "medium",
+        "must be one of low | high",
+    ),
+    "bad quadrature": (
+        {"run.convolution_quadrature": "simpson"},
+        "run.convolution_quadrature",
+        "simpson",
+        "must be one of trapezoid | sqrt",
+    ),
     "negative seed": ({"irregularity.seed": -1}, "irregularity.seed", -1, "integer >= 0"),
-    "negative seed string": ({"irregularity.seed": "-3"}, "irregularity.seed", "-3",
-                             "integer >= 0"),
+    "negative seed string": (
+        {"irregularity.seed": "-3"},
+        "irregularity.seed",
+        "-3",
+        "integer >= 0",
+    ),
     "fractional seed": ({"irregularity.seed": 1.5}, "irregularity.seed", 1.5, "integer >= 0"),
-    "fractional seed string": ({"irregularity.seed": "1.5"}, "irregularity.seed", "1.5",
-                               "integer >= 0"),
-    "nan seed": ({"irregularity.seed": float("nan")}, "irregularity.seed", float("nan"),
-                 "integer >= 0"),
+    "fractional seed string": (
+        {"irregularity.seed": "1.5"},
+        "irregularity.seed",
+        "1.5",
+        "integer >= 0",
+    ),
+    "nan seed": (
+        {"irregularity.seed": float("nan")},
+        "irregularity.seed",
+        float("nan"),
+        "integer >= 0",
+    ),
     "boolean seed": ({"irregularity.seed": True}, "irregularity.seed", True, "integer >= 0"),
-    "bad boolean": ({"vehicle.friction": "maybe"}, "vehicle.friction", "maybe",
-                    "must be true or false"),
-    "bad boolean number": ({"vehicle.friction": 2}, "vehicle.friction", 2,
-                           "must be true or false"),
-    "non-positive rms": ({"irregularity.rms_mm": 0.0}, "irregularity.rms_mm", 0.0,
-                         "must be > 0"),
-    "non-positive amplitude": ({"irregularity.amplitude_m_rad": -1e-7},
-                               "irregularity.amplitude_m_rad", -1e-7, "must be > 0"),
-    "green tolerance too large": ({"track.green_tolerance": 0.5}, "track.green_tolerance", 0.5,
-                                  "must be in (0, 1e-2]"),
+    "bad boolean": (
+        {"vehicle.friction": "maybe"},
+        "vehicle.friction",
+        "maybe",
+        "must be true or false",
+    ),
+    "bad boolean number": ({"vehicle.friction": 2}, "vehicle.friction", 2, "must be true or false"),
+    "non-positive rms": ({"irregularity.rms_mm": 0.0}, "irregularity.rms_mm", 0.0, "must be > 0"),
+    "non-positive amplitude": (
+        {"irregularity.amplitude_m_rad": -1e-7},
+        "irregularity.amplitude_m_rad",
+        -1e-7,
+        "must be > 0",
+    ),
+    "green tolerance too large": (
+        {"track.green_tolerance": 0.5},
+        "track.green_tolerance",
+        0.5,
+        "must be in (0, 1e-2]",
+    ),
 }
 
 
@@ -250,10 +385,14 @@ def test_bad_input_names_key_value_and_what_is_allowed(overrides, key, value, al
     assert_names(info.value, key, value, allowed)
 
 
-@pytest.mark.parametrize("overrides, key, value, allowed",
-                         [BAD[k] for k in ("typo suggests", "nan", "speed above critical",
-                                           "dt too large", "bad boolean")],
-                         ids=["typo", "nan", "critical", "dt", "boolean"])
+@pytest.mark.parametrize(
+    "overrides, key, value, allowed",
+    [
+        BAD[k]
+        for k in ("typo suggests", "nan", "speed above critical", "dt too large", "bad boolean")
+    ],
+    ids=["typo", "nan", "critical", "dt", "boolean"],
+)
 def test_simulate_rejects_bad_input_before_running(overrides, key, value, allowed):
     with pytest.raises(ParameterError) as info:
         simulate("paper", {**SHORT, **overrides})
@@ -290,11 +429,18 @@ def test_stability_limit_sits_at_one_over_the_wheels_contact_frequency():
 
 
 def test_numpy_scalars_are_accepted_like_python_numbers():
-    p = resolve("paper", {"irregularity.seed": np.int64(3), "run.speed_kmh": np.float64(80),
-                          "run.distance_m": np.float32(5.0)})
+    p = resolve(
+        "paper",
+        {
+            "irregularity.seed": np.int64(3),
+            "run.speed_kmh": np.float64(80),
+            "run.distance_m": np.float32(5.0),
+        },
+    )
     assert p["irregularity.seed"] == 3 and type(p["irregularity.seed"]) is int
-    assert p == resolve("paper", {"irregularity.seed": 3, "run.speed_kmh": 80.0,
-                                  "run.distance_m": 5.0})
+    assert p == resolve(
+        "paper", {"irregularity.seed": 3, "run.speed_kmh": 80.0, "run.distance_m": 5.0}
+    )
     with pytest.raises(ParameterError):
         resolve("paper", {"irregularity.seed": np.int64(-1)})
 
@@ -332,8 +478,9 @@ def test_profile_missing_file(tmp_path):
 def test_profile_unsupported_extension(tmp_path, good_x):
     path = tmp_path / "profile.txt"
     path.write_text("x_m,r_m\n0,0\n")
-    assert_names(_profile_error(path), "irregularity.profile_path", str(path),
-                 "use .csv, .parquet or .pq")
+    assert_names(
+        _profile_error(path), "irregularity.profile_path", str(path), "use .csv, .parquet or .pq"
+    )
 
 
 def test_profile_missing_column(tmp_path, good_x):
@@ -362,8 +509,12 @@ def test_profile_x_not_increasing(tmp_path, good_x):
     x = good_x.copy()
     x[40] = x[39]
     path = write_profile(tmp_path / "p.parquet", x, 0 * x)
-    assert_names(_profile_error(path), "irregularity.profile_path", str(path),
-                 "x_m is not strictly increasing: row 40")
+    assert_names(
+        _profile_error(path),
+        "irregularity.profile_path",
+        str(path),
+        "x_m is not strictly increasing: row 40",
+    )
 
 
 def test_profile_too_short_for_the_run(tmp_path):
@@ -423,10 +574,17 @@ def test_replace_returns_a_new_validated_set():
     assert r.static_friction_n == pytest.approx(3000.0, rel=1e-14)
 
 
-@pytest.mark.parametrize("overrides, key, value, allowed", [
-    BAD["negative speed"], BAD["mu_kinetic above mu_static"], BAD["typo suggests"],
-    BAD["dt too large"], BAD["wavelengths equal"],
-], ids=["range", "consistency", "unknown", "stability", "wavelengths"])
+@pytest.mark.parametrize(
+    "overrides, key, value, allowed",
+    [
+        BAD["negative speed"],
+        BAD["mu_kinetic above mu_static"],
+        BAD["typo suggests"],
+        BAD["dt too large"],
+        BAD["wavelengths equal"],
+    ],
+    ids=["range", "consistency", "unknown", "stability", "wavelengths"],
+)
 def test_replace_revalidates(overrides, key, value, allowed):
     p = resolve("paper")
     with pytest.raises(ParameterError) as info:
@@ -457,18 +615,33 @@ def test_every_paper_value_as_a_string_gives_the_paper_set():
 
 def test_strings_parse_to_the_same_parameters_as_numbers():
     numbers = {
-        "run.speed_kmh": 120, "run.distance_m": 5.0, "run.lead_in_m": 2.5, "run.dt_s": 2.5e-5,
-        "irregularity.seed": 7, "irregularity.level": "high", "irregularity.rms_mm": 1.5,
-        "irregularity.amplitude_m_rad": 2e-7, "irregularity.wavelength_min_m": 1.0,
-        "vehicle.friction": False, "vehicle.suspension_damping_ns_per_m": 1e3,
-        "vehicle.mu_kinetic": 0.12, "static_friction_kn": 2.6,
+        "run.speed_kmh": 120,
+        "run.distance_m": 5.0,
+        "run.lead_in_m": 2.5,
+        "run.dt_s": 2.5e-5,
+        "irregularity.seed": 7,
+        "irregularity.level": "high",
+        "irregularity.rms_mm": 1.5,
+        "irregularity.amplitude_m_rad": 2e-7,
+        "irregularity.wavelength_min_m": 1.0,
+        "vehicle.friction": False,
+        "vehicle.suspension_damping_ns_per_m": 1e3,
+        "vehicle.mu_kinetic": 0.12,
+        "static_friction_kn": 2.6,
     }
     strings = {
-        "run.speed_kmh": "120", "run.distance_m": " 5 ", "run.lead_in_m": "2.5",
-        "run.dt_s": "2.5e-5", "irregularity.seed": " 7", "irregularity.level": "HIGH",
-        "irregularity.rms_mm": "1.5", "irregularity.amplitude_m_rad": "2e-07",
-        "irregularity.wavelength_min_m": "1", "vehicle.friction": "false",
-        "vehicle.suspension_damping_ns_per_m": "1000", "vehicle.mu_kinetic": "0.12",
+        "run.speed_kmh": "120",
+        "run.distance_m": " 5 ",
+        "run.lead_in_m": "2.5",
+        "run.dt_s": "2.5e-5",
+        "irregularity.seed": " 7",
+        "irregularity.level": "HIGH",
+        "irregularity.rms_mm": "1.5",
+        "irregularity.amplitude_m_rad": "2e-07",
+        "irregularity.wavelength_min_m": "1",
+        "vehicle.friction": "false",
+        "vehicle.suspension_damping_ns_per_m": "1000",
+        "vehicle.mu_kinetic": "0.12",
         "static_friction_kn": "2.6",
     }
     p, q = resolve("paper", numbers), resolve("paper", strings)
@@ -478,28 +651,47 @@ def test_strings_parse_to_the_same_parameters_as_numbers():
     assert q["irregularity.level"] == "high"
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("true", True), ("1", True), ("yes", True), ("On", True),
-    ("false", False), ("0", False), ("no", False), ("OFF", False),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("true", True),
+        ("1", True),
+        ("yes", True),
+        ("On", True),
+        ("false", False),
+        ("0", False),
+        ("no", False),
+        ("OFF", False),
+    ],
+)
 def test_boolean_strings(text, expected):
     assert resolve("paper", {"vehicle.friction": text})["vehicle.friction"] is expected
 
 
 @pytest.mark.parametrize("text", ["none", "None", "null", ""])
 def test_optional_strings_mean_none(text):
-    p = resolve("paper", {"irregularity.rms_mm": text, "irregularity.amplitude_m_rad": text,
-                          "irregularity.profile_path": text})
+    p = resolve(
+        "paper",
+        {
+            "irregularity.rms_mm": text,
+            "irregularity.amplitude_m_rad": text,
+            "irregularity.profile_path": text,
+        },
+    )
     assert p["irregularity.rms_mm"] is None
     assert p["irregularity.amplitude_m_rad"] is None
     assert p["irregularity.profile_path"] is None
 
 
 def test_a_run_from_strings_equals_the_run_from_numbers():
-    a = simulate("paper", {"run.distance_m": 5, "run.speed_kmh": 90, "irregularity.seed": 2},
-                 series=False)
-    b = simulate("paper", {"run.distance_m": "5", "run.speed_kmh": "90",
-                           "irregularity.seed": "2"}, series=False)
+    a = simulate(
+        "paper", {"run.distance_m": 5, "run.speed_kmh": 90, "irregularity.seed": 2}, series=False
+    )
+    b = simulate(
+        "paper",
+        {"run.distance_m": "5", "run.speed_kmh": "90", "irregularity.seed": "2"},
+        series=False,
+    )
     assert a.parameters == b.parameters
     drop = lambda s: {k: v for k, v in s.items() if k != "elapsed_s"}  # noqa: E731
     assert drop(a.summary) == drop(b.summary)

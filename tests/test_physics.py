@@ -12,8 +12,14 @@ from util import harmonic_amplitude
 def _harmonic_run(overrides, wavelength_m, amplitude_m=1e-4, duration_s=6.0, ramp_s=2.0):
     """A cosine profile whose amplitude rises smoothly over ``ramp_s``, so that the lightly
     damped wheel-on-track mode is barely excited and the steady state is reached."""
-    params = simulation.resolve("paper", {"run.lead_in_m": 0.0, **overrides,
-                                          "run.distance_m": overrides["run.speed_kmh"] / 3.6 * duration_s})
+    params = simulation.resolve(
+        "paper",
+        {
+            "run.lead_in_m": 0.0,
+            **overrides,
+            "run.distance_m": overrides["run.speed_kmh"] / 3.6 * duration_s,
+        },
+    )
     grid = simulation.time_grid(params)
     green = simulation.green_for(params)
     x = grid.t_s * params.speed_ms
@@ -39,12 +45,21 @@ def _frequency_domain_dq(params, omega, amplitude_m, locked):
     """|dQ| from dQ (1/kH + alpha_track - beta_vehicle) = -R."""
     p = params
     alpha = references.moving_receptance(
-        omega, p["track.bending_stiffness_nm2"], p["track.mass_per_length_kg_per_m"],
-        p["track.foundation_stiffness_n_per_m2"], p["track.foundation_damping_ns_per_m2"],
-        p.speed_ms)
-    beta = _vehicle_receptance(omega, p["vehicle.carbody_mass_kg"], p["vehicle.wheel_mass_kg"],
-                               p["vehicle.suspension_stiffness_n_per_m"],
-                               p["vehicle.suspension_damping_ns_per_m"], locked)
+        omega,
+        p["track.bending_stiffness_nm2"],
+        p["track.mass_per_length_kg_per_m"],
+        p["track.foundation_stiffness_n_per_m2"],
+        p["track.foundation_damping_ns_per_m2"],
+        p.speed_ms,
+    )
+    beta = _vehicle_receptance(
+        omega,
+        p["vehicle.carbody_mass_kg"],
+        p["vehicle.wheel_mass_kg"],
+        p["vehicle.suspension_stiffness_n_per_m"],
+        p["vehicle.suspension_damping_ns_per_m"],
+        locked,
+    )
     return amplitude_m / abs(1.0 / p["vehicle.contact_stiffness_n_per_m"] + alpha - beta)
 
 
@@ -54,8 +69,9 @@ def test_locked_suspension_matches_frequency_domain(speed_kmh, wavelength_m):
     """1/kH + moving-frame track receptance - vehicle receptance; 1 m at 60 km/h and 3 m at
     160 km/h sit on the wheel-on-track resonance (about 16 Hz), where the paper's trapezoid
     quadrature is 0.7 % off and the default sqrt-start quadrature 0.03 %."""
-    params, grid, out, omega = _harmonic_run({"run.speed_kmh": speed_kmh, "static_friction_kn": 1e9},
-                                             wavelength_m)
+    params, grid, out, omega = _harmonic_run(
+        {"run.speed_kmh": speed_kmh, "static_friction_kn": 1e9}, wavelength_m
+    )
     assert np.all(out[kernel.STICK] == 1.0)
     steady = grid.t_s > 4.0
     got = harmonic_amplitude(grid.t_s[steady], out[kernel.DQ, steady], omega)
@@ -67,8 +83,13 @@ def test_locked_suspension_matches_frequency_domain(speed_kmh, wavelength_m):
 def test_viscous_suspension_matches_frequency_domain(speed_kmh, wavelength_m):
     """No friction, a viscous damper so that the car body's transient dies out."""
     params, grid, out, omega = _harmonic_run(
-        {"run.speed_kmh": speed_kmh, "vehicle.friction": False,
-         "vehicle.suspension_damping_ns_per_m": 1.5e5}, wavelength_m)
+        {
+            "run.speed_kmh": speed_kmh,
+            "vehicle.friction": False,
+            "vehicle.suspension_damping_ns_per_m": 1.5e5,
+        },
+        wavelength_m,
+    )
     steady = grid.t_s > 4.0
     got = harmonic_amplitude(grid.t_s[steady], out[kernel.DQ, steady], omega)
     want = _frequency_domain_dq(params, omega, 1e-4, locked=False)
@@ -77,8 +98,16 @@ def test_viscous_suspension_matches_frequency_domain(speed_kmh, wavelength_m):
 
 def _dq_at(dt_s, quadrature, t_common):
     params, grid, out, omega = _harmonic_run(
-        {"run.speed_kmh": 120.0, "static_friction_kn": 1e9, "run.dt_s": dt_s,
-         "run.convolution_quadrature": quadrature}, 3.0, duration_s=0.4, ramp_s=0.1)
+        {
+            "run.speed_kmh": 120.0,
+            "static_friction_kn": 1e9,
+            "run.dt_s": dt_s,
+            "run.convolution_quadrature": quadrature,
+        },
+        3.0,
+        duration_s=0.4,
+        ramp_s=0.1,
+    )
     return np.interp(t_common, grid.t_s, out[kernel.DQ])
 
 
@@ -99,8 +128,13 @@ def test_stick_slip_effective_acceleration_converges_in_dt():
     """Averaged over seeds, a_eff at the paper's dt lies within 1e-3 of its value at dt/8."""
     rel = []
     for seed in range(3):
-        base = {"run.speed_kmh": 120.0, "run.distance_m": 40.0, "irregularity.seed": seed,
-                "track.green_tolerance": 1e-7, "run.lead_in_m": 0.0}
+        base = {
+            "run.speed_kmh": 120.0,
+            "run.distance_m": 40.0,
+            "irregularity.seed": seed,
+            "track.green_tolerance": 1e-7,
+            "run.lead_in_m": 0.0,
+        }
         a = simulate("paper", {**base, "run.dt_s": 5e-5}, series=False).summary["a_eff_ms2"]
         b = simulate("paper", {**base, "run.dt_s": 5e-5 / 8}, series=False).summary["a_eff_ms2"]
         rel.append((a - b) / b)
@@ -143,10 +177,23 @@ def test_contact_loss_reported_for_harsh_profile(tmp_path):
     dQ amplitude of about 63 kN < Qo here); the paper's case does not."""
     x = np.arange(0.0, 60.0, 0.02)
     path = tmp_path / "harsh.csv"
-    np.savetxt(path, np.column_stack([x, 2e-3 * np.sin(2 * np.pi * x)]), delimiter=",",
-               header="x_m,r_m", comments="")
-    s = simulate("paper", {"run.speed_kmh": 120.0, "run.distance_m": 50.0, "run.lead_in_m": 0.0,
-                           "irregularity.profile_path": str(path)}, series=False).summary
+    np.savetxt(
+        path,
+        np.column_stack([x, 2e-3 * np.sin(2 * np.pi * x)]),
+        delimiter=",",
+        header="x_m,r_m",
+        comments="",
+    )
+    s = simulate(
+        "paper",
+        {
+            "run.speed_kmh": 120.0,
+            "run.distance_m": 50.0,
+            "run.lead_in_m": 0.0,
+            "irregularity.profile_path": str(path),
+        },
+        series=False,
+    ).summary
     assert s["contact_loss"] is True
     assert s["contact_loss_steps"] > 0
     assert s["dq_min_n"] < -100e3

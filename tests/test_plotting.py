@@ -8,9 +8,18 @@ from matplotlib.image import imread
 
 from frictionride import ParameterError
 from frictionride.aggregate import optima, optimum, optimum_columns, surface
-from frictionride.plotting import (EDGE_OPTIMUM_LABEL, OPTIMUM_LABEL, OPTIMUM_LABEL_ONE_SEED,
-                                   fig12_figure, file_stem, on_curve, optima_figure, plot_sweep,
-                                   surface_figure, sweep_name)
+from frictionride.plotting import (
+    EDGE_OPTIMUM_LABEL,
+    OPTIMUM_LABEL,
+    OPTIMUM_LABEL_ONE_SEED,
+    fig12_figure,
+    file_stem,
+    on_curve,
+    optima_figure,
+    plot_sweep,
+    surface_figure,
+    sweep_name,
+)
 from frictionride.storage import write_table
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -30,12 +39,22 @@ def synthetic_runs(speeds, seeds=3, masses=(9350.0,)):
             for fs in FRICTION_KN:
                 for seed in range(seeds):
                     a = 0.3 + speed / 200.0 + 0.4 * (fs - 2.6 - 0.1 * seed) ** 2
-                    rows.append({"run_id": f"r{len(rows)}", "group_id": f"g{speed:g}",
-                                 "speed_kmh": speed, "static_friction_kn": fs, "seed": seed,
-                                 "carbody_mass_kg": mass, "a_eff_ms2": a * mass / 9350.0,
-                                 "a_max_ms2": 3 * a, "stick_fraction": np.clip(fs / 4.0, 0, 1),
-                                 "contact_loss": False, "peak_frequency_hz": rng.normal(2.5),
-                                 "hf_energy_fraction": rng.random()})
+                    rows.append(
+                        {
+                            "run_id": f"r{len(rows)}",
+                            "group_id": f"g{speed:g}",
+                            "speed_kmh": speed,
+                            "static_friction_kn": fs,
+                            "seed": seed,
+                            "carbody_mass_kg": mass,
+                            "a_eff_ms2": a * mass / 9350.0,
+                            "a_max_ms2": 3 * a,
+                            "stick_fraction": np.clip(fs / 4.0, 0, 1),
+                            "contact_loss": False,
+                            "peak_frequency_hz": rng.normal(2.5),
+                            "hf_energy_fraction": rng.random(),
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
@@ -44,14 +63,18 @@ def write_spec(directory, name=NAME):
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "spec.toml").write_text(
         f'name = "{name}"\npreset = "paper"\n[axes]\n"run.speed_kmh" = [60, 80, 120]\n'
-        'static_friction_kn = [1.0, 4.0]\n')
+        "static_friction_kn = [1.0, 4.0]\n"
+    )
 
 
 def write_runs(directory, runs, metadata=None):
     """The runs as a sweep writes them: one file per group, named after it."""
     for gid, group in runs.groupby("group_id"):
-        write_table(group, directory / "runs" / f"group-{gid}.parquet",
-                    {"kind": "sweep_runs", "group_id": gid, **(metadata or {})})
+        write_table(
+            group,
+            directory / "runs" / f"group-{gid}.parquet",
+            {"kind": "sweep_runs", "group_id": gid, **(metadata or {})},
+        )
 
 
 def write_sweep(directory, runs, name=NAME):
@@ -107,10 +130,15 @@ def test_figures_have_labels_with_units():
     ax = fig.axes[0]
     assert ax.get_xlabel() == "static friction force Fs [kN]"
     assert ax.get_ylabel() == "effective acceleration [m/s²]"
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["60 km/h", "80 km/h",
-                                                                  "120 km/h", OPTIMUM_LABEL]
-    assert fig12_figure(surf, opt, AXES, "stick_fraction").axes[0].get_ylabel() == \
-        "stick fraction [-]"
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "60 km/h",
+        "80 km/h",
+        "120 km/h",
+        OPTIMUM_LABEL,
+    ]
+    assert (
+        fig12_figure(surf, opt, AXES, "stick_fraction").axes[0].get_ylabel() == "stick fraction [-]"
+    )
     fig = surface_figure(surf, opt, AXES)
     plot_ax, colourbar_ax = fig.axes
     assert plot_ax.get_xlabel() == "static friction force Fs [kN]"
@@ -121,10 +149,15 @@ def test_figures_have_labels_with_units():
     # mean of the per-seed values
     mesh = plot_ax.collections[0]
     table = surf.pivot(index="speed_kmh", columns="static_friction_kn", values="a_eff_ens_rms_ms2")
-    np.testing.assert_allclose(np.ma.getdata(mesh.get_array()).ravel(),
-                               table.to_numpy().ravel(), rtol=1e-12)
-    assert not np.allclose(table.to_numpy(), surf.pivot(
-        index="speed_kmh", columns="static_friction_kn", values="a_eff_mean_ms2").to_numpy())
+    np.testing.assert_allclose(
+        np.ma.getdata(mesh.get_array()).ravel(), table.to_numpy().ravel(), rtol=1e-12
+    )
+    assert not np.allclose(
+        table.to_numpy(),
+        surf.pivot(
+            index="speed_kmh", columns="static_friction_kn", values="a_eff_mean_ms2"
+        ).to_numpy(),
+    )
     line = fig12_figure(surf, opt, AXES).axes[0].get_lines()[0]
     rows = surf[surf.speed_kmh == 60.0].sort_values("static_friction_kn")
     np.testing.assert_allclose(line.get_ydata(), rows["a_eff_ens_rms_ms2"], rtol=1e-12)
@@ -139,8 +172,10 @@ def test_extra_axis_is_labelled_and_paneled(tmp_path):
     assert labels[-1] == OPTIMUM_LABEL  # one entry for the six lines' markers
     fig = surface_figure(surf, opt, axes)
     assert len(fig.axes) == 3  # two panels and one colourbar
-    assert [a.get_title() for a in fig.axes[:2]] == ["car body mass 9350 kg",
-                                                     "car body mass 18700 kg"]
+    assert [a.get_title() for a in fig.axes[:2]] == [
+        "car body mass 9350 kg",
+        "car body mass 18700 kg",
+    ]
     write_sweep(tmp_path, runs)
     for path in plot_sweep(tmp_path, axes=axes):
         check_png(path)
@@ -159,7 +194,10 @@ def test_three_optima_against_speed(tmp_path):
     assert ax.get_xlabel() == "speed [km/h]"
     assert ax.get_ylabel() == "optimum static friction force Fs [kN]"
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
-        "effective acceleration", "Wb-weighted RMS acceleration", "Sperling index Wz"]
+        "effective acceleration",
+        "Wb-weighted RMS acceleration",
+        "Sperling index Wz",
+    ]
     fig.canvas.draw()  # lays out without warnings
 
 
@@ -175,9 +213,17 @@ def v_shaped_runs(friction_kn, seeds=3, speeds=(80.0, 120.0)):
         for fs in friction_kn:
             for seed in range(seeds):
                 a = 0.5 + speed / 400.0 + 3.0 * abs(fs - 2.3) + 0.02 * (seed - 1) * fs
-                rows.append({"run_id": f"r{len(rows)}", "group_id": f"g{speed:g}",
-                             "speed_kmh": speed, "static_friction_kn": fs, "seed": seed,
-                             "a_eff_ms2": a, "stick_fraction": fs / 10.0})
+                rows.append(
+                    {
+                        "run_id": f"r{len(rows)}",
+                        "group_id": f"g{speed:g}",
+                        "speed_kmh": speed,
+                        "static_friction_kn": fs,
+                        "seed": seed,
+                        "a_eff_ms2": a,
+                        "stick_fraction": fs / 10.0,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -268,26 +314,35 @@ def test_figures_are_named_after_the_sweep(tmp_path):
     paths = plot_sweep(d, axes=AXES)
     stem = "Fig_12_custom_grid"
     assert [p.name for p in paths] == [
-        f"{stem}_a_eff.png", f"{stem}_stick_fraction.png", f"{stem}_surface_a_eff.png",
-        f"{stem}_surface_stick_fraction.png", f"{stem}_optima_vs_speed.png"]
+        f"{stem}_a_eff.png",
+        f"{stem}_stick_fraction.png",
+        f"{stem}_surface_a_eff.png",
+        f"{stem}_surface_stick_fraction.png",
+        f"{stem}_optima_vs_speed.png",
+    ]
     assert sorted(p.name for p in (d / "plots").iterdir()) == sorted(p.name for p in paths)
     # without a spec (runs made by hand) the folder's name stands in
     bare = write_sweep(tmp_path / "by hand", synthetic_runs([80.0, 120.0]), name=None)
     assert sweep_name(bare) == "by hand"
-    assert [p.name for p in plot_sweep(bare, axes=AXES)] == ["by_hand_a_eff.png",
-                                                            "by_hand_stick_fraction.png"]
+    assert [p.name for p in plot_sweep(bare, axes=AXES)] == [
+        "by_hand_a_eff.png",
+        "by_hand_stick_fraction.png",
+    ]
 
 
-@pytest.mark.parametrize("name, stem", [
-    ("fig12", "fig12"),
-    ("Fig 12: 80/120 km/h", "Fig_12_80_120_km_h"),
-    ("../../etc/passwd", "etc_passwd"),
-    (".hidden", "hidden"),
-    ("--option", "option"),
-    ("Fahrt ü v1.2", "Fahrt_ü_v1.2"),
-    ("???", "sweep"),
-    ("x" * 300, "x" * 100),
-])
+@pytest.mark.parametrize(
+    "name, stem",
+    [
+        ("fig12", "fig12"),
+        ("Fig 12: 80/120 km/h", "Fig_12_80_120_km_h"),
+        ("../../etc/passwd", "etc_passwd"),
+        (".hidden", "hidden"),
+        ("--option", "option"),
+        ("Fahrt ü v1.2", "Fahrt_ü_v1.2"),
+        ("???", "sweep"),
+        ("x" * 300, "x" * 100),
+    ],
+)
 def test_file_stem(name, stem):
     assert file_stem(name) == stem
 
@@ -295,8 +350,11 @@ def test_file_stem(name, stem):
 # ---------------------------------------------------------------------------------------
 # the optima figure: one panel per value of the first other axis, line styles for the rest
 
-MEASURES = {"a_eff_ms2": "effective acceleration", "a_wb_rms_ms2": "Wb-weighted RMS acceleration",
-            "sperling_wz": "Sperling index Wz"}
+MEASURES = {
+    "a_eff_ms2": "effective acceleration",
+    "a_wb_rms_ms2": "Wb-weighted RMS acceleration",
+    "sperling_wz": "Sperling index Wz",
+}
 PRESETS = ("y25-empty", "y25-laden")
 LAWS = ("constant", "lenoir")
 SPEEDS = (60.0, 80.0, 120.0)
@@ -314,18 +372,29 @@ def synthetic_optima(presets=PRESETS, laws=LAWS, speeds=SPEEDS):
                 for k, metric in enumerate(MEASURES):
                     names = optimum_columns(metric)
                     opt = 1.0 + i + 0.1 * j + 0.01 * k + v / 1000.0
-                    row.update({names["opt"]: opt, names["min"]: 0.5, names["edge"]: v == speeds[-1],
-                                names["p05"]: opt - 0.2, names["p50"]: opt, names["p95"]: opt + 0.3,
-                                names["ci_lo"]: opt - 0.1, names["ci_hi"]: opt + 0.1,
-                                names["near_lo"]: opt - 0.5, names["near_hi"]: opt + 0.5})
+                    row.update(
+                        {
+                            names["opt"]: opt,
+                            names["min"]: 0.5,
+                            names["edge"]: v == speeds[-1],
+                            names["p05"]: opt - 0.2,
+                            names["p50"]: opt,
+                            names["p95"]: opt + 0.3,
+                            names["ci_lo"]: opt - 0.1,
+                            names["ci_hi"]: opt + 0.1,
+                            names["near_lo"]: opt - 0.5,
+                            names["near_hi"]: opt + 0.5,
+                        }
+                    )
                 rows.append(row)
     return pd.DataFrame(rows)
 
 
 def _lines(ax):
     """The measure lines of a panel, by label (the edge markers have none)."""
-    return {line.get_label(): line for line in ax.get_lines()
-            if not line.get_label().startswith("_")}
+    return {
+        line.get_label(): line for line in ax.get_lines() if not line.get_label().startswith("_")
+    }
 
 
 def _dodge(k, speeds=SPEEDS, n=len(MEASURES)):
@@ -345,27 +414,34 @@ def test_optima_figure_has_a_panel_per_value_of_the_first_other_axis():
     for ax, preset in zip(fig.axes, PRESETS):
         lines = _lines(ax)
         # one line per measure and law, and nothing of the other preset
-        assert sorted(lines) == sorted(f"{text}, friction law {law}"
-                                       for text in MEASURES.values() for law in LAWS)
+        assert sorted(lines) == sorted(
+            f"{text}, friction law {law}" for text in MEASURES.values() for law in LAWS
+        )
         for k, (metric, text) in enumerate(MEASURES.items()):
             names = optimum_columns(metric)
             for j, law in enumerate(LAWS):
                 line = lines[f"{text}, friction law {law}"]
-                rows = table[(table.preset == preset) & (table.friction_law == law)] \
-                    .sort_values("speed_kmh")
+                rows = table[(table.preset == preset) & (table.friction_law == law)].sort_values(
+                    "speed_kmh"
+                )
                 xy = line.get_xydata()
                 np.testing.assert_allclose(xy[:, 0], rows["speed_kmh"] + _dodge(k), rtol=1e-12)
                 np.testing.assert_allclose(xy[:, 1], rows[names["opt"]], rtol=1e-12)
                 # a law keeps its line style in every panel; a measure its colour
                 assert line.get_linestyle() == ("-", "--")[j]
-                assert line.get_color() == _lines(fig.axes[0])[f"{text}, friction law {law}"] \
-                    .get_color()
+                assert (
+                    line.get_color()
+                    == _lines(fig.axes[0])[f"{text}, friction law {law}"].get_color()
+                )
         # the hollow markers at the grid edge: the last speed of every line
         hollow = [line for line in ax.get_lines() if line.get_markerfacecolor() == "white"]
         assert len(hollow) == len(MEASURES) * len(LAWS)
         assert all(line.get_xdata()[0] == pytest.approx(SPEEDS[-1], abs=1.0) for line in hollow)
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
-        *MEASURES.values(), "friction law constant", "friction law lenoir"]
+        *MEASURES.values(),
+        "friction law constant",
+        "friction law lenoir",
+    ]
     fig.canvas.draw()  # lays out without warnings
 
 
@@ -378,10 +454,13 @@ def test_optima_figure_with_one_other_axis_has_panels_and_no_line_styles():
         assert sorted(lines) == sorted(MEASURES.values())
         rows = table[table.preset == preset].sort_values("speed_kmh")
         for k, (metric, text) in enumerate(MEASURES.items()):
-            np.testing.assert_allclose(lines[text].get_xydata(),
-                                       np.column_stack([rows["speed_kmh"] + _dodge(k),
-                                                        rows[optimum_columns(metric)["opt"]]]),
-                                       rtol=1e-12)
+            np.testing.assert_allclose(
+                lines[text].get_xydata(),
+                np.column_stack(
+                    [rows["speed_kmh"] + _dodge(k), rows[optimum_columns(metric)["opt"]]]
+                ),
+                rtol=1e-12,
+            )
             assert lines[text].get_linestyle() == "-"
     assert [t.get_text() for t in fig.legends[0].get_texts()] == list(MEASURES.values())
     # without other axes: one panel, as before
@@ -392,14 +471,21 @@ def test_optima_figure_with_one_other_axis_has_panels_and_no_line_styles():
 
 
 def test_string_axes_are_aggregated_and_plotted(tmp_path):
-    runs = pd.concat([synthetic_runs([60.0, 80.0, 120.0]).assign(preset=p, friction_law=law)
-                      for p in PRESETS for law in LAWS], ignore_index=True)
+    runs = pd.concat(
+        [
+            synthetic_runs([60.0, 80.0, 120.0]).assign(preset=p, friction_law=law)
+            for p in PRESETS
+            for law in LAWS
+        ],
+        ignore_index=True,
+    )
     runs["a_eff_ms2"] *= runs["preset"].map({PRESETS[0]: 1.0, PRESETS[1]: 1.3})
     runs["a_wb_rms_ms2"] = 0.6 * runs["a_eff_ms2"] + 0.05 * runs["static_friction_kn"]
     runs["sperling_wz"] = 2.0 + runs["a_eff_ms2"] - 0.05 * runs["static_friction_kn"]
     runs["run_id"] = [f"r{i}" for i in range(len(runs))]
-    runs["group_id"] = runs["preset"] + "-" + runs["friction_law"] + "-" \
-        + runs["speed_kmh"].map("{:g}".format)
+    runs["group_id"] = (
+        runs["preset"] + "-" + runs["friction_law"] + "-" + runs["speed_kmh"].map("{:g}".format)
+    )
     axes = ["preset", "friction_law", "speed_kmh", "static_friction_kn", "seed"]
     write_sweep(tmp_path, runs)
     paths = plot_sweep(tmp_path, axes=axes)
@@ -414,6 +500,9 @@ def test_string_axes_are_aggregated_and_plotted(tmp_path):
     # four panels of the surface: every preset and law
     surf = pd.read_parquet(tmp_path / "surface.parquet")
     assert len(surf) == 2 * 2 * 3 * len(FRICTION_KN)
-    titles = [ax.get_title() for ax in surface_figure(surf, opt, axes).axes
-              if ax.get_visible() and ax.get_title()]
+    titles = [
+        ax.get_title()
+        for ax in surface_figure(surf, opt, axes).axes
+        if ax.get_visible() and ax.get_title()
+    ]
     assert titles == [f"preset {p}, friction law {law}" for p in PRESETS for law in LAWS]

@@ -18,8 +18,12 @@ from frictionride.spec import SpecError
 HEAVY_MASS_KG = 12000.0
 SOFT_FOUNDATION = 60e6
 #: tiny runs: 30 m from the start, a coarse step
-TINY = {"run.distance_m": 30.0, "run.lead_in_m": 0.0, "run.dt_s": 2e-4,
-        "irregularity.wavelength_min_m": 3.0}
+TINY = {
+    "run.distance_m": 30.0,
+    "run.lead_in_m": 0.0,
+    "run.dt_s": 2e-4,
+    "irregularity.wavelength_min_m": 3.0,
+}
 SPEEDS = [80, 120]
 FRICTIONS = [1.0, 3.0]
 
@@ -38,9 +42,16 @@ def presets(monkeypatch):
 
 
 def _doc(presets=("paper", "heavy"), **axes):
-    return {"name": "presets", "set": dict(TINY),
-            "axes": {"preset": list(presets), "run.speed_kmh": SPEEDS,
-                     "static_friction_kn": FRICTIONS, **axes}}
+    return {
+        "name": "presets",
+        "set": dict(TINY),
+        "axes": {
+            "preset": list(presets),
+            "run.speed_kmh": SPEEDS,
+            "static_friction_kn": FRICTIONS,
+            **axes,
+        },
+    }
 
 
 def test_each_preset_runs_as_simulate_runs_it(presets, tmp_path):
@@ -59,14 +70,18 @@ def test_each_preset_runs_as_simulate_runs_it(presets, tmp_path):
     assert runs["preset"].tolist() == ["heavy"] * 4 + ["paper"] * 4  # sorted by the axes
     assert all(isinstance(v, str) for v in runs["preset"])
     assert runs.groupby("preset")["carbody_mass_kg"].unique().to_dict() == {
-        "heavy": [HEAVY_MASS_KG], "paper": [presets["paper"]["vehicle.carbody_mass_kg"]]}
+        "heavy": [HEAVY_MASS_KG],
+        "paper": [presets["paper"]["vehicle.carbody_mass_kg"]],
+    }
     # the two presets' runs at one speed share a group (only vehicle keys differ)
     assert runs.groupby("speed_kmh")["group_id"].nunique().tolist() == [1, 1]
     assert runs["group_id"].nunique() == 2
     for row in runs.itertuples():
-        one = frictionride.simulate(row.preset, {**TINY, "run.speed_kmh": row.speed_kmh,
-                                                 "static_friction_kn": row.static_friction_kn},
-                                    series=False).summary
+        one = frictionride.simulate(
+            row.preset,
+            {**TINY, "run.speed_kmh": row.speed_kmh, "static_friction_kn": row.static_friction_kn},
+            series=False,
+        ).summary
         assert row.a_eff_ms2 == pytest.approx(one["a_eff_ms2"], rel=1e-12, abs=0.0)
         assert row.carbody_mass_kg == presets[row.preset]["vehicle.carbody_mass_kg"]
     # the heavier car body rides differently: the preset reached the kernel
@@ -78,7 +93,11 @@ def test_each_preset_runs_as_simulate_runs_it(presets, tmp_path):
     assert len(surf) == 8 and set(surf["preset"]) == {"paper", "heavy"}
     opt = optimum(runs, s.axis_columns)
     assert sorted(zip(opt["preset"], opt["speed_kmh"])) == [
-        ("heavy", 80), ("heavy", 120), ("paper", 80), ("paper", 120)]
+        ("heavy", 80),
+        ("heavy", 120),
+        ("paper", 80),
+        ("paper", 120),
+    ]
     for preset in ("paper", "heavy"):
         for speed in SPEEDS:
             rows = runs[(runs.preset == preset) & (runs.speed_kmh == speed)]
@@ -89,19 +108,25 @@ def test_each_preset_runs_as_simulate_runs_it(presets, tmp_path):
     doc = report_mod.build_report(d, bootstrap_samples=10)
     assert doc["group_axes"] == ["preset", "speed_kmh"]
     rows = doc["measures"]["a_eff_ms2"]["rows"]
-    assert sorted((r["preset"], r["speed_kmh"]) for r in rows) == sorted(zip(opt["preset"],
-                                                                             opt["speed_kmh"]))
+    assert sorted((r["preset"], r["speed_kmh"]) for r in rows) == sorted(
+        zip(opt["preset"], opt["speed_kmh"])
+    )
     assert {w["preset"] for w in doc["measures"]["a_eff_ms2"]["window"]} == {"paper", "heavy"}
     text = report_mod.markdown_text(doc)
     assert "| preset " in text and "| heavy " in text
     report_mod.html_text(doc, figures={})
-    assert [p.name for p in plot_sweep(d)] == ["presets_a_eff.png",
-                                               "presets_stick_fraction.png"]
+    assert [p.name for p in plot_sweep(d)] == ["presets_a_eff.png", "presets_stick_fraction.png"]
 
 
 def test_every_runs_table_has_the_preset_column(presets):
-    runs = sweep.sweep({"preset": "heavy", "set": dict(TINY, **{"run.speed_kmh": 80}),
-                        "axes": {"static_friction_kn": FRICTIONS}}, jobs=1)
+    runs = sweep.sweep(
+        {
+            "preset": "heavy",
+            "set": dict(TINY, **{"run.speed_kmh": 80}),
+            "axes": {"static_friction_kn": FRICTIONS},
+        },
+        jobs=1,
+    )
     assert runs["preset"].tolist() == ["heavy", "heavy"]
     assert (runs["carbody_mass_kg"] == HEAVY_MASS_KG).all()
 
@@ -142,13 +167,16 @@ def test_presets_that_resolve_alike_are_refused(presets):
         sweep.plan(spec_mod.parse(doc))
 
 
-@pytest.mark.parametrize("axis, value", [
-    (["paper", "y25-nowhere"], "'y25-nowhere'"),
-    (["paper", 3], "3"),
-    (["paper", "paper"], "'paper'"),
-    ("paper", "'paper'"),
-    ([], "[]"),
-])
+@pytest.mark.parametrize(
+    "axis, value",
+    [
+        (["paper", "y25-nowhere"], "'y25-nowhere'"),
+        (["paper", 3], "3"),
+        (["paper", "paper"], "'paper'"),
+        ("paper", "'paper'"),
+        ([], "[]"),
+    ],
+)
 def test_bad_preset_axes_are_refused(presets, axis, value):
     with pytest.raises(SpecError) as info:
         spec_mod.parse({"axes": {"preset": axis, "static_friction_kn": [1.0]}})
@@ -171,8 +199,21 @@ def test_an_unknown_preset_on_the_command_line_exits_2(tmp_path):
     path = tmp_path / "spec.toml"
     path.write_text('[axes]\npreset = ["paper", "y25-nowhere"]\nstatic_friction_kn = [1.0]\n')
     out = tmp_path / "out"
-    res = subprocess.run([sys.executable, "-m", "frictionride.cli", "sweep", str(path), "--out",
-                          str(out), "--quiet"], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2, res.stderr
     assert "axes.preset = 'y25-nowhere': must be one of" in res.stderr
     assert "paper" in res.stderr and "Traceback" not in res.stderr
@@ -180,9 +221,17 @@ def test_an_unknown_preset_on_the_command_line_exits_2(tmp_path):
 
 
 def test_the_preset_axis_round_trips(presets):
-    s = spec_mod.parse({"name": "rt", "set": dict(TINY),
-                        "axes": {"run.speed_kmh": SPEEDS, "preset": ["heavy", "paper"],
-                                 "static_friction_kn": {"start": 0.5, "stop": 1.5, "step": 0.5}}})
+    s = spec_mod.parse(
+        {
+            "name": "rt",
+            "set": dict(TINY),
+            "axes": {
+                "run.speed_kmh": SPEEDS,
+                "preset": ["heavy", "paper"],
+                "static_friction_kn": {"start": 0.5, "stop": 1.5, "step": 0.5},
+            },
+        }
+    )
     assert s.preset == "heavy"  # the axis's first where no top-level preset is given
     text = s.to_toml()
     assert 'preset = "heavy"' in text and '"preset" = ["heavy", "paper"]' in text

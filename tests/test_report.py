@@ -37,9 +37,14 @@ def runs_from_curves(curves, seed_factors=(1.0,), extra=None):
     for speed, (friction, values) in curves.items():
         for fs, a in zip(friction, values):
             for seed, factor in enumerate(seed_factors):
-                row = {"run_id": f"r{len(rows)}", "group_id": f"g{speed:g}",
-                       "speed_kmh": float(speed), "static_friction_kn": float(fs),
-                       "seed": seed, "a_eff_ms2": a * factor}
+                row = {
+                    "run_id": f"r{len(rows)}",
+                    "group_id": f"g{speed:g}",
+                    "speed_kmh": float(speed),
+                    "static_friction_kn": float(fs),
+                    "seed": seed,
+                    "a_eff_ms2": a * factor,
+                }
                 for column, scale in (extra or {}).items():
                     row[column] = scale * a * factor
                 rows.append(row)
@@ -49,9 +54,12 @@ def runs_from_curves(curves, seed_factors=(1.0,), extra=None):
 def write_sweep(directory, runs, axes=AXES, name="synthetic"):
     """``spec.toml`` with ``axes`` (their values from ``runs``) and one group file per
     ``group_id``, as a sweep writes them."""
-    keys = {"speed_kmh": "run.speed_kmh", "seed": "irregularity.seed",
-            "static_friction_kn": "static_friction_kn", "carbody_mass_kg":
-            "vehicle.carbody_mass_kg"}
+    keys = {
+        "speed_kmh": "run.speed_kmh",
+        "seed": "irregularity.seed",
+        "static_friction_kn": "static_friction_kn",
+        "carbody_mass_kg": "vehicle.carbody_mass_kg",
+    }
     lines = [f'name = "{name}"', 'preset = "paper"', "[axes]"]
     for axis in axes:
         values = sorted(runs[axis].unique().tolist())
@@ -59,8 +67,11 @@ def write_sweep(directory, runs, axes=AXES, name="synthetic"):
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "spec.toml").write_text("\n".join(lines) + "\n")
     for gid, group in runs.groupby("group_id"):
-        write_table(group, directory / "runs" / f"group-{gid}.parquet",
-                    {"kind": "sweep_runs", "group_id": gid, "axes": axes})
+        write_table(
+            group,
+            directory / "runs" / f"group-{gid}.parquet",
+            {"kind": "sweep_runs", "group_id": gid, "axes": axes},
+        )
     return directory
 
 
@@ -74,12 +85,24 @@ def noisy_runs(seeds=6, speeds=(80.0, 120.0), rng_seed=7, friction=np.linspace(1
         vertex = 2.3 + speed / 400.0
         for fs in friction:
             for s in range(seeds):
-                a = 0.4 + speed / 300.0 + 0.3 * (fs - vertex - shift[s]) ** 2 \
+                a = (
+                    0.4
+                    + speed / 300.0
+                    + 0.3 * (fs - vertex - shift[s]) ** 2
                     + rng.normal(0.0, 0.01)
-                rows.append({"run_id": f"r{len(rows)}", "group_id": f"g{speed:g}",
-                             "speed_kmh": speed, "static_friction_kn": float(fs), "seed": s,
-                             "a_eff_ms2": a, "a_wb_rms_ms2": 0.7 * a + 0.02 * fs,
-                             "sperling_wz": 2.0 + a - 0.03 * fs})
+                )
+                rows.append(
+                    {
+                        "run_id": f"r{len(rows)}",
+                        "group_id": f"g{speed:g}",
+                        "speed_kmh": speed,
+                        "static_friction_kn": float(fs),
+                        "seed": s,
+                        "a_eff_ms2": a,
+                        "a_wb_rms_ms2": 0.7 * a + 0.02 * fs,
+                        "sperling_wz": 2.0 + a - 0.03 * fs,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -104,20 +127,28 @@ def test_flat_curve_is_flagged_flat_above_its_plateau(tmp_path, capsys):
     # from 4 kN on every value lies within 5 % of the minimum, which is among them (at 5 kN)
     flat = [2.0, 1.5, 1.2, 1.01, 1.0, 1.005]
     interior = [1.6, 1.1, 1.0, 1.2, 1.5, 1.9]
-    d = write_sweep(tmp_path, runs_from_curves({80: (FRICTION, flat), 120: (FRICTION, interior)},
-                                               seed_factors=(0.95, 1.0, 1.05)))
+    d = write_sweep(
+        tmp_path,
+        runs_from_curves(
+            {80: (FRICTION, flat), 120: (FRICTION, interior)}, seed_factors=(0.95, 1.0, 1.05)
+        ),
+    )
     doc = report.build_report(d)
     rows = rows_by_speed(doc)
     assert rows[80]["flat"] and rows[80]["flat_above_kn"] == 4.0
     assert not rows[80]["minimum_at_grid_edge"] and rows[80]["grid_edge"] is None
-    assert (rows[80]["static_friction_band_lo_kn"], rows[80]["static_friction_band_hi_kn"]) \
-        == (4.0, 6.0)
+    assert (rows[80]["static_friction_band_lo_kn"], rows[80]["static_friction_band_hi_kn"]) == (
+        4.0,
+        6.0,
+    )
     assert rows[80]["n_seeds_needed"] is None  # a plateau's optimum is noise: no estimate
     assert "flat: any friction above 4.00 kN" in rows[80]["note"]
     # the interior minimum: neither flag, the band around it
     assert not rows[120]["flat"] and not rows[120]["minimum_at_grid_edge"]
-    assert (rows[120]["static_friction_band_lo_kn"], rows[120]["static_friction_band_hi_kn"]) \
-        == (3.0, 3.0)
+    assert (rows[120]["static_friction_band_lo_kn"], rows[120]["static_friction_band_hi_kn"]) == (
+        3.0,
+        3.0,
+    )
     assert rows[120]["note"] == ""
     # the table printed says so
     code, out, _ = run_cli(capsys, "report", d)
@@ -133,15 +164,20 @@ def test_minimum_at_the_grid_edge_is_flagged_apart_from_flat(tmp_path):
     falling = [2.0, 1.8, 1.6, 1.4, 1.2, 1.0]  # still falling steeply at the top: edge
     rising = [1.0, 1.2, 1.4, 1.6, 1.8, 2.0]  # the minimum at the first friction: edge
     levelling = [2.0, 1.8, 1.6, 1.4, 1.04, 1.0]  # the neighbour within 5 %: flat, not edge
-    d = write_sweep(tmp_path, runs_from_curves({80: (FRICTION, falling), 100: (FRICTION, rising),
-                                                120: (FRICTION, levelling)},
-                                               seed_factors=(0.9, 1.1)))
+    d = write_sweep(
+        tmp_path,
+        runs_from_curves(
+            {80: (FRICTION, falling), 100: (FRICTION, rising), 120: (FRICTION, levelling)},
+            seed_factors=(0.9, 1.1),
+        ),
+    )
     rows = rows_by_speed(report.build_report(d))
     assert rows[80]["minimum_at_grid_edge"] and rows[80]["grid_edge"] == "high"
     assert not rows[80]["flat"] and rows[80]["flat_above_kn"] is None
     assert rows[80]["static_friction_opt_kn"] == 6.0
-    assert "at the high edge of the grid (6.00 kN): the optimum may lie above it" \
-        in rows[80]["note"]
+    assert (
+        "at the high edge of the grid (6.00 kN): the optimum may lie above it" in rows[80]["note"]
+    )
     assert rows[100]["minimum_at_grid_edge"] and rows[100]["grid_edge"] == "low"
     assert "low edge" in rows[100]["note"]
     assert rows[120]["flat"] and rows[120]["flat_above_kn"] == 5.0
@@ -168,8 +204,10 @@ def test_classify_cases():
 
 
 # excess over each speed's own minimum, %: 80 km/h [20, 0, 6, 20, 40], 120 km/h [50, 25, 8, 0, 10]
-CURVES_NO_WINDOW = {80: ([1.0, 2.0, 3.0, 4.0, 5.0], [1.20, 1.00, 1.06, 1.20, 1.40]),
-                    120: ([1.0, 2.0, 3.0, 4.0, 5.0], [1.50, 1.25, 1.08, 1.00, 1.10])}
+CURVES_NO_WINDOW = {
+    80: ([1.0, 2.0, 3.0, 4.0, 5.0], [1.20, 1.00, 1.06, 1.20, 1.40]),
+    120: ([1.0, 2.0, 3.0, 4.0, 5.0], [1.50, 1.25, 1.08, 1.00, 1.10]),
+}
 
 
 def test_no_common_window_gives_the_minimax_setting(tmp_path, capsys):
@@ -191,8 +229,10 @@ def test_no_common_window_gives_the_minimax_setting(tmp_path, capsys):
     assert "least worst-case excess is 8.0 % at 3.00 kN (worst: at 120 km/h)" in out
     # 10 %: 3 kN is within at both speeds (6 and 8 %), and only 3 kN (2 kN: 25 % at 120)
     (window,) = report.build_report(d, within_pct=10.0)["measures"]["a_eff_ms2"]["window"]
-    assert (window["static_friction_window_lo_kn"], window["static_friction_window_hi_kn"]) \
-        == (3.0, 3.0)
+    assert (window["static_friction_window_lo_kn"], window["static_friction_window_hi_kn"]) == (
+        3.0,
+        3.0,
+    )
     assert window["minimax_static_friction_kn"] == 3.0
     # one speed alone: its own band, 2 kN at 80 km/h
     (window,) = report.build_report(d, speeds_kmh=(0.0, 100.0))["measures"]["a_eff_ms2"]["window"]
@@ -205,8 +245,9 @@ def test_window_of_all_measures_together(tmp_path):
     excess is taken over both measures and both speeds."""
     runs = runs_from_curves(CURVES_NO_WINDOW, seed_factors=(1.0, 1.0))
     shifted = {80: [1.00, 1.02, 1.20, 1.40, 1.60], 120: [1.30, 1.10, 1.00, 1.04, 1.30]}
-    runs["a_wb_rms_ms2"] = [shifted[v][int(f) - 1] for v, f in
-                            zip(runs.speed_kmh, runs.static_friction_kn)]
+    runs["a_wb_rms_ms2"] = [
+        shifted[v][int(f) - 1] for v, f in zip(runs.speed_kmh, runs.static_friction_kn)
+    ]
     d = write_sweep(tmp_path, runs)
     doc = report.build_report(d)
     wb = doc["measures"]["a_wb_rms_ms2"]["window"][0]
@@ -220,8 +261,7 @@ def test_window_of_all_measures_together(tmp_path):
     (both,) = doc["window_all_measures"]
     assert both["minimax_static_friction_kn"] == 3.0
     assert both["minimax_excess_pct"] == pytest.approx(20.0, rel=1e-9)
-    assert (both["minimax_worst_measure"], both["minimax_worst_speed_kmh"]) == \
-        ("a_wb_rms_ms2", 80)
+    assert (both["minimax_worst_measure"], both["minimax_worst_speed_kmh"]) == ("a_wb_rms_ms2", 80)
     assert doc["omitted_measures"] == {"sperling_wz": "not in the runs table"}
 
 
@@ -245,7 +285,7 @@ def naive_optimum(friction, curve):
     i = int(np.argmin(curve))
     if i in (0, len(curve) - 1):
         return friction[i]
-    c2, c1, _ = np.polyfit(friction[i - 1:i + 2], curve[i - 1:i + 2], 2)
+    c2, c1, _ = np.polyfit(friction[i - 1 : i + 2], curve[i - 1 : i + 2], 2)
     return -c1 / (2.0 * c2) if c2 > 0 else friction[i]
 
 
@@ -257,12 +297,14 @@ def naive_bootstrap_ci(runs, speed, samples, generator_seed):
     value = {(f, s): a for f, s, a in zip(one.static_friction_kn, one.seed, one.a_eff_ms2)}
     seeds = sorted(one.seed.unique())
     friction = np.array(sorted(one.static_friction_kn.unique()))
-    draws = np.random.default_rng(generator_seed).integers(0, len(seeds),
-                                                           size=(samples, len(seeds)))
+    draws = np.random.default_rng(generator_seed).integers(
+        0, len(seeds), size=(samples, len(seeds))
+    )
     optima = []
     for draw in draws:
-        curve = np.array([math.sqrt(sum(value[(f, seeds[j])] ** 2 for j in draw) / len(draw))
-                          for f in friction])
+        curve = np.array(
+            [math.sqrt(sum(value[(f, seeds[j])] ** 2 for j in draw) / len(draw)) for f in friction]
+        )
         optima.append(naive_optimum(friction, curve))
     return np.percentile(optima, [5, 95])
 
@@ -278,8 +320,10 @@ def test_bootstrap_against_a_naive_one():
     # the other measures carry their own intervals under their tags
     both = aggregate.optima(runs, AXES, bootstrap_samples=50)
     for tag in ("a_wb_rms", "sperling_wz"):
-        assert (both[f"static_friction_opt_{tag}_ci_lo_kn"]
-                < both[f"static_friction_opt_{tag}_ci_hi_kn"]).all()
+        assert (
+            both[f"static_friction_opt_{tag}_ci_lo_kn"]
+            < both[f"static_friction_opt_{tag}_ci_hi_kn"]
+        ).all()
 
 
 def test_bootstrap_is_reproducible_and_its_seed_matters(tmp_path):
@@ -299,8 +343,10 @@ def test_bootstrap_is_reproducible_and_its_seed_matters(tmp_path):
     written = pd.read_parquet(d / "optimum.parquet").set_index("speed_kmh")
     for speed in (80.0, 120.0):
         assert written.loc[speed, "static_friction_opt_ci_lo_kn"] == first[speed][keys[0]]
-        assert written.loc[speed, "static_friction_opt_a_wb_rms_ci_hi_kn"] == \
-            rows_by_speed(report.build_report(d), "a_wb_rms_ms2")[speed][keys[1]]
+        assert (
+            written.loc[speed, "static_friction_opt_a_wb_rms_ci_hi_kn"]
+            == rows_by_speed(report.build_report(d), "a_wb_rms_ms2")[speed][keys[1]]
+        )
     meta = read_metadata(d / "optimum.parquet")
     assert meta["average"] == "ensemble" and meta["bootstrap"]["generator_seed"] == 0
 
@@ -315,8 +361,9 @@ def test_seeds_needed_for_the_target_half_width(tmp_path):
     doc = report.build_report(d)
     for row in doc["measures"]["a_eff_ms2"]["rows"]:
         half = row["static_friction_opt_ci_half_width_kn"]
-        assert half == pytest.approx(0.5 * (row["static_friction_opt_ci_hi_kn"]
-                                            - row["static_friction_opt_ci_lo_kn"]))
+        assert half == pytest.approx(
+            0.5 * (row["static_friction_opt_ci_hi_kn"] - row["static_friction_opt_ci_lo_kn"])
+        )
         assert row["n_seeds_needed"] == max(2, math.ceil(6 * (half / 0.1) ** 2))
     text = report.markdown_text(doc)
     worst = max(r["n_seeds_needed"] for r in doc["measures"]["a_eff_ms2"]["rows"])
@@ -392,14 +439,14 @@ def test_html_is_self_contained_with_a_table_per_measure(tmp_path, capsys):
     assert "http" not in page.replace("data:", "")
     # report.md is what was printed; nothing else, no temporary, was left
     assert (d / "report.md").read_text(encoding="utf-8") == out
-    assert sorted(p.name for p in d.iterdir()) == ["report.html", "report.md", "runs",
-                                                  "spec.toml"]
+    assert sorted(p.name for p in d.iterdir()) == ["report.html", "report.md", "runs", "spec.toml"]
 
 
 def test_json_round_trip(tmp_path, capsys):
     d = write_sweep(tmp_path, runs_from_curves(CURVES_NO_WINDOW, seed_factors=(0.9, 1.0, 1.1)))
-    code, out, err = run_cli(capsys, "report", d, "--json", "--within-pct", "7.5",
-                             "--speeds", "80:")
+    code, out, err = run_cli(
+        capsys, "report", d, "--json", "--within-pct", "7.5", "--speeds", "80:"
+    )
     assert code == 0 and err == ""
     (line,) = out.strip().splitlines()  # one JSON object
     doc = json.loads(line, parse_constant=_no_constant)
@@ -408,9 +455,14 @@ def test_json_round_trip(tmp_path, capsys):
     assert doc == json.loads(report.report_json(expected, [d / "report.md", d / "report.html"]))
     assert doc["within_pct"] == 7.5 and doc["speeds_kmh"] == [80.0, None]  # inf: no bound
     row = doc["measures"]["a_eff_ms2"]["rows"][0]
-    for key in ("static_friction_opt_kn", "static_friction_opt_ci_lo_kn",
-                "static_friction_opt_ci_hi_kn", "a_eff_min_ms2", "static_friction_band_lo_kn",
-                "n_seeds_needed"):
+    for key in (
+        "static_friction_opt_kn",
+        "static_friction_opt_ci_lo_kn",
+        "static_friction_opt_ci_hi_kn",
+        "a_eff_min_ms2",
+        "static_friction_band_lo_kn",
+        "n_seeds_needed",
+    ):
         assert key in row
     assert set(row["curve"]) == {"static_friction_kn", "a_eff_ens_rms_ms2", "excess_pct"}
     assert row["curve"]["excess_pct"] == pytest.approx([20.0, 0.0, 6.0, 20.0, 40.0])
@@ -494,8 +546,7 @@ def small_sweep(tmp_path_factory):
     base = tmp_path_factory.mktemp("small")
     (base / "small.toml").write_text(SMALL_SPEC)
     d = base / "sweep"
-    assert main(["sweep", str(base / "small.toml"), "--out", str(d), "--jobs", "1",
-                 "--quiet"]) == 0
+    assert main(["sweep", str(base / "small.toml"), "--out", str(d), "--jobs", "1", "--quiet"]) == 0
     return d
 
 
@@ -517,8 +568,11 @@ def test_report_of_a_real_sweep(small_sweep, capsys):
     # the sweep's optimum.parquet holds the same optimum and interval
     written = pd.read_parquet(small_sweep / "optimum.parquet").set_index("speed_kmh")
     for speed, row in rows.items():
-        for key in ("static_friction_opt_kn", "static_friction_opt_ci_lo_kn",
-                    "static_friction_opt_ci_hi_kn"):
+        for key in (
+            "static_friction_opt_kn",
+            "static_friction_opt_ci_lo_kn",
+            "static_friction_opt_ci_hi_kn",
+        ):
             value = written.loc[speed, key]
             assert (row[key] is None and np.isnan(value)) or row[key] == value
         assert 1.0 <= row["static_friction_opt_kn"] <= 5.0
@@ -530,18 +584,33 @@ def test_report_of_a_real_sweep(small_sweep, capsys):
 # simulate --every N: anti-alias decimation; --lead-in-m
 
 EVERY = 40
-RUN = ["--speed-kmh", "120", "--static-friction-kn", "2.6", "--seed", "3", "--distance-m", "60",
-       "--lead-in-m", "0"]
+RUN = [
+    "--speed-kmh",
+    "120",
+    "--static-friction-kn",
+    "2.6",
+    "--seed",
+    "3",
+    "--distance-m",
+    "60",
+    "--lead-in-m",
+    "0",
+]
 
 
 @pytest.fixture(scope="module")
 def full_and_decimated(tmp_path_factory):
     base = tmp_path_factory.mktemp("every")
     for name, every in (("full", 1), ("decimated", EVERY)):
-        assert main(["simulate", *RUN, "--out", str(base / f"{name}.parquet"),
-                     "--every", str(every)]) == 0
-    return (pd.read_parquet(base / "full.parquet"), pd.read_parquet(base / "decimated.parquet"),
-            read_metadata(base / "decimated.parquet"))
+        assert (
+            main(["simulate", *RUN, "--out", str(base / f"{name}.parquet"), "--every", str(every)])
+            == 0
+        )
+    return (
+        pd.read_parquet(base / "full.parquet"),
+        pd.read_parquet(base / "decimated.parquet"),
+        read_metadata(base / "decimated.parquet"),
+    )
 
 
 def _psd(x, dt_s, segment_s=0.512):
@@ -549,8 +618,7 @@ def _psd(x, dt_s, segment_s=0.512):
 
 
 @pytest.mark.parametrize("column", ["ac_ms2", "aw_ms2", "dq_n"])
-def test_decimated_spectrum_matches_the_full_one_below_the_new_nyquist(full_and_decimated,
-                                                                       column):
+def test_decimated_spectrum_matches_the_full_one_below_the_new_nyquist(full_and_decimated, column):
     full, decimated, _ = full_and_decimated
     dt = full["t_s"].iloc[1] - full["t_s"].iloc[0]
     f_full, p_full = _psd(full[column].to_numpy(), dt)
@@ -598,6 +666,7 @@ def test_lead_in_flag(capsys):
     code, out, err = run_cli(capsys, "simulate", *short, "--lead-in-m", "-1")
     assert code == 2 and out == ""
     assert err.startswith("frictionride: error: run.lead_in_m = ")
-    code, _, err = run_cli(capsys, "simulate", *short, "--lead-in-m", "1",
-                           "--set", "run.lead_in_m=2")
+    code, _, err = run_cli(
+        capsys, "simulate", *short, "--lead-in-m", "1", "--set", "run.lead_in_m=2"
+    )
     assert code == 2 and "given twice" in err

@@ -29,12 +29,21 @@ CASES = {
     # free: no friction
     "free": {"run.distance_m": 80.0, "vehicle.friction": False},
     # Hertzian contact that loses contact, Lenoir friction
-    "hertz-loss": {"run.distance_m": 60.0, "run.speed_kmh": 120.0, "contact.law": "hertz",
-                   "vehicle.friction_law": "lenoir", "irregularity.rms_mm": 20.0,
-                   "irregularity.wavelength_min_m": 0.5},
+    "hertz-loss": {
+        "run.distance_m": 60.0,
+        "run.speed_kmh": 120.0,
+        "contact.law": "hertz",
+        "vehicle.friction_law": "lenoir",
+        "irregularity.rms_mm": 20.0,
+        "irregularity.wavelength_min_m": 0.5,
+    },
     # linear contact going into tension: the linear loss of contact
-    "linear-loss": {"run.distance_m": 60.0, "run.speed_kmh": 120.0, "irregularity.rms_mm": 20.0,
-                    "irregularity.wavelength_min_m": 0.5},
+    "linear-loss": {
+        "run.distance_m": 60.0,
+        "run.speed_kmh": 120.0,
+        "irregularity.rms_mm": 20.0,
+        "irregularity.wavelength_min_m": 0.5,
+    },
     # no lead-in: the section starts with the run
     "no-lead-in": {"run.distance_m": 60.0, "run.lead_in_m": 0.0, "static_friction_kn": 1.5},
     # a rate that decimates by 13, and one that needs none (1700 Hz)
@@ -53,15 +62,22 @@ def _both(overrides):
     r, v0 = simulation.profile_samples(params, grid, profile)
     a2 = np.zeros(1)
     loss = np.zeros((1, 3))
-    out = simulation.run_kernel(params, green, r, v0, n_lead=grid.n_lead, a2_out=a2,
-                                loss_out=loss)
+    out = simulation.run_kernel(params, green, r, v0, n_lead=grid.n_lead, a2_out=a2, loss_out=loss)
     reference = metrics.summarize(
-        ac=out[kernel.AC], stick=out[kernel.STICK], dq=out[kernel.DQ], dt_s=grid.dt_s,
-        distance_m=params["run.distance_m"], static_load_n=params.static_load_n,
-        n_lead=grid.n_lead, hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
-        wb_weighting=params["comfort.wb_weighting"], a2_correction=float(a2[0]),
+        ac=out[kernel.AC],
+        stick=out[kernel.STICK],
+        dq=out[kernel.DQ],
+        dt_s=grid.dt_s,
+        distance_m=params["run.distance_m"],
+        static_load_n=params.static_load_n,
+        n_lead=grid.n_lead,
+        hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+        wb_weighting=params["comfort.wb_weighting"],
+        a2_correction=float(a2[0]),
         contact_loss=(float(loss[0, 0]), int(loss[0, 1]))
-        if params["contact.law"] == "hertz" else None)
+        if params["contact.law"] == "hertz"
+        else None,
+    )
     return result.summary, reference, params, grid, out
 
 
@@ -84,8 +100,11 @@ def test_streamed_metrics_are_the_series_metrics(both):
 
 def test_the_cases_reach_what_they_are_for():
     """The cases above exercise what they name (else a path would go untested)."""
-    summaries = {name: _both(o)[0] for name, o in CASES.items()
-                 if name in ("stick-slip", "locked", "hertz-loss", "linear-loss")}
+    summaries = {
+        name: _both(o)[0]
+        for name, o in CASES.items()
+        if name in ("stick-slip", "locked", "hertz-loss", "linear-loss")
+    }
     assert 0.1 < summaries["stick-slip"]["stick_fraction"] < 0.9
     assert summaries["stick-slip"]["slip_events"] > 5
     assert summaries["locked"]["stick_fraction"] == 1.0
@@ -105,18 +124,37 @@ def test_the_kernels_filter_is_scipys_resample_poly(both):
     n = grid.n_steps + 1
     dec = np.empty((1, -(-n // down)))
     stats = np.empty((1, kernel.N_STATS))
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0, lane,
-                     grid.dt_s, grid.n_lead, np.empty((1, 0)), np.empty((1, 0), np.uint8),
-                     np.empty((1, 0)), np.zeros(1), np.zeros((1, 3)),
-                     np.empty((kernel.N_SERIES, 0)), fir, down, dec, stats)
+    kernel.run_lanes(
+        conv.head,
+        conv.c0,
+        conv.poles,
+        conv.residues,
+        r,
+        v0,
+        0.0,
+        lane,
+        grid.dt_s,
+        grid.n_lead,
+        np.empty((1, 0)),
+        np.empty((1, 0), np.uint8),
+        np.empty((1, 0)),
+        np.zeros(1),
+        np.zeros((1, 3)),
+        np.empty((kernel.N_SERIES, 0)),
+        fir,
+        down,
+        dec,
+        stats,
+    )
     ac = out[kernel.AC]
     if down == 1:
         np.testing.assert_array_equal(dec[0], ac)  # the full-rate acceleration itself
         return
     got, fs_work = comfort.finish_streamed(dec[0], fs, n, 0.0, float(stats[0, kernel.S_LAST]))
     up, down_, want_rate = comfort.working_rate(fs)
-    want = scipy.signal.resample_poly(ac, up, down_, window=comfort.resampling_filter(fs),
-                                      padtype="line")
+    want = scipy.signal.resample_poly(
+        ac, up, down_, window=comfort.resampling_filter(fs), padtype="line"
+    )
     assert fs_work == want_rate and got.size == want.size
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
@@ -126,20 +164,51 @@ def test_the_section_sums_are_the_series_sums(both):
     bits), the counts and extremes exact, the mean square about the mean to rounding."""
     name, (_, _, params, grid, out) = both
     lead = grid.n_lead
-    want = metrics.Section.of_series(out[kernel.AC][lead:], out[kernel.STICK][lead:],
-                                     out[kernel.DQ][lead:], params.static_load_n)
+    want = metrics.Section.of_series(
+        out[kernel.AC][lead:], out[kernel.STICK][lead:], out[kernel.DQ][lead:], params.static_load_n
+    )
     fir, down = simulation.streamed_filter(params, grid)
     lane = np.array([simulation.lane_vehicle(params)])
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
     conv = simulation.convolution_for(params, simulation.green_for(params), grid.n_steps)
     stats = np.empty((1, kernel.N_STATS))
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0, lane,
-                     grid.dt_s, lead, np.empty((1, 0)), np.empty((1, 0), np.uint8),
-                     np.empty((1, 0)), np.zeros(1), np.zeros((1, 3)),
-                     np.empty((kernel.N_SERIES, 0)), fir, down, np.empty((1, 0)), stats)
+    kernel.run_lanes(
+        conv.head,
+        conv.c0,
+        conv.poles,
+        conv.residues,
+        r,
+        v0,
+        0.0,
+        lane,
+        grid.dt_s,
+        lead,
+        np.empty((1, 0)),
+        np.empty((1, 0), np.uint8),
+        np.empty((1, 0)),
+        np.zeros(1),
+        np.zeros((1, 3)),
+        np.empty((kernel.N_SERIES, 0)),
+        fir,
+        down,
+        np.empty((1, 0)),
+        stats,
+    )
     got = metrics.Section.of_kernel(stats[0], grid.n_steps + 1 - lead)
-    for field in ("n", "sum_sq", "ac_first", "ac_last", "a_max", "stick_steps", "slip_events",
-                  "dq_min_n", "dq_max_n", "loss_steps", "loss_time_steps", "loss_events"):
+    for field in (
+        "n",
+        "sum_sq",
+        "ac_first",
+        "ac_last",
+        "a_max",
+        "stick_steps",
+        "slip_events",
+        "dq_min_n",
+        "dq_max_n",
+        "loss_steps",
+        "loss_time_steps",
+        "loss_events",
+    ):
         assert getattr(got, field) == getattr(want, field), (name, field)
     assert got.variance == pytest.approx(want.variance, rel=1e-12)
 
@@ -151,22 +220,41 @@ def test_short_sections_sum_their_last_samples_in_order(n_section):
     square about the mean is not compared: from two running sums it cancels for a few
     samples far from zero, and the metrics take sections under 8 samples at full rate, where
     it is not used.)"""
-    params = resolve("paper", {"run.distance_m": 2.0, "run.lead_in_m": 0.0,
-                               "static_friction_kn": 1.0})
+    params = resolve(
+        "paper", {"run.distance_m": 2.0, "run.lead_in_m": 0.0, "static_friction_kn": 1.0}
+    )
     grid = simulation.time_grid(params)
     r, v0 = simulation.profile_samples(params, grid, simulation.profile_for(params))
     conv = simulation.convolution_for(params, simulation.green_for(params), grid.n_steps)
     lead = grid.n_steps + 1 - n_section
     out = simulation.run_kernel(params, simulation.green_for(params), r, v0, n_lead=lead)
     stats = np.empty((1, kernel.N_STATS))
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0,
-                     np.array([simulation.lane_vehicle(params)]), grid.dt_s, lead,
-                     np.empty((1, 0)), np.empty((1, 0), np.uint8), np.empty((1, 0)),
-                     np.zeros(1), np.zeros((1, 3)), np.empty((kernel.N_SERIES, 0)),
-                     np.ones(1), 1, np.empty((1, 0)), stats)
+    kernel.run_lanes(
+        conv.head,
+        conv.c0,
+        conv.poles,
+        conv.residues,
+        r,
+        v0,
+        0.0,
+        np.array([simulation.lane_vehicle(params)]),
+        grid.dt_s,
+        lead,
+        np.empty((1, 0)),
+        np.empty((1, 0), np.uint8),
+        np.empty((1, 0)),
+        np.zeros(1),
+        np.zeros((1, 3)),
+        np.empty((kernel.N_SERIES, 0)),
+        np.ones(1),
+        1,
+        np.empty((1, 0)),
+        stats,
+    )
     got = metrics.Section.of_kernel(stats[0], n_section)
-    want = metrics.Section.of_series(out[kernel.AC][lead:], out[kernel.STICK][lead:],
-                                     out[kernel.DQ][lead:], params.static_load_n)
+    want = metrics.Section.of_series(
+        out[kernel.AC][lead:], out[kernel.STICK][lead:], out[kernel.DQ][lead:], params.static_load_n
+    )
     assert got.sum_sq == want.sum_sq and got.ac_first == want.ac_first
     assert got.ac_last == want.ac_last and got.a_max == want.a_max
     assert got.stick_steps == want.stick_steps and got.slip_events == want.slip_events
@@ -182,10 +270,28 @@ def test_a_run_that_blows_up_has_nan_metrics():
     lane = np.array([simulation.lane_vehicle(params)])
     lane[0, kernel.LANE_FIELDS.index("kh")] *= 1e6  # far beyond the step's stability limit
     stats = np.empty((1, kernel.N_STATS))
-    kernel.run_lanes(conv.head, conv.c0, conv.poles, conv.residues, r, v0, 0.0, lane,
-                     grid.dt_s, grid.n_lead, np.empty((1, 0)), np.empty((1, 0), np.uint8),
-                     np.empty((1, 0)), np.zeros(1), np.zeros((1, 3)),
-                     np.empty((kernel.N_SERIES, 0)), np.ones(1), 1, np.empty((1, 0)), stats)
+    kernel.run_lanes(
+        conv.head,
+        conv.c0,
+        conv.poles,
+        conv.residues,
+        r,
+        v0,
+        0.0,
+        lane,
+        grid.dt_s,
+        grid.n_lead,
+        np.empty((1, 0)),
+        np.empty((1, 0), np.uint8),
+        np.empty((1, 0)),
+        np.zeros(1),
+        np.zeros((1, 3)),
+        np.empty((kernel.N_SERIES, 0)),
+        np.ones(1),
+        1,
+        np.empty((1, 0)),
+        stats,
+    )
     section = metrics.Section.of_kernel(stats[0], grid.n_steps + 1 - grid.n_lead)
     assert not section.finite
     assert math.isnan(section.a_max) and math.isnan(section.dq_min_n)

@@ -29,8 +29,12 @@ static_friction_kn = [1.0, 2.5, 4.0]
 
 
 def _cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "frictionride.cli", *args], capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "frictionride.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def _write(tmp_path, text, name="spec.toml"):
@@ -45,12 +49,16 @@ def _table(directory):
 
 
 def test_axis_forms():
-    s = spec_mod.parse({"axes": {
-        "run.speed_kmh": {"start": 40, "stop": 200, "step": 10},
-        "static_friction_kn": {"start": 0.25, "stop": 10.0, "step": 0.25},
-        "irregularity.seed": {"start": 3, "count": 4},
-        "vehicle.carbody_mass_kg": {"start": 3000.0, "stop": 9000.0, "num": 4},
-    }})
+    s = spec_mod.parse(
+        {
+            "axes": {
+                "run.speed_kmh": {"start": 40, "stop": 200, "step": 10},
+                "static_friction_kn": {"start": 0.25, "stop": 10.0, "step": 0.25},
+                "irregularity.seed": {"start": 3, "count": 4},
+                "vehicle.carbody_mass_kg": {"start": 3000.0, "stop": 9000.0, "num": 4},
+            }
+        }
+    )
     assert s.axes["run.speed_kmh"] == list(range(40, 201, 10))
     fs = s.axes["static_friction_kn"]
     assert len(fs) == 40 and fs[0] == 0.25 and fs[-1] == 10.0 and fs[1] == 0.5
@@ -71,22 +79,30 @@ def test_examples_parse():
     assert surface.n_runs == 17 * 40 * 16
 
 
-@pytest.mark.parametrize("text,key", [
-    ('[axes]\n"run.sped_kmh" = [80]\n', "run.sped_kmh"),
-    ('[set]\n"vehicle.mass" = 3\n[axes]\n"run.speed_kmh" = [80]\n', "vehicle.mass"),
-    ('[axes]\n"run.speed_kmh" = []\n', "run.speed_kmh"),
-    ('[axes]\n"run.speed_kmh" = [80, 80]\n', "run.speed_kmh"),
-    ('[set]\n"run.speed_kmh" = 80\n[axes]\n"run.speed_kmh" = [80, 120]\n', "run.speed_kmh"),
-    ('[axes]\n"run.speed_kmh" = [80, 2000]\n', "run.speed_kmh"),
-    ('[axes]\n"run.speed_kmh" = [80]\n"vehicle.mu_kinetic" = [0.1, 0.3]\n', "vehicle.mu_kinetic"),
-    ('[axes]\n"run.speed_kmh" = {start = 10, stop = 5, step = 1}\n', "run.speed_kmh"),
-    ('[axes]\n"irregularity.seed" = {start = 0, count = 0}\n', "irregularity.seed"),
-    ('[axes]\n"run.speed_kmh" = {from = 1}\n', "run.speed_kmh"),
-    ('[axes]\nstatic_friction_kn = [1.0]\n"vehicle.normal_force_n" = [1000.0]\n',
-     "static_friction_kn"),
-    ('colour = "red"\n[axes]\n"run.speed_kmh" = [80]\n', "colour"),
-    ('[axes\n', "spec"),
-])
+@pytest.mark.parametrize(
+    "text,key",
+    [
+        ('[axes]\n"run.sped_kmh" = [80]\n', "run.sped_kmh"),
+        ('[set]\n"vehicle.mass" = 3\n[axes]\n"run.speed_kmh" = [80]\n', "vehicle.mass"),
+        ('[axes]\n"run.speed_kmh" = []\n', "run.speed_kmh"),
+        ('[axes]\n"run.speed_kmh" = [80, 80]\n', "run.speed_kmh"),
+        ('[set]\n"run.speed_kmh" = 80\n[axes]\n"run.speed_kmh" = [80, 120]\n', "run.speed_kmh"),
+        ('[axes]\n"run.speed_kmh" = [80, 2000]\n', "run.speed_kmh"),
+        (
+            '[axes]\n"run.speed_kmh" = [80]\n"vehicle.mu_kinetic" = [0.1, 0.3]\n',
+            "vehicle.mu_kinetic",
+        ),
+        ('[axes]\n"run.speed_kmh" = {start = 10, stop = 5, step = 1}\n', "run.speed_kmh"),
+        ('[axes]\n"irregularity.seed" = {start = 0, count = 0}\n', "irregularity.seed"),
+        ('[axes]\n"run.speed_kmh" = {from = 1}\n', "run.speed_kmh"),
+        (
+            '[axes]\nstatic_friction_kn = [1.0]\n"vehicle.normal_force_n" = [1000.0]\n',
+            "static_friction_kn",
+        ),
+        ('colour = "red"\n[axes]\n"run.speed_kmh" = [80]\n', "colour"),
+        ("[axes\n", "spec"),
+    ],
+)
 def test_bad_specs_are_refused_before_anything_runs(tmp_path, text, key):
     path = _write(tmp_path, text)
     out = tmp_path / "out"
@@ -107,19 +123,44 @@ def test_lanes_equal_single_runs_and_rows_carry_everything(tmp_path):
     runs = _table(tmp_path / "d")
     assert len(runs) == 12 and runs["run_id"].is_unique
     assert runs.groupby("group_id").size().tolist() == [3, 3, 3, 3]
-    for col in ("speed_kmh", "static_friction_kn", "seed", "carbody_mass_kg", "dt_s",
-                "a_eff_ms2", "stick_fraction", "contact_loss", "peak_frequency_hz"):
+    for col in (
+        "speed_kmh",
+        "static_friction_kn",
+        "seed",
+        "carbody_mass_kg",
+        "dt_s",
+        "a_eff_ms2",
+        "stick_fraction",
+        "contact_loss",
+        "peak_frequency_hz",
+    ):
         assert col in runs.columns
     for i in (0, 5, 11):
         row = runs.iloc[i]
-        one = simulate("paper", {"run.distance_m": 25.0, "run.speed_kmh": row.speed_kmh,
-                                 "static_friction_kn": row.static_friction_kn,
-                                 "irregularity.seed": int(row.seed)}, series=False).summary
-        for key in ("a_eff_ms2", "a_max_ms2", "stick_fraction", "slip_events", "dq_min_n",
-                    "dq_max_n", "peak_frequency_hz", "hf_energy_fraction"):
+        one = simulate(
+            "paper",
+            {
+                "run.distance_m": 25.0,
+                "run.speed_kmh": row.speed_kmh,
+                "static_friction_kn": row.static_friction_kn,
+                "irregularity.seed": int(row.seed),
+            },
+            series=False,
+        ).summary
+        for key in (
+            "a_eff_ms2",
+            "a_max_ms2",
+            "stick_fraction",
+            "slip_events",
+            "dq_min_n",
+            "dq_max_n",
+            "peak_frequency_hz",
+            "hf_energy_fraction",
+        ):
             assert row[key] == one[key], key
     meta = __import__("frictionride").storage.read_metadata(
-        next((tmp_path / "d" / "runs").glob("group-*.parquet")))
+        next((tmp_path / "d" / "runs").glob("group-*.parquet"))
+    )
     assert meta["axes"] == ["speed_kmh", "static_friction_kn", "seed"]
     assert meta["package_version"] and len(meta["parameters"]) == 3
     assert (tmp_path / "d" / "surface.parquet").exists()
@@ -130,8 +171,11 @@ def test_results_do_not_depend_on_workers_or_backend(tmp_path):
     s = spec_mod.parse(__import__("tomllib").loads(SMALL))
     sweep.run_sweep(s, tmp_path / "one", jobs=1, progress=False)
     a = _table(tmp_path / "one")
-    for name, backend, jobs in (("two", "threads", 2), ("serial", "serial", 2),
-                                ("loky", "loky", 2)):
+    for name, backend, jobs in (
+        ("two", "threads", 2),
+        ("serial", "serial", 2),
+        ("loky", "loky", 2),
+    ):
         sweep.run_sweep(s, tmp_path / name, jobs=jobs, backend=backend, progress=False)
         pd.testing.assert_frame_equal(a, _table(tmp_path / name), check_exact=True)
 
@@ -140,9 +184,14 @@ def test_the_thread_pool_keeps_each_groups_lanes_in_order():
     """More work items than the pool holds at once (2 threads + 1), items of one group
     finishing out of order: every group's table is its lanes in order, each row the run that
     lane resolves to, and the same table with one thread."""
-    doc = {"name": "pool", "set": {"run.distance_m": 4.0, "run.lead_in_m": 0.0},
-           "axes": {"run.speed_kmh": [60, 90, 120],
-                    "static_friction_kn": [float(v) for v in np.linspace(0.5, 8.0, 19)]}}
+    doc = {
+        "name": "pool",
+        "set": {"run.distance_m": 4.0, "run.lead_in_m": 0.0},
+        "axes": {
+            "run.speed_kmh": [60, 90, 120],
+            "static_friction_kn": [float(v) for v in np.linspace(0.5, 8.0, 19)],
+        },
+    }
     tasks = sweep.plan(spec_mod.parse(doc))
     assert sum(-(-t.n_runs // kernel.LANE_WIDTH) for t in tasks) > 2 * 2 + 1
     two = {t.group_id: f for t, f in sweep._thread_pool(tasks, 2)}
@@ -158,12 +207,19 @@ def test_dask_local_cluster_gives_identical_tables(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     s = spec_mod.parse(__import__("tomllib").loads(SMALL))
     sweep.run_sweep(s, tmp_path / "one", jobs=1, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, host="127.0.0.1") as cluster:
-        sweep.run_sweep(s, tmp_path / "dask", backend="dask", scheduler=cluster.scheduler_address,
-                        progress=False)
-    pd.testing.assert_frame_equal(_table(tmp_path / "one"), _table(tmp_path / "dask"),
-                                  check_exact=True)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as cluster:
+        sweep.run_sweep(
+            s,
+            tmp_path / "dask",
+            backend="dask",
+            scheduler=cluster.scheduler_address,
+            progress=False,
+        )
+    pd.testing.assert_frame_equal(
+        _table(tmp_path / "one"), _table(tmp_path / "dask"), check_exact=True
+    )
 
 
 def test_resume_skips_written_groups_and_other_spec_needs_overwrite(tmp_path):
@@ -182,19 +238,38 @@ def test_resume_skips_written_groups_and_other_spec_needs_overwrite(tmp_path):
     with pytest.raises(SpecError, match="--overwrite"):
         sweep.run_sweep(other, d, jobs=1, progress=False)
     assert len(_table(d)) == 12
-    res = _cli("sweep", str(_write(tmp_path, SMALL.replace('"small"', '"other"'))), "--out", str(d),
-               "--quiet")
+    res = _cli(
+        "sweep",
+        str(_write(tmp_path, SMALL.replace('"small"', '"other"'))),
+        "--out",
+        str(d),
+        "--quiet",
+    )
     assert res.returncode == 2 and "--overwrite" in res.stderr
 
 
 def test_kill_minus_nine_then_resume_loses_and_duplicates_nothing(tmp_path):
     text = SMALL.replace('"run.distance_m" = 25.0', '"run.distance_m" = 60.0').replace(
-        '{ start = 0, count = 2 }', '{ start = 0, count = 4 }')
+        "{ start = 0, count = 2 }", "{ start = 0, count = 4 }"
+    )
     path = _write(tmp_path, text)
     d = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "frictionride.cli", "sweep", str(path),
-                             "--out", str(d), "--jobs", "1", "--quiet"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(d),
+            "--jobs",
+            "1",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 240
     while time.time() < deadline and proc.poll() is None:
         if len(list(d.glob("runs/group-*.parquet"))) >= 2:

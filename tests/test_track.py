@@ -17,7 +17,6 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 import references as ref  # noqa: E402
-
 from frictionride import track  # noqa: E402
 from frictionride.errors import ParameterError  # noqa: E402
 
@@ -41,8 +40,7 @@ def _private_cache(tmp_path, monkeypatch):
 
 @functools.lru_cache(maxsize=None)
 def paper_green(speed_kmh: float, dt_s: float = DT, tolerance: float = 1e-10):
-    return track.compute_green_function(EI, M, K, C, speed_kmh / 3.6, dt_s, tolerance,
-                                        cache=False)
+    return track.compute_green_function(EI, M, K, C, speed_kmh / 3.6, dt_s, tolerance, cache=False)
 
 
 def early_coefficients(speed_ms):
@@ -85,13 +83,26 @@ def test_sample_layout_and_summary():
     # samples are the pointwise function
     j = np.array([1, 2, 37, 1000, gf.n_samples - 1])
     np.testing.assert_allclose(
-        gf.g_m_per_ns[j], track.green_function_at(j * DT, EI, M, K, C, 120 / 3.6),
-        rtol=0, atol=1e-14 * gf.peak_m_per_ns)
+        gf.g_m_per_ns[j],
+        track.green_function_at(j * DT, EI, M, K, C, 120 / 3.6),
+        rtol=0,
+        atol=1e-14 * gf.peak_m_per_ns,
+    )
     summary = gf.summary()
     json.dumps(summary)
-    for key in ("speed_kmh", "dt_s", "tolerance", "truncation_time_s", "n_samples",
-                "integral_m_per_n", "peak_m_per_ns", "peak_time_s", "decay_rate_per_s",
-                "critical_speed_kmh", "elapsed_s"):
+    for key in (
+        "speed_kmh",
+        "dt_s",
+        "tolerance",
+        "truncation_time_s",
+        "n_samples",
+        "integral_m_per_n",
+        "peak_m_per_ns",
+        "peak_time_s",
+        "decay_rate_per_s",
+        "critical_speed_kmh",
+        "elapsed_s",
+    ):
         assert key in summary
     assert summary["speed_kmh"] == pytest.approx(120.0)
     assert summary["critical_speed_kmh"] == pytest.approx(track.critical_speed_ms(EI, M, K) * 3.6)
@@ -110,7 +121,8 @@ def test_integral_equals_steady_deflection(speed_kmh):
 
 def test_reference_steady_deflection_static_limit():
     assert ref.steady_deflection_m_per_n(EI, M, K, C, 0.0) == pytest.approx(
-        ref.static_deflection_m_per_n(EI, K), rel=1e-10)
+        ref.static_deflection_m_per_n(EI, K), rel=1e-10
+    )
 
 
 @pytest.mark.parametrize("speed_kmh, stated_m_per_n", [(60.0, 9.1924e-9), (120.0, 9.2144e-9)])
@@ -214,9 +226,17 @@ def test_quadrature_is_converged(speed_kmh):
     t = np.linspace(0.0, math.log(1e10) / SIGMA, 1201)
     v = speed_kmh / 3.6
     g = track._evaluate(t, EI, M, K, C, v)
-    g_fine = track._evaluate(t, EI, M, K, C, v, u_min=2 * track._U_MIN,
-                             n_nodes=2 * track._GL_NODES,
-                             phase_per_panel=0.5 * track._PHASE_PER_PANEL)
+    g_fine = track._evaluate(
+        t,
+        EI,
+        M,
+        K,
+        C,
+        v,
+        u_min=2 * track._U_MIN,
+        n_nodes=2 * track._GL_NODES,
+        phase_per_panel=0.5 * track._PHASE_PER_PANEL,
+    )
     peak = np.abs(g_fine).max()
     assert np.abs(g - g_fine).max() <= 1e-7 * peak
 
@@ -254,7 +274,8 @@ def test_disk_cache_hit_and_bypass(tmp_path, monkeypatch):
     second = track.compute_green_function(*args)
     assert track._computations == n0 + 1 and second.cache_hit
     assert track._cached_function(folder).check_call_in_cache(
-        EI, M, K, C, 90 / 3.6, 2e-4, 1e-6, track._cache_version())
+        EI, M, K, C, 90 / 3.6, 2e-4, 1e-6, track._cache_version()
+    )
     assert any(folder.rglob("output.pkl"))
     np.testing.assert_array_equal(first.g_m_per_ns, second.g_m_per_ns)
     assert second.integral_m_per_n == first.integral_m_per_n
@@ -273,8 +294,9 @@ def test_unwritable_cache_folder_computes_without_it(tmp_path, monkeypatch):
     gf = track.compute_green_function(EI, M, K, C, 90 / 3.6, 2e-4, 1e-6)
     assert not gf.cache_hit and gf.n_samples > 0
     np.testing.assert_array_equal(
-        gf.g_m_per_ns, track.compute_green_function(EI, M, K, C, 90 / 3.6, 2e-4, 1e-6,
-                                                    cache=False).g_m_per_ns)
+        gf.g_m_per_ns,
+        track.compute_green_function(EI, M, K, C, 90 / 3.6, 2e-4, 1e-6, cache=False).g_m_per_ns,
+    )
 
 
 def test_cache_folder_fallbacks(tmp_path, monkeypatch):
@@ -290,33 +312,44 @@ def test_cache_folder_fallbacks(tmp_path, monkeypatch):
 # bad input
 
 V_CR = ref.critical_speed_ms(EI, M, K)
-GOOD = dict(bending_stiffness_nm2=EI, mass_per_length_kg_per_m=M,
-            foundation_stiffness_n_per_m2=K, foundation_damping_ns_per_m2=C,
-            speed_ms=30.0, dt_s=DT, tolerance=1e-10)
+GOOD = dict(
+    bending_stiffness_nm2=EI,
+    mass_per_length_kg_per_m=M,
+    foundation_stiffness_n_per_m2=K,
+    foundation_damping_ns_per_m2=C,
+    speed_ms=30.0,
+    dt_s=DT,
+    tolerance=1e-10,
+)
 
 
-@pytest.mark.parametrize("change, key", [
-    (dict(speed_ms=V_CR), "run.speed_kmh"),
-    (dict(speed_ms=1.01 * V_CR), "run.speed_kmh"),
-    (dict(speed_ms=-1.0), "run.speed_kmh"),
-    (dict(speed_ms=float("nan")), "run.speed_kmh"),
-    (dict(dt_s=0.0), "run.dt_s"),
-    (dict(dt_s=-5e-5), "run.dt_s"),
-    (dict(dt_s=float("inf")), "run.dt_s"),
-    (dict(dt_s=1e-12), "run.dt_s"),
-    (dict(bending_stiffness_nm2=0.0), "track.bending_stiffness_nm2"),
-    (dict(bending_stiffness_nm2="stiff"), "track.bending_stiffness_nm2"),
-    (dict(bending_stiffness_nm2=-6.4e6), "track.bending_stiffness_nm2"),
-    (dict(mass_per_length_kg_per_m=0.0), "track.mass_per_length_kg_per_m"),
-    (dict(foundation_stiffness_n_per_m2=-1.0), "track.foundation_stiffness_n_per_m2"),
-    (dict(foundation_damping_ns_per_m2=-1.0), "track.foundation_damping_ns_per_m2"),
-    (dict(foundation_damping_ns_per_m2=0.0), "track.foundation_damping_ns_per_m2"),
-    (dict(foundation_damping_ns_per_m2=2.01 * math.sqrt(K * M)),
-     "track.foundation_damping_ns_per_m2"),
-    (dict(tolerance=0.0), "track.green_tolerance"),
-    (dict(tolerance=0.02), "track.green_tolerance"),
-    (dict(tolerance=float("nan")), "track.green_tolerance"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        (dict(speed_ms=V_CR), "run.speed_kmh"),
+        (dict(speed_ms=1.01 * V_CR), "run.speed_kmh"),
+        (dict(speed_ms=-1.0), "run.speed_kmh"),
+        (dict(speed_ms=float("nan")), "run.speed_kmh"),
+        (dict(dt_s=0.0), "run.dt_s"),
+        (dict(dt_s=-5e-5), "run.dt_s"),
+        (dict(dt_s=float("inf")), "run.dt_s"),
+        (dict(dt_s=1e-12), "run.dt_s"),
+        (dict(bending_stiffness_nm2=0.0), "track.bending_stiffness_nm2"),
+        (dict(bending_stiffness_nm2="stiff"), "track.bending_stiffness_nm2"),
+        (dict(bending_stiffness_nm2=-6.4e6), "track.bending_stiffness_nm2"),
+        (dict(mass_per_length_kg_per_m=0.0), "track.mass_per_length_kg_per_m"),
+        (dict(foundation_stiffness_n_per_m2=-1.0), "track.foundation_stiffness_n_per_m2"),
+        (dict(foundation_damping_ns_per_m2=-1.0), "track.foundation_damping_ns_per_m2"),
+        (dict(foundation_damping_ns_per_m2=0.0), "track.foundation_damping_ns_per_m2"),
+        (
+            dict(foundation_damping_ns_per_m2=2.01 * math.sqrt(K * M)),
+            "track.foundation_damping_ns_per_m2",
+        ),
+        (dict(tolerance=0.0), "track.green_tolerance"),
+        (dict(tolerance=0.02), "track.green_tolerance"),
+        (dict(tolerance=float("nan")), "track.green_tolerance"),
+    ],
+)
 def test_bad_input_names_the_key(change, key):
     with pytest.raises(ParameterError) as info:
         track.compute_green_function(**{**GOOD, **change}, cache=False)

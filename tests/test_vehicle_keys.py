@@ -53,7 +53,7 @@ def test_wagon_geometry_and_mass():
     assert bounce @ m @ bounce == pytest.approx(40000.0)
     pitch = np.zeros(v.n_coordinates)
     pitch[1] = 1.0  # the car body pitches: the frames ride along at +-5 m
-    assert pitch @ m @ pitch == pytest.approx(4.8e5 + 2 * 800.0 * 5.0 ** 2)
+    assert pitch @ m @ pitch == pytest.approx(4.8e5 + 2 * 800.0 * 5.0**2)
     v.check()
 
 
@@ -71,19 +71,23 @@ def test_geometry_keys_split_groups_and_masses_stay_lanes():
     assert not is_vehicle_key("vehicle.wheelbase_m")
     assert not is_vehicle_key("vehicle.layout")
     assert is_vehicle_key("vehicle.carbody_pitch_inertia_kg_m2")
-    spec = SweepSpec("g", "bogie", SHORT, {"vehicle.wheelbase_m": [1.8, 2.0],
-                                           "static_friction_kn": [1.0, 2.0]})
+    spec = SweepSpec(
+        "g", "bogie", SHORT, {"vehicle.wheelbase_m": [1.8, 2.0], "static_friction_kn": [1.0, 2.0]}
+    )
     tasks = plan(spec)
     assert len(tasks) == 2 and all(t.n_runs == 2 for t in tasks)
 
 
-@pytest.mark.parametrize("overrides, key", [
-    ({"vehicle.wheelbase_m": 9.0}, "vehicle.wheelbase_m"),
-    ({"run.dt_s": "auto"}, "run.dt_s"),
-    ({"vehicle.layout": "tram"}, "vehicle.layout"),
-    ({"vehicle.bogie_pitch_inertia_kg_m2": 0.0}, "vehicle.bogie_pitch_inertia_kg_m2"),
-    ({"run.coupling_tolerance": 2.0}, "run.coupling_tolerance"),
-])
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        ({"vehicle.wheelbase_m": 9.0}, "vehicle.wheelbase_m"),
+        ({"run.dt_s": "auto"}, "run.dt_s"),
+        ({"vehicle.layout": "tram"}, "vehicle.layout"),
+        ({"vehicle.bogie_pitch_inertia_kg_m2": 0.0}, "vehicle.bogie_pitch_inertia_kg_m2"),
+        ({"run.coupling_tolerance": 2.0}, "run.coupling_tolerance"),
+    ],
+)
 def test_refusals_name_the_key(overrides, key):
     with pytest.raises(ParameterError) as err:
         resolve("wagon", overrides)
@@ -93,48 +97,101 @@ def test_refusals_name_the_key(overrides, key):
 def test_a_wagon_sweep_table_has_the_pivots_and_wheels(tmp_path):
     """A small wagon sweep through a folder: every run's row has the pivots' metrics and the
     wheels' forces, the aggregates hold the pivots' statistics, and the table reads back."""
-    spec = SweepSpec("w", "wagon", {**SHORT, "run.speed_kmh": 100.0},
-                     {"static_friction_kn": [1.0, 3.0], "irregularity.seed": [0, 1]})
+    spec = SweepSpec(
+        "w",
+        "wagon",
+        {**SHORT, "run.speed_kmh": 100.0},
+        {"static_friction_kn": [1.0, 3.0], "irregularity.seed": [0, 1]},
+    )
     runs = sweep(spec, out=tmp_path / "w")
     assert len(runs) == 4
-    for column in ("a_eff_ms2", "a_eff_pivot_front_ms2", "sperling_wz_pivot_rear",
-                   "dq_max_n_4", "stick_fraction_3", "coupled_pairs", "switch_order"):
+    for column in (
+        "a_eff_ms2",
+        "a_eff_pivot_front_ms2",
+        "sperling_wz_pivot_rear",
+        "dq_max_n_4",
+        "stick_fraction_3",
+        "coupled_pairs",
+        "switch_order",
+    ):
         assert column in runs.columns, column
     assert (runs["a_eff_pivot_front_ms2"] > 0).all()
     surface = pd.read_parquet(tmp_path / "w" / "surface.parquet")
     assert "a_eff_pivot_front_ens_rms_ms2" in surface.columns
     # the car body's centre lies between its pivots: its RMS is below the larger
-    assert (runs["a_eff_ms2"] < runs[["a_eff_pivot_front_ms2",
-                                      "a_eff_pivot_rear_ms2"]].max(axis=1)).all()
+    assert (
+        runs["a_eff_ms2"] < runs[["a_eff_pivot_front_ms2", "a_eff_pivot_rear_ms2"]].max(axis=1)
+    ).all()
 
 
 def test_simulate_wagon_from_the_command_line(tmp_path):
     out = tmp_path / "wagon.parquet"
     proc = subprocess.run(
-        [sys.executable, "-m", "frictionride.cli", "simulate", "--preset", "wagon",
-         "--distance-m", "6", "--speed-kmh", "100", "--set", "run.lead_in_m=0", "--no-friction",
-         "--out", str(out), "--every", "4"], capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "simulate",
+            "--preset",
+            "wagon",
+            "--distance-m",
+            "6",
+            "--speed-kmh",
+            "100",
+            "--set",
+            "run.lead_in_m=0",
+            "--no-friction",
+            "--out",
+            str(out),
+            "--every",
+            "4",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["stick_fraction"] == 0.0 and summary["layout"] == "wagon"
     series = pd.read_parquet(out)
-    for column in ("carbody_pitch_rad", "ac_pivot_rear_ms2", "dq_n_4", "w_m_1",
-                   "friction_n_2", "stick_4", "r_m_3"):
+    for column in (
+        "carbody_pitch_rad",
+        "ac_pivot_rear_ms2",
+        "dq_n_4",
+        "w_m_1",
+        "friction_n_2",
+        "stick_4",
+        "r_m_3",
+    ):
         assert column in series.columns, column
     assert (series["friction_n_1"] == 0.0).all()
     # the front wheel rides the profile the vehicle's length ahead of the rear one
     # (at the sweep's speed above: the cross Green's functions are computed once)
-    run = simulate("wagon", {"run.distance_m": 12.0, "run.lead_in_m": 0.0,
-                             "run.speed_kmh": 100.0}, series=True)
+    run = simulate(
+        "wagon", {"run.distance_m": 12.0, "run.lead_in_m": 0.0, "run.speed_kmh": 100.0}, series=True
+    )
     s = run.series
     shift = round(10.8 / (run.parameters.speed_ms * run.parameters.dt_s))
-    np.testing.assert_allclose(s["r_m_4"].to_numpy()[shift:shift + 50],
-                               s["r_m_1"].to_numpy()[:50], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(
+        s["r_m_4"].to_numpy()[shift : shift + 50], s["r_m_1"].to_numpy()[:50], rtol=0, atol=1e-6
+    )
 
 
 def test_wagon_refused_on_the_command_line_says_the_key():
     proc = subprocess.run(
-        [sys.executable, "-m", "frictionride.cli", "simulate", "--preset", "wagon", "--set",
-         "vehicle.bogie_spacing_m=1.0"], capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "frictionride.cli",
+            "simulate",
+            "--preset",
+            "wagon",
+            "--set",
+            "vehicle.bogie_spacing_m=1.0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 2
     assert "vehicle.wheelbase_m" in proc.stderr and "Traceback" not in proc.stderr

@@ -6,7 +6,8 @@ frictionride.kernel.run_vehicle_lanes) against independent references.
    moving-frame receptance derived again), on a rigid track and on the beam.
 2. The bogie's wheelbase filter: a wavelength of twice the wheelbase puts the wheels in
    antiphase, so the frame's bounce is not excited.
-3. Two eighths 300 m apart in one vehicle are two independent eighths.
+3. Two eighths far apart in one vehicle (300 m on a rigid track, 50 m on the beam) are two
+   independent eighths.
 4. The general kernel on the paper's eighth against the fast lanes kernel.
 5. The general kernel's time-step convergence through stick and slip.
 """
@@ -47,7 +48,6 @@ def _sine_run(
     wavelengths,
     duration_s=5.0,
     ramp_s=1.0,
-    amplitude_m=AMPLITUDE_M,
     model=None,
 ):
     """Run ``preset`` (its vehicle, or ``model``) through run_vehicle_group on the profile
@@ -74,7 +74,7 @@ def _sine_run(
         [
             ramp
             * sum(
-                amplitude_m * np.sin(2 * np.pi * (params.speed_ms * t + s) / lam)
+                AMPLITUDE_M * np.sin(2 * np.pi * (params.speed_ms * t + s) / lam)
                 for lam in wavelengths
             )
             for s in shift
@@ -205,36 +205,52 @@ def test_frequency_domain_beam(preset, kmh, mode):
 # 2. the wheelbase filter
 
 
-def _bounce_amplitude(track, wavelength, kmh, model=None):
+def _bogie_harmonics(track, wavelength, kmh):
+    """The locked bogie on a sine of ``wavelength``: the harmonic amplitudes of the frame's
+    bounce acceleration (the output "centre", m/s^2), its pitch (rad) and the front wheel's
+    dQ (N)."""
     params, t, series, summary, x, _ = _sine_run(
         "bogie",
         {"track.model": track, "run.speed_kmh": kmh, **LOCKED},
         (wavelength,),
         duration_s=2.0,
         ramp_s=0.5,
-        model=model,
     )
     assert summary["stick_fraction"] == 1.0
     omega = 2 * np.pi * params.speed_ms / wavelength
     sel = _fit_window(t, [omega], 1.0)
-    return abs(nv.harmonic_fit(t[sel], series["acc"][0][sel], [omega])[0])
+    pitch = vehicle.build(params).coordinates.index("frame_pitch_rad")
+
+    def amplitude(y):
+        return abs(nv.harmonic_fit(t[sel], y[sel], [omega])[0])
+
+    return (
+        amplitude(series["acc"][0]),
+        amplitude(series["coordinates"][pitch]),
+        amplitude(series["dq"][0]),
+    )
 
 
-def _wheelbase_ratio(track, model=None):
-    # lambda = L (both wheels in phase) at V, and lambda = 2 L (antiphase) at 2 V: the same
-    # frequency V / L
+def _wheelbase_filter(track):
+    """(bounce ratio, pitch ratio, dQ ratio) of lambda = 2 L (the wheels in antiphase) at
+    120 km/h to lambda = L (in phase) at 60 km/h: the same frequency V / lambda."""
     wb = resolve("bogie")["vehicle.wheelbase_m"]
-    in_phase = _bounce_amplitude(track, wb, 60.0, model)
-    antiphase = _bounce_amplitude(track, 2 * wb, 120.0, model)
-    return antiphase / in_phase
+    in_phase = _bogie_harmonics(track, wb, 60.0)
+    antiphase = _bogie_harmonics(track, 2 * wb, 120.0)
+    return tuple(a / b for a, b in zip(antiphase, in_phase))
 
 
-def test_wheelbase_filter_rigid_track():
-    assert _wheelbase_ratio("rigid") < 0.05
-
-
-def test_wheelbase_filter_beam():
-    assert _wheelbase_ratio("beam") < 0.05
+@pytest.mark.parametrize("track", ["rigid", "beam"])
+def test_wheelbase_filter(track):
+    """The bounce for lambda = 2 L is below 5 % of that for lambda = L, while the frame
+    pitches and the wheels are loaded. Measured bounce ratio: 3e-15 on a rigid track (the two
+    wheels' forces cancel exactly), 2.7e-4 on the beam (its moving-frame coupling of the
+    wheels is not symmetric ahead and behind). The dQ ratio, 0.09 and 0.06, is that of the
+    pitch's inertia (I / (L/2)^2 over two wheels) to the bounce's mass."""
+    bounce, pitch, dq = _wheelbase_filter(track)
+    assert bounce < 0.05
+    assert dq > 0.02
+    assert pitch > 10.0  # in phase, the frame does not pitch
 
 
 # --------------------------------------------------------------------------------------------
@@ -416,6 +432,9 @@ LINEAR_EIGHTH = {"vehicle.friction": False, "vehicle.suspension_damping_ns_per_m
 
 @pytest.mark.parametrize("track", ["rigid", "beam"])
 def test_far_apart_contacts_linear(track):
+    """Each wheel's dQ and each car body's acceleration against the eighth alone: measured
+    3.5e-12 (rigid; dQ = kH (zw - r) cancels) and bit for bit (beam) against the general
+    kernel, 6e-12 (rigid) and 1e-12 (beam) against the fast one."""
     summary, diffs, a_eff_diffs = _check_independent(track, LINEAR_EIGHTH)
     for name, d in diffs.items():
         for key, value in d.items():
@@ -424,6 +443,8 @@ def test_far_apart_contacts_linear(track):
 
 @pytest.mark.parametrize("track", ["rigid", "beam"])
 def test_far_apart_contacts_stick_slip(track):
+    """a_eff of each car body against the eighth alone: measured 1e-14 against the general
+    kernel (the same switches), 5e-6 to 1.1e-5 against the fast one."""
     summary, diffs, a_eff_diffs = _check_independent(track, {"static_friction_kn": 1.5})
     assert 0.0 < summary["stick_fraction"] < 1.0
     for name, (general, fast) in a_eff_diffs.items():
@@ -479,6 +500,8 @@ def test_general_kernel_on_the_eighth_linear(overrides):
 
 
 def test_general_kernel_on_the_eighth_stick_slip():
+    """Measured: a_eff 1.1e-5 apart (the general kernel switches at the end of a step, the
+    fast one inside it), 67 slip events in both, the same stick fraction."""
     ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 200.0}
     fast, summary, frame = _both_kernels(ov)
     assert 0.0 < fast.summary["stick_fraction"] < 1.0 and fast.summary["slip_events"] > 20
@@ -493,7 +516,7 @@ def test_general_kernel_on_the_eighth_stick_slip():
 DT_LADDER_S = (5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 
 
-def dt_ladder():
+def _dt_ladder():
     """a_eff of the bogie in stick-slip at every step of :data:`DT_LADDER_S`."""
     out = {}
     for dt in DT_LADDER_S:
@@ -513,7 +536,7 @@ def test_dt_convergence_through_stick_slip():
     Measured a_eff = 0.188077, 0.1880665, 0.1880661, 0.1880663 m/s^2: successive differences
     1.0e-5, 3.0e-7, 1.5e-7 (observed orders 5.1 and 1.0); the error at 5e-5 against the
     finest 5.6e-5 relative."""
-    runs = dt_ladder()
+    runs = _dt_ladder()
     a = np.array([runs[dt]["a_eff_ms2"] for dt in DT_LADDER_S])
     slips = [runs[dt]["slip_events"] for dt in DT_LADDER_S]
     assert all(0.0 < runs[dt]["stick_fraction"] < 1.0 for dt in DT_LADDER_S)

@@ -24,9 +24,14 @@ from .errors import FrictionRideError, ParameterError, ProfileError  # noqa: E40
 #: public names and the module that holds each, imported on first use: ``import frictionride``
 #: stays light (a worker process or ``frictionride --help`` does not pay for numba and scipy)
 _LAZY = {
-    "KEYS": "parameters", "PRESETS": "parameters", "Parameters": "parameters",
-    "resolve": "parameters", "RunResult": "simulation", "green_function": "simulation",
-    "simulate": "simulation", "load_spec": "sweep",
+    "KEYS": "parameters",
+    "PRESETS": "parameters",
+    "Parameters": "parameters",
+    "resolve": "parameters",
+    "RunResult": "simulation",
+    "green_function": "simulation",
+    "simulate": "simulation",
+    "load_spec": "sweep",
 }
 #: submodules that are also callable (frictionride._callable)
 _CALLABLE_MODULES = ("sweep", "report")
@@ -50,6 +55,18 @@ def __dir__():
 
 
 __all__ = [
-    "FrictionRideError", "ParameterError", "ProfileError", "KEYS", "PRESETS", "Parameters",
-    "resolve", "RunResult", "green_function", "simulate", "sweep", "load_spec", "report", "__version__",
+    "FrictionRideError",
+    "ParameterError",
+    "ProfileError",
+    "KEYS",
+    "PRESETS",
+    "Parameters",
+    "resolve",
+    "RunResult",
+    "green_function",
+    "simulate",
+    "sweep",
+    "load_spec",
+    "report",
+    "__version__",
 ]

@@ -55,9 +55,11 @@ FASTMATH_MODES = {
 def _mode_from_environment() -> str:
     mode = os.environ.get("FRICTIONRIDE_FASTMATH", "").strip().lower() or "deterministic"
     if mode not in FASTMATH_MODES:
-        raise ValueError(f"FRICTIONRIDE_FASTMATH={mode!r}: use one of "
-                         f"{', '.join(sorted(FASTMATH_MODES))} (or leave it unset for "
-                         f"deterministic)")
+        raise ValueError(
+            f"FRICTIONRIDE_FASTMATH={mode!r}: use one of "
+            f"{', '.join(sorted(FASTMATH_MODES))} (or leave it unset for "
+            f"deterministic)"
+        )
     return mode
 
 
@@ -77,8 +79,10 @@ class _FlagKeyedCache(FunctionCache):
     extends numba's ``Cache._index_key``, an internal; tests/test_determinism.py checks that
     switching the contract misses the cache)."""
 
-    _flags_key = ("frictionride-flags", repr(sorted(
-        (k, sorted(v) if isinstance(v, set) else v) for k, v in _FLAGS.items())))
+    _flags_key = (
+        "frictionride-flags",
+        repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in _FLAGS.items())),
+    )
 
     def _index_key(self, sig, codegen):
         return super()._index_key(sig, codegen) + (self._flags_key,)
@@ -89,8 +93,9 @@ def kernel(fn=None, *, parallel: bool = False, inline: bool = False):
     ``inline=True`` inlines the function where it is called."""
 
     def wrap(f):
-        dispatcher = numba.njit(parallel=parallel, inline="always" if inline else "never",
-                                **_FLAGS)(f)
+        dispatcher = numba.njit(
+            parallel=parallel, inline="always" if inline else "never", **_FLAGS
+        )(f)
         dispatcher._cache = _FlagKeyedCache(dispatcher.py_func)
         return dispatcher
 

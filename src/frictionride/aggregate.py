@@ -37,12 +37,25 @@ PERCENTILES = (5, 50, 95)
 
 #: Summary metrics that get mean/std/p05/p50/p95 over seeds, where present in the runs table.
 STATISTIC_METRICS = (
-    "a_eff_ms2", "a_max_ms2", "stick_fraction", "stick_distance_m", "slip_events",
-    "peak_frequency_hz", "hf_energy_fraction", "dq_min_n", "dq_max_n", "irregularity_rms_mm",
-    "a_wb_rms_ms2", "sperling_wz",
+    "a_eff_ms2",
+    "a_max_ms2",
+    "stick_fraction",
+    "stick_distance_m",
+    "slip_events",
+    "peak_frequency_hz",
+    "hf_energy_fraction",
+    "dq_min_n",
+    "dq_max_n",
+    "irregularity_rms_mm",
+    "a_wb_rms_ms2",
+    "sperling_wz",
     # the wagon's car body over its pivots (frictionride.vehicle)
-    "a_eff_pivot_front_ms2", "a_wb_rms_pivot_front_ms2", "sperling_wz_pivot_front",
-    "a_eff_pivot_rear_ms2", "a_wb_rms_pivot_rear_ms2", "sperling_wz_pivot_rear",
+    "a_eff_pivot_front_ms2",
+    "a_wb_rms_pivot_front_ms2",
+    "sperling_wz_pivot_front",
+    "a_eff_pivot_rear_ms2",
+    "a_wb_rms_pivot_rear_ms2",
+    "sperling_wz_pivot_rear",
 )
 
 #: Ride measures whose optimum ``optimum.parquet`` holds side by side (where in the runs table).
@@ -56,8 +69,13 @@ SPERLING_EXPONENT = 0.15
 #: Sperling's Wz. Their ensemble value over seeds is the power mean (mean x^p)^(1/p).
 ENSEMBLE_POWERS = {"a_eff_ms2": 2.0, "a_wb_rms_ms2": 2.0, "sperling_wz": 1.0 / SPERLING_EXPONENT}
 for _side in ("front", "rear"):  # the wagon's car body over its pivots, alike
-    ENSEMBLE_POWERS.update({f"a_eff_pivot_{_side}_ms2": 2.0, f"a_wb_rms_pivot_{_side}_ms2": 2.0,
-                            f"sperling_wz_pivot_{_side}": 1.0 / SPERLING_EXPONENT})
+    ENSEMBLE_POWERS.update(
+        {
+            f"a_eff_pivot_{_side}_ms2": 2.0,
+            f"a_wb_rms_pivot_{_side}_ms2": 2.0,
+            f"sperling_wz_pivot_{_side}": 1.0 / SPERLING_EXPONENT,
+        }
+    )
 #: How :func:`optimum` averages over seeds: ``"ensemble"`` (the power mean of
 #: :data:`ENSEMBLE_POWERS`; the plain mean for other metrics) or ``"mean"`` (of the per-seed
 #: values).
@@ -111,8 +129,11 @@ def ensemble_column(metric: str) -> str:
 
 def average_column(metric: str, average: str = DEFAULT_AVERAGE) -> str:
     """Column of :func:`surface` holding the curve whose minimum :func:`optimum` seeks."""
-    return (stat_column(metric, "mean") if ensemble_power(metric, average) == 1.0
-            else ensemble_column(metric))
+    return (
+        stat_column(metric, "mean")
+        if ensemble_power(metric, average) == 1.0
+        else ensemble_column(metric)
+    )
 
 
 def ensemble_average(values, power: float, axis: int = -1) -> np.ndarray:
@@ -121,15 +142,16 @@ def ensemble_average(values, power: float, axis: int = -1) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     finite = ~np.isnan(values)
     count = finite.sum(axis=axis)
-    powered = values if power == 1.0 else values ** power
+    powered = values if power == 1.0 else values**power
     total = np.where(finite, powered, 0.0).sum(axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
     return mean if power == 1.0 else mean ** (1.0 / power)
 
 
-def bootstrap_indices(n_seeds: int, samples: int = BOOTSTRAP_SAMPLES,
-                      seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+def bootstrap_indices(
+    n_seeds: int, samples: int = BOOTSTRAP_SAMPLES, seed: int = BOOTSTRAP_SEED
+) -> np.ndarray:
     """The seeds each bootstrap replicate takes, as positions in the sorted seeds:
     ``numpy.random.default_rng(seed).integers(0, n_seeds, size=(samples, n_seeds))``.
     A fresh generator for every grid point and measure: each replicate draws the same seeds
@@ -166,9 +188,12 @@ def _checked_axes(runs: pd.DataFrame, axes: Sequence[str]) -> list[str]:
     missing = [a for a in axes if a not in runs.columns]
     if missing or len(set(axes)) != len(axes):
         raise ParameterError(
-            "axes", axes,
-            f"distinct columns of the runs table (not found: {missing})" if missing
-            else "distinct column names (one is repeated)")
+            "axes",
+            axes,
+            f"distinct columns of the runs table (not found: {missing})"
+            if missing
+            else "distinct column names (one is repeated)",
+        )
     return axes
 
 
@@ -206,9 +231,16 @@ def surface(runs: pd.DataFrame, axes: Sequence[str]) -> pd.DataFrame:
     powered = {m: f"_{m}_powered" for m in metrics if m in ENSEMBLE_POWERS}
     # joined at once: a runs table of many columns (a wagon's per-wheel ones) is in many
     # blocks, where inserting columns one by one is slow (and pandas warns)
-    data = pd.concat([data, pd.DataFrame({name: data[m] ** ENSEMBLE_POWERS[m]
-                                          for m, name in powered.items()}, index=data.index)],
-                     axis=1)
+    data = pd.concat(
+        [
+            data,
+            pd.DataFrame(
+                {name: data[m] ** ENSEMBLE_POWERS[m] for m, name in powered.items()},
+                index=data.index,
+            ),
+        ],
+        axis=1,
+    )
     grouped, keys = _grouped(data, [a for a in axes if a != SEED_AXIS])
     parts = {"n_seeds": grouped.size()}
     for m in metrics:
@@ -240,7 +272,7 @@ def parabolic_minimum(x, y) -> tuple[float, float, bool]:
     i = int(np.argmin(y))
     if i == 0 or i == x.size - 1:
         return float(x[i]), float(y[i]), True
-    (x0, x1, x2), (y0, y1, y2) = x[i - 1:i + 2], y[i - 1:i + 2]
+    (x0, x1, x2), (y0, y1, y2) = x[i - 1 : i + 2], y[i - 1 : i + 2]
     slope01 = (y1 - y0) / (x1 - x0)
     curvature = ((y2 - y1) / (x2 - x1) - slope01) / (x2 - x0)
     if not curvature > 0.0:
@@ -255,8 +287,9 @@ def _seed_cube(group: pd.DataFrame, metric: str, by_seed: bool) -> tuple[np.ndar
     """``(friction_kn, values)`` of one grid point: the sorted frictions and ``metric`` as a
     (friction, seed) array over the sorted seeds, NaN where a run is missing or undefined."""
     if by_seed:
-        table = group.groupby([FRICTION_AXIS, SEED_AXIS], sort=True)[metric].mean() \
-            .unstack(SEED_AXIS)
+        table = (
+            group.groupby([FRICTION_AXIS, SEED_AXIS], sort=True)[metric].mean().unstack(SEED_AXIS)
+        )
     else:
         table = group.groupby(FRICTION_AXIS, sort=True)[metric].mean().to_frame()
     return table.index.to_numpy(dtype=float), table.to_numpy(dtype=float)
@@ -268,8 +301,9 @@ def _curve_minimum(friction_kn: np.ndarray, curve: np.ndarray) -> tuple[float, f
     return parabolic_minimum(friction_kn[finite], curve[finite])
 
 
-def _bootstrap_optima(friction_kn: np.ndarray, values: np.ndarray, power: float,
-                      indices: np.ndarray) -> np.ndarray:
+def _bootstrap_optima(
+    friction_kn: np.ndarray, values: np.ndarray, power: float, indices: np.ndarray
+) -> np.ndarray:
     """The optimum of every bootstrap replicate: the seeds (columns of ``values``) each row
     of ``indices`` takes, averaged and minimised as :func:`optimum` does."""
     curves = ensemble_average(values[:, indices], power).T  # (replicate, friction)
@@ -284,9 +318,14 @@ def _empty_optimum(runs: pd.DataFrame, keys: list[str], names: dict[str, str]) -
     return frame.reset_index(drop=True)
 
 
-def optimum(runs: pd.DataFrame, axes: Sequence[str], metric: str = "a_eff_ms2",
-            average: str = DEFAULT_AVERAGE, bootstrap_samples: int = BOOTSTRAP_SAMPLES,
-            bootstrap_seed: int = BOOTSTRAP_SEED) -> pd.DataFrame:
+def optimum(
+    runs: pd.DataFrame,
+    axes: Sequence[str],
+    metric: str = "a_eff_ms2",
+    average: str = DEFAULT_AVERAGE,
+    bootstrap_samples: int = BOOTSTRAP_SAMPLES,
+    bootstrap_seed: int = BOOTSTRAP_SEED,
+) -> pd.DataFrame:
     """Static friction force that minimises the ensemble value of ``metric`` over seeds, at
     every point of the grid without the friction and seed axes (for Fig. 12: at every speed).
 
@@ -317,11 +356,17 @@ def optimum(runs: pd.DataFrame, axes: Sequence[str], metric: str = "a_eff_ms2",
     if metric not in runs.columns:
         raise ParameterError("metric", metric, "a metric column of the runs table")
     power = ensemble_power(metric, average)
-    if isinstance(bootstrap_samples, bool) or not isinstance(bootstrap_samples, (int, np.integer)) \
-            or bootstrap_samples < 1:
+    if (
+        isinstance(bootstrap_samples, bool)
+        or not isinstance(bootstrap_samples, (int, np.integer))
+        or bootstrap_samples < 1
+    ):
         raise ParameterError("bootstrap_samples", bootstrap_samples, "an integer >= 1")
-    if isinstance(bootstrap_seed, bool) or not isinstance(bootstrap_seed, (int, np.integer)) \
-            or bootstrap_seed < 0:
+    if (
+        isinstance(bootstrap_seed, bool)
+        or not isinstance(bootstrap_seed, (int, np.integer))
+        or bootstrap_seed < 0
+    ):
         raise ParameterError("bootstrap_seed", bootstrap_seed, "an integer >= 0")
     names = optimum_columns(metric)
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]
@@ -338,33 +383,50 @@ def optimum(runs: pd.DataFrame, axes: Sequence[str], metric: str = "a_eff_ms2",
         x_opt, y_opt, edge = _curve_minimum(fs, curve)
         finite = ~np.isnan(curve)
         fs_finite, curve_finite = fs[finite], curve[finite]
-        near = (fs_finite[curve_finite <= (1.0 + NEAR_OPTIMUM) * curve_finite.min()]
-                if curve_finite.size else fs_finite)
+        near = (
+            fs_finite[curve_finite <= (1.0 + NEAR_OPTIMUM) * curve_finite.min()]
+            if curve_finite.size
+            else fs_finite
+        )
         seed_opt = np.array([_curve_minimum(fs, column)[0] for column in values.T])
         seed_opt = seed_opt[np.isfinite(seed_opt)]
-        spread = (np.percentile(seed_opt, PERCENTILES) if seed_opt.size
-                  else np.full(len(PERCENTILES), np.nan))
+        spread = (
+            np.percentile(seed_opt, PERCENTILES)
+            if seed_opt.size
+            else np.full(len(PERCENTILES), np.nan)
+        )
         ci = np.full(2, np.nan)
         if values.shape[1] >= 2:
             replicates = _bootstrap_optima(
-                fs, values, power, bootstrap_indices(values.shape[1], bootstrap_samples,
-                                                     bootstrap_seed))
+                fs,
+                values,
+                power,
+                bootstrap_indices(values.shape[1], bootstrap_samples, bootstrap_seed),
+            )
             replicates = replicates[np.isfinite(replicates)]
             if replicates.size:
                 ci = np.percentile(replicates, [tail, 100.0 - tail])
         row = dict(zip(group_keys, key))
-        row.update({names["opt"]: x_opt, names["min"]: y_opt, names["edge"]: edge,
-                    names["near_lo"]: float(near.min()) if near.size else np.nan,
-                    names["near_hi"]: float(near.max()) if near.size else np.nan,
-                    names["ci_lo"]: float(ci[0]), names["ci_hi"]: float(ci[1])})
+        row.update(
+            {
+                names["opt"]: x_opt,
+                names["min"]: y_opt,
+                names["edge"]: edge,
+                names["near_lo"]: float(near.min()) if near.size else np.nan,
+                names["near_hi"]: float(near.max()) if near.size else np.nan,
+                names["ci_lo"]: float(ci[0]),
+                names["ci_hi"]: float(ci[1]),
+            }
+        )
         row.update({names[f"p{q:02d}"]: float(v) for q, v in zip(PERCENTILES, spread)})
         row["n_seeds"] = int(group[SEED_AXIS].nunique()) if by_seed else 1
         rows.append(row)
     return _finish(pd.DataFrame(rows))
 
 
-def optima(runs: pd.DataFrame, axes: Sequence[str],
-           metrics: Sequence[str] = OPTIMUM_METRICS, **options) -> pd.DataFrame:
+def optima(
+    runs: pd.DataFrame, axes: Sequence[str], metrics: Sequence[str] = OPTIMUM_METRICS, **options
+) -> pd.DataFrame:
     """:func:`optimum` of the first of ``metrics`` and of every other one present in ``runs``,
     joined on the axes without friction and seed: one row per grid point, the first metric's
     columns (for ``a_eff_ms2`` under their unchanged names) and ``n_seeds`` first, then each
@@ -375,8 +437,11 @@ def optima(runs: pd.DataFrame, axes: Sequence[str],
     keys = [a for a in _checked_axes(runs, axes) if a not in (FRICTION_AXIS, SEED_AXIS)]
     for metric in (m for m in others if m in runs.columns):
         part = optimum(runs, axes, metric, **options).drop(columns="n_seeds")
-        table = (table.merge(part, on=keys, how="left", validate="one_to_one") if keys
-                 else pd.concat([table, part], axis=1))
+        table = (
+            table.merge(part, on=keys, how="left", validate="one_to_one")
+            if keys
+            else pd.concat([table, part], axis=1)
+        )
     return table
 
 
@@ -406,8 +471,9 @@ def runs_frame(tables) -> pd.DataFrame:
     how a folder's files and an in-memory sweep become the same table."""
     import pyarrow as pa
 
-    frame = pa.concat_tables([tables[g] for g in sorted(tables)],
-                             promote_options="default").to_pandas()
+    frame = pa.concat_tables(
+        [tables[g] for g in sorted(tables)], promote_options="default"
+    ).to_pandas()
     # files of earlier versions kept the runs' parameters in pandas' attrs too, which pandas
     # deep-copies into every frame an operation makes; the files' own metadata has them
     frame.attrs = {}
@@ -417,8 +483,11 @@ def runs_frame(tables) -> pd.DataFrame:
 def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
     """The runs table of the sweep in ``directory`` (all Parquet files of ``DIR/runs``)."""
     if not runs_files(directory):
-        raise ParameterError("directory", str(directory),
-                             f"must hold a non-empty {RUNS_FOLDER}/ Parquet dataset written by a sweep")
+        raise ParameterError(
+            "directory",
+            str(directory),
+            f"must hold a non-empty {RUNS_FOLDER}/ Parquet dataset written by a sweep",
+        )
     # every file verified (rows and checksum as recorded, named after its group, no run twice)
     state = folder.require_clean(directory, keep_tables=True)
     runs = runs_frame({g: c.table for g, c in state.sound.items()})
@@ -445,11 +514,24 @@ def write_aggregates(directory: str | os.PathLike, axes: Sequence[str]) -> dict[
     directory = Path(directory)
     runs = read_runs(directory)
     axes = _checked_axes(runs, axes)
-    tables = {"surface": (surface(runs, axes), SURFACE_FILE, {}),
-              "optimum": (optima(runs, axes), OPTIMUM_FILE, {
-                  "average": DEFAULT_AVERAGE,
-                  "bootstrap": {"samples": BOOTSTRAP_SAMPLES, "generator_seed": BOOTSTRAP_SEED,
-                                "confidence": CONFIDENCE}})}
-    return {kind: storage.write_table(frame, directory / name,
-                                      {"kind": kind, "axes": axes, "n_runs": len(runs), **extra})
-            for kind, (frame, name, extra) in tables.items()}
+    tables = {
+        "surface": (surface(runs, axes), SURFACE_FILE, {}),
+        "optimum": (
+            optima(runs, axes),
+            OPTIMUM_FILE,
+            {
+                "average": DEFAULT_AVERAGE,
+                "bootstrap": {
+                    "samples": BOOTSTRAP_SAMPLES,
+                    "generator_seed": BOOTSTRAP_SEED,
+                    "confidence": CONFIDENCE,
+                },
+            },
+        ),
+    }
+    return {
+        kind: storage.write_table(
+            frame, directory / name, {"kind": kind, "axes": axes, "n_runs": len(runs), **extra}
+        )
+        for kind, (frame, name, extra) in tables.items()
+    }

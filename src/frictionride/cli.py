@@ -32,25 +32,52 @@ _FLAG_KEYS = {
 def _add_parameter_flags(p: argparse.ArgumentParser, *, run_flags: bool = True) -> None:
     """The flags shared by every command that resolves a parameter set."""
     p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
-    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
-                   help="set any parameter key (repeatable); `frictionride keys` lists them")
+    p.add_argument(
+        "--set",
+        dest="assignments",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set any parameter key (repeatable); `frictionride keys` lists them",
+    )
     p.add_argument("--speed-kmh", dest="speed_kmh", metavar="V", help="run.speed_kmh")
     if run_flags:
-        p.add_argument("--static-friction-kn", dest="static_friction_kn", metavar="F",
-                       help="static friction force mu_s*N in kN (sets the normal force)")
+        p.add_argument(
+            "--static-friction-kn",
+            dest="static_friction_kn",
+            metavar="F",
+            help="static friction force mu_s*N in kN (sets the normal force)",
+        )
         p.add_argument("--seed", metavar="S", help="irregularity.seed")
         p.add_argument("--distance-m", dest="distance_m", metavar="D", help="run.distance_m")
         p.add_argument("--rms-mm", dest="rms_mm", metavar="R", help="irregularity.rms_mm")
-        p.add_argument("--profile", metavar="FILE",
-                       help="measured profile, CSV or Parquet with columns x_m, r_m")
-        p.add_argument("--convolution", metavar="METHOD",
-                       help="run.convolution: recursive (default), direct or full")
-        p.add_argument("--no-friction", action="store_true",
-                       help="Ff = 0: the paper's no-damping reference (vehicle.friction=false)")
-        p.add_argument("--friction-law", dest="friction_law", metavar="LAW",
-                       help="vehicle.friction_law: constant (the paper's), lenoir or stribeck")
-        p.add_argument("--contact-law", dest="contact_law", metavar="LAW",
-                       help="contact.law: linear (the paper's) or hertz")
+        p.add_argument(
+            "--profile",
+            metavar="FILE",
+            help="measured profile, CSV or Parquet with columns x_m, r_m",
+        )
+        p.add_argument(
+            "--convolution",
+            metavar="METHOD",
+            help="run.convolution: recursive (default), direct or full",
+        )
+        p.add_argument(
+            "--no-friction",
+            action="store_true",
+            help="Ff = 0: the paper's no-damping reference (vehicle.friction=false)",
+        )
+        p.add_argument(
+            "--friction-law",
+            dest="friction_law",
+            metavar="LAW",
+            help="vehicle.friction_law: constant (the paper's), lenoir or stribeck",
+        )
+        p.add_argument(
+            "--contact-law",
+            dest="contact_law",
+            metavar="LAW",
+            help="contact.law: linear (the paper's) or hertz",
+        )
 
 
 def _overrides(args) -> dict:
@@ -69,8 +96,11 @@ def _overrides(args) -> dict:
         out[key] = value
     if getattr(args, "no_friction", False):
         if "vehicle.friction" in out:
-            raise ParameterError("vehicle.friction", "false",
-                                 "given twice (--no-friction and --set vehicle.friction=...)")
+            raise ParameterError(
+                "vehicle.friction",
+                "false",
+                "given twice (--no-friction and --set vehicle.friction=...)",
+            )
         out["vehicle.friction"] = False
     return out
 
@@ -93,8 +123,11 @@ def _check_out(path: str | None) -> Path | None:
 def _accelerated(column: str) -> bool:
     """A series column of an acceleration or a contact force (every car body output's,
     every wheel's on a vehicle with several)."""
-    return (column in ("aw_ms2", "dq_n") or column.startswith("dq_n_")
-            or (column.startswith("ac_") and column.endswith("_ms2")))
+    return (
+        column in ("aw_ms2", "dq_n")
+        or column.startswith("dq_n_")
+        or (column.startswith("ac_") and column.endswith("_ms2"))
+    )
 
 
 def _cmd_simulate(args) -> int:
@@ -120,20 +153,27 @@ def _cmd_simulate(args) -> int:
             for column in filtered:
                 # Kaiser-windowed FIR of 20 N + 1 taps, cut at the new Nyquist frequency;
                 # the signal continued by its end values rather than by zeros
-                series[column] = resample_poly(run.series[column].to_numpy(), 1, every,
-                                               padtype="line")
-        storage.write_table(series, out, {
-            "kind": "run_series",
-            "every": every,
-            "decimation": {
-                "filtered_columns": filtered,
-                "picked_columns": [c for c in series.columns if c not in filtered],
-                "filter": "scipy.signal.resample_poly(x, 1, every, padtype='line'): Kaiser "
-                          "window (beta 5), 20 every + 1 taps, zero phase" if filtered else None,
+                series[column] = resample_poly(
+                    run.series[column].to_numpy(), 1, every, padtype="line"
+                )
+        storage.write_table(
+            series,
+            out,
+            {
+                "kind": "run_series",
+                "every": every,
+                "decimation": {
+                    "filtered_columns": filtered,
+                    "picked_columns": [c for c in series.columns if c not in filtered],
+                    "filter": "scipy.signal.resample_poly(x, 1, every, padtype='line'): Kaiser "
+                    "window (beta 5), 20 every + 1 taps, zero phase"
+                    if filtered
+                    else None,
+                },
+                "parameters": run.parameters.to_dict(),
+                "summary": run.summary,
             },
-            "parameters": run.parameters.to_dict(),
-            "summary": run.summary,
-        })
+        )
         run.summary["out"] = str(out)
     print(storage.to_json(run.summary))
     return 0
@@ -172,13 +212,17 @@ def _cmd_sweep(args) -> int:
 
     if args.repair is not None:
         if args.spec is not None or args.out is not None:
-            raise ParameterError("--repair", args.repair, "takes the folder's own spec: give "
-                                 "no SPEC.toml and no --out with it")
+            raise ParameterError(
+                "--repair",
+                args.repair,
+                "takes the folder's own spec: give no SPEC.toml and no --out with it",
+            )
         out = _sweep_dir(args.repair, "--repair")
         spec = spec_mod.load(out / "spec.toml")
     elif args.spec is None:
-        raise ParameterError("SPEC.toml", "", "is needed: the sweep's spec file (or --repair "
-                             "DIR to mend a folder)")
+        raise ParameterError(
+            "SPEC.toml", "", "is needed: the sweep's spec file (or --repair DIR to mend a folder)"
+        )
     else:
         spec = spec_mod.load(args.spec)
         out = Path(args.out) if args.out else Path("results") / spec.name
@@ -187,12 +231,22 @@ def _cmd_sweep(args) -> int:
     if args.scheduler and args.backend != "dask":
         raise ParameterError("--scheduler", args.scheduler, "needs --backend dask")
     try:
-        report = run_sweep(spec, out, jobs=jobs, backend=args.backend, scheduler=args.scheduler,
-                           overwrite=args.overwrite, progress=not args.quiet,
-                           **({"max_runs": max_runs} if max_runs else {}))
+        report = run_sweep(
+            spec,
+            out,
+            jobs=jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            overwrite=args.overwrite,
+            progress=not args.quiet,
+            **({"max_runs": max_runs} if max_runs else {}),
+        )
     except KeyboardInterrupt:
-        print(f"frictionride: interrupted; finished groups are kept in {out}/runs, "
-              "run the same command again to resume", file=sys.stderr)
+        print(
+            f"frictionride: interrupted; finished groups are kept in {out}/runs, "
+            "run the same command again to resume",
+            file=sys.stderr,
+        )
         return 130
     print(json.dumps(report.as_dict()))
     return 0
@@ -214,8 +268,7 @@ def _cmd_report(args) -> int:
     directory = _sweep_dir(args.directory)
     doc = report.build_report(directory, within_pct=args.within_pct, speeds_kmh=args.speeds)
     written = report.write_report(directory, doc)
-    print(report.report_json(doc, written) if args.json
-          else report.markdown_text(doc).rstrip("\n"))
+    print(report.report_json(doc, written) if args.json else report.markdown_text(doc).rstrip("\n"))
     return 0
 
 
@@ -244,9 +297,12 @@ def _cmd_plot(args) -> int:
 
         files = plot_run(target, args.out)  # ParameterError unless a run series
     else:
-        raise ParameterError("TARGET", args.target,
-                             f"must be a sweep folder (with {SPEC_FILE}) or a run series "
-                             "written by `frictionride simulate --out` (.parquet)")
+        raise ParameterError(
+            "TARGET",
+            args.target,
+            f"must be a sweep folder (with {SPEC_FILE}) or a run series "
+            "written by `frictionride simulate --out` (.parquet)",
+        )
     print(json.dumps({"written": [str(f) for f in files]}))
     return 0
 
@@ -271,14 +327,24 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="one run; prints its summary as JSON")
     _add_parameter_flags(p)
     p.add_argument("--out", metavar="FILE.parquet", help="write the series as Parquet")
-    p.add_argument("--every", default="1", metavar="N",
-                   help="keep every N-th step in --out; ac_ms2, aw_ms2 and dq_n through an "
-                        "anti-alias filter, the other columns as sampled")
-    p.add_argument("--lead-in-m", dest="lead_in_m", metavar="M",
-                   help="run.lead_in_m: distance before the evaluated section, or auto")
+    p.add_argument(
+        "--every",
+        default="1",
+        metavar="N",
+        help="keep every N-th step in --out; ac_ms2, aw_ms2 and dq_n through an "
+        "anti-alias filter, the other columns as sampled",
+    )
+    p.add_argument(
+        "--lead-in-m",
+        dest="lead_in_m",
+        metavar="M",
+        help="run.lead_in_m: distance before the evaluated section, or auto",
+    )
     p.set_defaults(func=_cmd_simulate)
 
-    p = sub.add_parser("green", help="the track's moving-frame Green's function at the contact point")
+    p = sub.add_parser(
+        "green", help="the track's moving-frame Green's function at the contact point"
+    )
     _add_parameter_flags(p, run_flags=False)
     p.add_argument("--out", metavar="FILE.parquet", help="write t_s, g_m_per_ns as Parquet")
     p.set_defaults(func=_cmd_green)
@@ -286,20 +352,38 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="run a grid of runs from a TOML spec into a folder")
     p.add_argument("spec", metavar="SPEC.toml", nargs="?")
     p.add_argument("--out", metavar="DIR", help="result folder (default: results/NAME)")
-    p.add_argument("--repair", metavar="DIR",
-                   help="mend the sweep folder DIR with its own spec: damaged or missing groups "
-                        "recomputed, stray copies set aside (a plain rerun does the same)")
-    p.add_argument("--jobs", metavar="N",
-                   help="threads (processes with --backend loky or dask; default: all cores)")
-    p.add_argument("--max-runs", dest="max_runs", metavar="N",
-                   help="refuse a grid of more runs than N (default: 1000000)")
-    p.add_argument("--backend", choices=("threads", "serial", "loky", "dask"), default="threads",
-                   help="threads: one pool of threads over every group's lanes (default); "
-                        "serial: one thread; loky: local processes; dask: a Dask cluster")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="with --backend dask: the scheduler (default: a local cluster)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace the results of a different spec in DIR")
+    p.add_argument(
+        "--repair",
+        metavar="DIR",
+        help="mend the sweep folder DIR with its own spec: damaged or missing groups "
+        "recomputed, stray copies set aside (a plain rerun does the same)",
+    )
+    p.add_argument(
+        "--jobs",
+        metavar="N",
+        help="threads (processes with --backend loky or dask; default: all cores)",
+    )
+    p.add_argument(
+        "--max-runs",
+        dest="max_runs",
+        metavar="N",
+        help="refuse a grid of more runs than N (default: 1000000)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("threads", "serial", "loky", "dask"),
+        default="threads",
+        help="threads: one pool of threads over every group's lanes (default); "
+        "serial: one thread; loky: local processes; dask: a Dask cluster",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with --backend dask: the scheduler (default: a local cluster)",
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace the results of a different spec in DIR"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 
@@ -307,22 +391,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("directory", metavar="DIR")
     p.set_defaults(func=_cmd_aggregate)
 
-    p = sub.add_parser("report", help="the friction that rides best at each speed, with its "
-                                      "confidence interval, and the robust window; writes "
-                                      "DIR/report.md and DIR/report.html")
+    p = sub.add_parser(
+        "report",
+        help="the friction that rides best at each speed, with its "
+        "confidence interval, and the robust window; writes "
+        "DIR/report.md and DIR/report.html",
+    )
     p.add_argument("directory", metavar="DIR")
-    p.add_argument("--within-pct", dest="within_pct", default="5", metavar="P",
-                   help="near-optimal: within P %% of the minimum (default: 5)")
-    p.add_argument("--speeds", metavar="LO:HI",
-                   help="the speeds (km/h) the robust window must hold at (default: all)")
+    p.add_argument(
+        "--within-pct",
+        dest="within_pct",
+        default="5",
+        metavar="P",
+        help="near-optimal: within P %% of the minimum (default: 5)",
+    )
+    p.add_argument(
+        "--speeds",
+        metavar="LO:HI",
+        help="the speeds (km/h) the robust window must hold at (default: all)",
+    )
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=_cmd_report)
 
-    p = sub.add_parser("plot", help="write the PNG figures of a sweep folder or of one run's "
-                                    "series (frictionride simulate --out)")
+    p = sub.add_parser(
+        "plot",
+        help="write the PNG figures of a sweep folder or of one run's "
+        "series (frictionride simulate --out)",
+    )
     p.add_argument("target", metavar="TARGET", help="sweep folder, or RUN.parquet")
-    p.add_argument("--out", metavar="FOLDER",
-                   help="where to write (default: DIR/plots, or RUN_plots/ beside RUN.parquet)")
+    p.add_argument(
+        "--out",
+        metavar="FOLDER",
+        help="where to write (default: DIR/plots, or RUN_plots/ beside RUN.parquet)",
+    )
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("keys", help="list every parameter key: unit, paper value, allowed values")

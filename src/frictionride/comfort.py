@@ -90,18 +90,40 @@ class WbWeighting:
 #: Wb of EN 12299 as the railway comfort codes implement it (PyRidy
 #: ``pyridy/processing/comfort.py``, comfpy ``comfpy/filters.py``); the default.
 WB_EN12299 = WbWeighting(
-    name="en12299", standard="EN 12299",
+    name="en12299",
+    standard="EN 12299",
     source="EN 12299 as coded by PyRidy (pyridy/processing/comfort.py) and comfpy "
-           "(comfpy/filters.py)",
-    f1_hz=0.4, f2_hz=100.0, f3_hz=16.0, f4_hz=16.0, q4=0.63,
-    f5_hz=2.5, q5=0.8, f6_hz=4.0, q6=0.8, k=0.4, k_is_high_frequency_gain=False)
+    "(comfpy/filters.py)",
+    f1_hz=0.4,
+    f2_hz=100.0,
+    f3_hz=16.0,
+    f4_hz=16.0,
+    q4=0.63,
+    f5_hz=2.5,
+    q5=0.8,
+    f6_hz=4.0,
+    q6=0.8,
+    k=0.4,
+    k_is_high_frequency_gain=False,
+)
 #: Wb of ISO 2631-4:2001 and ISO 8041 (parameters of ISO 8041 as tabulated in the Larson Davis
 #: HVM200 manual, Table 3.1; ISO 2631-4 Table A.1 differs only in rounding Q1 to 0.71).
 WB_ISO2631 = WbWeighting(
-    name="iso2631", standard="ISO 2631-4 / ISO 8041",
+    name="iso2631",
+    standard="ISO 2631-4 / ISO 8041",
     source="ISO 8041 as tabulated in the Larson Davis HVM200 manual, Table 3.1",
-    f1_hz=0.4, f2_hz=100.0, f3_hz=16.0, f4_hz=16.0, q4=0.55,
-    f5_hz=2.5, q5=0.90, f6_hz=4.0, q6=0.95, k=1.024, k_is_high_frequency_gain=True)
+    f1_hz=0.4,
+    f2_hz=100.0,
+    f3_hz=16.0,
+    f4_hz=16.0,
+    q4=0.55,
+    f5_hz=2.5,
+    q5=0.90,
+    f6_hz=4.0,
+    q6=0.95,
+    k=1.024,
+    k_is_high_frequency_gain=True,
+)
 #: The Wb weightings by name.
 WB_WEIGHTINGS = MappingProxyType({w.name: w for w in (WB_EN12299, WB_ISO2631)})
 #: The weighting used unless another is asked for.
@@ -120,7 +142,7 @@ SPERLING_BAND_HZ = (0.5, 40.0)
 SPERLING_MIN_DURATION_S = 4.0
 #: Wz = SPERLING_FACTOR * (Int B^2 G df)^0.15, G one-sided in (m/s^2)^2/Hz: (2 * 100^2)^0.15,
 #: 2 for the amplitude of a sine from its one-sided power, 100 for cm/s^2 (see sperling_wz).
-SPERLING_FACTOR = (2.0 * 100.0 ** 2) ** 0.15
+SPERLING_FACTOR = (2.0 * 100.0**2) ** 0.15
 
 
 def _omega(f_hz: float) -> float:
@@ -133,12 +155,12 @@ def wb_parameters(weighting: str = WB_DEFAULT) -> WbWeighting:
     try:
         return WB_WEIGHTINGS[weighting]
     except (KeyError, TypeError):
-        raise ParameterError("comfort.wb_weighting", weighting,
-                             "must be one of " + ", ".join(WB_WEIGHTINGS)) from None
+        raise ParameterError(
+            "comfort.wb_weighting", weighting, "must be one of " + ", ".join(WB_WEIGHTINGS)
+        ) from None
 
 
-def wb_sections(weighting: str = WB_DEFAULT) -> list[tuple[np.ndarray, np.ndarray, float,
-                                                              float]]:
+def wb_sections(weighting: str = WB_DEFAULT) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
     """The analogue Wb weighting (see :func:`wb_parameters`) as four second-order factors
     ``(zeros, poles, gain, f_prewarp_hz)`` in s (rad/s): high pass, low pass, transition,
     step. The product of their transfer functions is
@@ -151,15 +173,18 @@ def wb_sections(weighting: str = WB_DEFAULT) -> list[tuple[np.ndarray, np.ndarra
     K w5^2/w6^2 for ISO 2631-4 / ISO 8041; 0.4 in both).
     """
     p = wb_parameters(weighting)
-    w1, w2, w3, w4, w5, w6 = map(_omega, (p.f1_hz, p.f2_hz, p.f3_hz, p.f4_hz, p.f5_hz,
-                                          p.f6_hz))
+    w1, w2, w3, w4, w5, w6 = map(_omega, (p.f1_hz, p.f2_hz, p.f3_hz, p.f4_hz, p.f5_hz, p.f6_hz))
     q1 = WB_BUTTERWORTH_Q
     return [
         (np.zeros(2), np.roots([1.0, w1 / q1, w1 * w1]), 1.0, p.f1_hz),
         (np.zeros(0), np.roots([1.0, w2 / q1, w2 * w2]), w2 * w2, p.f2_hz),
         (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),
-        (np.roots([1.0, w5 / p.q5, w5 * w5]), np.roots([1.0, w6 / p.q6, w6 * w6]),
-         p.step_gain_low * (w6 / w5) ** 2, p.f6_hz),
+        (
+            np.roots([1.0, w5 / p.q5, w5 * w5]),
+            np.roots([1.0, w6 / p.q6, w6 * w6]),
+            p.step_gain_low * (w6 / w5) ** 2,
+            p.f6_hz,
+        ),
     ]
 
 
@@ -169,8 +194,12 @@ def wb_response(f_hz, weighting: str = WB_DEFAULT) -> np.ndarray:
     s = 1j * 2.0 * np.pi * np.asarray(f_hz, dtype=np.float64)
     h = np.ones_like(s)
     for zeros, poles, gain, _ in sections:
-        h = (h * gain * np.prod([s - z for z in zeros], axis=0)
-             / np.prod([s - p for p in poles], axis=0))
+        h = (
+            h
+            * gain
+            * np.prod([s - z for z in zeros], axis=0)
+            / np.prod([s - p for p in poles], axis=0)
+        )
     return h
 
 
@@ -226,6 +255,7 @@ def _wb_sos(fs_hz: float, name: str) -> np.ndarray:
 
 def _design_wb_sos(fs_hz: float, name: str, scipy_version) -> np.ndarray:
     import scipy.signal
+
     sos = []
     for zeros, poles, gain, f_warp in wb_sections(name):
         f_warp = min(f_warp, 0.4 * fs_hz)
@@ -269,6 +299,7 @@ def _resampling_filter(fs_hz: float) -> np.ndarray:
 
 def _design_resampling_filter(fs_hz: float, scipy_version) -> np.ndarray:
     import scipy.signal
+
     up, down, fs_work = working_rate(fs_hz)
     if up == down == 1:
         return np.zeros(0)
@@ -278,8 +309,7 @@ def _design_resampling_filter(fs_hz: float, scipy_version) -> np.ndarray:
     nyquist = 0.5 * fs_hz * up
     taps, beta = scipy.signal.kaiserord(_ALIAS_ATTENUATION_DB, (f_stop - f_pass) / nyquist)
     taps |= 1  # odd: linear phase with an integer delay
-    h = scipy.signal.firwin(taps, 0.5 * (f_pass + f_stop), window=("kaiser", beta),
-                            fs=fs_hz * up)
+    h = scipy.signal.firwin(taps, 0.5 * (f_pass + f_stop), window=("kaiser", beta), fs=fs_hz * up)
     return h
 
 
@@ -297,8 +327,9 @@ def streamed_filter(fs_hz: float) -> tuple[np.ndarray, int]:
     return _resampling_filter(float(fs_hz)).copy(), down
 
 
-def finish_streamed(y: np.ndarray, fs_hz: float, n_in: int, first: float,
-                    last: float) -> tuple[np.ndarray, float]:
+def finish_streamed(
+    y: np.ndarray, fs_hz: float, n_in: int, first: float, last: float
+) -> tuple[np.ndarray, float]:
     """``(a, fs_work_hz)``, as :func:`resampled` gives for the run's whole acceleration,
     from the kernel's filtered output ``y`` (:func:`streamed_filter`) of a signal of
     ``n_in`` samples at ``fs_hz`` whose first and last samples are ``first`` and ``last``.
@@ -341,12 +372,12 @@ def resampled(a_ms2, fs_hz: float) -> tuple[np.ndarray, float]:
 
 def _resampled(a: np.ndarray, fs_hz: float) -> tuple[np.ndarray, float]:
     import scipy.signal
+
     up, down, fs_work = working_rate(fs_hz)
     if up == down == 1:
         return a, fs_work
     # padtype="line": the ends extrapolated, not zero-padded, so they carry no edge step
-    out = scipy.signal.resample_poly(a, up, down, window=_resampling_filter(fs_hz),
-                                     padtype="line")
+    out = scipy.signal.resample_poly(a, up, down, window=_resampling_filter(fs_hz), padtype="line")
     return out, fs_work
 
 
@@ -356,8 +387,11 @@ def _checked(a_ms2, fs_hz, min_duration_s: float, what: str = "") -> tuple[np.nd
     except (TypeError, ValueError):
         raise ParameterError("fs_hz", fs_hz, "a sampling rate in Hz") from None
     if not (math.isfinite(fs) and fs >= MIN_RATE_HZ):
-        raise ParameterError("fs_hz", fs_hz, f"a sampling rate of at least {MIN_RATE_HZ:g} Hz "
-                             "(the Wb weighting reaches 100 Hz)")
+        raise ParameterError(
+            "fs_hz",
+            fs_hz,
+            f"a sampling rate of at least {MIN_RATE_HZ:g} Hz (the Wb weighting reaches 100 Hz)",
+        )
     a = np.asarray(a_ms2, dtype=np.float64)
     if a.ndim != 1:
         raise ParameterError("a_ms2", f"array of shape {a.shape}", "a one-dimensional signal")
@@ -365,16 +399,23 @@ def _checked(a_ms2, fs_hz, min_duration_s: float, what: str = "") -> tuple[np.nd
         raise ParameterError("a_ms2", "signal with NaN or infinite samples", "finite samples")
     duration = a.size / fs
     if a.size < 2 or duration < min_duration_s:
-        raise ParameterError("a_ms2", f"{a.size} samples ({duration:.4g} s at {fs:g} Hz)",
-                             f"at least {min_duration_s:.4g} s{what}")
+        raise ParameterError(
+            "a_ms2",
+            f"{a.size} samples ({duration:.4g} s at {fs:g} Hz)",
+            f"at least {min_duration_s:.4g} s{what}",
+        )
     return a, fs
 
 
 def _wb_checked(a_ms2, fs_hz, name: str):
     settle = wb_settling_s(name)
-    return _checked(a_ms2, fs_hz, settle + WB_MIN_EVALUATED_S,
-                    f": the Wb filter's settling time {settle:.3g} s (discarded) plus "
-                    f"{WB_MIN_EVALUATED_S:g} s evaluated")
+    return _checked(
+        a_ms2,
+        fs_hz,
+        settle + WB_MIN_EVALUATED_S,
+        f": the Wb filter's settling time {settle:.3g} s (discarded) plus "
+        f"{WB_MIN_EVALUATED_S:g} s evaluated",
+    )
 
 
 def wb_weighted(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT) -> tuple[np.ndarray, float]:
@@ -397,6 +438,7 @@ def _wb_zi(fs_work: float, name: str) -> np.ndarray:
 
 def _design_wb_zi(fs_work: float, name: str, scipy_version) -> np.ndarray:
     import scipy.signal
+
     return scipy.signal.sosfilt_zi(_wb_sos(fs_work, name))
 
 
@@ -416,8 +458,9 @@ def _wb_rms(a: np.ndarray, fs_work: float, name: str, start: int) -> float:
     return float(np.sqrt(np.mean(tail * tail)))
 
 
-def a_wb_rms_ms2(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT, *,
-                 lead_in_s: float | None = None) -> float:
+def a_wb_rms_ms2(
+    a_ms2, fs_hz: float, weighting: str = WB_DEFAULT, *, lead_in_s: float | None = None
+) -> float:
     """RMS of the Wb-weighted vertical acceleration (m/s^2) of ``a_ms2`` (m/s^2 at
     ``fs_hz``). ``weighting``: ``"en12299"`` (default) or ``"iso2631"`` (ISO 2631-4 /
     ISO 8041), see :data:`WB_WEIGHTINGS`; neither is the older BS 6841 Wb.
@@ -444,11 +487,18 @@ def a_wb_rms_ms2(a_ms2, fs_hz: float, weighting: str = WB_DEFAULT, *,
     except (TypeError, ValueError):
         raise ParameterError("lead_in_s", lead_in_s, "a duration in s") from None
     if not (math.isfinite(lead_s) and lead_s >= settle):
-        raise ParameterError("lead_in_s", lead_in_s,
-                             f"at least the Wb filter's settling time {settle:.3g} s (the "
-                             "filter has not settled on a shorter lead-in)")
-    a, fs = _checked(a_ms2, fs_hz, lead_s + WB_MIN_EVALUATED_S,
-                     f": the lead-in {lead_s:.4g} s plus {WB_MIN_EVALUATED_S:g} s evaluated")
+        raise ParameterError(
+            "lead_in_s",
+            lead_in_s,
+            f"at least the Wb filter's settling time {settle:.3g} s (the "
+            "filter has not settled on a shorter lead-in)",
+        )
+    a, fs = _checked(
+        a_ms2,
+        fs_hz,
+        lead_s + WB_MIN_EVALUATED_S,
+        f": the lead-in {lead_s:.4g} s plus {WB_MIN_EVALUATED_S:g} s evaluated",
+    )
     x, fs_work = _resampled(a, fs)
     return _wb_rms(x, fs_work, name, round(lead_s * fs_work))
 
@@ -475,7 +525,7 @@ def sperling_classical_wz(amplitude_ms2, f_hz):
     sine in cm/s^2."""
     b = 100.0 * np.asarray(amplitude_ms2, dtype=np.float64)
     f = np.asarray(f_hz, dtype=np.float64)
-    return 0.896 * (b ** 3 * sperling_table(f) / f) ** 0.1
+    return 0.896 * (b**3 * sperling_table(f) / f) ** 0.1
 
 
 def sperling_sine_wz(amplitude_ms2, f_hz):
@@ -488,6 +538,7 @@ def sperling_sine_wz(amplitude_ms2, f_hz):
 
 def _sperling(a: np.ndarray, fs_work: float) -> float:
     import scipy.fft
+
     # one-sided periodogram with a rectangular window (scipy.signal.periodogram's density),
     # written out because only the band is needed. No taper: a taper weights the middle of
     # the section more than its ends, and a stick-slip run is not stationary (Hann gives
@@ -501,7 +552,7 @@ def _sperling(a: np.ndarray, fs_work: float) -> float:
     band = (freq >= lo) & (freq <= hi)
     psd = 2.0 * np.abs(spectrum[band]) ** 2 / (fs_work * a.size)
     power = float(np.sum(sperling_weighting(freq[band]) ** 2 * psd) * (fs_work / n_fft))
-    return SPERLING_FACTOR * power ** 0.15
+    return SPERLING_FACTOR * power**0.15
 
 
 def sperling_wz(a_ms2, fs_hz: float) -> float:
@@ -524,13 +575,23 @@ def sperling_wz(a_ms2, fs_hz: float) -> float:
     One value for the whole signal (not the mean of 5 s blocks); it must last at least
     :data:`SPERLING_MIN_DURATION_S`.
     """
-    a, fs = _checked(a_ms2, fs_hz, SPERLING_MIN_DURATION_S,
-                     f": two periods of the lowest Sperling frequency {SPERLING_BAND_HZ[0]:g} Hz")
+    a, fs = _checked(
+        a_ms2,
+        fs_hz,
+        SPERLING_MIN_DURATION_S,
+        f": two periods of the lowest Sperling frequency {SPERLING_BAND_HZ[0]:g} Hz",
+    )
     return _sperling(*_resampled(a, fs))
 
 
-def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
-            wb_weighting: str = WB_DEFAULT, resampled_signal=None) -> dict:
+def indices(
+    a_ms2,
+    dt_s: float,
+    *,
+    evaluate_from: int | None = None,
+    wb_weighting: str = WB_DEFAULT,
+    resampled_signal=None,
+) -> dict:
     """``{"a_wb_rms_ms2": ..., "sperling_wz": ...}`` of a car body acceleration (m/s^2)
     sampled every ``dt_s`` seconds, resampled once for both (or given already resampled, the
     whole of ``a_ms2``, as ``(a, fs_work_hz)`` from :func:`resampled`). ``wb_weighting`` names
@@ -566,18 +627,29 @@ def indices(a_ms2, dt_s: float, *, evaluate_from: int | None = None,
                 raise TypeError
             n_lead = operator.index(evaluate_from)
         except TypeError:
-            raise ParameterError("evaluate_from", evaluate_from,
-                                 "a whole number of samples") from None
+            raise ParameterError(
+                "evaluate_from", evaluate_from, "a whole number of samples"
+            ) from None
         if not 0 <= n_lead <= a.size:
-            raise ParameterError("evaluate_from", evaluate_from,
-                                 f"a sample index from 0 to the signal's {a.size} samples")
+            raise ParameterError(
+                "evaluate_from",
+                evaluate_from,
+                f"a sample index from 0 to the signal's {a.size} samples",
+            )
     if not np.all(np.isfinite(a)):
         return out
     return _indices(a, dt_s, a.size, n_lead, evaluate_from is None, name, resampled_signal)
 
 
-def indices_resampled(y: np.ndarray, fs_work_hz: float, n_all: int, dt_s: float, *,
-                      evaluate_from: int, wb_weighting: str = WB_DEFAULT) -> dict:
+def indices_resampled(
+    y: np.ndarray,
+    fs_work_hz: float,
+    n_all: int,
+    dt_s: float,
+    *,
+    evaluate_from: int,
+    wb_weighting: str = WB_DEFAULT,
+) -> dict:
     """:func:`indices` of a run of ``n_all`` samples every ``dt_s`` seconds, the first
     ``evaluate_from`` its lead-in, from its acceleration at the working rate alone (``y``
     at ``fs_work_hz``, as :func:`resampled` or the kernel's streamed filter with
@@ -586,8 +658,9 @@ def indices_resampled(y: np.ndarray, fs_work_hz: float, n_all: int, dt_s: float,
     return _indices(None, dt_s, n_all, int(evaluate_from), False, name, (y, fs_work_hz))
 
 
-def _indices(a, dt_s: float, n_all: int, n_lead: int, whole: bool, name: str,
-             resampled_signal) -> dict:
+def _indices(
+    a, dt_s: float, n_all: int, n_lead: int, whole: bool, name: str, resampled_signal
+) -> dict:
     out = {"a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
     fs = 1.0 / dt_s
     settle = wb_settling_s(name)

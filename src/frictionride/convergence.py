@@ -24,8 +24,11 @@ _ORDERS = {"order_zc": "d_zc_m", "order_dq": "d_dq_n", "order_a_eff": "d_a_eff_m
 DEFAULT_FACTORS = (2.0, 1.0, 0.5, 0.25, 0.125)
 
 
-def study(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any] | None = None,
-          factors=DEFAULT_FACTORS):
+def study(
+    preset: str | Mapping[str, Any] = "paper",
+    overrides: Mapping[str, Any] | None = None,
+    factors=DEFAULT_FACTORS,
+):
     """Run the case of ``preset`` + ``overrides`` at ``run.dt_s`` times each of ``factors``
     (each half the one before) and return a DataFrame, one row per step:
 
@@ -44,8 +47,11 @@ def study(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any
     overrides.setdefault("run.lead_in_m", 0.0)
     base = resolve(preset, overrides)
     if base.lead_in_m != 0.0:
-        raise ParameterError("run.lead_in_m", base["run.lead_in_m"],
-                             "must be 0 for a convergence study (every run on the same times)")
+        raise ParameterError(
+            "run.lead_in_m",
+            base["run.lead_in_m"],
+            "must be 0 for a convergence study (every run on the same times)",
+        )
     factors = [float(f) for f in factors]
     for f0, f1 in zip(factors, factors[1:]):
         if not math.isclose(f1, f0 / 2.0, rel_tol=1e-12):
@@ -54,23 +60,33 @@ def study(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any
     for f in factors:
         run = simulate(preset, {**overrides, "run.dt_s": base.dt_s * f})
         s = run.summary
-        rows.append({"dt_s": s["dt_s"], "steps": s["steps"],
-                     "convolution_method": s["convolution_method"],
-                     "exact_steps": s["exact_steps"], "exponential_terms": s["exponential_terms"],
-                     "fit_error": s["fit_error"], "a_eff_ms2": s["a_eff_ms2"],
-                     "stick_fraction": s["stick_fraction"]})
+        rows.append(
+            {
+                "dt_s": s["dt_s"],
+                "steps": s["steps"],
+                "convolution_method": s["convolution_method"],
+                "exact_steps": s["exact_steps"],
+                "exponential_terms": s["exponential_terms"],
+                "fit_error": s["fit_error"],
+                "a_eff_ms2": s["a_eff_ms2"],
+                "stick_fraction": s["stick_fraction"],
+            }
+        )
         series.append(run.series)
     coarse = series[0]
     for i in range(1, len(rows)):
         prev, cur = series[i - 1], series[i]
         # every run's steps nest in the next one's: compare on the first run's times
-        a = prev["zc_m"].to_numpy()[::2 ** (i - 1)]
-        b = cur["zc_m"].to_numpy()[::2 ** i]
-        qa = prev["dq_n"].to_numpy()[::2 ** (i - 1)]
-        qb = cur["dq_n"].to_numpy()[::2 ** i]
+        a = prev["zc_m"].to_numpy()[:: 2 ** (i - 1)]
+        b = cur["zc_m"].to_numpy()[:: 2**i]
+        qa = prev["dq_n"].to_numpy()[:: 2 ** (i - 1)]
+        qb = cur["dq_n"].to_numpy()[:: 2**i]
         if a.size != coarse.shape[0] or b.size != a.size:
-            raise ParameterError("run.distance_m", base["run.distance_m"],
-                                 "must be a whole number of the coarsest run's steps")
+            raise ParameterError(
+                "run.distance_m",
+                base["run.distance_m"],
+                "must be a whole number of the coarsest run's steps",
+            )
         rows[i]["d_zc_m"] = float(np.max(np.abs(a - b)))
         rows[i]["d_dq_n"] = float(np.max(np.abs(qa - qb)))
         rows[i]["d_a_eff_ms2"] = abs(rows[i]["a_eff_ms2"] - rows[i - 1]["a_eff_ms2"])

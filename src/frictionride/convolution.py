@@ -61,15 +61,14 @@ def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "t
         # sqrt(dt) h_k = G[k] / sqrt(k); hs[0] extrapolated
         k = np.arange(1, big_l + 2)
         hs = np.empty(big_l + 2)
-        hs[1:] = g[1:big_l + 2] / np.sqrt(k)
+        hs[1:] = g[1 : big_l + 2] / np.sqrt(k)
         hs[0] = 2.0 * hs[1] - hs[2]
         j = np.arange(1, big_l + 2)  # intervals 1..L+1
         ll, lr, rr = _sqrt_moments(j.astype(np.float64))
         # interval j has h_{j-1} (left, s = (j-1) dt, dQ_{n-j+1}) and h_j (right, dQ_{n-j})
         # c_m collects interval m as its right end and interval m+1 as its left end
         m = np.arange(1, big_l + 1)
-        c = dt_s * (hs[m - 1] * lr[m - 1] + hs[m] * rr[m - 1]
-                    + hs[m] * ll[m] + hs[m + 1] * lr[m])
+        c = dt_s * (hs[m - 1] * lr[m - 1] + hs[m] * rr[m - 1] + hs[m] * ll[m] + hs[m + 1] * lr[m])
         c0 = dt_s * (hs[0] * ll[0] + hs[1] * lr[0])
     else:
         raise ValueError(f"quadrature must be one of {QUADRATURES}, not {quadrature!r}")
@@ -133,9 +132,14 @@ class Convolution:
 
     def summary(self) -> dict:
         """The numerics of the convolution, for every run's summary and row."""
-        return {"convolution": self.method, "history_steps": self.history_steps,
-                "exact_steps": int(self.head.size), "exponential_terms": self.n_terms,
-                "fit_error": self.fit_error, "fit_decimation": self.fit_decimation}
+        return {
+            "convolution": self.method,
+            "history_steps": self.history_steps,
+            "exact_steps": int(self.head.size),
+            "exponential_terms": self.n_terms,
+            "fit_error": self.fit_error,
+            "fit_decimation": self.fit_decimation,
+        }
 
 
 def rigid() -> Convolution:
@@ -170,11 +174,16 @@ def beyond_cut(z: np.ndarray, a: np.ndarray, n: int) -> float:
     infinity: Sum_k |a_k| |z_k|^n / (1 - |z_k|) (each term falls monotonically). The true
     weights end at the Green's function's cut; the recursion never stops."""
     r = np.abs(z)
-    return float(np.sum(np.abs(a) * r ** n / (1.0 - r)))
+    return float(np.sum(np.abs(a) * r**n / (1.0 - r)))
 
 
-def fit_exponentials(y: np.ndarray, rel_tol: float, max_terms: int = MAX_TERMS,
-                     version: str = FIT_VERSION, beyond_tol: float = 0.0):
+def fit_exponentials(
+    y: np.ndarray,
+    rel_tol: float,
+    max_terms: int = MAX_TERMS,
+    version: str = FIT_VERSION,
+    beyond_tol: float = 0.0,
+):
     """Fit y[j] ~ Re(Sum_k a_k z_k^j), j = 0..N-1, by the matrix pencil method, with the
     fewest terms (conjugate pairs counted once) whose largest error is <= rel_tol * max|y|.
 
@@ -199,8 +208,9 @@ def fit_exponentials(y: np.ndarray, rel_tol: float, max_terms: int = MAX_TERMS,
         zk, ak = _folded(z, a)
         err = float(np.max(np.abs(_evaluate(zk, ak, y.size) - y)) / scale)
         if beyond_tol > 0.0:
-            err = max(err, beyond_cut(zk, ak, y.size) / float(np.sum(np.abs(y)))
-                      * rel_tol / beyond_tol)
+            err = max(
+                err, beyond_cut(zk, ak, y.size) / float(np.sum(np.abs(y))) * rel_tol / beyond_tol
+            )
         if best is None or err < best[2]:
             best = (zk, ak, err)
         if err <= rel_tol:
@@ -210,14 +220,16 @@ def fit_exponentials(y: np.ndarray, rel_tol: float, max_terms: int = MAX_TERMS,
     return best
 
 
-def _tail_fit(c: np.ndarray, head_steps: int, k: int, rel_tol: float, version: str,
-              beyond_tol: float):
+def _tail_fit(
+    c: np.ndarray, head_steps: int, k: int, rel_tol: float, version: str, beyond_tol: float
+):
     """One attempt of :func:`fit_tail`: ``(z, a, error)`` on the grid of every k-th step."""
     scale = float(np.max(np.abs(c)))
     tail = c[head_steps:]
     coarse = tail[::k]
-    z, a, _ = fit_exponentials(coarse, rel_tol * scale / np.max(np.abs(coarse)),
-                               version=version, beyond_tol=beyond_tol)
+    z, a, _ = fit_exponentials(
+        coarse, rel_tol * scale / np.max(np.abs(coarse)), version=version, beyond_tol=beyond_tol
+    )
     if k > 1:
         z = np.exp(np.log(z.astype(np.complex128)) / k)
         # residues against every weight, not just the coarse grid's
@@ -227,13 +239,19 @@ def _tail_fit(c: np.ndarray, head_steps: int, k: int, rel_tol: float, version: s
         z, a = _folded(zz, aa)
     err = float(np.max(np.abs(_evaluate(z, a, tail.size) - tail)) / scale)
     if beyond_tol > 0.0:
-        err = max(err, beyond_cut(z, a, tail.size) / float(np.sum(np.abs(c)))
-                  * rel_tol / beyond_tol)
+        err = max(
+            err, beyond_cut(z, a, tail.size) / float(np.sum(np.abs(c))) * rel_tol / beyond_tol
+        )
     return z, a, err
 
 
-def fit_tail(c: np.ndarray, rel_tol: float, beyond_tol: float = 0.0,
-             version: str = FIT_VERSION, min_head_steps: int = 0):
+def fit_tail(
+    c: np.ndarray,
+    rel_tol: float,
+    beyond_tol: float = 0.0,
+    version: str = FIT_VERSION,
+    min_head_steps: int = 0,
+):
     """The recursive form of the history weights ``c`` = c_1..c_L: ``(head_steps, z, a,
     error, decimation)`` with c_m = Re(Sum_k a_k z_k^(m - head_steps - 1)) for m > head_steps
     and ``error`` the largest error over every weight, relative to max|c|.
@@ -297,9 +315,17 @@ def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float, min_head_steps
 DIRECT_BELOW_STEPS = 4 * EXACT_STEPS + MAX_TERMS
 
 
-def build(g, dt_s: float, history_steps: int, quadrature: str, method: str,
-          fit_tolerance: float = 1e-10, run_steps: int | None = None,
-          cut_tolerance: float = 0.0, min_head_steps: int = 0) -> Convolution:
+def build(
+    g,
+    dt_s: float,
+    history_steps: int,
+    quadrature: str,
+    method: str,
+    fit_tolerance: float = 1e-10,
+    run_steps: int | None = None,
+    cut_tolerance: float = 0.0,
+    min_head_steps: int = 0,
+) -> Convolution:
     """The run's convolution by ``method``: ``direct`` (and ``full``, whose caller passes a
     history as long as the run) sums the history (O(L) a step); ``recursive`` keeps the head
     exact and fits the rest by exponentials updated recursively (O(terms) a step), to
@@ -325,18 +351,27 @@ def build(g, dt_s: float, history_steps: int, quadrature: str, method: str,
         c0, krev = cross_weights(g, history_steps)
     else:
         c0, krev = weights(getattr(g, "g_m_per_ns", g), dt_s, history_steps, quadrature)
-    return _from_weights(c0, krev, history_steps, method, fit_tolerance, run_steps,
-                         cut_tolerance, min_head_steps)
+    return _from_weights(
+        c0, krev, history_steps, method, fit_tolerance, run_steps, cut_tolerance, min_head_steps
+    )
 
 
-def _from_weights(c0: float, krev: np.ndarray, history_steps: int, method: str,
-                  fit_tolerance: float, run_steps: int | None,
-                  cut_tolerance: float, min_head_steps: int = 0) -> Convolution:
+def _from_weights(
+    c0: float,
+    krev: np.ndarray,
+    history_steps: int,
+    method: str,
+    fit_tolerance: float,
+    run_steps: int | None,
+    cut_tolerance: float,
+    min_head_steps: int = 0,
+) -> Convolution:
     """:func:`build` once the weights are known."""
     empty = np.zeros(0, dtype=np.complex128)
     if method in ("direct", "full") or history_steps <= DIRECT_BELOW_STEPS:
-        return Convolution("direct" if method != "full" else "full", c0, krev, empty, empty,
-                           history_steps)
+        return Convolution(
+            "direct" if method != "full" else "full", c0, krev, empty, empty, history_steps
+        )
     c = np.ascontiguousarray(krev[::-1])  # c_1..c_L
     past_end = run_steps is None or run_steps > history_steps
     beyond_tol = max(fit_tolerance, cut_tolerance) if past_end else 0.0
@@ -344,10 +379,20 @@ def _from_weights(c0: float, krev: np.ndarray, history_steps: int, method: str,
     if not err <= fit_tolerance:
         raise ConvolutionFitError(
             f"the recursive tail's best fit has error {err:.3g} (relative to the largest "
-            f"weight), above the tolerance {fit_tolerance:.3g}", err)
+            f"weight), above the tolerance {fit_tolerance:.3g}",
+            err,
+        )
     head = np.ascontiguousarray(c[:head_steps][::-1])
-    return Convolution("recursive", c0, head, np.ascontiguousarray(z),
-                       np.ascontiguousarray(a), history_steps, float(err), int(k))
+    return Convolution(
+        "recursive",
+        c0,
+        head,
+        np.ascontiguousarray(z),
+        np.ascontiguousarray(a),
+        history_steps,
+        float(err),
+        int(k),
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -362,12 +407,14 @@ def cross_weights(green, history_steps: int):
     of phase d^2/(4 a s)), where no quadrature of them is right."""
     w = getattr(green, "hat_weights_m_per_n", None)
     if w is None:
-        raise ValueError("not a cross Green's function (offset 0 has no hat weights): use "
-                         "weights() on its samples")
+        raise ValueError(
+            "not a cross Green's function (offset 0 has no hat weights): use "
+            "weights() on its samples"
+        )
     big_l = int(history_steps)
     if w.size < big_l + 1:
         raise ValueError(f"need {big_l + 1} cross weights, have {w.size}")
-    return float(w[0]), np.ascontiguousarray(np.asarray(w[1:big_l + 1], dtype=np.float64)[::-1])
+    return float(w[0]), np.ascontiguousarray(np.asarray(w[1 : big_l + 1], dtype=np.float64)[::-1])
 
 
 def chirp_head_steps(green) -> int:
@@ -395,9 +442,15 @@ def largest_weight(conv) -> float:
     return float(np.max(np.abs(all_weights(conv))))
 
 
-def build_cross(green, history_steps: int, method: str, fit_tolerance: float = 1e-10,
-                run_steps: int | None = None, cut_tolerance: float = 0.0,
-                reference=None) -> Convolution:
+def build_cross(
+    green,
+    history_steps: int,
+    method: str,
+    fit_tolerance: float = 1e-10,
+    run_steps: int | None = None,
+    cut_tolerance: float = 0.0,
+    reference=None,
+) -> Convolution:
     """The convolution of a cross Green's function ``green`` (``offset_m`` != 0) by
     :func:`build` (same methods, same fit check and :class:`ConvolutionFitError`, on the exact
     hat weights of :func:`cross_weights`), with the two settings a cross function needs:
@@ -417,15 +470,29 @@ def build_cross(green, history_steps: int, method: str, fit_tolerance: float = 1
         from . import track
 
         reference = track.compute_green_function(
-            green.bending_stiffness_nm2, green.mass_per_length_kg_per_m,
-            green.foundation_stiffness_n_per_m2, green.foundation_damping_ns_per_m2,
-            green.speed_ms, green.dt_s, green.tolerance)
+            green.bending_stiffness_nm2,
+            green.mass_per_length_kg_per_m,
+            green.foundation_stiffness_n_per_m2,
+            green.foundation_damping_ns_per_m2,
+            green.speed_ms,
+            green.dt_s,
+            green.tolerance,
+        )
     own = largest_weight(reference)
-    cross = float(np.max(np.abs(green.hat_weights_m_per_n[:int(history_steps) + 1])))
+    cross = float(np.max(np.abs(green.hat_weights_m_per_n[: int(history_steps) + 1])))
     scale = own / cross if cross > 0.0 else 1.0
     head = min(chirp_head_steps(green), int(history_steps))
-    return build(green, green.dt_s, history_steps, "sqrt", method, fit_tolerance * scale,
-                 run_steps, cut_tolerance, min_head_steps=head)
+    return build(
+        green,
+        green.dt_s,
+        history_steps,
+        "sqrt",
+        method,
+        fit_tolerance * scale,
+        run_steps,
+        cut_tolerance,
+        min_head_steps=head,
+    )
 
 
 def all_weights(conv: Convolution, n: int | None = None) -> np.ndarray:
@@ -434,9 +501,9 @@ def all_weights(conv: Convolution, n: int | None = None) -> np.ndarray:
     n = int(conv.history_steps) + 1 if n is None else int(n)
     out = np.zeros(n)
     body = np.concatenate([[conv.c0], np.asarray(conv.head)[::-1]])[:n]
-    out[:body.size] = body
+    out[: body.size] = body
     if conv.poles.size and n > body.size:
-        out[body.size:] = _evaluate(conv.poles, conv.residues, n - body.size)
+        out[body.size :] = _evaluate(conv.poles, conv.residues, n - body.size)
     return out
 
 
@@ -446,7 +513,7 @@ def _green_weights(green, history_steps: int | None = None) -> np.ndarray:
     big_l = green.g_m_per_ns.size - 2 if history_steps is None else int(history_steps)
     w = getattr(green, "hat_weights_m_per_n", None)
     if w is not None:
-        return np.asarray(w[:big_l + 1], dtype=np.float64)
+        return np.asarray(w[: big_l + 1], dtype=np.float64)
     c0, krev = weights(green.g_m_per_ns, green.dt_s, big_l, "trapezoid")
     return np.concatenate([[c0], krev[::-1]])
 

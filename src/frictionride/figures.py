@@ -38,8 +38,10 @@ RUN_FIGURES = (
     ("irregularity.png", "irregularity over the section (Fig. 3)"),
     ("carbody_acceleration.png", "car body acceleration against time (Figs. 4, 6)"),
     ("carbody_spectrum.png", "amplitude spectrum of the car body acceleration (Figs. 5, 7, 11)"),
-    ("suspension_forces.png",
-     "friction and elastic forces in the suspension, whole run and a zoom (Figs. 8, 9)"),
+    (
+        "suspension_forces.png",
+        "friction and elastic forces in the suspension, whole run and a zoom (Figs. 8, 9)",
+    ),
     ("relative_velocity.png", "relative velocity, stick phases shaded (Fig. 10)"),
 )
 
@@ -84,8 +86,10 @@ class RunSeries:
     @property
     def wavelength_band_m(self) -> tuple[float, float]:
         """(shortest, longest) wavelength of the synthesised irregularity, m."""
-        return (float(self.parameters.get("irregularity.wavelength_min_m", 3.0)),
-                float(self.parameters.get("irregularity.wavelength_max_m", 120.0)))
+        return (
+            float(self.parameters.get("irregularity.wavelength_min_m", 3.0)),
+            float(self.parameters.get("irregularity.wavelength_max_m", 120.0)),
+        )
 
     @property
     def label(self) -> str:
@@ -99,8 +103,10 @@ class RunSeries:
         if self.parameters.get("irregularity.profile_path"):
             track = "measured profile"
         else:
-            track = (f"{self.parameters.get('irregularity.level', 'low')} level, "
-                     f"seed {self.parameters.get('irregularity.seed', 0)}")
+            track = (
+                f"{self.parameters.get('irregularity.level', 'low')} level, "
+                f"seed {self.parameters.get('irregularity.seed', 0)}"
+            )
         return f"{self.label} ({track})"
 
 
@@ -110,16 +116,20 @@ def read_run(path: str | os.PathLike) -> RunSeries:
     path = Path(path)
     meta = _metadata(path)
     if meta.get("kind") != RUN_SERIES_KIND:
-        raise ParameterError("TARGET", str(path),
-                             f"is a Parquet file of kind {meta.get('kind')!r}, not a run series "
-                             "written by `frictionride simulate --out`")
+        raise ParameterError(
+            "TARGET",
+            str(path),
+            f"is a Parquet file of kind {meta.get('kind')!r}, not a run series "
+            "written by `frictionride simulate --out`",
+        )
     parameters = meta.get("parameters", {})
     summary = meta.get("summary", {})
     start_m = summary.get("section_start_m", parameters.get("run.lead_in_m", 0.0))
     series = section_of(pd.read_parquet(path), start_m)
     if len(series) < 2:
-        raise ParameterError("TARGET", str(path),
-                             "holds fewer than two samples of the evaluated section")
+        raise ParameterError(
+            "TARGET", str(path), "holds fewer than two samples of the evaluated section"
+        )
     return RunSeries(series, parameters, summary, path)
 
 
@@ -183,8 +193,14 @@ def irregularity_figure(series: pd.DataFrame, title: str | None = None) -> Figur
     ax.plot(x, r_mm, linewidth=0.7, color="tab:blue")
     ax.axhline(0.0, color="black", linewidth=0.5)
     rms = float(np.sqrt(np.mean(r_mm**2)))
-    ax.text(0.01, 0.97, f"RMS {rms:.3g} mm, peak {np.max(np.abs(r_mm)):.4g} mm",
-            transform=ax.transAxes, va="top", fontsize="small")
+    ax.text(
+        0.01,
+        0.97,
+        f"RMS {rms:.3g} mm, peak {np.max(np.abs(r_mm)):.4g} mm",
+        transform=ax.transAxes,
+        va="top",
+        fontsize="small",
+    )
     ax.set_xlim(x[0], x[-1])
     return fig
 
@@ -196,14 +212,24 @@ def acceleration_figure(series: pd.DataFrame, title: str | None = None) -> Figur
     fig = new_figure()
     ax = _axes(fig, _T_LABEL, "car body acceleration [m/s²]", title)
     ax.plot(t, ac, linewidth=0.6, color="tab:blue")
-    ax.text(0.01, 0.97, f"RMS {np.sqrt(np.mean(ac**2)):.3g} m/s², peak {np.max(np.abs(ac)):.3g} m/s²",
-            transform=ax.transAxes, va="top", fontsize="small")
+    ax.text(
+        0.01,
+        0.97,
+        f"RMS {np.sqrt(np.mean(ac**2)):.3g} m/s², peak {np.max(np.abs(ac)):.3g} m/s²",
+        transform=ax.transAxes,
+        va="top",
+        fontsize="small",
+    )
     ax.set_xlim(t[0], t[-1])
     return fig
 
 
-def spectrum_figure(runs: Sequence[tuple[str, pd.DataFrame]], wavelength_min_m: float = 3.0,
-                    f_max_hz: float | None = None, title: str | None = None) -> Figure:
+def spectrum_figure(
+    runs: Sequence[tuple[str, pd.DataFrame]],
+    wavelength_min_m: float = 3.0,
+    f_max_hz: float | None = None,
+    title: str | None = None,
+) -> Figure:
     """Amplitude spectrum of the car body acceleration of each ``(label, series)``
     (:func:`frictionride.metrics.amplitude_spectrum`, Hann window), with a dashed line at the
     highest frequency the irregularity excites, V / ``wavelength_min_m``, for each speed.
@@ -219,17 +245,28 @@ def spectrum_figure(runs: Sequence[tuple[str, pd.DataFrame]], wavelength_min_m: 
         freq, amp = amplitude_spectrum(series["ac_ms2"].to_numpy(), time_step_of(series))
         keep = freq <= f_max
         ax.plot(freq[keep], amp[keep], color=colour, linewidth=0.8, label=name)
-        ax.axvline(cutoff, color=colour, linestyle="--", linewidth=0.9,
-                   label=f"V / {wavelength_min_m:g} m = {cutoff:.3g} Hz")
+        ax.axvline(
+            cutoff,
+            color=colour,
+            linestyle="--",
+            linewidth=0.9,
+            label=f"V / {wavelength_min_m:g} m = {cutoff:.3g} Hz",
+        )
     ax.set_xlim(0.0, f_max)
     ax.set_ylim(bottom=0.0)
     ax.legend(fontsize="small")
     return fig
 
 
-def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
-                  kinetic_friction_n: float | None = None, title: str | None = None, *,
-                  zoom_s: float = ZOOM_S, zoom_start_s: float | None = None) -> Figure:
+def forces_figure(
+    series: pd.DataFrame,
+    static_friction_n: float | None = None,
+    kinetic_friction_n: float | None = None,
+    title: str | None = None,
+    *,
+    zoom_s: float = ZOOM_S,
+    zoom_start_s: float | None = None,
+) -> Figure:
     """Friction force Ff (upper row) and elastic force Fe (lower row) of the suspension, kN,
     against time (s): the whole run on the left, a zoom of ``zoom_s`` seconds on the right
     (the stick phases shaded, :func:`stick_intervals`), with the static (±Fs) and kinetic (±Fk)
@@ -248,21 +285,36 @@ def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
     in_window = (t >= window[0]) & (t <= window[1])
     fig = new_figure(10.0, 5.6)
     grid = fig.subplots(2, 2, sharex="col", sharey="row", width_ratios=(1.0, 1.25))
-    rows = (("friction_n", "friction force Ff [kN]", "tab:red"),
-            ("elastic_n", "elastic force Fe [kN]", "tab:blue"))
+    rows = (
+        ("friction_n", "friction force Ff [kN]", "tab:red"),
+        ("elastic_n", "elastic force Fe [kN]", "tab:blue"),
+    )
     for (whole, zoom), (column, name, colour) in zip(grid, rows):
         kn = series[column].to_numpy() * 1e-3
         if column == "friction_n" and t.size >= 2 * _ENVELOPE_BINS:
             x, low, high = _envelope(t, kn, _ENVELOPE_BINS)
-            whole.fill_between(x, low, high, step="post", color=colour, alpha=0.6, linewidth=0,
-                               gid="envelope",
-                               label=f"Ff min–max per {(t[-1] - t[0]) / _ENVELOPE_BINS:.2g} s")
+            whole.fill_between(
+                x,
+                low,
+                high,
+                step="post",
+                color=colour,
+                alpha=0.6,
+                linewidth=0,
+                gid="envelope",
+                label=f"Ff min–max per {(t[-1] - t[0]) / _ENVELOPE_BINS:.2g} s",
+            )
         else:
             whole.plot(t, kn, color=colour, linewidth=0.6)
         zoom.plot(t[in_window], kn[in_window], color=colour, linewidth=0.9)
         _shade_stick(zoom, t[in_window], stick[in_window])
-        whole.axvspan(*window, color="0.5", alpha=0.2, linewidth=0,
-                      label="zoom window" if column == "friction_n" else None)
+        whole.axvspan(
+            *window,
+            color="0.5",
+            alpha=0.2,
+            linewidth=0,
+            label="zoom window" if column == "friction_n" else None,
+        )
         for ax in (whole, zoom):
             ax.set_ylabel(name)
             ax.grid(True, alpha=0.3, linewidth=0.6)
@@ -272,10 +324,15 @@ def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
         if level:
             for ax in (top_whole, top_zoom):
                 for sign in (1.0, -1.0):
-                    ax.axhline(sign * level * 1e-3, color="black", linestyle=style,
-                               linewidth=0.8,
-                               label=f"{name} = ±{level * 1e-3:.3g} kN"
-                               if sign > 0 and ax is top_whole else None)
+                    ax.axhline(
+                        sign * level * 1e-3,
+                        color="black",
+                        linestyle=style,
+                        linewidth=0.8,
+                        label=f"{name} = ±{level * 1e-3:.3g} kN"
+                        if sign > 0 and ax is top_whole
+                        else None,
+                    )
     for ax in (bottom_whole, bottom_zoom):
         ax.set_xlabel(_T_LABEL)
     bottom_whole.set_xlim(t[0], t[-1])
@@ -284,15 +341,21 @@ def forces_figure(series: pd.DataFrame, static_friction_n: float | None = None,
     top_zoom.set_title(f"zoom: {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
     handles, labels = top_whole.get_legend_handles_labels()
     zoom_handles, zoom_labels = top_zoom.get_legend_handles_labels()
-    fig.legend(handles + zoom_handles, labels + zoom_labels, loc="outside lower center",
-               ncols=4, fontsize="small")
+    fig.legend(
+        handles + zoom_handles,
+        labels + zoom_labels,
+        loc="outside lower center",
+        ncols=4,
+        fontsize="small",
+    )
     if title:
         fig.suptitle(title, fontsize="medium")
     return fig
 
 
-def zoom_window(t_s, stick, span_s: float = ZOOM_S,
-                start_s: float | None = None) -> tuple[float, float]:
+def zoom_window(
+    t_s, stick, span_s: float = ZOOM_S, start_s: float | None = None
+) -> tuple[float, float]:
     """``(start, stop)`` (s) of a window of ``span_s`` seconds inside the series' time span:
     from ``start_s`` (moved inside the span) if given, else the earliest window holding the
     most stick-slip switches of ``stick``. The whole span when it is no longer than
@@ -309,8 +372,9 @@ def zoom_window(t_s, stick, span_s: float = ZOOM_S,
         return start, start + span_s
     switches = t[1:][s[1:] != s[:-1]]
     starts = t[t <= latest]
-    count = (np.searchsorted(switches, starts + span_s, side="right")
-             - np.searchsorted(switches, starts, side="left"))
+    count = np.searchsorted(switches, starts + span_s, side="right") - np.searchsorted(
+        switches, starts, side="left"
+    )
     start = float(starts[int(np.argmax(count))])
     return start, start + span_s
 
@@ -335,11 +399,12 @@ def stick_intervals(t_s, stick) -> np.ndarray:
         return np.empty((0, 2))
     if t.size == 1:
         return np.array([[t[0], t[0]]])
-    edges = np.concatenate([[t[0] - 0.5 * (t[1] - t[0])], 0.5 * (t[1:] + t[:-1]),
-                            [t[-1] + 0.5 * (t[-1] - t[-2])]])
+    edges = np.concatenate(
+        [[t[0] - 0.5 * (t[1] - t[0])], 0.5 * (t[1:] + t[:-1]), [t[-1] + 0.5 * (t[-1] - t[-2])]]
+    )
     change = np.diff(np.concatenate([[0], s.astype(np.int8), [0]]))
-    starts = np.flatnonzero(change == 1)      # first sample of a run
-    stops = np.flatnonzero(change == -1)      # one past its last sample
+    starts = np.flatnonzero(change == 1)  # first sample of a run
+    stops = np.flatnonzero(change == -1)  # one past its last sample
     return np.column_stack([edges[starts], edges[stops]])
 
 
@@ -350,9 +415,16 @@ def _shade_stick(ax, t: np.ndarray, stick: np.ndarray) -> None:
     if not len(spans):
         return
     # no edge: an edge would widen every phase by a line width and overstate the stick share
-    bars = ax.broken_barh([(a, b - a) for a, b in spans], (0.0, 1.0),
-                          transform=ax.get_xaxis_transform(), facecolor=STICK_COLOUR,
-                          alpha=STICK_ALPHA, linewidth=0, label="stick", zorder=0.5)
+    bars = ax.broken_barh(
+        [(a, b - a) for a, b in spans],
+        (0.0, 1.0),
+        transform=ax.get_xaxis_transform(),
+        facecolor=STICK_COLOUR,
+        alpha=STICK_ALPHA,
+        linewidth=0,
+        label="stick",
+        zorder=0.5,
+    )
     bars.set_gid("stick")
 
 
@@ -363,13 +435,20 @@ def relative_velocity_figure(series: pd.DataFrame, title: str | None = None) -> 
     fig = new_figure()
     ax = _axes(fig, _T_LABEL, "relative velocity zc' − zw' [m/s]", title)
     _shade_stick(ax, t, series["stick"].to_numpy(dtype=bool))
-    ax.plot(t, series["v_rel_ms"].to_numpy(), color="tab:blue", linewidth=0.6,
-            label="relative velocity")
+    ax.plot(
+        t, series["v_rel_ms"].to_numpy(), color="tab:blue", linewidth=0.6, label="relative velocity"
+    )
     ax.axhline(0.0, color="black", linewidth=0.5)
     stick_share = float(np.mean(series["stick"].to_numpy()))
-    ax.text(0.01, 0.97, f"stick {100 * stick_share:.1f} % of the samples",
-            transform=ax.transAxes, va="top", fontsize="small",
-            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+    ax.text(
+        0.01,
+        0.97,
+        f"stick {100 * stick_share:.1f} % of the samples",
+        transform=ax.transAxes,
+        va="top",
+        fontsize="small",
+        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+    )
     ax.set_xlim(t[0], t[-1])
     ax.legend(fontsize="small", loc="upper right", framealpha=0.9)
     return fig

@@ -42,7 +42,7 @@ def group_path(directory: str | os.PathLike, gid: str) -> Path:
 def _gid_of_name(path: Path) -> str | None:
     name = path.name
     if name.startswith(GROUP_PREFIX) and name.endswith(GROUP_SUFFIX):
-        return name[len(GROUP_PREFIX):-len(GROUP_SUFFIX)]
+        return name[len(GROUP_PREFIX) : -len(GROUP_SUFFIX)]
     return None
 
 
@@ -60,10 +60,10 @@ class FileCheck:
     """What one file of ``runs/`` holds, and why it cannot be trusted (``problem``)."""
 
     path: Path
-    group_id: str | None      # the group its metadata names (None if unreadable or plain)
+    group_id: str | None  # the group its metadata names (None if unreadable or plain)
     n_rows: int | None
     run_ids: tuple[str, ...]
-    problem: str | None       # None: a sound group file
+    problem: str | None  # None: a sound group file
     table: object = field(default=None, repr=False, compare=False)  # pyarrow Table, if kept
 
     @property
@@ -81,19 +81,32 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
     except storage.DamagedFileError as exc:
         return FileCheck(path, None, None, (), str(exc))
     gid = meta.get("group_id")
-    ids = tuple(str(x) for x in table.column("run_id").to_pylist()) \
-        if "run_id" in table.column_names else ()
+    ids = (
+        tuple(str(x) for x in table.column("run_id").to_pylist())
+        if "run_id" in table.column_names
+        else ()
+    )
     if "kind" not in meta:  # a plain Parquet table (an analyst's own runs): read as it is
-        return FileCheck(path, None, table.num_rows, ids,
-                         "holds a run_id twice" if len(set(ids)) != len(ids) else None,
-                         table if keep_table else None)
+        return FileCheck(
+            path,
+            None,
+            table.num_rows,
+            ids,
+            "holds a run_id twice" if len(set(ids)) != len(ids) else None,
+            table if keep_table else None,
+        )
     if meta.get("kind") != "sweep_runs" or gid is None or not ids:
         return FileCheck(path, gid, table.num_rows, ids, "not a group file written by a sweep")
     if len(set(ids)) != len(ids):
         return FileCheck(path, gid, table.num_rows, ids, "holds a run_id twice")
     if _gid_of_name(path) != gid:
-        return FileCheck(path, gid, table.num_rows, ids,
-                         f"holds group {gid}, whose file is {group_path('.', gid).name}")
+        return FileCheck(
+            path,
+            gid,
+            table.num_rows,
+            ids,
+            f"holds group {gid}, whose file is {group_path('.', gid).name}",
+        )
     return FileCheck(path, gid, table.num_rows, ids, None, table if keep_table else None)
 
 
@@ -103,8 +116,8 @@ class FolderState:
 
     directory: Path
     sound: dict[str, FileCheck] = field(default_factory=dict)
-    damaged: list[FileCheck] = field(default_factory=list)   # unreadable, or not as recorded
-    strays: list[FileCheck] = field(default_factory=list)    # sound content, wrong name
+    damaged: list[FileCheck] = field(default_factory=list)  # unreadable, or not as recorded
+    strays: list[FileCheck] = field(default_factory=list)  # sound content, wrong name
     duplicates: list[tuple[str, list[Path]]] = field(default_factory=list)  # run_id, files
 
     @property
@@ -123,10 +136,13 @@ class FolderState:
 
     def refusal(self) -> ParameterError:
         return ParameterError(
-            "DIR", str(self.directory),
-            f"{RUNS}/ holds files that cannot be trusted: " + "; ".join(self.problems())
+            "DIR",
+            str(self.directory),
+            f"{RUNS}/ holds files that cannot be trusted: "
+            + "; ".join(self.problems())
             + f"; run `frictionride sweep --repair {self.directory}` to mend the folder "
-              "(damaged groups are recomputed, stray copies set aside)")
+            "(damaged groups are recomputed, stray copies set aside)",
+        )
 
 
 def inspect(directory: str | os.PathLike, keep_tables: bool = False) -> FolderState:

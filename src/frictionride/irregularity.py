@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import numbers
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -409,8 +408,7 @@ def check_profile_request(length_m, lead_in_m=None, reach_m=None):
     return length_m, lead_in_m, reach_m
 
 
-def profile_from_columns(x, r, source: str, length_m, *, lead_in_m=None,
-                         reach_m=None) -> Profile:
+def profile_from_columns(x, r, source: str, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
     """A measured profile from its columns ``x_m`` and ``r_m`` as read from the file
     ``source`` (:func:`frictionride.profile_file.read_profile` reads them).
 
@@ -424,6 +422,7 @@ def profile_from_columns(x, r, source: str, length_m, *, lead_in_m=None,
     piece continues. Raises ProfileError (key irregularity.profile_path, value the path)
     saying what is wrong.
     """
+
     def fail(reason: str):
         raise ProfileError("irregularity.profile_path", source, reason)
 
@@ -445,17 +444,23 @@ def profile_from_columns(x, r, source: str, length_m, *, lead_in_m=None,
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         i = bad[0]
-        fail(f"x_m is not strictly increasing: row {i + 1} has x_m={float(x[i + 1])!r} <= "
-             f"{float(x[i])!r}")
+        fail(
+            f"x_m is not strictly increasing: row {i + 1} has x_m={float(x[i + 1])!r} <= "
+            f"{float(x[i])!r}"
+        )
     slack = _RANGE_SLACK * length_m
     if x[0] > slack or x[-1] < length_m - slack:
         if lead_in_m is None:
             why = "the run's length"
         else:
-            why = (f"x from the start of the run: the lead-in of {lead_in_m!r} m, then the "
-                   f"evaluated section of {length_m - lead_in_m:.12g} m")
-        fail(f"too short: x_m spans [{float(x[0])!r}, {float(x[-1])!r}] m but must cover "
-             f"[0, {length_m!r}] m ({why})")
+            why = (
+                f"x from the start of the run: the lead-in of {lead_in_m!r} m, then the "
+                f"evaluated section of {length_m - lead_in_m:.12g} m"
+            )
+        fail(
+            f"too short: x_m spans [{float(x[0])!r}, {float(x[-1])!r}] m but must cover "
+            f"[0, {length_m!r}] m ({why})"
+        )
     return Profile.from_samples(x, r, source=source, x_max_m=reach_m)
 
 

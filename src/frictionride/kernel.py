@@ -60,8 +60,17 @@ from ._jit import FASTMATH_MODE, kernel
 
 #: Rows of the kernel's output array, one per series.
 SERIES = (
-    "zc_m", "zw_m", "vc_ms", "vw_ms", "ac_ms2", "aw_ms2",
-    "friction_n", "elastic_n", "dq_n", "w_m", "stick",
+    "zc_m",
+    "zw_m",
+    "vc_ms",
+    "vw_ms",
+    "ac_ms2",
+    "aw_ms2",
+    "friction_n",
+    "elastic_n",
+    "dq_n",
+    "w_m",
+    "stick",
 )
 ZC, ZW, VC, VW, AC, AW, FF, FE, DQ, W, STICK = range(len(SERIES))
 N_SERIES = len(SERIES)
@@ -158,8 +167,31 @@ def _limits(fs, fk, ls, lk, zr):
 
 
 @kernel(inline=True)
-def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
-             cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction, ls, lk):
+def _predict(
+    zg,
+    vg,
+    ag,
+    zr,
+    vr,
+    ar,
+    s,
+    hist,
+    rn,
+    ko,
+    co,
+    fs,
+    fk,
+    kh,
+    dt,
+    cw,
+    inv_mtot,
+    inv_mu,
+    inv_denom,
+    inv_damp,
+    friction,
+    ls,
+    lk,
+):
     """One step of one oscillator as if it neither sticks nor slips anew, under the constant
     or the Lenoir friction law and linear contact (arguments as for :func:`_advance`,
     without q_prev and the other laws').
@@ -175,8 +207,9 @@ def _predict(zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
     q = _linear_contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom)
     p1 = cw * q
     fs, fk = _limits(fs, fk, ls, lk, zr_n)  # Fs and Fk themselves but under Lenoir
-    vr_s = (vr + 0.5 * dt * (ar + _relative_acceleration(ko, zr_n, co, 0.0, s * fk, p1, inv_mu))
-            ) * inv_damp
+    vr_s = (
+        vr + 0.5 * dt * (ar + _relative_acceleration(ko, zr_n, co, 0.0, s * fk, p1, inv_mu))
+    ) * inv_damp
     ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * fk, p1, inv_mu)
     f_req = _required_friction(ko, zr_n, p1)
     ev_stick = np.float64(_exceeds(f_req, fs))
@@ -199,7 +232,7 @@ def _kinetic(fs_z, fk_z, speed, law, vs, dex):
     if law != STRIBECK:
         return fk_z, 0.0
     x = speed / vs
-    xd = x ** dex
+    xd = x**dex
     e = np.exp(-xd)
     force = fs_z * e + fk_z * (1.0 - e)
     if e == 0.0 or xd == 0.0:
@@ -212,8 +245,9 @@ def _kinetic(fs_z, fk_z, speed, law, vs, dex):
 
 
 @kernel(inline=True)
-def _slip_velocity(v0, a0, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu,
-                   inv_damp, whole):
+def _slip_velocity(
+    v0, a0, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, whole
+):
     """The relative velocity after a slip of h seconds from (v0, a0), the damper and the
     friction taken trapezoidally: v = v0 + h/2 (a0 + (-ko zr_n - co v - s F(|v|) + p1)/mu).
     Returns (v, F(|v|)). With a friction force that does not depend on the speed this is one
@@ -222,19 +256,31 @@ def _slip_velocity(v0, a0, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv
     iterate, started from v0."""
     if law != STRIBECK:
         if whole:
-            v = (v0 + 0.5 * h * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1,
-                                                              inv_mu))) * inv_damp
+            v = (
+                v0
+                + 0.5 * h * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1, inv_mu))
+            ) * inv_damp
         else:
-            v = (0.5 * h * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1, inv_mu))
-                 / (1.0 + 0.5 * h * co * inv_mu))
+            v = (
+                0.5
+                * h
+                * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1, inv_mu))
+                / (1.0 + 0.5 * h * co * inv_mu)
+            )
         return v, fk_z
     v = v0
     for _ in range(NEWTON_PASSES):
         force, slope = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
         # F(|v_n|) ~ F + slope (s v_n - s v): -s F(|v_n|) = -s (F - s slope v) - slope v_n
-        v_new = ((v0 + 0.5 * h * (a0 + _relative_acceleration(
-            ko, zr_n, co, 0.0, s * (force - s * slope * v), p1, inv_mu)))
-                 / (1.0 + 0.5 * h * (co + slope) * inv_mu))
+        v_new = (
+            v0
+            + 0.5
+            * h
+            * (
+                a0
+                + _relative_acceleration(ko, zr_n, co, 0.0, s * (force - s * slope * v), p1, inv_mu)
+            )
+        ) / (1.0 + 0.5 * h * (co + slope) * inv_mu)
         done = abs(v_new - v) <= 1e-15 * abs(v_new)
         v = v_new
         if done:
@@ -285,16 +331,18 @@ def _predict_general(x, w, rn, dt, c0):
     slip = s * s
     zg_n = _verlet_position(zg, vg, ag, dt)
     zr_n = _verlet_position(zr, vr, ar, dt)
-    q, gap = _contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0,
-                      q0, c0)
+    q, gap = _contact(
+        _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
+    )
     p1 = cw * q
     fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     vr_s = 0.0
     ar_s = 0.0
     f_kin = fk_z
     if slip != 0.0:
-        vr_s, f_kin = _slip_velocity(vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs,
-                                     dex, inv_mu, inv_damp, True)
+        vr_s, f_kin = _slip_velocity(
+            vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, True
+        )
         ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * f_kin, p1, inv_mu)
     f_req = _required_friction(ko, zr_n, p1)
     event = 0.0
@@ -340,11 +388,34 @@ def _advance(x, w, rn, dt, c0):
     hertz, ch, d0, q0, general = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w], x[GEN, w]
     if general != 0.0:
         zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap = _predict_general(
-            x, w, rn, dt, c0)
+            x, w, rn, dt, c0
+        )
     else:
         zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
-            zg, vg, ag, zr, vr, ar, s, hist, rn, ko, co, fs, fk, kh, dt,
-            cw, inv_mtot, inv_mu, inv_denom, inv_damp, friction, ls, lk)
+            zg,
+            vg,
+            ag,
+            zr,
+            vr,
+            ar,
+            s,
+            hist,
+            rn,
+            ko,
+            co,
+            fs,
+            fk,
+            kh,
+            dt,
+            cw,
+            inv_mtot,
+            inv_mu,
+            inv_denom,
+            inv_damp,
+            friction,
+            ls,
+            lk,
+        )
         gap = 0.0
     if event == 0.0:
         return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0, gap
@@ -377,8 +448,7 @@ def _advance(x, w, rn, dt, c0):
         tau = _zero_crossing(vr, ar, ar_s, dt)
         u = tau / dt
         ar_before = ar + (ar_s - ar) * u
-        zr_t = (zr + vr * tau + 0.5 * ar * tau * tau
-                + (ar_s - ar) * tau * tau * tau / (6.0 * dt))
+        zr_t = zr + vr * tau + 0.5 * ar * tau * tau + (ar_s - ar) * tau * tau * tau / (6.0 * dt)
         p_t = p0 + (tau / dt) * (p1 - p0)
         f_t = _required_friction(ko, zr_t, p_t)
         fs_z, fk_z = _limits(fs, fk, ls, lk, zr_t)
@@ -394,8 +464,9 @@ def _advance(x, w, rn, dt, c0):
             zr_n = zr_t + 0.5 * a_start * h * h
 
     # the wheel moved within the step: solve the contact equation again
-    q, gap = _contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0,
-                      q0, c0)
+    q, gap = _contact(
+        _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
+    )
     p1 = cw * q
     fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     if s == 0.0:
@@ -410,8 +481,9 @@ def _advance(x, w, rn, dt, c0):
             ff = -s * f_start
     else:
         # every switch restarts the slip from v_rel = 0
-        vr_n, f_kin = _slip_velocity(0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law,
-                                     vs, dex, inv_mu, inv_damp, False)
+        vr_n, f_kin = _slip_velocity(
+            0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, False
+        )
         if s * vr_n < 0.0:
             vr_n = 0.0
             f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
@@ -427,9 +499,11 @@ def _advance(x, w, rn, dt, c0):
     a_minus = _carbody_acceleration(ag_u, cc, ar_before)
     a_plus = _carbody_acceleration(ag_u, cc, a_start)
     a_end = _carbody_acceleration(ag_n, cc, ar_n)
-    a2 = 0.5 * (u * (a_prev * a_prev + a_minus * a_minus)
-                + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
-                - (a_prev * a_prev + a_end * a_end))
+    a2 = 0.5 * (
+        u * (a_prev * a_prev + a_minus * a_minus)
+        + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
+        - (a_prev * a_prev + a_end * a_end)
+    )
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2, gap
 
 
@@ -438,10 +512,27 @@ def _advance(x, w, rn, dt, c0):
 #: friction on (1.0) or off; the friction law (:data:`CONSTANT`, :data:`LENOIR`,
 #: :data:`STRIBECK`), the Lenoir slopes of the static and kinetic limits (N/m), the Stribeck
 #: velocity (m/s) and exponent, Hertzian contact (1.0) or linear, and the static load (N).
-LANE_FIELDS = ("mc", "mw", "ko", "co", "fs", "fk", "kh", "friction", "law", "lenoir_fs",
-               "lenoir_fk", "stribeck_v", "stribeck_exp", "hertz", "q0")
+LANE_FIELDS = (
+    "mc",
+    "mw",
+    "ko",
+    "co",
+    "fs",
+    "fk",
+    "kh",
+    "friction",
+    "law",
+    "lenoir_fs",
+    "lenoir_fk",
+    "stribeck_v",
+    "stribeck_exp",
+    "hertz",
+    "q0",
+)
+# fmt: off
 (MC, MW, KO_, CO_, FS_, FK_, KH_, FRICTION, LAW, LENOIR_FS, LENOIR_FK, STRIBECK_V,
  STRIBECK_EXP, HERTZ, Q0_) = range(len(LANE_FIELDS))
+# fmt: on
 #: Lanes integrated together by one thread. Fixed, so that which lanes share a chunk never
 #: depends on the number of threads (a lane's arithmetic does not depend on its chunk anyway).
 LANE_WIDTH = 8
@@ -464,11 +555,13 @@ PER_LANE_SUMS = FASTMATH_MODE == "reassoc"
 # Rows of a chunk's work array ``x[row, lane]``: one allocation with a constant row stride, so
 # that LLVM proves the rows apart and vectorises the loops over lanes without alias checks.
 # State at step n-1, constants, the step's inputs, the predicted step n, its switch flag.
+# fmt: off
 (ZG, VG, AG, ZR, VR, AR, SS,
  KO, CO, FS, FK, KH, CW, CC, IMT, IMU, IDEN, IDAMP, FRIC,
  LS, LK, LAWC, VS, DEX, HZ, CH, D0, Q0, GEN,
  HIST, QP, GAP,
  NZG, NVG, NAG, NZR, NVR, NAR, NQ, NFF, EV) = range(41)
+# fmt: on
 N_ROWS = 63  # with the section's running sums (A_*, below)
 
 
@@ -504,8 +597,7 @@ def _two_terms(terms, coef, k, w, entry):
     Re(a_k T_k(n)) + Re(a_k+1 T_k+1(n)) (m), summed left to right."""
     p_re, p_im = _term(terms, coef, k, w, entry)
     q_re, q_im = _term(terms, coef, k + 1, w, entry)
-    return (((coef[2, k] * p_re - coef[3, k] * p_im) + coef[2, k + 1] * q_re)
-            - coef[3, k + 1] * q_im)
+    return ((coef[2, k] * p_re - coef[3, k] * p_im) + coef[2, k + 1] * q_re) - coef[3, k + 1] * q_im
 
 
 @kernel(inline=True)
@@ -515,27 +607,34 @@ def _history_across_lanes(x, ring, terms, coef, head, n_terms, n_w, slot, start)
     waits for, comes last. Every loop runs across the lanes."""
     n_head = head.shape[0]
     n_head_blocks = n_head // TERM_PAD
-    window = ring[start:start + n_head]
+    window = ring[start : start + n_head]
     for w in range(n_w):
         x[HIST, w] = 0.0
     for kb in range(n_terms // TERM_PAD):
         k = kb * TERM_PAD
         for w in range(n_w):
             entry = ring[slot, w]
-            x[HIST, w] += ((_two_terms(terms, coef, k, w, entry)
-                            + _two_terms(terms, coef, k + 2, w, entry))
-                           + (_two_terms(terms, coef, k + 4, w, entry)
-                              + _two_terms(terms, coef, k + 6, w, entry)))
+            x[HIST, w] += (
+                _two_terms(terms, coef, k, w, entry) + _two_terms(terms, coef, k + 2, w, entry)
+            ) + (
+                _two_terms(terms, coef, k + 4, w, entry) + _two_terms(terms, coef, k + 6, w, entry)
+            )
     for ib in range(n_head_blocks):
         i = ib * TERM_PAD
         for w in range(n_w):
-            x[HIST, w] += ((((head[i] * window[i, w] + head[i + 1] * window[i + 1, w])
-                             + head[i + 2] * window[i + 2, w])
-                            + head[i + 3] * window[i + 3, w])
-                           + (((head[i + 4] * window[i + 4, w]
-                                + head[i + 5] * window[i + 5, w])
-                               + head[i + 6] * window[i + 6, w])
-                              + head[i + 7] * window[i + 7, w]))
+            x[HIST, w] += (
+                (
+                    (head[i] * window[i, w] + head[i + 1] * window[i + 1, w])
+                    + head[i + 2] * window[i + 2, w]
+                )
+                + head[i + 3] * window[i + 3, w]
+            ) + (
+                (
+                    (head[i + 4] * window[i + 4, w] + head[i + 5] * window[i + 5, w])
+                    + head[i + 6] * window[i + 6, w]
+                )
+                + head[i + 7] * window[i + 7, w]
+            )
     for i in range(n_head_blocks * TERM_PAD, n_head):
         for w in range(n_w):
             x[HIST, w] += head[i] * window[i, w]
@@ -549,7 +648,7 @@ def _history_per_lane(x, ring, tail, head, n_terms, n_lanes, slot, start):
     n_head = head.shape[0]
     # the window as a view, so that its indices count from 0: LLVM then knows them
     # non-negative and loads the window as vectors, not element by element
-    window = ring[:, start:start + n_head]
+    window = ring[:, start : start + n_head]
     for w in range(n_lanes):
         h = 0.0
         for i in range(n_head):
@@ -592,19 +691,35 @@ def count_loss(lost, w, gap0, gap1):
 #: samples with Q0 + dQ <= 0 and, Q0 + dQ linear between samples, the time (in steps) it
 #: spends <= 0 and the times it falls to 0; the first and last acceleration, the
 #: acceleration's and dQ's extremes (which skip NaN: a NaN sample makes sum_sq NaN).
-STATS_FIELDS = ("sum_ac", "sum_sq", "stick_steps", "slip_events", "loss_steps",
-                "loss_time_steps", "loss_events", "ac_first", "ac_last", "ac_max", "ac_min",
-                "dq_min", "dq_max")
+STATS_FIELDS = (
+    "sum_ac",
+    "sum_sq",
+    "stick_steps",
+    "slip_events",
+    "loss_steps",
+    "loss_time_steps",
+    "loss_events",
+    "ac_first",
+    "ac_last",
+    "ac_max",
+    "ac_min",
+    "dq_min",
+    "dq_max",
+)
+# fmt: off
 (S_SUM, S_SQ, S_STICK, S_SLIP, S_LOSS, S_LOSS_T, S_LOSS_EV, S_FIRST, S_LAST, S_AMAX, S_AMIN,
  S_DMIN, S_DMAX) = range(len(STATS_FIELDS))
+# fmt: on
 N_STATS = len(STATS_FIELDS)
 # rows of a chunk's running sums, in the work array after the step's rows (one allocation,
 # as the work array's comment says): the four partials of each sum, up to three last
 # samples taken after them, the counts (the stick -> slip transitions counted where a lane
 # switches), the extremes, the current sample's car body acceleration, and Q0 + dQ of the
 # current and the previous sample (in turn)
+# fmt: off
 (A_T0, A_T1, A_T2, A_T3, A_S0, A_S1, A_S2, A_S3, A_R0, A_R1, A_R2, A_STICK, A_SLIP, A_LOSS,
  A_FIRST, A_AMAX, A_AMIN, A_DMIN, A_DMAX, A_AC, A_Q, A_Q1) = range(41, 63)
+# fmt: on
 
 
 @kernel(inline=True)
@@ -721,8 +836,28 @@ def _filter_next(phase, k_hi, row_hi, down, n_pend):
 
 
 @kernel
-def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-               dq_out, a2_out, loss_out, series, fir, down, dec_out, stats_out):
+def _run_chunk(
+    head,
+    c0,
+    poles,
+    residues,
+    r,
+    v0,
+    zr0,
+    vehicle,
+    dt,
+    n_lead,
+    ac_out,
+    stick_out,
+    dq_out,
+    a2_out,
+    loss_out,
+    series,
+    fir,
+    down,
+    dec_out,
+    stats_out,
+):
     """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
     n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
@@ -852,10 +987,30 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
         for w in range(n_w):
             x[QP, w] = x[NQ, w]
             zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict(
-                x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w],
-                x[HIST, w], rn, x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w], dt,
-                x[CW, w], x[IMT, w], x[IMU, w], x[IDEN, w], x[IDAMP, w], x[FRIC, w],
-                x[LS, w], x[LK, w])
+                x[ZG, w],
+                x[VG, w],
+                x[AG, w],
+                x[ZR, w],
+                x[VR, w],
+                x[AR, w],
+                x[SS, w],
+                x[HIST, w],
+                rn,
+                x[KO, w],
+                x[CO, w],
+                x[FS, w],
+                x[FK, w],
+                x[KH, w],
+                dt,
+                x[CW, w],
+                x[IMT, w],
+                x[IMU, w],
+                x[IDEN, w],
+                x[IDAMP, w],
+                x[FRIC, w],
+                x[LS, w],
+                x[LK, w],
+            )
             _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
             x[EV, w] = event + x[GEN, w]  # the other laws take the scalar step every time
         events = 0.0
@@ -865,7 +1020,8 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
             for w in range(n_lanes):
                 if x[EV, w] != 0.0:
                     zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap = _advance(
-                        x, w, rn, dt, c0)
+                        x, w, rn, dt, c0
+                    )
                     _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
                     if n > n_lead:
                         # a stick -> slip transition between two samples of the section
@@ -904,8 +1060,7 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
                 acc[A_AC, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
         if n_dec > 0:
             phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
-            _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w,
-                           n_lanes)
+            _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
         if record:
             zg_n = x[ZG, 0]
             zr_n = x[ZR, 0]
@@ -937,8 +1092,28 @@ def _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_ou
 
 
 @kernel
-def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out, stick_out,
-              dq_out, a2_out, loss_out, series, fir, down, dec_out, stats_out):
+def run_lanes(
+    head,
+    c0,
+    poles,
+    residues,
+    r,
+    v0,
+    zr0,
+    vehicle,
+    dt,
+    n_lead,
+    ac_out,
+    stick_out,
+    dq_out,
+    a2_out,
+    loss_out,
+    series,
+    fir,
+    down,
+    dec_out,
+    stats_out,
+):
     """Run vehicles over one track and profile: the lanes of a sweep group's work item, or
     one run.
 
@@ -986,9 +1161,28 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
     for c in range(n_chunks):
         lo = c * LANE_WIDTH
         hi = min(lo + LANE_WIDTH, n_lanes)
-        _run_chunk(head, c0, poles, residues, r, v0, zr0, vehicle[lo:hi], dt, n_lead,
-                   ac_out[lo:hi], stick_out[lo:hi], dq_out[lo:hi], a2_out[lo:hi],
-                   loss_out[lo:hi], series, fir, down, dec_out[lo:hi], stats_out[lo:hi])
+        _run_chunk(
+            head,
+            c0,
+            poles,
+            residues,
+            r,
+            v0,
+            zr0,
+            vehicle[lo:hi],
+            dt,
+            n_lead,
+            ac_out[lo:hi],
+            stick_out[lo:hi],
+            dq_out[lo:hi],
+            a2_out[lo:hi],
+            loss_out[lo:hi],
+            series,
+            fir,
+            down,
+            dec_out[lo:hi],
+            stats_out[lo:hi],
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -998,8 +1192,18 @@ def run_lanes(head, c0, poles, residues, r, v0, zr0, vehicle, dt, n_lead, ac_out
 #: damper (N s/m), friction element on (1.0) or off, its limits at the static load (N), law
 #: (:data:`CONSTANT`, :data:`LENOIR`, :data:`STRIBECK`), Lenoir slopes of the limits (N/m),
 #: Stribeck velocity (m/s) and exponent.
-ELEMENT_FIELDS = ("k", "c", "friction", "fs", "fk", "law", "lenoir_fs", "lenoir_fk",
-                  "stribeck_v", "stribeck_exp")
+ELEMENT_FIELDS = (
+    "k",
+    "c",
+    "friction",
+    "fs",
+    "fk",
+    "law",
+    "lenoir_fs",
+    "lenoir_fk",
+    "stribeck_v",
+    "stribeck_exp",
+)
 EK, EC, EFRIC, EFS, EFK, ELAW, ELS, ELK, EVS, EDEX = range(len(ELEMENT_FIELDS))
 #: Columns of a vehicle's contact table, one row per wheel: contact stiffness (N/m; of the
 #: Hertz law at the static load), Hertzian contact (1.0) or linear, static load (N).
@@ -1051,9 +1255,37 @@ def _dot_row(mat, row, vec):
 
 
 @kernel
-def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start, v_start,
-                 brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt, bmb, dt,
-                 acc_out, dq_out, stick_out, coords_out, w_out, ff_out, counts_out):
+def _run_vehicle(
+    lane,
+    heads,
+    head_len,
+    c0s,
+    poles,
+    residues,
+    pair_i,
+    pair_j,
+    r,
+    q_start,
+    v_start,
+    brows,
+    prows,
+    orows,
+    elements,
+    contacts,
+    a_inv,
+    ymat,
+    wmat,
+    mbt,
+    bmb,
+    dt,
+    acc_out,
+    dq_out,
+    stick_out,
+    coords_out,
+    w_out,
+    ff_out,
+    counts_out,
+):
     """One vehicle over the run (arguments as for :func:`run_vehicle_lanes`)."""
     n = q_start.shape[0]
     n_el = brows.shape[0]
@@ -1147,7 +1379,7 @@ def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r,
             # bits on any CPU), so that the additions do not wait on one another
             # (as views, so that their indices count from 0 and need no wraparound)
             weights = heads[p, :n_own]
-            window = ring[j, first:first + n_own]
+            window = ring[j, first : first + n_own]
             h0 = h1 = h2 = h3 = 0.0
             n_quads = n_own // 4
             for b in range(n_quads):
@@ -1185,8 +1417,9 @@ def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r,
                 for j in range(n_c):
                     if j != i:
                         ei -= c0mat[i, j] * dq[j]
-                qi, _ = _contact(ei, ct[i, CKH], inv_denom[i], ct[i, CHZ], ch[i], d0[i],
-                                 ct[i, CQ0], c0mat[i, i])
+                qi, _ = _contact(
+                    ei, ct[i, CKH], inv_denom[i], ct[i, CHZ], ch[i], d0[i], ct[i, CQ0], c0mat[i, i]
+                )
                 change = max(change, abs(qi - dq[i]))
                 scale = max(scale, abs(qi))
                 dq[i] = qi
@@ -1228,8 +1461,14 @@ def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r,
             for e in range(n_el):
                 phi_prev[e] = phi[e]
                 if s[e] != 0.0:
-                    force, _ = _kinetic(fsz[e], fkz[e], max(s[e] * uend[e], 0.0), el[e, ELAW],
-                                        el[e, EVS], el[e, EDEX])
+                    force, _ = _kinetic(
+                        fsz[e],
+                        fkz[e],
+                        max(s[e] * uend[e], 0.0),
+                        el[e, ELAW],
+                        el[e, EVS],
+                        el[e, EDEX],
+                    )
                     phi[e] = s[e] * force
             n_s = 0
             for e in range(n_el):
@@ -1331,10 +1570,36 @@ def _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r,
 
 
 @kernel
-def run_vehicle_lanes(heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start,
-                      v_start, brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt,
-                      bmb, dt, acc_out, dq_out, stick_out, coords_out, w_out, ff_out,
-                      counts_out):
+def run_vehicle_lanes(
+    heads,
+    head_len,
+    c0s,
+    poles,
+    residues,
+    pair_i,
+    pair_j,
+    r,
+    q_start,
+    v_start,
+    brows,
+    prows,
+    orows,
+    elements,
+    contacts,
+    a_inv,
+    ymat,
+    wmat,
+    mbt,
+    bmb,
+    dt,
+    acc_out,
+    dq_out,
+    stick_out,
+    coords_out,
+    w_out,
+    ff_out,
+    counts_out,
+):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, one lane (vehicle) after another.
 
@@ -1364,7 +1629,34 @@ def run_vehicle_lanes(heads, head_len, c0s, poles, residues, pair_i, pair_j, r, 
     and for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection
     under every wheel (m) and the friction forces (N)."""
     for lane in range(elements.shape[0]):
-        _run_vehicle(lane, heads, head_len, c0s, poles, residues, pair_i, pair_j, r, q_start,
-                     v_start,
-                     brows, prows, orows, elements, contacts, a_inv, ymat, wmat, mbt, bmb, dt,
-                     acc_out, dq_out, stick_out, coords_out, w_out, ff_out, counts_out)
+        _run_vehicle(
+            lane,
+            heads,
+            head_len,
+            c0s,
+            poles,
+            residues,
+            pair_i,
+            pair_j,
+            r,
+            q_start,
+            v_start,
+            brows,
+            prows,
+            orows,
+            elements,
+            contacts,
+            a_inv,
+            ymat,
+            wmat,
+            mbt,
+            bmb,
+            dt,
+            acc_out,
+            dq_out,
+            stick_out,
+            coords_out,
+            w_out,
+            ff_out,
+            counts_out,
+        )

@@ -45,8 +45,9 @@ def amplitude_spectrum(signal: np.ndarray, dt_s: float, window: str = "hann"):
     return freq, amp
 
 
-def peak_frequency_hz(signal: np.ndarray, dt_s: float, f_min_hz: float = 0.0,
-                      f_max_hz: float = np.inf) -> float:
+def peak_frequency_hz(
+    signal: np.ndarray, dt_s: float, f_min_hz: float = 0.0, f_max_hz: float = np.inf
+) -> float:
     """Frequency of the largest peak of the amplitude spectrum in (``f_min_hz``,
     ``f_max_hz``], refined by a parabola through the log-amplitudes of the three bins
     around it."""
@@ -56,7 +57,7 @@ def peak_frequency_hz(signal: np.ndarray, dt_s: float, f_min_hz: float = 0.0,
         return float("nan")
     i = sel[np.argmax(amp[sel])]
     if 0 < i < freq.size - 1 and amp[i - 1] > 0 and amp[i + 1] > 0:
-        la, lb, lc = np.log(amp[i - 1:i + 2])
+        la, lb, lc = np.log(amp[i - 1 : i + 2])
         den = la - 2 * lb + lc
         shift = 0.5 * (la - lc) / den if den != 0 else 0.0
         return float(freq[i] + shift * (freq[1] - freq[0]))
@@ -180,12 +181,24 @@ class Section:
         ac = np.ascontiguousarray(ac, dtype=np.float64)
         stick = np.ascontiguousarray(stick)
         dq = np.ascontiguousarray(dq, dtype=np.float64)
-        sum_sq, variance, stick_steps, slip_events, loss_steps, loss_time, loss_events = \
+        sum_sq, variance, stick_steps, slip_events, loss_steps, loss_time, loss_events = (
             _section_stats(ac, stick, dq, float(static_load_n))
-        return cls(ac.size, float(sum_sq), float(variance), float(ac[0]), float(ac[-1]),
-                   float(max(ac.max(), -ac.min())), int(stick_steps), int(slip_events),
-                   float(dq.min()), float(dq.max()), int(loss_steps), float(loss_time),
-                   int(loss_events))
+        )
+        return cls(
+            ac.size,
+            float(sum_sq),
+            float(variance),
+            float(ac[0]),
+            float(ac[-1]),
+            float(max(ac.max(), -ac.min())),
+            int(stick_steps),
+            int(slip_events),
+            float(dq.min()),
+            float(dq.max()),
+            int(loss_steps),
+            float(loss_time),
+            int(loss_events),
+        )
 
     @classmethod
     def of_kernel(cls, stats, n: int) -> "Section":
@@ -199,15 +212,35 @@ class Section:
         variance = max(s["sum_sq"] / n - mean * mean, 0.0) if finite else math.nan
         # the kernel's extremes skip NaN; a run with a NaN has none (as numpy's min and max)
         a_max = max(s["ac_max"], -s["ac_min"]) if finite else math.nan
-        return cls(n, s["sum_sq"], variance, s["ac_first"], s["ac_last"], a_max,
-                   int(s["stick_steps"]), int(s["slip_events"]),
-                   s["dq_min"] if finite else math.nan, s["dq_max"] if finite else math.nan,
-                   int(s["loss_steps"]), s["loss_time_steps"], int(s["loss_events"]))
+        return cls(
+            n,
+            s["sum_sq"],
+            variance,
+            s["ac_first"],
+            s["ac_last"],
+            a_max,
+            int(s["stick_steps"]),
+            int(s["slip_events"]),
+            s["dq_min"] if finite else math.nan,
+            s["dq_max"] if finite else math.nan,
+            int(s["loss_steps"]),
+            s["loss_time_steps"],
+            int(s["loss_events"]),
+        )
 
 
-def _spectral(section_n: int, n_all: int, n_lead: int, dt_s: float, hf_cutoff_hz: float,
-              variance: float, finite: bool, wb_weighting: str, resampled=None,
-              ac=None) -> dict:
+def _spectral(
+    section_n: int,
+    n_all: int,
+    n_lead: int,
+    dt_s: float,
+    hf_cutoff_hz: float,
+    variance: float,
+    finite: bool,
+    wb_weighting: str,
+    resampled=None,
+    ac=None,
+) -> dict:
     """Peak frequency, high-frequency energy share and comfort indices of one section, the
     last ``section_n`` of the run's ``n_all`` samples (the first ``n_lead`` are the lead-in,
     on which the Wb filter settles).
@@ -224,35 +257,47 @@ def _spectral(section_n: int, n_all: int, n_lead: int, dt_s: float, hf_cutoff_hz
     """
     fs = 1.0 / dt_s
     if not finite:
-        return {"peak_frequency_hz": math.nan, "hf_energy_fraction": math.nan,
-                "a_wb_rms_ms2": math.nan, "sperling_wz": math.nan}
+        return {
+            "peak_frequency_hz": math.nan,
+            "hf_energy_fraction": math.nan,
+            "a_wb_rms_ms2": math.nan,
+            "sperling_wz": math.nan,
+        }
     if section_n < 8 or fs < comfort.MIN_RATE_HZ:
         if ac is None:
             raise ValueError("a section this short or this coarse needs its full-rate series")
         section = ac[n_lead:]
-        return {"peak_frequency_hz": peak_frequency_hz(section, dt_s, f_min_hz=0.1),
-                "hf_energy_fraction": energy_fraction_above(section, dt_s, hf_cutoff_hz),
-                **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting)}
+        return {
+            "peak_frequency_hz": peak_frequency_hz(section, dt_s, f_min_hz=0.1),
+            "hf_energy_fraction": energy_fraction_above(section, dt_s, hf_cutoff_hz),
+            **comfort.indices(ac, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting),
+        }
     if resampled is None:
         resampled = comfort.resampled(ac, fs)
     y, fs_work = resampled
-    y_section = y[comfort.working_index(n_lead, fs):]  # as comfort.indices places it
+    y_section = y[comfort.working_index(n_lead, fs) :]  # as comfort.indices places it
     if variance > 0 and hf_cutoff_hz < comfort.KEPT_BAND_HZ:
         low = mean_power_below(y_section, 1.0 / fs_work, hf_cutoff_hz)
         hf = min(max(1.0 - low / variance, 0.0), 1.0)
     elif variance > 0:  # a cut-off beyond the kept band: the full-rate spectrum
         if ac is None:
-            raise ValueError(f"a cut-off of {hf_cutoff_hz:g} Hz, beyond the kept band, needs "
-                             "the full-rate series")
+            raise ValueError(
+                f"a cut-off of {hf_cutoff_hz:g} Hz, beyond the kept band, needs "
+                "the full-rate series"
+            )
         hf = energy_fraction_above(ac[n_lead:], dt_s, hf_cutoff_hz)
     else:
         hf = 0.0
-    return {"peak_frequency_hz": peak_frequency_hz(y_section, 1.0 / fs_work, f_min_hz=0.1,
-                                                   f_max_hz=comfort.KEPT_BAND_HZ),
-            "hf_energy_fraction": hf,
-            # Wb RMS and Sperling Wz over the same section; NaN where it is too short
-            **comfort.indices_resampled(y, fs_work, n_all, dt_s, evaluate_from=n_lead,
-                                        wb_weighting=wb_weighting)}
+    return {
+        "peak_frequency_hz": peak_frequency_hz(
+            y_section, 1.0 / fs_work, f_min_hz=0.1, f_max_hz=comfort.KEPT_BAND_HZ
+        ),
+        "hf_energy_fraction": hf,
+        # Wb RMS and Sperling Wz over the same section; NaN where it is too short
+        **comfort.indices_resampled(
+            y, fs_work, n_all, dt_s, evaluate_from=n_lead, wb_weighting=wb_weighting
+        ),
+    }
 
 
 def _trapezoid_rms(sum_sq: float, n: int, first: float, last: float) -> float:
@@ -266,8 +311,20 @@ def _trapezoid_rms(sum_sq: float, n: int, first: float, last: float) -> float:
     return float(np.sqrt(max(sum_sq - ends, 0.0) / (n - 1)))
 
 
-def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n_lead=0,
-              wb_weighting=comfort.WB_DEFAULT, a2_correction=0.0, contact_loss=None) -> dict:
+def summarize(
+    *,
+    ac,
+    stick,
+    dq,
+    dt_s,
+    distance_m,
+    static_load_n,
+    hf_cutoff_hz,
+    n_lead=0,
+    wb_weighting=comfort.WB_DEFAULT,
+    a2_correction=0.0,
+    contact_loss=None,
+) -> dict:
     """The metrics of one evaluated section: every one of them over exactly the same samples.
 
     ``ac`` car body acceleration (m/s^2), ``stick`` 1 where the suspension sticks, ``dq``
@@ -288,34 +345,57 @@ def summarize(*, ac, stick, dq, dt_s, distance_m, static_load_n, hf_cutoff_hz, n
     ac_all = np.ascontiguousarray(ac, dtype=np.float64)
     n_all = ac_all.size
     if np.size(stick) != n_all or np.size(dq) != n_all or not 0 <= n_lead < n_all:
-        raise ValueError(f"ac, stick and dq of one length > n_lead = {n_lead}, not {n_all}, "
-                         f"{np.size(stick)}, {np.size(dq)}")
-    section = Section.of_series(ac_all[n_lead:], np.asarray(stick)[n_lead:],
-                                np.asarray(dq)[n_lead:], static_load_n)
-    return summarize_section(section, n_all=n_all, n_lead=n_lead, dt_s=dt_s,
-                             distance_m=distance_m, hf_cutoff_hz=hf_cutoff_hz,
-                             wb_weighting=wb_weighting, a2_correction=a2_correction,
-                             contact_loss=contact_loss, ac=ac_all)
+        raise ValueError(
+            f"ac, stick and dq of one length > n_lead = {n_lead}, not {n_all}, "
+            f"{np.size(stick)}, {np.size(dq)}"
+        )
+    section = Section.of_series(
+        ac_all[n_lead:], np.asarray(stick)[n_lead:], np.asarray(dq)[n_lead:], static_load_n
+    )
+    return summarize_section(
+        section,
+        n_all=n_all,
+        n_lead=n_lead,
+        dt_s=dt_s,
+        distance_m=distance_m,
+        hf_cutoff_hz=hf_cutoff_hz,
+        wb_weighting=wb_weighting,
+        a2_correction=a2_correction,
+        contact_loss=contact_loss,
+        ac=ac_all,
+    )
 
 
-def summarize_section(section: Section, *, n_all: int, n_lead: int, dt_s: float,
-                      distance_m: float, hf_cutoff_hz: float,
-                      wb_weighting: str = comfort.WB_DEFAULT, a2_correction: float = 0.0,
-                      contact_loss=None, resampled=None, ac=None) -> dict:
+def summarize_section(
+    section: Section,
+    *,
+    n_all: int,
+    n_lead: int,
+    dt_s: float,
+    distance_m: float,
+    hf_cutoff_hz: float,
+    wb_weighting: str = comfort.WB_DEFAULT,
+    a2_correction: float = 0.0,
+    contact_loss=None,
+    resampled=None,
+    ac=None,
+) -> dict:
     """The metrics of :func:`summarize` from a :class:`Section` of a run of ``n_all``
     samples, the first ``n_lead`` the lead-in, and its acceleration at the working rate
     (``resampled``, ``(y, fs_work_hz)`` as :func:`frictionride.comfort.resampled` gives) or
     at full rate (``ac``, the whole run)."""
     if section.n != n_all - n_lead:
-        raise ValueError(f"a section of {section.n} samples in a run of {n_all} with "
-                         f"{n_lead} lead-in samples")
+        raise ValueError(
+            f"a section of {section.n} samples in a run of {n_all} with {n_lead} lead-in samples"
+        )
     loss_time, loss_events = section.loss_time_steps, section.loss_events
     if contact_loss is not None:
         loss_time, loss_events = contact_loss
     stick_fraction = section.stick_steps / section.n
     return {
-        "a_eff_ms2": _trapezoid_rms(section.sum_sq + a2_correction, section.n,
-                                    section.ac_first, section.ac_last),
+        "a_eff_ms2": _trapezoid_rms(
+            section.sum_sq + a2_correction, section.n, section.ac_first, section.ac_last
+        ),
         "a_max_ms2": section.a_max,  # NaN if ac has one
         "stick_fraction": stick_fraction,
         "stick_distance_m": stick_fraction * distance_m,
@@ -327,6 +407,16 @@ def summarize_section(section: Section, *, n_all: int, n_lead: int, dt_s: float,
         "contact_loss_steps": int(section.loss_steps),
         "contact_loss_time_s": float(loss_time) * dt_s,
         "contact_loss_events": int(loss_events),
-        **_spectral(section.n, n_all, n_lead, dt_s, hf_cutoff_hz, section.variance,
-                    section.finite, wb_weighting, resampled=resampled, ac=ac),
+        **_spectral(
+            section.n,
+            n_all,
+            n_lead,
+            dt_s,
+            hf_cutoff_hz,
+            section.variance,
+            section.finite,
+            wb_weighting,
+            resampled=resampled,
+            ac=ac,
+        ),
     }

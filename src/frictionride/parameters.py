@@ -68,6 +68,7 @@ MAX_GREEN_TOLERANCE = 1e-2
 MIN_CONVOLUTION_TOLERANCE = 1e-10
 MAX_CONVOLUTION_TOLERANCE = 1e-4
 
+
 def _number_text(x: float) -> str:
     """A bound as the rules state it: exact (it reads back as the same float), and 1e-4
     rather than 0.0001."""
@@ -208,8 +209,9 @@ _boolean = Boolean()
 
 
 def _is_none(value) -> bool:
-    return value is None or (isinstance(value, str)
-                             and value.strip().lower() in ("", "none", "null"))
+    return value is None or (
+        isinstance(value, str) and value.strip().lower() in ("", "none", "null")
+    )
 
 
 @dataclass(frozen=True)
@@ -237,8 +239,10 @@ class ProfilePath:
     """None, or the path of a measured profile (read, and judged, when a run is planned:
     :func:`frictionride.profile_file.read_profile`)."""
 
-    allowed = ("none, or a .csv, .parquet or .pq file with columns x_m and r_m (m), x from "
-               "the start of the run covering [0, lead-in + run.distance_m]")
+    allowed = (
+        "none, or a .csv, .parquet or .pq file with columns x_m and r_m (m), x from "
+        "the start of the run covering [0, lead-in + run.distance_m]"
+    )
 
     def __call__(self, key: str, value: Any):
         return None if _is_none(value) else str(value)
@@ -276,205 +280,371 @@ class Key:
 # The rules that need other keys, in the words their errors use (_check_consistency,
 # check_track, green_samples, check_band and resolve raise them).
 _LIMIT_MU_KINETIC = "<= vehicle.mu_static"
-_LIMIT_STATIC_LOAD = (f"equal to (Mc + Mw) g + vehicle.preload_n, g = {GRAVITY_MS2} m/s^2 (on the "
-                      "bogie and wagon: the wheel's share of the sprung weight, plus Mw g and "
-                      "the preload)")
+_LIMIT_STATIC_LOAD = (
+    f"equal to (Mc + Mw) g + vehicle.preload_n, g = {GRAVITY_MS2} m/s^2 (on the "
+    "bogie and wagon: the wheel's share of the sprung weight, plus Mw g and "
+    "the preload)"
+)
 _LIMIT_DAMPING = "> 0 and < the critical damping 2 sqrt(k m) on a beam track"
 _LIMIT_SPEED = "< the track's critical speed (4 k EI / m^2)^(1/4) on a beam track"
-_LIMIT_DT_STABLE = (f"<= {STABILITY_LIMIT:g} / sqrt((kH + ko) / Mw) for the explicit step to be "
-                    "stable")
-_LIMIT_DT_STRIBECK = ("with vehicle.friction_law = stribeck, <= mu v_s / ((Fs - Fk) max|de/dx|), "
-                      "mu = Mc Mw / (Mc + Mw), e = exp(-x^delta), for the falling friction to be "
-                      "resolved by the step")
+_LIMIT_DT_STABLE = (
+    f"<= {STABILITY_LIMIT:g} / sqrt((kH + ko) / Mw) for the explicit step to be stable"
+)
+_LIMIT_DT_STRIBECK = (
+    "with vehicle.friction_law = stribeck, <= mu v_s / ((Fs - Fk) max|de/dx|), "
+    "mu = Mc Mw / (Mc + Mw), e = exp(-x^delta), for the falling friction to be "
+    "resolved by the step"
+)
 _LIMIT_STRIBECK = "large enough for run.dt_s (see run.dt_s)"
-_LIMIT_DT_GREEN = ("large enough for the Green's function to have at most 5e7 samples "
-                   "(track.MAX_GREEN_SAMPLES) on a beam track")
-_LIMIT_WAVELENGTH_MIN = ("< irregularity.wavelength_max_m, on a synthesis grid (step "
-                         "wavelength_min/30 or finer, over the period) of at most 2^23 samples")
-_LIMIT_WAVELENGTH_MAX = ("<= the synthesis period: 8192 m, or the next power of two >= the run's "
-                         "length")
+_LIMIT_DT_GREEN = (
+    "large enough for the Green's function to have at most 5e7 samples "
+    "(track.MAX_GREEN_SAMPLES) on a beam track"
+)
+_LIMIT_WAVELENGTH_MIN = (
+    "< irregularity.wavelength_max_m, on a synthesis grid (step "
+    "wavelength_min/30 or finer, over the period) of at most 2^23 samples"
+)
+_LIMIT_WAVELENGTH_MAX = (
+    "<= the synthesis period: 8192 m, or the next power of two >= the run's length"
+)
 _LIMIT_FULL = "full: at most 5e7 steps in the run (track.MAX_GREEN_SAMPLES)"
 _STATIC_FRICTION_MU = "needs vehicle.mu_static > 0 to set the normal force"
 _STATIC_FRICTION_ALONE = "without vehicle.normal_force_n (it sets the normal force)"
-_STATIC_FRICTION_LENOIR = ("without vehicle.lenoir_factor under friction_law = lenoir (it sets "
-                           "the link's factor), and >= mu_s vehicle.lenoir_base_force_n")
-_LIMIT_STATIC_FRICTION = (f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE}; "
-                          f"{_STATIC_FRICTION_LENOIR}")
+_STATIC_FRICTION_LENOIR = (
+    "without vehicle.lenoir_factor under friction_law = lenoir (it sets "
+    "the link's factor), and >= mu_s vehicle.lenoir_base_force_n"
+)
+_LIMIT_STATIC_FRICTION = (
+    f"{_STATIC_FRICTION_MU}; given {_STATIC_FRICTION_ALONE}; {_STATIC_FRICTION_LENOIR}"
+)
 
 #: Range of ``track.green_tolerance``, applied on every track (used on a beam track only).
 _GREEN_TOLERANCE = Number(0.0, MAX_GREEN_TOLERANCE, low_open=True)
 
 _KEYS = [
-    Key("vehicle.layout", "-", _choice(*LAYOUTS),
+    Key(
+        "vehicle.layout",
+        "-",
+        _choice(*LAYOUTS),
         "eighth: one wheel under its share of the car body (the paper's model); bogie: one "
         "side of a bogie, its frame (bounce, pitch) carrying its share of the car body at the "
         "pivot, over two wheels vehicle.wheelbase_m apart; wagon: one side of a four-axle "
         "wagon, the car body (bounce, pitch) resting at the pivots, vehicle.bogie_spacing_m "
         "apart, on two bogie frames (each pitching about its pivot) over four wheels. Every "
-        "wheel has the suspension spring, damper and friction element of the vehicle.* keys"),
-    Key("vehicle.wheelbase_m", "m", _positive,
-        "distance between a bogie's two wheels (bogie, wagon)", "< vehicle.bogie_spacing_m"),
-    Key("vehicle.bogie_spacing_m", "m", _positive,
-        "distance between the wagon's two bogie pivots (wagon)"),
-    Key("vehicle.bogie_frame_mass_kg", "kg", _positive,
-        "a bogie frame's mass on this side (bogie, wagon)"),
-    Key("vehicle.bogie_pitch_inertia_kg_m2", "kg m^2", _positive,
-        "a bogie frame's pitch inertia on this side, about its pivot (bogie, wagon)"),
-    Key("vehicle.carbody_pitch_inertia_kg_m2", "kg m^2", _positive,
-        "the car body's pitch inertia on this side, about its centre (wagon)"),
-    Key("vehicle.carbody_mass_kg", "kg", _positive,
+        "wheel has the suspension spring, damper and friction element of the vehicle.* keys",
+    ),
+    Key(
+        "vehicle.wheelbase_m",
+        "m",
+        _positive,
+        "distance between a bogie's two wheels (bogie, wagon)",
+        "< vehicle.bogie_spacing_m",
+    ),
+    Key(
+        "vehicle.bogie_spacing_m",
+        "m",
+        _positive,
+        "distance between the wagon's two bogie pivots (wagon)",
+    ),
+    Key(
+        "vehicle.bogie_frame_mass_kg",
+        "kg",
+        _positive,
+        "a bogie frame's mass on this side (bogie, wagon)",
+    ),
+    Key(
+        "vehicle.bogie_pitch_inertia_kg_m2",
+        "kg m^2",
+        _positive,
+        "a bogie frame's pitch inertia on this side, about its pivot (bogie, wagon)",
+    ),
+    Key(
+        "vehicle.carbody_pitch_inertia_kg_m2",
+        "kg m^2",
+        _positive,
+        "the car body's pitch inertia on this side, about its centre (wagon)",
+    ),
+    Key(
+        "vehicle.carbody_mass_kg",
+        "kg",
+        _positive,
         "car body mass Mc on this vehicle's wheels: eighth, its share on the wheel (the upper "
-        "body); bogie, its share on this side of the bogie; wagon, this side's half"),
+        "body); bogie, its share on this side of the bogie; wagon, this side's half",
+    ),
     Key("vehicle.wheel_mass_kg", "kg", _positive, "wheel (lower body) mass Mw"),
     Key("vehicle.suspension_stiffness_n_per_m", "N/m", _positive, "suspension spring ko"),
-    Key("vehicle.suspension_damping_ns_per_m", "N s/m", _non_negative,
-        "viscous damper co in parallel with the spring (beyond the paper)"),
-    Key("vehicle.normal_force_n", "N", _non_negative,
-        "normal force N on the friction element (constant and stribeck laws)"),
+    Key(
+        "vehicle.suspension_damping_ns_per_m",
+        "N s/m",
+        _non_negative,
+        "viscous damper co in parallel with the spring (beyond the paper)",
+    ),
+    Key(
+        "vehicle.normal_force_n",
+        "N",
+        _non_negative,
+        "normal force N on the friction element (constant and stribeck laws)",
+    ),
     Key("vehicle.mu_static", "-", _non_negative, "static friction coefficient mu_s"),
-    Key("vehicle.mu_kinetic", "-", _non_negative, "kinetic friction coefficient mu_k",
-        _LIMIT_MU_KINETIC),
+    Key(
+        "vehicle.mu_kinetic",
+        "-",
+        _non_negative,
+        "kinetic friction coefficient mu_k",
+        _LIMIT_MU_KINETIC,
+    ),
     Key("vehicle.friction", "-", _boolean, "false: Ff = 0, the paper's no-damping reference"),
-    Key("vehicle.friction_law", "-", _choice(*FRICTION_LAWS),
+    Key(
+        "vehicle.friction_law",
+        "-",
+        _choice(*FRICTION_LAWS),
         "constant: Fs = mu_s N, Fk = mu_k N with N fixed (the paper's); lenoir: N follows the "
         "suspension spring's load, N = N_static + lenoir_factor * ko * (zc - zw); stribeck: "
         "Fk falls from Fs to mu_k N with the sliding speed, "
-        "mu(v) = mu_k + (mu_s - mu_k) exp(-(|v|/stribeck_velocity_ms)^stribeck_exponent)"),
-    Key("vehicle.lenoir_factor", "-", Number(0.0, 10.0),
+        "mu(v) = mu_k + (mu_s - mu_k) exp(-(|v|/stribeck_velocity_ms)^stribeck_exponent)",
+    ),
+    Key(
+        "vehicle.lenoir_factor",
+        "-",
+        Number(0.0, 10.0),
         "kappa of the Lenoir law N = N_0 + kappa F_spring, F_spring the suspension spring's "
         "force (static Mc g + preload, plus ko (zc - zw)): a link at angle alpha to the "
-        "vertical carrying a share s of the spring's load gives kappa = s tan(alpha)"),
-    Key("vehicle.lenoir_base_force_n", "N", _non_negative,
-        "N_0 of the Lenoir law: the normal force at zero spring load (0: a pure Lenoir link)"),
-    Key("vehicle.stribeck_velocity_ms", "m/s", _positive,
-        "v_s of the Stribeck law (friction_law = stribeck)", _LIMIT_STRIBECK),
-    Key("vehicle.stribeck_exponent", "-", Number(1.0, 10.0),
+        "vertical carrying a share s of the spring's load gives kappa = s tan(alpha)",
+    ),
+    Key(
+        "vehicle.lenoir_base_force_n",
+        "N",
+        _non_negative,
+        "N_0 of the Lenoir law: the normal force at zero spring load (0: a pure Lenoir link)",
+    ),
+    Key(
+        "vehicle.stribeck_velocity_ms",
+        "m/s",
+        _positive,
+        "v_s of the Stribeck law (friction_law = stribeck)",
+        _LIMIT_STRIBECK,
+    ),
+    Key(
+        "vehicle.stribeck_exponent",
+        "-",
+        Number(1.0, 10.0),
         "delta of the Stribeck law (friction_law = stribeck); >= 1 keeps the friction's "
-        "slope finite at v = 0"),
-    Key("vehicle.contact_stiffness_n_per_m", "N/m", _positive,
-        "contact stiffness kH: of the linear law, and of the Hertz law at the static load"),
-    Key("contact.law", "-", _choice("linear", "hertz"),
+        "slope finite at v = 0",
+    ),
+    Key(
+        "vehicle.contact_stiffness_n_per_m",
+        "N/m",
+        _positive,
+        "contact stiffness kH: of the linear law, and of the Hertz law at the static load",
+    ),
+    Key(
+        "contact.law",
+        "-",
+        _choice("linear", "hertz"),
         "linear: dQ = kH delta, tension allowed (the paper's); hertz: Q = C_H delta^(3/2) for "
         "delta > 0 and 0 otherwise (the wheel lifts off), C_H = Q0 / (1.5 Q0/kH)^(3/2) so that "
-        "its stiffness at the static load Q0 is kH"),
-    Key("vehicle.static_load_n", "N", _optional(_positive),
+        "its stiffness at the static load Q0 is kH",
+    ),
+    Key(
+        "vehicle.static_load_n",
+        "N",
+        _optional(_positive),
         "static wheel load Qo; derived as (Mc + Mw) g + preload when unset, and a given value "
-        "must equal that", _LIMIT_STATIC_LOAD),
-    Key("vehicle.preload_n", "N", _non_negative,
-        "static force pressing the wheel on the rail beyond the weight of Mc and Mw"),
-    Key("track.model", "-", _choice("beam", "rigid"),
+        "must equal that",
+        _LIMIT_STATIC_LOAD,
+    ),
+    Key(
+        "vehicle.preload_n",
+        "N",
+        _non_negative,
+        "static force pressing the wheel on the rail beyond the weight of Mc and Mw",
+    ),
+    Key(
+        "track.model",
+        "-",
+        _choice("beam", "rigid"),
         "beam: the rail on its viscoelastic foundation (the model); rigid: the rail does not "
-        "deflect (w = 0), for checks and comparisons"),
+        "deflect (w = 0), for checks and comparisons",
+    ),
     Key("track.bending_stiffness_nm2", "N m^2", _positive, "beam bending stiffness EI"),
     Key("track.mass_per_length_kg_per_m", "kg/m", _positive, "beam mass per length m"),
     Key("track.foundation_stiffness_n_per_m2", "N/m^2", _positive, "foundation stiffness k"),
-    Key("track.foundation_damping_ns_per_m2", "N s/m^2", _non_negative, "foundation damping c",
-        _LIMIT_DAMPING),
-    Key("track.green_tolerance", "-", _GREEN_TOLERANCE,
-        "Green's function cut where its envelope exp(-c t/2m) falls to this value"),
+    Key(
+        "track.foundation_damping_ns_per_m2",
+        "N s/m^2",
+        _non_negative,
+        "foundation damping c",
+        _LIMIT_DAMPING,
+    ),
+    Key(
+        "track.green_tolerance",
+        "-",
+        _GREEN_TOLERANCE,
+        "Green's function cut where its envelope exp(-c t/2m) falls to this value",
+    ),
     Key("irregularity.level", "-", _choice("low", "high"), "ORE B176 vertical level"),
-    Key("irregularity.amplitude_m_rad", "m rad", _optional(_positive),
-        "ORE B176 coefficient A; overrides the level"),
-    Key("irregularity.wavelength_min_m", "m", _positive, "shortest synthesised wavelength",
-        _LIMIT_WAVELENGTH_MIN),
-    Key("irregularity.wavelength_max_m", "m", _positive, "longest synthesised wavelength",
-        _LIMIT_WAVELENGTH_MAX),
-    Key("irregularity.rms_mm", "mm", _optional(_positive),
-        "rescale the profile to this RMS over the evaluated section"),
+    Key(
+        "irregularity.amplitude_m_rad",
+        "m rad",
+        _optional(_positive),
+        "ORE B176 coefficient A; overrides the level",
+    ),
+    Key(
+        "irregularity.wavelength_min_m",
+        "m",
+        _positive,
+        "shortest synthesised wavelength",
+        _LIMIT_WAVELENGTH_MIN,
+    ),
+    Key(
+        "irregularity.wavelength_max_m",
+        "m",
+        _positive,
+        "longest synthesised wavelength",
+        _LIMIT_WAVELENGTH_MAX,
+    ),
+    Key(
+        "irregularity.rms_mm",
+        "mm",
+        _optional(_positive),
+        "rescale the profile to this RMS over the evaluated section",
+    ),
     Key("irregularity.seed", "-", _seed, "random phases' seed"),
-    Key("irregularity.profile_path", "-", _path,
-        "measured profile (CSV or Parquet with columns x_m, r_m) instead of the spectrum"),
+    Key(
+        "irregularity.profile_path",
+        "-",
+        _path,
+        "measured profile (CSV or Parquet with columns x_m, r_m) instead of the spectrum",
+    ),
     Key("run.speed_kmh", "km/h", _positive, "constant speed V", _LIMIT_SPEED),
     Key("run.distance_m", "m", _positive, "evaluated section"),
-    Key("run.lead_in_m", "m", _or_auto(_non_negative),
+    Key(
+        "run.lead_in_m",
+        "m",
+        _or_auto(_non_negative),
         "distance run before the evaluated section, on which the start transient and the Wb "
-        "filter settle; auto: the Wb filter's settling time at the run's speed"),
-    Key("run.dt_s", "s", _or_auto(_positive),
+        "filter settle; auto: the Wb filter's settling time at the run's speed",
+    ),
+    Key(
+        "run.dt_s",
+        "s",
+        _or_auto(_positive),
         "time step; auto: the largest step whose error on the effective acceleration stays "
         "within run.accuracy (auto_dt_s)",
-        f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_STRIBECK}; {_LIMIT_DT_GREEN}"),
-    Key("run.accuracy", "-", Number(MIN_ACCURACY, MAX_ACCURACY),
-        "relative accuracy of the effective acceleration that run.dt_s = auto aims at"),
-    Key("run.convolution", "-", _choice("recursive", "direct", "full"),
+        f"{_LIMIT_DT_STABLE}; {_LIMIT_DT_STRIBECK}; {_LIMIT_DT_GREEN}",
+    ),
+    Key(
+        "run.accuracy",
+        "-",
+        Number(MIN_ACCURACY, MAX_ACCURACY),
+        "relative accuracy of the effective acceleration that run.dt_s = auto aims at",
+    ),
+    Key(
+        "run.convolution",
+        "-",
+        _choice("recursive", "direct", "full"),
         "history sum: recursive (exact head + fitted exponentials), direct (sum cut at the "
         "Green's function's length) or full (every step since the start: O(n^2), for checks)",
-        _LIMIT_FULL),
-    Key("run.coupling_tolerance", "-", Number(0.0, MAX_COUPLING_TOLERANCE),
+        _LIMIT_FULL,
+    ),
+    Key(
+        "run.coupling_tolerance",
+        "-",
+        Number(0.0, MAX_COUPLING_TOLERANCE),
         "a vehicle with several wheels: the beam's coupling between two of them is dropped "
-        "where its weights' sum of magnitudes stays below this share of a wheel's own"),
-    Key("run.convolution_tolerance", "-",
+        "where its weights' sum of magnitudes stays below this share of a wheel's own",
+    ),
+    Key(
+        "run.convolution_tolerance",
+        "-",
         Number(MIN_CONVOLUTION_TOLERANCE, MAX_CONVOLUTION_TOLERANCE),
-        "largest error of the recursive tail's fit, relative to the largest weight"),
-    Key("run.convolution_quadrature", "-", _choice("trapezoid", "sqrt"),
-        "convolution weights: the paper's product trapezoid, or exact for the sqrt(t) start"),
-    Key("comfort.wb_weighting", "-", _choice("en12299", "iso2631"),
+        "largest error of the recursive tail's fit, relative to the largest weight",
+    ),
+    Key(
+        "run.convolution_quadrature",
+        "-",
+        _choice("trapezoid", "sqrt"),
+        "convolution weights: the paper's product trapezoid, or exact for the sqrt(t) start",
+    ),
+    Key(
+        "comfort.wb_weighting",
+        "-",
+        _choice("en12299", "iso2631"),
         "Wb frequency weighting: en12299 (the railway comfort standard, as railway comfort "
-        "codes implement it) or iso2631 (ISO 2631-4 / ISO 8041)"),
+        "codes implement it) or iso2631 (ISO 2631-4 / ISO 8041)",
+    ),
 ]
 
 KEYS: Mapping[str, Key] = MappingProxyType({k.name: k for k in _KEYS})
 
 #: The derived keys (:data:`DERIVED_KEYS`), defined like the others.
-DERIVED: Mapping[str, Key] = MappingProxyType({
-    "static_friction_kn": Key(
-        "static_friction_kn", "kN", _non_negative,
-        "derived: sets vehicle.normal_force_n so that mu_static * N equals it",
-        _LIMIT_STATIC_FRICTION),
-})
+DERIVED: Mapping[str, Key] = MappingProxyType(
+    {
+        "static_friction_kn": Key(
+            "static_friction_kn",
+            "kN",
+            _non_negative,
+            "derived: sets vehicle.normal_force_n so that mu_static * N equals it",
+            _LIMIT_STATIC_FRICTION,
+        ),
+    }
+)
 
 #: Keys whose value is derived into other keys, not stored.
 DERIVED_KEYS = tuple(DERIVED)
 
-_PAPER: Mapping[str, Any] = MappingProxyType({
-    "vehicle.layout": "eighth",
-    # the geometry and bodies of the bogie and wagon layouts (README, "Vehicles", says where
-    # each value comes from); the eighth does not use them
-    "vehicle.wheelbase_m": 1.8,
-    "vehicle.bogie_spacing_m": 9.0,
-    "vehicle.bogie_frame_mass_kg": 800.0,
-    "vehicle.bogie_pitch_inertia_kg_m2": 420.0,
-    "vehicle.carbody_pitch_inertia_kg_m2": 4.8e5,
-    "vehicle.carbody_mass_kg": 9350.0,
-    "vehicle.wheel_mass_kg": 650.0,
-    "vehicle.suspension_stiffness_n_per_m": 2.5e6,
-    "vehicle.suspension_damping_ns_per_m": 0.0,
-    "vehicle.normal_force_n": 36699.0,
-    "vehicle.mu_static": 0.18,
-    "vehicle.mu_kinetic": 0.15,
-    "vehicle.friction": True,
-    "vehicle.friction_law": "constant",
-    "vehicle.lenoir_factor": 36699.0 / (9350.0 * GRAVITY_MS2),
-    "vehicle.lenoir_base_force_n": 0.0,
-    "vehicle.stribeck_velocity_ms": 0.01,
-    "vehicle.stribeck_exponent": 2.0,
-    "vehicle.contact_stiffness_n_per_m": 1.68e9,
-    "contact.law": "linear",
-    "vehicle.static_load_n": None,
-    "vehicle.preload_n": 0.0,
-    "track.model": "beam",
-    "track.bending_stiffness_nm2": 6.4e6,
-    "track.mass_per_length_kg_per_m": 268.0,
-    "track.foundation_stiffness_n_per_m2": 70e6,
-    "track.foundation_damping_ns_per_m2": 54.821e3,
-    "track.green_tolerance": 1e-10,
-    "irregularity.level": "low",
-    "irregularity.amplitude_m_rad": None,
-    "irregularity.wavelength_min_m": 3.0,
-    "irregularity.wavelength_max_m": 120.0,
-    "irregularity.rms_mm": None,
-    "irregularity.seed": 0,
-    "irregularity.profile_path": None,
-    "run.speed_kmh": 60.0,
-    "run.distance_m": 500.0,
-    "run.lead_in_m": "auto",
-    "run.dt_s": 5e-5,
-    "run.convolution": "recursive",
-    "run.convolution_tolerance": 1e-10,
-    "run.coupling_tolerance": 1e-6,
-    "run.convolution_quadrature": "sqrt",
-    "run.accuracy": 1e-3,
-    "comfort.wb_weighting": "en12299",
-})
+_PAPER: Mapping[str, Any] = MappingProxyType(
+    {
+        "vehicle.layout": "eighth",
+        # the geometry and bodies of the bogie and wagon layouts (README, "Vehicles", says where
+        # each value comes from); the eighth does not use them
+        "vehicle.wheelbase_m": 1.8,
+        "vehicle.bogie_spacing_m": 9.0,
+        "vehicle.bogie_frame_mass_kg": 800.0,
+        "vehicle.bogie_pitch_inertia_kg_m2": 420.0,
+        "vehicle.carbody_pitch_inertia_kg_m2": 4.8e5,
+        "vehicle.carbody_mass_kg": 9350.0,
+        "vehicle.wheel_mass_kg": 650.0,
+        "vehicle.suspension_stiffness_n_per_m": 2.5e6,
+        "vehicle.suspension_damping_ns_per_m": 0.0,
+        "vehicle.normal_force_n": 36699.0,
+        "vehicle.mu_static": 0.18,
+        "vehicle.mu_kinetic": 0.15,
+        "vehicle.friction": True,
+        "vehicle.friction_law": "constant",
+        "vehicle.lenoir_factor": 36699.0 / (9350.0 * GRAVITY_MS2),
+        "vehicle.lenoir_base_force_n": 0.0,
+        "vehicle.stribeck_velocity_ms": 0.01,
+        "vehicle.stribeck_exponent": 2.0,
+        "vehicle.contact_stiffness_n_per_m": 1.68e9,
+        "contact.law": "linear",
+        "vehicle.static_load_n": None,
+        "vehicle.preload_n": 0.0,
+        "track.model": "beam",
+        "track.bending_stiffness_nm2": 6.4e6,
+        "track.mass_per_length_kg_per_m": 268.0,
+        "track.foundation_stiffness_n_per_m2": 70e6,
+        "track.foundation_damping_ns_per_m2": 54.821e3,
+        "track.green_tolerance": 1e-10,
+        "irregularity.level": "low",
+        "irregularity.amplitude_m_rad": None,
+        "irregularity.wavelength_min_m": 3.0,
+        "irregularity.wavelength_max_m": 120.0,
+        "irregularity.rms_mm": None,
+        "irregularity.seed": 0,
+        "irregularity.profile_path": None,
+        "run.speed_kmh": 60.0,
+        "run.distance_m": 500.0,
+        "run.lead_in_m": "auto",
+        "run.dt_s": 5e-5,
+        "run.convolution": "recursive",
+        "run.convolution_tolerance": 1e-10,
+        "run.coupling_tolerance": 1e-6,
+        "run.convolution_quadrature": "sqrt",
+        "run.accuracy": 1e-3,
+        "comfort.wb_weighting": "en12299",
+    }
+)
 
 
 # The Y25 bogie's wagon, an eighth of it (one wheel), laden and empty, with the load-
@@ -494,15 +664,18 @@ _PAPER: Mapping[str, Any] = MappingProxyType({
 _EMPTY_MC_KG = 22400.0 / 8 - 650.0
 
 
-def _y25(carbody_mass_kg: float, stiffness_n_per_m: float,
-         contact_stiffness_n_per_m: float) -> Mapping[str, Any]:
-    return MappingProxyType({
-        **_PAPER,
-        "vehicle.carbody_mass_kg": carbody_mass_kg,
-        "vehicle.suspension_stiffness_n_per_m": stiffness_n_per_m,
-        "vehicle.contact_stiffness_n_per_m": contact_stiffness_n_per_m,
-        "vehicle.friction_law": "lenoir",
-    })
+def _y25(
+    carbody_mass_kg: float, stiffness_n_per_m: float, contact_stiffness_n_per_m: float
+) -> Mapping[str, Any]:
+    return MappingProxyType(
+        {
+            **_PAPER,
+            "vehicle.carbody_mass_kg": carbody_mass_kg,
+            "vehicle.suspension_stiffness_n_per_m": stiffness_n_per_m,
+            "vehicle.contact_stiffness_n_per_m": contact_stiffness_n_per_m,
+            "vehicle.friction_law": "lenoir",
+        }
+    )
 
 
 # The paper's laden wagon, one side of it (one rail): 80 t on eight wheels, the paper's wheel
@@ -520,18 +693,24 @@ _BOGIE_SHARE_KG = _HALF_CARBODY_KG / 2
 
 
 def _vehicle(layout: str, carbody_mass_kg: float) -> Mapping[str, Any]:
-    return MappingProxyType({**_PAPER, "vehicle.layout": layout,
-                             "vehicle.carbody_mass_kg": carbody_mass_kg})
+    return MappingProxyType(
+        {**_PAPER, "vehicle.layout": layout, "vehicle.carbody_mass_kg": carbody_mass_kg}
+    )
 
 
-PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
-    "paper": _PAPER,
-    "y25-laden": _y25(9350.0, 2.5e6, 1.68e9),
-    "y25-empty": _y25(_EMPTY_MC_KG, 2.5e6 * 1017.0 / 2280.0,
-                      1.68e9 * ((_EMPTY_MC_KG + 650.0) / (9350.0 + 650.0)) ** (1.0 / 3.0)),
-    "bogie": _vehicle("bogie", _BOGIE_SHARE_KG),
-    "wagon": _vehicle("wagon", _HALF_CARBODY_KG),
-})
+PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        "paper": _PAPER,
+        "y25-laden": _y25(9350.0, 2.5e6, 1.68e9),
+        "y25-empty": _y25(
+            _EMPTY_MC_KG,
+            2.5e6 * 1017.0 / 2280.0,
+            1.68e9 * ((_EMPTY_MC_KG + 650.0) / (9350.0 + 650.0)) ** (1.0 / 3.0),
+        ),
+        "bogie": _vehicle("bogie", _BOGIE_SHARE_KG),
+        "wagon": _vehicle("wagon", _HALF_CARBODY_KG),
+    }
+)
 
 
 def suggest_key(key: str) -> str:
@@ -600,8 +779,10 @@ class Parameters(Mapping[str, Any]):
         """The friction element's normal force at the static load (N):
         ``vehicle.normal_force_n``, or under the Lenoir law N_0 + kappa (Mc g + preload)."""
         if self["vehicle.friction_law"] == "lenoir":
-            return (self["vehicle.lenoir_base_force_n"]
-                    + self["vehicle.lenoir_factor"] * self.spring_static_force_n)
+            return (
+                self["vehicle.lenoir_base_force_n"]
+                + self["vehicle.lenoir_factor"] * self.spring_static_force_n
+            )
         return self["vehicle.normal_force_n"]
 
     @property
@@ -637,7 +818,6 @@ class Parameters(Mapping[str, Any]):
             return 0.0, 0.0
         dn = self["vehicle.lenoir_factor"] * self["vehicle.suspension_stiffness_n_per_m"]
         return self["vehicle.mu_static"] * dn, self["vehicle.mu_kinetic"] * dn
-
 
     @property
     def irregularity_amplitude_m_rad(self) -> float:
@@ -679,8 +859,9 @@ def parse_assignment(text: str) -> tuple[str, str]:
     return key, value.strip()
 
 
-def resolve(preset: str | Mapping[str, Any] = "paper",
-            overrides: Mapping[str, Any] | None = None) -> Parameters:
+def resolve(
+    preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any] | None = None
+) -> Parameters:
     """Apply ``overrides`` to a preset (by name, or a full mapping) and validate the result.
 
     Raises :class:`~frictionride.errors.ParameterError` naming the key, its value and what
@@ -701,8 +882,11 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
         if key not in KEYS and key not in DERIVED_KEYS:
             raise ParameterError(key, overrides[key], suggest_key(key))
     if "static_friction_kn" in overrides and "vehicle.normal_force_n" in overrides:
-        raise ParameterError("static_friction_kn", overrides["static_friction_kn"],
-                             f"must be given {_STATIC_FRICTION_ALONE}")
+        raise ParameterError(
+            "static_friction_kn",
+            overrides["static_friction_kn"],
+            f"must be given {_STATIC_FRICTION_ALONE}",
+        )
 
     values = {}
     for name, key in KEYS.items():
@@ -717,18 +901,22 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
             raise ParameterError("static_friction_kn", raw, _STATIC_FRICTION_MU)
         if values["vehicle.friction_law"] == "lenoir":
             if "vehicle.lenoir_factor" in overrides:
-                raise ParameterError("static_friction_kn", raw,
-                                     f"must be given {_STATIC_FRICTION_LENOIR}")
+                raise ParameterError(
+                    "static_friction_kn", raw, f"must be given {_STATIC_FRICTION_LENOIR}"
+                )
             spring_n = Parameters(values).spring_static_force_n
             excess_n = fs_kn * 1e3 / mu_s - values["vehicle.lenoir_base_force_n"]
             if excess_n < 0:
                 raise ParameterError(
-                    "static_friction_kn", raw,
+                    "static_friction_kn",
+                    raw,
                     f"must be >= mu_s vehicle.lenoir_base_force_n = "
                     f"{mu_s * values['vehicle.lenoir_base_force_n'] / 1e3:.6g} kN under "
-                    "friction_law = lenoir (the link cannot lower the normal force below N_0)")
+                    "friction_law = lenoir (the link cannot lower the normal force below N_0)",
+                )
             values["vehicle.lenoir_factor"] = KEYS["vehicle.lenoir_factor"].parse(
-                "vehicle.lenoir_factor", excess_n / spring_n)
+                "vehicle.lenoir_factor", excess_n / spring_n
+            )
         else:
             values["vehicle.normal_force_n"] = fs_kn * 1e3 / mu_s
 
@@ -746,16 +934,25 @@ def resolve(preset: str | Mapping[str, Any] = "paper",
 MAX_GREEN_SAMPLES = 50_000_000
 
 
-def critical_speed_ms(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                      foundation_stiffness_n_per_m2: float) -> float:
+def critical_speed_ms(
+    bending_stiffness_nm2: float,
+    mass_per_length_kg_per_m: float,
+    foundation_stiffness_n_per_m2: float,
+) -> float:
     """Critical speed of the undamped beam on its foundation, (4 k EI / m^2)^(1/4), in m/s."""
-    return float((4.0 * foundation_stiffness_n_per_m2 * bending_stiffness_nm2
-                  / mass_per_length_kg_per_m ** 2) ** 0.25)
+    return float(
+        (4.0 * foundation_stiffness_n_per_m2 * bending_stiffness_nm2 / mass_per_length_kg_per_m**2)
+        ** 0.25
+    )
 
 
-def chirp_end_s(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
-                offset_m: float) -> float:
+def chirp_end_s(
+    bending_stiffness_nm2: float,
+    mass_per_length_kg_per_m: float,
+    foundation_stiffness_n_per_m2: float,
+    foundation_damping_ns_per_m2: float,
+    offset_m: float,
+) -> float:
     """When the beam's response at ``offset_m`` from an impulse has passed its chirp, s: the
     bending waves arrive fastest first, a wave of angular frequency omega at the group
     velocity 2 sqrt(a omega) (a = sqrt(EI/m)), down to the foundation's cut-on frequency
@@ -770,8 +967,7 @@ def chirp_end_s(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
     return abs(offset_m) / (2.0 * math.sqrt(math.sqrt(ei / m) * omega0))
 
 
-def decay_rate_per_s(mass_per_length_kg_per_m: float,
-                     foundation_damping_ns_per_m2: float) -> float:
+def decay_rate_per_s(mass_per_length_kg_per_m: float, foundation_damping_ns_per_m2: float) -> float:
     """Decay rate sigma = c/(2m), in 1/s, shared by every wavenumber of the beam."""
     return float(foundation_damping_ns_per_m2 / (2.0 * mass_per_length_kg_per_m))
 
@@ -786,17 +982,24 @@ def check_track(ei, m, k, c, speed_ms) -> tuple[float, float, float, float, floa
     EI, m, k > 0; 0 < c < 2 sqrt(k m) (without damping g never decays and cannot be cut; an
     overdamped foundation's long waves decay slower than exp(-c t/2m), which the cut relies
     on); 0 <= V < the critical speed. Returns the values as floats (EI, m, k, c, V in m/s)."""
-    ei, m, k = (_positive(key, value) for key, value in (
-        ("track.bending_stiffness_nm2", ei), ("track.mass_per_length_kg_per_m", m),
-        ("track.foundation_stiffness_n_per_m2", k)))
+    ei, m, k = (
+        _positive(key, value)
+        for key, value in (
+            ("track.bending_stiffness_nm2", ei),
+            ("track.mass_per_length_kg_per_m", m),
+            ("track.foundation_stiffness_n_per_m2", k),
+        )
+    )
     c = _finite("track.foundation_damping_ns_per_m2", c)
     c_crit = critical_damping_ns_per_m2(k, m)
     if not 0.0 < c < c_crit:
         raise ParameterError(
-            "track.foundation_damping_ns_per_m2", c,
+            "track.foundation_damping_ns_per_m2",
+            c,
             f"must be {_LIMIT_DAMPING}, here 2 sqrt(k m) = {c_crit:.6g} N s/m^2 (without "
             "damping the Green's function never decays and cannot be cut; an overdamped "
-            "foundation is not supported); track.model = rigid takes no track")
+            "foundation is not supported); track.model = rigid takes no track",
+        )
     try:
         v = float(speed_ms)
     except (TypeError, ValueError):
@@ -804,9 +1007,11 @@ def check_track(ei, m, k, c, speed_ms) -> tuple[float, float, float, float, floa
     v_cr = critical_speed_ms(ei, m, k)
     if not 0.0 <= v < v_cr:
         # V = 0 is the track's own (the fixed-point Green's function); a run needs V > 0
-        raise ParameterError("run.speed_kmh", v * 3.6,
-                             f"must be {'>= 0 and ' if v < 0 else ''}{_LIMIT_SPEED}, "
-                             f"here {v_cr * 3.6:.2f} km/h")
+        raise ParameterError(
+            "run.speed_kmh",
+            v * 3.6,
+            f"must be {'>= 0 and ' if v < 0 else ''}{_LIMIT_SPEED}, here {v_cr * 3.6:.2f} km/h",
+        )
     return ei, m, k, c, v
 
 
@@ -824,10 +1029,13 @@ def green_samples(c: float, m: float, dt_s: float, tolerance: float) -> int:
     t_cut = truncation_time_s(c / (2.0 * m), tol)
     steps = t_cut / dt_s  # inf for a subnormal dt: compared before it is made an integer
     if not steps + 2 <= MAX_GREEN_SAMPLES:
-        raise ParameterError("run.dt_s", dt_s,
-                             f"must be {_LIMIT_DT_GREEN}: it gives {steps + 2:.4g} samples "
-                             f"(cut at {t_cut:.4g} s, {MAX_GREEN_SAMPLES} allowed); use a "
-                             "larger run.dt_s or track.green_tolerance")
+        raise ParameterError(
+            "run.dt_s",
+            dt_s,
+            f"must be {_LIMIT_DT_GREEN}: it gives {steps + 2:.4g} samples "
+            f"(cut at {t_cut:.4g} s, {MAX_GREEN_SAMPLES} allowed); use a "
+            "larger run.dt_s or track.green_tolerance",
+        )
     return math.ceil(steps) + 2
 
 
@@ -840,20 +1048,28 @@ def check_band(wavelength_min_m: float, wavelength_max_m: float, length_m: float
     wmax = _positive("irregularity.wavelength_max_m", wavelength_max_m)
     length = _positive("length_m", length_m)
     if wmin >= wmax:
-        raise ParameterError("irregularity.wavelength_min_m", wmin,
-                             f"must be < irregularity.wavelength_max_m = {wmax!r} m")
+        raise ParameterError(
+            "irregularity.wavelength_min_m",
+            wmin,
+            f"must be < irregularity.wavelength_max_m = {wmax!r} m",
+        )
     period_m, step_m = synthesis_grid(length, wmin)
     if wmax > period_m:
-        raise ParameterError("irregularity.wavelength_max_m", wmax,
-                             f"must be {_LIMIT_WAVELENGTH_MAX}, here {period_m:g} m")
+        raise ParameterError(
+            "irregularity.wavelength_max_m",
+            wmax,
+            f"must be {_LIMIT_WAVELENGTH_MAX}, here {period_m:g} m",
+        )
     # a subnormal wavelength halves the step to 0: compared as a float, an infinite grid
     samples = period_m / step_m if step_m > 0 else math.inf
     if not samples <= MAX_SYNTHESIS_SAMPLES + 0.5:  # round(samples) > MAX_SYNTHESIS_SAMPLES
         raise ParameterError(
-            "irregularity.wavelength_min_m", wmin,
+            "irregularity.wavelength_min_m",
+            wmin,
             f"must be {_LIMIT_WAVELENGTH_MIN}: with a run of {length:g} m the synthesis grid "
             f"(period {period_m:g} m, step {step_m:g} m) would need {samples:.0f} > "
-            f"{MAX_SYNTHESIS_SAMPLES} samples; use a longer shortest wavelength or a shorter run")
+            f"{MAX_SYNTHESIS_SAMPLES} samples; use a longer shortest wavelength or a shorter run",
+        )
 
 
 def check_seed(value) -> int:
@@ -894,8 +1110,9 @@ def static_load_of(v: Mapping[str, Any]) -> float:
     """A wheel's static load, N: its spring's static force plus its own weight; (Mc + Mw) g +
     preload on the eighth."""
     if v.get("vehicle.layout", "eighth") == "eighth":
-        return ((v["vehicle.carbody_mass_kg"] + v["vehicle.wheel_mass_kg"]) * GRAVITY_MS2
-                + v["vehicle.preload_n"])
+        return (v["vehicle.carbody_mass_kg"] + v["vehicle.wheel_mass_kg"]) * GRAVITY_MS2 + v[
+            "vehicle.preload_n"
+        ]
     return spring_static_force_of(v) + v["vehicle.wheel_mass_kg"] * GRAVITY_MS2
 
 
@@ -903,30 +1120,43 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
     given = v["vehicle.static_load_n"]
     if given is not None and not math.isclose(given, static_load_of(v), rel_tol=1e-9):
         raise ParameterError(
-            "vehicle.static_load_n", given,
+            "vehicle.static_load_n",
+            given,
             f"must be {_LIMIT_STATIC_LOAD}, here {static_load_of(v):.12g} N; leave it unset "
             "to derive it from the masses, or set vehicle.preload_n for a static load beyond "
-            "their weight")
+            "their weight",
+        )
 
     if v["vehicle.layout"] != "eighth" and v["run.dt_s"] == "auto":
-        raise ParameterError("run.dt_s", "auto",
-                             f"is for vehicle.layout = eighth, whose step is second order "
-                             f"through stick and slip; the {v['vehicle.layout']}'s switches "
-                             "fall at the ends of steps (first order): give run.dt_s a number "
-                             "(5e-05 s is the paper's)")
-    if (v["vehicle.layout"] == "wagon"
-            and v["vehicle.wheelbase_m"] >= v["vehicle.bogie_spacing_m"]):
-        raise ParameterError("vehicle.wheelbase_m", v["vehicle.wheelbase_m"],
-                             f"must be < vehicle.bogie_spacing_m = {v['vehicle.bogie_spacing_m']}"
-                             " m on the wagon (the bogies' wheels would overlap)")
+        raise ParameterError(
+            "run.dt_s",
+            "auto",
+            f"is for vehicle.layout = eighth, whose step is second order "
+            f"through stick and slip; the {v['vehicle.layout']}'s switches "
+            "fall at the ends of steps (first order): give run.dt_s a number "
+            "(5e-05 s is the paper's)",
+        )
+    if v["vehicle.layout"] == "wagon" and v["vehicle.wheelbase_m"] >= v["vehicle.bogie_spacing_m"]:
+        raise ParameterError(
+            "vehicle.wheelbase_m",
+            v["vehicle.wheelbase_m"],
+            f"must be < vehicle.bogie_spacing_m = {v['vehicle.bogie_spacing_m']}"
+            " m on the wagon (the bogies' wheels would overlap)",
+        )
     if v["vehicle.mu_kinetic"] > v["vehicle.mu_static"]:
-        raise ParameterError("vehicle.mu_kinetic", v["vehicle.mu_kinetic"],
-                             f"must be {_LIMIT_MU_KINETIC} = {v['vehicle.mu_static']}")
+        raise ParameterError(
+            "vehicle.mu_kinetic",
+            v["vehicle.mu_kinetic"],
+            f"must be {_LIMIT_MU_KINETIC} = {v['vehicle.mu_static']}",
+        )
     speed_ms = v["run.speed_kmh"] / 3.6
     if v["track.model"] == "beam":
-        ei, m, k, c = (v["track.bending_stiffness_nm2"], v["track.mass_per_length_kg_per_m"],
-                       v["track.foundation_stiffness_n_per_m2"],
-                       v["track.foundation_damping_ns_per_m2"])
+        ei, m, k, c = (
+            v["track.bending_stiffness_nm2"],
+            v["track.mass_per_length_kg_per_m"],
+            v["track.foundation_stiffness_n_per_m2"],
+            v["track.foundation_damping_ns_per_m2"],
+        )
         check_track(ei, m, k, c, speed_ms)
     dt = time_step_s(v)
     if v["track.model"] == "beam":
@@ -936,33 +1166,45 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
             steps = _total_length_m(v) / (speed_ms * dt)
             if steps + 4 > MAX_GREEN_SAMPLES:
                 raise ParameterError(
-                    "run.convolution", "full",
+                    "run.convolution",
+                    "full",
                     f"needs the Green's function over the whole run, {steps:.0f} steps "
-                    f"({_LIMIT_FULL}, {MAX_GREEN_SAMPLES} here): use recursive or direct")
+                    f"({_LIMIT_FULL}, {MAX_GREEN_SAMPLES} here): use recursive or direct",
+                )
     if v["irregularity.profile_path"] is None:
-        check_band(v["irregularity.wavelength_min_m"], v["irregularity.wavelength_max_m"],
-                   _total_length_m(v))
+        check_band(
+            v["irregularity.wavelength_min_m"],
+            v["irregularity.wavelength_max_m"],
+            _total_length_m(v),
+        )
     stable, stribeck = dt_limits_s(v)
     if dt > stable:
-        raise ParameterError("run.dt_s", v["run.dt_s"],
-                             f"must be {_LIMIT_DT_STABLE}, here {stable:.6g} s")
+        raise ParameterError(
+            "run.dt_s", v["run.dt_s"], f"must be {_LIMIT_DT_STABLE}, here {stable:.6g} s"
+        )
     if dt > stribeck:
-        raise ParameterError("run.dt_s", v["run.dt_s"],
-                             f"must be {_LIMIT_DT_STRIBECK}, here {stribeck:.6g} s (with "
-                             f"vehicle.stribeck_velocity_ms = {v['vehicle.stribeck_velocity_ms']!r}"
-                             "; a larger v_s or a smaller run.dt_s resolves it)")
+        raise ParameterError(
+            "run.dt_s",
+            v["run.dt_s"],
+            f"must be {_LIMIT_DT_STRIBECK}, here {stribeck:.6g} s (with "
+            f"vehicle.stribeck_velocity_ms = {v['vehicle.stribeck_velocity_ms']!r}"
+            "; a larger v_s or a smaller run.dt_s resolves it)",
+        )
 
 
 def _paper_limits() -> dict[str, str]:
     """The limits that need other keys, as numbers for the paper preset (the functions the
     rules call)."""
     v = resolve("paper")
-    ei, m, k = (v["track.bending_stiffness_nm2"], v["track.mass_per_length_kg_per_m"],
-                v["track.foundation_stiffness_n_per_m2"])
+    ei, m, k = (
+        v["track.bending_stiffness_nm2"],
+        v["track.mass_per_length_kg_per_m"],
+        v["track.foundation_stiffness_n_per_m2"],
+    )
     return {
         "run.speed_kmh": f"{critical_speed_ms(ei, m, k) * 3.6:.2f} km/h",
         "track.foundation_damping_ns_per_m2": f"2 sqrt(k m) = "
-                                              f"{critical_damping_ns_per_m2(k, m):.6g} N s/m^2",
+        f"{critical_damping_ns_per_m2(k, m):.6g} N s/m^2",
         "run.dt_s": f"{dt_limit_s(v):.6g} s",
         "vehicle.static_load_n": f"{static_load_of(v):.12g} N",
     }
@@ -983,8 +1225,15 @@ def keys_table() -> list[dict[str, Any]]:
             fs_kn = paper["vehicle.mu_static"] * paper["vehicle.normal_force_n"] / 1e3
             value = float(f"{fs_kn:.12g}")
         allowed = key.allowed + (f" (paper preset: {limits[name]})" if name in limits else "")
-        rows.append({"key": name, "unit": key.unit, "paper_value": value, "allowed": allowed,
-                     "doc": key.doc})
+        rows.append(
+            {
+                "key": name,
+                "unit": key.unit,
+                "paper_value": value,
+                "allowed": allowed,
+                "doc": key.doc,
+            }
+        )
     return rows
 
 
@@ -997,8 +1246,11 @@ def _plain(value: Any) -> str:
 def describe_keys() -> str:
     """A table of every key, one line each: unit, paper value, what it accepts, meaning
     (for ``frictionride keys``)."""
-    return "\n".join(f"{row['key']:38s} [{row['unit']}] paper={_plain(row['paper_value'])}  "
-                     f"allowed: {row['allowed']}  -- {row['doc']}" for row in keys_table())
+    return "\n".join(
+        f"{row['key']:38s} [{row['unit']}] paper={_plain(row['paper_value'])}  "
+        f"allowed: {row['allowed']}  -- {row['doc']}"
+        for row in keys_table()
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -1030,8 +1282,10 @@ def dt_limits_s(v: Mapping[str, Any]) -> tuple[float, float]:
     falling friction's resolution, mu v_s / ((Fs - Fk) max|e'|) (inf otherwise): the slip
     step's equation for v_rel then stays monotone (its derivative >= 1/2), so that it has
     one solution, which Newton finds."""
-    omega_max = math.sqrt((v["vehicle.contact_stiffness_n_per_m"]
-                           + v["vehicle.suspension_stiffness_n_per_m"]) / v["vehicle.wheel_mass_kg"])
+    omega_max = math.sqrt(
+        (v["vehicle.contact_stiffness_n_per_m"] + v["vehicle.suspension_stiffness_n_per_m"])
+        / v["vehicle.wheel_mass_kg"]
+    )
     stable = STABILITY_LIMIT / omega_max
     limit = math.inf
     if v["vehicle.friction"] and v["vehicle.friction_law"] == "stribeck":
@@ -1072,11 +1326,13 @@ def auto_dt_s(v: Mapping[str, Any]) -> float:
     (:func:`dt_limits_s`), rounded down to two significant digits so that the chosen step
     reads as a number. docs/model.md, "Time step", gives the measurements it was checked
     against; tests/test_auto_dt.py runs cases it was not derived from."""
-    omega = max(2.0 * math.pi * (v["run.speed_kmh"] / 3.6) / v["irregularity.wavelength_min_m"],
-                wheel_track_frequency_rad_s(v))
+    omega = max(
+        2.0 * math.pi * (v["run.speed_kmh"] / 3.6) / v["irregularity.wavelength_min_m"],
+        wheel_track_frequency_rad_s(v),
+    )
     dt = min(math.sqrt(12.0 * v["run.accuracy"]) / omega, *dt_limits_s(v))
     exponent = math.floor(math.log10(dt)) - 1
-    mantissa = math.floor(dt / 10.0 ** exponent * (1.0 + 1e-12))
+    mantissa = math.floor(dt / 10.0**exponent * (1.0 + 1e-12))
     return float(f"{mantissa}e{exponent}")
 
 

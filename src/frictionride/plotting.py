@@ -20,8 +20,15 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import aggregate, spec
-from .aggregate import (FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns,
-                        split_unit, stat_column)
+from .aggregate import (
+    FRICTION_AXIS,
+    SEED_AXIS,
+    SPEED_AXIS,
+    matching,
+    optimum_columns,
+    split_unit,
+    stat_column,
+)
 from .errors import ParameterError
 from .figures import new_figure, save_png
 
@@ -45,8 +52,18 @@ _QUANTITIES = {
     "carbody_mass_kg": "car body mass",
     "friction_law": "friction law",
 }
-_UNIT_TEXT = {"ms2": "m/s²", "kmh": "km/h", "hz": "Hz", "kn": "kN", "n": "N", "mm": "mm",
-              "m": "m", "s": "s", "kg": "kg", "": "-"}
+_UNIT_TEXT = {
+    "ms2": "m/s²",
+    "kmh": "km/h",
+    "hz": "Hz",
+    "kn": "kN",
+    "n": "N",
+    "mm": "mm",
+    "m": "m",
+    "s": "s",
+    "kg": "kg",
+    "": "-",
+}
 
 
 def label(column: str) -> str:
@@ -93,8 +110,9 @@ def _groups(frame: pd.DataFrame, keys: list[str]):
     return list(frame.groupby(keys, sort=True, dropna=False))
 
 
-def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str],
-                 metric: str = "a_eff_ms2") -> Figure:
+def fig12_figure(
+    surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str], metric: str = "a_eff_ms2"
+) -> Figure:
     """Ensemble mean of ``metric`` against static friction force, one line per speed (and
     per combination of any other non-seed axis), the p05-p95 band over seeds shaded and the
     optimum marked (hollow where it was clamped to the grid edge) when ``optimum`` holds one
@@ -124,25 +142,43 @@ def fig12_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[st
         y = rows[mean_column].to_numpy(dtype=float)
         ax.plot(x, y, color=colour, marker=".", label=_combination_text(keys, values))
         if rows["n_seeds"].max() > 1:
-            ax.fill_between(x, rows[stat_column(metric, "p05")], rows[stat_column(metric, "p95")],
-                            color=colour, alpha=0.18, linewidth=0)
+            ax.fill_between(
+                x,
+                rows[stat_column(metric, "p05")],
+                rows[stat_column(metric, "p95")],
+                color=colour,
+                alpha=0.18,
+                linewidth=0,
+            )
         if marked:
             drawn_edge |= _mark_optimum(ax, matching(optimum, keys, values), names, colour, x, y)
     _style(ax, label(FRICTION_AXIS), label(metric))
     average = "ensemble RMS" if mean_column != stat_column(metric, "mean") else "ensemble mean"
     if metric == "sperling_wz" and average != "ensemble mean":
         average = "ensemble Wz"
-    ax.set_title(f"{average} over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
-                 + (", band p05–p95" if n_seeds > 1 else ""), fontsize="medium")
+    ax.set_title(
+        f"{average} over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
+        + (", band p05–p95" if n_seeds > 1 else ""),
+        fontsize="medium",
+    )
     handles, texts = ax.get_legend_handles_labels()
     if any(line.get_gid() == "optimum" for line in ax.get_lines()):
         # one entry for the markers of all lines, in a neutral colour
-        handles.append(Line2D([], [], color=_NEUTRAL, linewidth=2.5, markerfacecolor=_NEUTRAL,
-                              **{**_MARKER, "linestyle": "-" if n_seeds > 1 else "none"}))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=_NEUTRAL,
+                linewidth=2.5,
+                markerfacecolor=_NEUTRAL,
+                **{**_MARKER, "linestyle": "-" if n_seeds > 1 else "none"},
+            )
+        )
         texts.append(OPTIMUM_LABEL if n_seeds > 1 else OPTIMUM_LABEL_ONE_SEED)
         if drawn_edge:
-            handles.append(Line2D([], [], markeredgecolor=_NEUTRAL, markerfacecolor="none",
-                                  **_MARKER))
+            handles.append(
+                Line2D([], [], markeredgecolor=_NEUTRAL, markerfacecolor="none", **_MARKER)
+            )
             texts.append(EDGE_OPTIMUM_LABEL)
     fig.legend(handles, texts, loc="outside right upper", fontsize="small")
     return fig
@@ -170,16 +206,24 @@ def _mark_optimum(ax, rows: pd.DataFrame, names: dict[str, str], colour, x, y) -
             continue
         edge = bool(row[names["edge"]])
         edge_drawn |= edge
-        ax.plot([x_opt], [y_opt], markeredgecolor=colour,
-                markerfacecolor="none" if edge else colour, gid="optimum", **_MARKER)
+        ax.plot(
+            [x_opt],
+            [y_opt],
+            markeredgecolor=colour,
+            markerfacecolor="none" if edge else colour,
+            gid="optimum",
+            **_MARKER,
+        )
         if row[names["p95"]] > row[names["p05"]]:
-            ax.hlines(y_opt, row[names["p05"]], row[names["p95"]], color=colour,
-                      linewidth=2.5, alpha=0.6)
+            ax.hlines(
+                y_opt, row[names["p05"]], row[names["p95"]], color=colour, linewidth=2.5, alpha=0.6
+            )
     return edge_drawn
 
 
-def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str],
-                   metric: str = "a_eff_ms2") -> Figure:
+def surface_figure(
+    surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[str], metric: str = "a_eff_ms2"
+) -> Figure:
     """Ensemble value of ``metric`` (the one its optimum minimises, the mean where absent)
     over static friction x speed (one panel per combination of any other non-seed axis, one
     colour scale), with the optimum curve of the effective acceleration overlaid."""
@@ -197,40 +241,68 @@ def surface_figure(surface: pd.DataFrame, optimum: pd.DataFrame, axes: Sequence[
     mesh = None
     for ax, (values, rows) in zip(grid.flat, panels):
         table = rows.pivot(index=SPEED_AXIS, columns=FRICTION_AXIS, values=column)
-        mesh = ax.pcolormesh(table.columns.to_numpy(dtype=float), table.index.to_numpy(dtype=float),
-                             np.ma.masked_invalid(table.to_numpy(dtype=float)), norm=norm,
-                             cmap="viridis", shading="nearest")
-        best = matching(optimum, keys, values).sort_values(SPEED_AXIS) \
-            if names["opt"] in optimum.columns else optimum.iloc[:0]
+        mesh = ax.pcolormesh(
+            table.columns.to_numpy(dtype=float),
+            table.index.to_numpy(dtype=float),
+            np.ma.masked_invalid(table.to_numpy(dtype=float)),
+            norm=norm,
+            cmap="viridis",
+            shading="nearest",
+        )
+        best = (
+            matching(optimum, keys, values).sort_values(SPEED_AXIS)
+            if names["opt"] in optimum.columns
+            else optimum.iloc[:0]
+        )
         if not best.empty:
             if names["near_hi"] in best.columns:
                 # where the mean is a plateau the optimum is noise: show how flat it is
-                ax.hlines(best[SPEED_AXIS], best[names["near_lo"]], best[names["near_hi"]],
-                          colors="white", linewidths=1.0, alpha=0.9,
-                          label="Fs within 1 % of the minimum")
-            ax.plot(best[names["opt"]], best[SPEED_AXIS], color="white", marker="o",
-                    markeredgecolor="black", label="optimum Fs (min. effective acceleration)")
+                ax.hlines(
+                    best[SPEED_AXIS],
+                    best[names["near_lo"]],
+                    best[names["near_hi"]],
+                    colors="white",
+                    linewidths=1.0,
+                    alpha=0.9,
+                    label="Fs within 1 % of the minimum",
+                )
+            ax.plot(
+                best[names["opt"]],
+                best[SPEED_AXIS],
+                color="white",
+                marker="o",
+                markeredgecolor="black",
+                label="optimum Fs (min. effective acceleration)",
+            )
         _style(ax, label(FRICTION_AXIS), label(SPEED_AXIS))
         if keys:
             ax.set_title(_combination_text(keys, values), fontsize="medium")
-    for ax in list(grid.flat)[len(panels):]:
+    for ax in list(grid.flat)[len(panels) :]:
         ax.set_visible(False)
-    fig.colorbar(mesh, ax=grid, label=f"{label(metric)}, " + (
-        "ensemble mean" if column == stat_column(metric, "mean") else "ensemble value"))
+    fig.colorbar(
+        mesh,
+        ax=grid,
+        label=f"{label(metric)}, "
+        + ("ensemble mean" if column == stat_column(metric, "mean") else "ensemble value"),
+    )
     if grid.flat[0].get_legend_handles_labels()[0]:
-        fig.legend(*grid.flat[0].get_legend_handles_labels(), loc="outside lower center",
-                   fontsize="small")
+        fig.legend(
+            *grid.flat[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small"
+        )
     return fig
 
 
 #: line styles of :func:`optima_figure`: one per combination of the axes within a panel
 _LINE_STYLES = ("-", "--", ":", "-.")
-_OPTIMA_TITLE = ("minimum of each ensemble-mean ride measure\nbars: p05–p95 of per-seed optima; "
-                 "hollow: at the grid edge")
+_OPTIMA_TITLE = (
+    "minimum of each ensemble-mean ride measure\nbars: p05–p95 of per-seed optima; "
+    "hollow: at the grid edge"
+)
 
 
-def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
-                  metrics: Sequence[str] = aggregate.OPTIMUM_METRICS) -> Figure:
+def optima_figure(
+    optimum: pd.DataFrame, axes: Sequence[str], metrics: Sequence[str] = aggregate.OPTIMUM_METRICS
+) -> Figure:
     """Static friction force minimising each ride measure of ``metrics`` (effective, Wb-weighted
     acceleration, Sperling Wz) against speed: one colour per measure, the p05-p95 range of the
     per-seed optima as a bar, hollow markers where the optimum was clamped to the grid edge.
@@ -244,8 +316,12 @@ def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
     measure and one per line style."""
     keys = [a for a in axes if a not in (FRICTION_AXIS, SPEED_AXIS, SEED_AXIS)]
     panel_keys, style_keys = keys[:1], keys[1:]
-    drawn = [m for m in metrics if optimum_columns(m)["opt"] in optimum.columns
-             and optimum[optimum_columns(m)["opt"]].notna().any()]
+    drawn = [
+        m
+        for m in metrics
+        if optimum_columns(m)["opt"] in optimum.columns
+        and optimum[optimum_columns(m)["opt"]].notna().any()
+    ]
     panels = _groups(optimum, panel_keys)
     # one list of combinations for every panel: a line style means one combination throughout
     styles = [values for values, _ in _groups(optimum, style_keys)]
@@ -267,14 +343,33 @@ def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
                 v = rows[SPEED_AXIS].to_numpy(dtype=float) + shift
                 opt = rows[names["opt"]].to_numpy(dtype=float)
                 edge = rows[names["edge"]].to_numpy(dtype=bool)
-                ax.plot(v, opt, color=colour, linestyle=_LINE_STYLES[i % 4],
-                        marker="o", markerfacecolor=colour, markeredgecolor=colour,
-                        label=text + (f", {_combination_text(style_keys, values)}"
-                                      if style_keys else ""))
-                ax.plot(v[edge], opt[edge], linestyle="none", marker="o",
-                        markerfacecolor="white", markeredgecolor=colour)
-                ax.vlines(v, rows[names["p05"]], rows[names["p95"]], color=colour,
-                          linewidth=2.0, alpha=0.5)
+                ax.plot(
+                    v,
+                    opt,
+                    color=colour,
+                    linestyle=_LINE_STYLES[i % 4],
+                    marker="o",
+                    markerfacecolor=colour,
+                    markeredgecolor=colour,
+                    label=text
+                    + (f", {_combination_text(style_keys, values)}" if style_keys else ""),
+                )
+                ax.plot(
+                    v[edge],
+                    opt[edge],
+                    linestyle="none",
+                    marker="o",
+                    markerfacecolor="white",
+                    markeredgecolor=colour,
+                )
+                ax.vlines(
+                    v,
+                    rows[names["p05"]],
+                    rows[names["p95"]],
+                    color=colour,
+                    linewidth=2.0,
+                    alpha=0.5,
+                )
     for j, (ax, (values, _)) in enumerate(zip(grid, panels)):
         _style(ax, label(SPEED_AXIS), f"optimum {label(FRICTION_AXIS)}" if j == 0 else "")
         if panel_keys:
@@ -284,19 +379,21 @@ def optima_figure(optimum: pd.DataFrame, axes: Sequence[str],
     else:
         grid[0].set_title(_OPTIMA_TITLE, fontsize="small")
     if drawn:
-        handles = [Line2D([], [], color=colour, marker="o", linestyle="-")
-                   for colour in colours]
+        handles = [Line2D([], [], color=colour, marker="o", linestyle="-") for colour in colours]
         texts = [_measure_text(m) for m in drawn]
         if style_keys:
-            handles += [Line2D([], [], color=_NEUTRAL, linestyle=_LINE_STYLES[i % 4])
-                        for i in range(len(styles))]
+            handles += [
+                Line2D([], [], color=_NEUTRAL, linestyle=_LINE_STYLES[i % 4])
+                for i in range(len(styles))
+            ]
             texts += [_combination_text(style_keys, values) for values in styles]
         fig.legend(handles, texts, loc="outside right upper", fontsize="small")
     return fig
 
 
-def load_aggregates(directory: str | os.PathLike, axes: Sequence[str] | None = None
-                    ) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
+def load_aggregates(
+    directory: str | os.PathLike, axes: Sequence[str] | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     """``(surface, optimum, axes)`` of the sweep in ``directory``.
 
     The aggregate files are (re)computed and written when missing, older than a file of
@@ -311,8 +408,11 @@ def load_aggregates(directory: str | os.PathLike, axes: Sequence[str] | None = N
     axes = list(axes) if axes is not None else recorded or aggregate.runs_axes(directory)
     if axes is None:
         raise ParameterError(
-            "axes", None, "pass the sweep's axis columns: neither the aggregates nor the runs "
-            f"files in {directory} record them")
+            "axes",
+            None,
+            "pass the sweep's axis columns: neither the aggregates nor the runs "
+            f"files in {directory} record them",
+        )
     if not present or axes != recorded or _runs_newer(directory, surface_path, optimum_path):
         aggregate.write_aggregates(directory, axes)
     return pd.read_parquet(surface_path), pd.read_parquet(optimum_path), axes
@@ -342,8 +442,11 @@ def file_stem(name: str) -> str:
     return stem or "sweep"
 
 
-def plot_sweep(directory: str | os.PathLike, out_folder: str | os.PathLike | None = None,
-               axes: Sequence[str] | None = None) -> list[Path]:
+def plot_sweep(
+    directory: str | os.PathLike,
+    out_folder: str | os.PathLike | None = None,
+    axes: Sequence[str] | None = None,
+) -> list[Path]:
     """Draw the figures of the sweep in ``directory`` into ``out_folder`` (``DIR/plots``),
     each file named after the sweep, ``NAME = file_stem(sweep_name(directory))``.
 
@@ -361,14 +464,24 @@ def plot_sweep(directory: str | os.PathLike, out_folder: str | os.PathLike | Non
         return []
     name = file_stem(sweep_name(directory))
     drawn = [m for m in FIGURE_METRICS if stat_column(m[1], "mean") in surf.columns]
-    written = [save_png(fig12_figure(surf, opt, axes, metric), out / f"{name}_{stem}.png")
-               for stem, metric in drawn]
-    if (SPEED_AXIS in axes and surf[SPEED_AXIS].nunique() >= 3
-            and surf[FRICTION_AXIS].nunique() >= 2):
-        written += [save_png(surface_figure(surf, opt, axes, metric),
-                             out / f"{name}_surface_{stem}.png") for stem, metric in drawn]
+    written = [
+        save_png(fig12_figure(surf, opt, axes, metric), out / f"{name}_{stem}.png")
+        for stem, metric in drawn
+    ]
+    if (
+        SPEED_AXIS in axes
+        and surf[SPEED_AXIS].nunique() >= 3
+        and surf[FRICTION_AXIS].nunique() >= 2
+    ):
+        written += [
+            save_png(surface_figure(surf, opt, axes, metric), out / f"{name}_surface_{stem}.png")
+            for stem, metric in drawn
+        ]
     weighted = [optimum_columns(m)["opt"] for m in aggregate.OPTIMUM_METRICS[1:]]
-    if (SPEED_AXIS in axes and opt[SPEED_AXIS].nunique() >= 2
-            and any(c in opt.columns and opt[c].notna().any() for c in weighted)):
+    if (
+        SPEED_AXIS in axes
+        and opt[SPEED_AXIS].nunique() >= 2
+        and any(c in opt.columns and opt[c].notna().any() for c in weighted)
+    ):
         written.append(save_png(optima_figure(opt, axes), out / f"{name}_optima_vs_speed.png"))
     return written

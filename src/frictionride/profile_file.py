@@ -50,5 +50,6 @@ def read_profile(path, length_m, *, lead_in_m=None, reach_m=None) -> Profile:
             columns[name] = pd.to_numeric(frame[name], errors="raise").to_numpy(dtype=float)
         except (ValueError, TypeError) as exc:
             fail(f"column {name!r} is not numeric: {exc}")
-    return profile_from_columns(columns["x_m"], columns["r_m"], path_str, length_m,
-                                lead_in_m=lead_in_m, reach_m=reach_m)
+    return profile_from_columns(
+        columns["x_m"], columns["r_m"], path_str, length_m, lead_in_m=lead_in_m, reach_m=reach_m
+    )

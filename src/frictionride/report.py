@@ -44,8 +44,7 @@ import pandas as pd
 
 from . import aggregate, storage
 from ._callable import make_callable
-from .aggregate import (FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns,
-                        split_unit)
+from .aggregate import FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns, split_unit
 from .errors import ParameterError
 
 #: "near-optimal": the ensemble value within this many percent of its lowest value on the grid
@@ -146,9 +145,14 @@ def classify(friction_kn, values, within_pct: float) -> dict:
     finite = np.isfinite(v)
     fs, v = fs[finite], v[finite]
     if not fs.size:
-        return {"static_friction_band_lo_kn": None, "static_friction_band_hi_kn": None,
-                "flat": False, "flat_above_kn": None, "minimum_at_grid_edge": False,
-                "grid_edge": None}
+        return {
+            "static_friction_band_lo_kn": None,
+            "static_friction_band_hi_kn": None,
+            "flat": False,
+            "flat_above_kn": None,
+            "minimum_at_grid_edge": False,
+            "grid_edge": None,
+        }
     lowest = int(np.argmin(v))
     within = excess_pct(v) <= within_pct + _ROUNDING_PCT
     # the run of near-optimal points that ends at the top of the grid
@@ -159,14 +163,19 @@ def classify(friction_kn, values, within_pct: float) -> dict:
     edge = None
     if not flat and lowest in (0, fs.size - 1):
         edge = "low" if lowest == 0 else "high"
-    return {"static_friction_band_lo_kn": float(fs[within].min()),
-            "static_friction_band_hi_kn": float(fs[within].max()),
-            "flat": flat, "flat_above_kn": float(fs[start]) if flat else None,
-            "minimum_at_grid_edge": edge is not None, "grid_edge": edge}
+    return {
+        "static_friction_band_lo_kn": float(fs[within].min()),
+        "static_friction_band_hi_kn": float(fs[within].max()),
+        "flat": flat,
+        "flat_above_kn": float(fs[start]) if flat else None,
+        "minimum_at_grid_edge": edge is not None,
+        "grid_edge": edge,
+    }
 
 
-def seeds_needed(n_seeds: int, half_width_kn: float,
-                 target_kn: float = TARGET_HALF_WIDTH_KN) -> int | None:
+def seeds_needed(
+    n_seeds: int, half_width_kn: float, target_kn: float = TARGET_HALF_WIDTH_KN
+) -> int | None:
     """Seeds for a confidence half-width of ``target_kn``, the half-width taken to scale as
     1/sqrt(seeds) from ``half_width_kn`` at ``n_seeds``: ceil(n (h / target)^2), at least 2;
     None where the half-width is unknown."""
@@ -189,12 +198,14 @@ def _key_values(row: pd.Series, keys: Sequence[str]) -> dict:
     return out
 
 
-def _measure_rows(runs, surf, axes, keys, metric, within_pct, bootstrap_samples,
-                  bootstrap_seed) -> list[dict]:
+def _measure_rows(
+    runs, surf, axes, keys, metric, within_pct, bootstrap_samples, bootstrap_seed
+) -> list[dict]:
     names = optimum_columns(metric)
     curve_column = aggregate.average_column(metric)
-    table = aggregate.optimum(runs, axes, metric, bootstrap_samples=bootstrap_samples,
-                              bootstrap_seed=bootstrap_seed)
+    table = aggregate.optimum(
+        runs, axes, metric, bootstrap_samples=bootstrap_samples, bootstrap_seed=bootstrap_seed
+    )
     rows = []
     for _, opt in table.iterrows():
         point = _key_values(opt, keys)
@@ -206,19 +217,26 @@ def _measure_rows(runs, surf, axes, keys, metric, within_pct, bootstrap_samples,
         lo, hi = _number(opt[names["ci_lo"]]), _number(opt[names["ci_hi"]])
         half = 0.5 * (hi - lo) if lo is not None and hi is not None else None
         flags = classify(fs, values, within_pct)
-        row = {**point, "n_seeds": n_seeds,
-               "static_friction_opt_kn": _number(opt[names["opt"]]),
-               "static_friction_opt_ci_lo_kn": lo, "static_friction_opt_ci_hi_kn": hi,
-               "static_friction_opt_ci_half_width_kn": half,
-               names["min"]: _number(opt[names["min"]]),
-               **flags}
+        row = {
+            **point,
+            "n_seeds": n_seeds,
+            "static_friction_opt_kn": _number(opt[names["opt"]]),
+            "static_friction_opt_ci_lo_kn": lo,
+            "static_friction_opt_ci_hi_kn": hi,
+            "static_friction_opt_ci_half_width_kn": half,
+            names["min"]: _number(opt[names["min"]]),
+            **flags,
+        }
         interior = not (flags["flat"] or flags["minimum_at_grid_edge"])
-        row["n_seeds_needed"] = (seeds_needed(n_seeds, half) if interior and half is not None
-                                 else None)
+        row["n_seeds_needed"] = (
+            seeds_needed(n_seeds, half) if interior and half is not None else None
+        )
         row["note"] = _note(row, within_pct)
-        row["curve"] = {FRICTION_AXIS: [float(f) for f in fs],
-                        curve_column: [_number(v) for v in values],
-                        "excess_pct": [_number(e) for e in excess]}
+        row["curve"] = {
+            FRICTION_AXIS: [float(f) for f in fs],
+            curve_column: [_number(v) for v in values],
+            "excess_pct": [_number(e) for e in excess],
+        }
         rows.append(row)
     return rows
 
@@ -226,12 +244,16 @@ def _measure_rows(runs, surf, axes, keys, metric, within_pct, bootstrap_samples,
 def _note(row: dict, within_pct: float) -> str:
     parts = []
     if row["flat"]:
-        parts.append(f"flat: any friction above {row['flat_above_kn']:.2f} kN rides within "
-                     f"{within_pct:g} % of the best; the optimum is noise on the plateau")
+        parts.append(
+            f"flat: any friction above {row['flat_above_kn']:.2f} kN rides within "
+            f"{within_pct:g} % of the best; the optimum is noise on the plateau"
+        )
     elif row["minimum_at_grid_edge"]:
         side = row["grid_edge"]
-        parts.append(f"at the {side} edge of the grid ({row['static_friction_opt_kn']:.2f} kN): "
-                     f"the optimum may lie {'below' if side == 'low' else 'above'} it")
+        parts.append(
+            f"at the {side} edge of the grid ({row['static_friction_opt_kn']:.2f} kN): "
+            f"the optimum may lie {'below' if side == 'low' else 'above'} it"
+        )
     if row["n_seeds"] < _MIN_SEEDS:
         parts.append("one seed: no confidence interval (the bootstrap needs two seeds or more)")
     return "; ".join(parts)
@@ -274,22 +296,34 @@ def robust_window(friction_kn, excess, within_pct: float, labels=None) -> dict:
     inside = defined & (worst <= within_pct + _ROUNDING_PCT)
     ranges = [(float(fs[a]), float(fs[b])) for a, b in _runs_of(inside)]
     widest = max(ranges, key=lambda r: r[1] - r[0]) if ranges else None
-    out = {"static_friction_window_lo_kn": widest[0] if widest else None,
-           "static_friction_window_hi_kn": widest[1] if widest else None,
-           "window_ranges_kn": [list(r) for r in ranges],
-           "minimax_static_friction_kn": None, "minimax_excess_pct": None,
-           "minimax_worst": None}
+    out = {
+        "static_friction_window_lo_kn": widest[0] if widest else None,
+        "static_friction_window_hi_kn": widest[1] if widest else None,
+        "window_ranges_kn": [list(r) for r in ranges],
+        "minimax_static_friction_kn": None,
+        "minimax_excess_pct": None,
+        "minimax_worst": None,
+    }
     if defined.any():
         j = int(np.nanargmin(worst))
-        out.update({"minimax_static_friction_kn": float(fs[j]),
-                    "minimax_excess_pct": float(worst[j]),
-                    "minimax_worst": labels[int(np.argmax(excess[:, j]))]})
+        out.update(
+            {
+                "minimax_static_friction_kn": float(fs[j]),
+                "minimax_excess_pct": float(worst[j]),
+                "minimax_worst": labels[int(np.argmax(excess[:, j]))],
+            }
+        )
     return out
 
 
-def _window_rows(measure_rows: dict[str, list[dict]], keys: list[str],
-                 window_keys: list[str], speeds_kmh, within_pct: float,
-                 metrics: Sequence[str]) -> list[dict]:
+def _window_rows(
+    measure_rows: dict[str, list[dict]],
+    keys: list[str],
+    window_keys: list[str],
+    speeds_kmh,
+    within_pct: float,
+    metrics: Sequence[str],
+) -> list[dict]:
     """Robust windows of ``metrics`` together, one per combination of ``window_keys``."""
     combos = {}
     for metric in metrics:
@@ -305,17 +339,26 @@ def _window_rows(measure_rows: dict[str, list[dict]], keys: list[str],
         excess, labels = [], []
         for metric, row in members:
             pos = {f: i for i, f in enumerate(row["curve"][FRICTION_AXIS])}
-            excess.append([np.nan if f not in pos or row["curve"]["excess_pct"][pos[f]] is None
-                           else row["curve"]["excess_pct"][pos[f]] for f in grid])
+            excess.append(
+                [
+                    np.nan
+                    if f not in pos or row["curve"]["excess_pct"][pos[f]] is None
+                    else row["curve"]["excess_pct"][pos[f]]
+                    for f in grid
+                ]
+            )
             labels.append({"measure": metric, **{k: row[k] for k in keys if k not in window_keys}})
         speeds = sorted({r[SPEED_AXIS] for _, r in members}) if SPEED_AXIS in keys else None
         result = robust_window(grid, excess, within_pct, labels)
         worst = result.pop("minimax_worst")
-        row = {**dict(zip(window_keys, combo)), "speeds_kmh": speeds, **result,
-               "minimax_worst_measure": worst["measure"] if worst else None,
-               "minimax_worst_speed_kmh": worst.get(SPEED_AXIS) if worst else None}
-        row["note"] = _window_note({**row, "minimax_all_measures": len(metrics) > 1},
-                                   within_pct)
+        row = {
+            **dict(zip(window_keys, combo)),
+            "speeds_kmh": speeds,
+            **result,
+            "minimax_worst_measure": worst["measure"] if worst else None,
+            "minimax_worst_speed_kmh": worst.get(SPEED_AXIS) if worst else None,
+        }
+        row["note"] = _window_note({**row, "minimax_all_measures": len(metrics) > 1}, within_pct)
         out.append(row)
     return out
 
@@ -325,30 +368,43 @@ def _window_note(row: dict, within_pct: float) -> str:
         return "no friction with a value at every speed"
     lo, hi = row["static_friction_window_lo_kn"], row["static_friction_window_hi_kn"]
     if lo is not None:
-        text = (f"every speed within {within_pct:g} % of its minimum "
-                + (f"from {lo:.2f} to {hi:.2f} kN" if hi > lo else f"at {lo:.2f} kN only"))
+        text = f"every speed within {within_pct:g} % of its minimum " + (
+            f"from {lo:.2f} to {hi:.2f} kN" if hi > lo else f"at {lo:.2f} kN only"
+        )
         if len(row["window_ranges_kn"]) > 1:
-            text += " (the widest of " + ", ".join(
-                f"{a:.2f}–{b:.2f}" for a, b in row["window_ranges_kn"]) + " kN)"
+            text += (
+                " (the widest of "
+                + ", ".join(f"{a:.2f}–{b:.2f}" for a, b in row["window_ranges_kn"])
+                + " kN)"
+            )
         return text
     worst = " ".join(
         ([row["minimax_worst_measure"]] if row["minimax_all_measures"] else [])
-        + ([f"at {row['minimax_worst_speed_kmh']:g} km/h"]
-           if row["minimax_worst_speed_kmh"] is not None else []))
-    return (f"no common window within {within_pct:g} %: the least worst-case excess is "
-            f"{row['minimax_excess_pct']:.1f} % at {row['minimax_static_friction_kn']:.2f} kN"
-            + (f" (worst: {worst})" if worst else ""))
+        + (
+            [f"at {row['minimax_worst_speed_kmh']:g} km/h"]
+            if row["minimax_worst_speed_kmh"] is not None
+            else []
+        )
+    )
+    return (
+        f"no common window within {within_pct:g} %: the least worst-case excess is "
+        f"{row['minimax_excess_pct']:.1f} % at {row['minimax_static_friction_kn']:.2f} kN"
+        + (f" (worst: {worst})" if worst else "")
+    )
 
 
 # --------------------------------------------------------------------------------------
 # the report
 
 
-def build_report(directory: str | os.PathLike, within_pct: float | str = DEFAULT_WITHIN_PCT,
-                 speeds_kmh: tuple[float, float] | str | None = None,
-                 axes: Sequence[str] | None = None,
-                 bootstrap_samples: int = aggregate.BOOTSTRAP_SAMPLES,
-                 bootstrap_seed: int = aggregate.BOOTSTRAP_SEED) -> dict:
+def build_report(
+    directory: str | os.PathLike,
+    within_pct: float | str = DEFAULT_WITHIN_PCT,
+    speeds_kmh: tuple[float, float] | str | None = None,
+    axes: Sequence[str] | None = None,
+    bootstrap_samples: int = aggregate.BOOTSTRAP_SAMPLES,
+    bootstrap_seed: int = aggregate.BOOTSTRAP_SEED,
+) -> dict:
     """The ride report of the sweep in ``directory`` as a dict (see the module's docstring).
 
     ``within_pct``: the tolerance of the band and the window, percent of the minimum;
@@ -366,9 +422,12 @@ def build_report(directory: str | os.PathLike, within_pct: float | str = DEFAULT
     axes = _sweep_axes(directory, axes)
     runs = aggregate.read_runs(directory)
     if FRICTION_AXIS not in axes:
-        raise ParameterError("DIR", str(directory),
-                             f"has no {FRICTION_AXIS} axis (axes: {', '.join(axes)}): the "
-                             "report compares static friction forces")
+        raise ParameterError(
+            "DIR",
+            str(directory),
+            f"has no {FRICTION_AXIS} axis (axes: {', '.join(axes)}): the "
+            "report compares static friction forces",
+        )
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]
     if speeds_kmh is not None:
         speeds_kmh = _checked_speeds(runs, keys, speeds_kmh)
@@ -377,28 +436,36 @@ def build_report(directory: str | os.PathLike, within_pct: float | str = DEFAULT
         if metric not in runs.columns:
             omitted[metric] = "not in the runs table"
         elif not runs[metric].astype(float).notna().any():
-            omitted[metric] = ("undefined (NaN) in every run: the evaluated section or the "
-                               "lead-in is too short for it")
+            omitted[metric] = (
+                "undefined (NaN) in every run: the evaluated section or the "
+                "lead-in is too short for it"
+            )
         else:
             metrics.append(metric)
     if not metrics:
-        raise ParameterError("DIR", str(directory), "holds no ride measure to report ("
-                             + ", ".join(f"{m}: {why}" for m, why in omitted.items()) + ")")
+        raise ParameterError(
+            "DIR",
+            str(directory),
+            "holds no ride measure to report ("
+            + ", ".join(f"{m}: {why}" for m, why in omitted.items())
+            + ")",
+        )
     surf = aggregate.surface(runs, axes)
     window_keys = [k for k in keys if k != SPEED_AXIS]
     measures = {}
     rows_of = {}
     for metric in metrics:
-        rows_of[metric] = _measure_rows(runs, surf, axes, keys, metric, within_pct,
-                                        bootstrap_samples, bootstrap_seed)
+        rows_of[metric] = _measure_rows(
+            runs, surf, axes, keys, metric, within_pct, bootstrap_samples, bootstrap_seed
+        )
         _, unit = split_unit(metric)
         measures[metric] = {
-            "label": _MEASURE_TEXT[metric], "unit": unit,
+            "label": _MEASURE_TEXT[metric],
+            "unit": unit,
             "ensemble_column": aggregate.average_column(metric),
             "ensemble": _ENSEMBLE_TEXT[metric],
             "rows": rows_of[metric],
-            "window": _window_rows(rows_of, keys, window_keys, speeds_kmh, within_pct,
-                                   [metric]),
+            "window": _window_rows(rows_of, keys, window_keys, speeds_kmh, within_pct, [metric]),
         }
     n_seeds = int(runs[SEED_AXIS].nunique()) if SEED_AXIS in axes else 1
     tail = 50.0 * (1.0 - aggregate.CONFIDENCE)
@@ -413,16 +480,22 @@ def build_report(directory: str | os.PathLike, within_pct: float | str = DEFAULT
         "within_pct": within_pct,
         "speeds_kmh": list(speeds_kmh) if speeds_kmh is not None else None,
         "average": aggregate.DEFAULT_AVERAGE,
-        "bootstrap": {"samples": int(bootstrap_samples), "generator_seed": int(bootstrap_seed),
-                      "confidence_pct": 100.0 * aggregate.CONFIDENCE,
-                      "percentiles": [tail, 100.0 - tail],
-                      "method": "percentile interval of the optimum re-estimated on seeds "
-                                "drawn with replacement (numpy default_rng(generator_seed)), "
-                                "the same draw at every speed"},
+        "bootstrap": {
+            "samples": int(bootstrap_samples),
+            "generator_seed": int(bootstrap_seed),
+            "confidence_pct": 100.0 * aggregate.CONFIDENCE,
+            "percentiles": [tail, 100.0 - tail],
+            "method": "percentile interval of the optimum re-estimated on seeds "
+            "drawn with replacement (numpy default_rng(generator_seed)), "
+            "the same draw at every speed",
+        },
         "target_half_width_kn": TARGET_HALF_WIDTH_KN,
         "measures": measures,
-        "window_all_measures": _window_rows(rows_of, keys, window_keys, speeds_kmh,
-                                            within_pct, metrics) if len(metrics) > 1 else None,
+        "window_all_measures": _window_rows(
+            rows_of, keys, window_keys, speeds_kmh, within_pct, metrics
+        )
+        if len(metrics) > 1
+        else None,
         "omitted_measures": omitted,
     }
 
@@ -448,8 +521,11 @@ def _checked_speeds(runs: pd.DataFrame, keys: list[str], speeds_kmh) -> tuple[fl
         raise ParameterError("--speeds", shown, f"needs a {SPEED_AXIS} axis in the sweep")
     speeds = sorted(float(v) for v in runs[SPEED_AXIS].unique())
     if not any(lo <= v <= hi for v in speeds):
-        raise ParameterError("--speeds", shown, "must cover a speed of the sweep ("
-                             + ", ".join(f"{v:g}" for v in speeds) + " km/h)")
+        raise ParameterError(
+            "--speeds",
+            shown,
+            "must cover a speed of the sweep (" + ", ".join(f"{v:g}" for v in speeds) + " km/h)",
+        )
     return lo, hi
 
 
@@ -485,64 +561,103 @@ def measure_table(report: dict, metric: str) -> tuple[list[str], list[list[str]]
     """Header and rows (text) of the per-speed table of ``metric``."""
     keys = report["group_axes"]
     min_key = optimum_columns(metric)["min"]
-    header = [*keys, "static_friction_opt_kn", "static_friction_opt_ci_kn", "n_seeds",
-              "n_seeds_needed", min_key, "static_friction_band_kn", "flag"]
+    header = [
+        *keys,
+        "static_friction_opt_kn",
+        "static_friction_opt_ci_kn",
+        "n_seeds",
+        "n_seeds_needed",
+        min_key,
+        "static_friction_band_kn",
+        "flag",
+    ]
     body = []
     for row in report["measures"][metric]["rows"]:
-        flag = (f"flat above {row['flat_above_kn']:.2f} kN" if row["flat"] else
-                f"{row['grid_edge']} edge" if row["minimum_at_grid_edge"] else "")
-        body.append([*(_key_text(k, row[k]) for k in keys), _fmt(row["static_friction_opt_kn"]),
-                     _range(row["static_friction_opt_ci_lo_kn"],
-                            row["static_friction_opt_ci_hi_kn"]),
-                     _fmt(row["n_seeds"]), _fmt(row["n_seeds_needed"]), _sig(row[min_key]),
-                     _range(row["static_friction_band_lo_kn"], row["static_friction_band_hi_kn"]),
-                     flag])
+        flag = (
+            f"flat above {row['flat_above_kn']:.2f} kN"
+            if row["flat"]
+            else f"{row['grid_edge']} edge"
+            if row["minimum_at_grid_edge"]
+            else ""
+        )
+        body.append(
+            [
+                *(_key_text(k, row[k]) for k in keys),
+                _fmt(row["static_friction_opt_kn"]),
+                _range(row["static_friction_opt_ci_lo_kn"], row["static_friction_opt_ci_hi_kn"]),
+                _fmt(row["n_seeds"]),
+                _fmt(row["n_seeds_needed"]),
+                _sig(row[min_key]),
+                _range(row["static_friction_band_lo_kn"], row["static_friction_band_hi_kn"]),
+                flag,
+            ]
+        )
     return header, body
 
 
 def window_table(report: dict, rows: list[dict]) -> tuple[list[str], list[list[str]]]:
     """Header and rows (text) of a robust-window table."""
     window_keys = [k for k in report["group_axes"] if k != SPEED_AXIS]
-    header = [*window_keys, "speeds_kmh", "static_friction_window_kn",
-              "minimax_static_friction_kn", "minimax_excess_pct", "minimax_worst_speed_kmh"]
+    header = [
+        *window_keys,
+        "speeds_kmh",
+        "static_friction_window_kn",
+        "minimax_static_friction_kn",
+        "minimax_excess_pct",
+        "minimax_worst_speed_kmh",
+    ]
     body = []
     for row in rows:
         speeds = row["speeds_kmh"]
-        body.append([*(_key_text(k, row[k]) for k in window_keys),
-                     ", ".join(f"{v:g}" for v in speeds) if speeds else "–",
-                     _range(row["static_friction_window_lo_kn"],
-                            row["static_friction_window_hi_kn"]),
-                     _fmt(row["minimax_static_friction_kn"]),
-                     _fmt(row["minimax_excess_pct"], 1),
-                     _key_text(SPEED_AXIS, row["minimax_worst_speed_kmh"])
-                     if row["minimax_worst_speed_kmh"] is not None else "–"])
+        body.append(
+            [
+                *(_key_text(k, row[k]) for k in window_keys),
+                ", ".join(f"{v:g}" for v in speeds) if speeds else "–",
+                _range(row["static_friction_window_lo_kn"], row["static_friction_window_hi_kn"]),
+                _fmt(row["minimax_static_friction_kn"]),
+                _fmt(row["minimax_excess_pct"], 1),
+                _key_text(SPEED_AXIS, row["minimax_worst_speed_kmh"])
+                if row["minimax_worst_speed_kmh"] is not None
+                else "–",
+            ]
+        )
     return header, body
 
 
 def _pipe_table(header: list[str], body: list[list[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h)
-              for i, h in enumerate(header)]
+    widths = [
+        max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(header)
+    ]
 
     def line(cells):
         return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"
 
-    return "\n".join([line(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|",
-                      *(line(r) for r in body)])
+    return "\n".join(
+        [
+            line(header),
+            "|" + "|".join("-" * (w + 2) for w in widths) + "|",
+            *(line(r) for r in body),
+        ]
+    )
 
 
 def _preamble(report: dict) -> list[str]:
     b = report["bootstrap"]
     speeds = report["speeds_kmh"]
-    window_speeds = ("every speed of the sweep" if speeds is None else
-                     f"the speeds from {speeds[0]:g} to {speeds[1]:g} km/h")
+    window_speeds = (
+        "every speed of the sweep"
+        if speeds is None
+        else f"the speeds from {speeds[0]:g} to {speeds[1]:g} km/h"
+    )
     return [
         f"Sweep `{report['sweep_name']}` in `{report['directory']}`: {report['n_runs']} runs, "
         f"axes {' × '.join(report['axes'])}, {report['n_seeds']} seed"
         f"{'s' if report['n_seeds'] != 1 else ''}.",
         "",
         "- Each measure's value at a grid point is its ensemble value over the seeds, the "
-        "measure of all their sections pooled into one stretch of track: " + "; ".join(
-            f"{m['label']}: {m['ensemble']}" for m in report["measures"].values()) + ".",
+        "measure of all their sections pooled into one stretch of track: "
+        + "; ".join(f"{m['label']}: {m['ensemble']}" for m in report["measures"].values())
+        + ".",
         "- Optimum: the vertex of the parabola through the lowest grid point of the ensemble "
         "curve and its neighbours (as in optimum.parquet).",
         f"- {b['confidence_pct']:g} % confidence interval: the optimum re-estimated on "
@@ -568,28 +683,47 @@ def markdown_text(report: dict) -> str:
     """The report as Markdown (what ``frictionride report`` prints and writes to report.md)."""
     lines = [f"# Ride report: {report['sweep_name']}", "", *_preamble(report)]
     for metric, part in report["measures"].items():
-        lines += ["", f"## {part['label']} (`{metric}`)", "",
-                  _pipe_table(*measure_table(report, metric)), ""]
-        lines += [f"- {_key_line(report, row)}: {row['note']}"
-                  for row in part["rows"] if row["note"]]
+        lines += [
+            "",
+            f"## {part['label']} (`{metric}`)",
+            "",
+            _pipe_table(*measure_table(report, metric)),
+            "",
+        ]
+        lines += [
+            f"- {_key_line(report, row)}: {row['note']}" for row in part["rows"] if row["note"]
+        ]
         lines += _needed_lines(report, part["rows"])
-        lines += ["", "Robust window:", "", _pipe_table(*window_table(report, part["window"])),
-                  ""]
+        lines += ["", "Robust window:", "", _pipe_table(*window_table(report, part["window"])), ""]
         lines += [f"- {row['note']}" for row in part["window"]]
     if report["window_all_measures"]:
-        lines += ["", "## Robust window of all measures together", "",
-                  _pipe_table(*window_table(report, report["window_all_measures"])), ""]
+        lines += [
+            "",
+            "## Robust window of all measures together",
+            "",
+            _pipe_table(*window_table(report, report["window_all_measures"])),
+            "",
+        ]
         lines += [f"- {row['note']}" for row in report["window_all_measures"]]
     if report["omitted_measures"]:
-        lines += ["", "Not reported: " + "; ".join(
-            f"`{m}` ({why})" for m, why in report["omitted_measures"].items()) + "."]
+        lines += [
+            "",
+            "Not reported: "
+            + "; ".join(f"`{m}` ({why})" for m, why in report["omitted_measures"].items())
+            + ".",
+        ]
     return "\n".join(lines) + "\n"
 
 
 def _key_line(report: dict, row: dict) -> str:
     keys = report["group_axes"]
-    return ", ".join(f"{_key_text(k, row[k])} km/h" if k == SPEED_AXIS else
-                     f"{k} {_key_text(k, row[k])}" for k in keys) or "all runs"
+    return (
+        ", ".join(
+            f"{_key_text(k, row[k])} km/h" if k == SPEED_AXIS else f"{k} {_key_text(k, row[k])}"
+            for k in keys
+        )
+        or "all runs"
+    )
 
 
 def _needed_lines(report: dict, rows: list[dict]) -> list[str]:
@@ -597,9 +731,11 @@ def _needed_lines(report: dict, rows: list[dict]) -> list[str]:
     if not needed:
         return []
     target = report["target_half_width_kn"]
-    return [f"- Seeds for a {report['bootstrap']['confidence_pct']:g} % half-width of "
-            f"{target:g} kN: {max(needed)} (largest over the rows; the sweep has "
-            f"{report['n_seeds']})."]
+    return [
+        f"- Seeds for a {report['bootstrap']['confidence_pct']:g} % half-width of "
+        f"{target:g} kN: {max(needed)} (largest over the rows; the sweep has "
+        f"{report['n_seeds']})."
+    ]
 
 
 # --------------------------------------------------------------------------------------
@@ -623,8 +759,9 @@ def measure_figure(report: dict, metric: str):
     for i, row in enumerate(part["rows"]):
         colour = f"C{i % 10}"
         fs = np.array(row["curve"][FRICTION_AXIS], dtype=float)
-        y = np.array([np.nan if v is None else v for v in row["curve"][part["ensemble_column"]]],
-                     dtype=float)
+        y = np.array(
+            [np.nan if v is None else v for v in row["curve"][part["ensemble_column"]]], dtype=float
+        )
         ax.plot(fs, y, color=colour, marker=".", label=_row_label(report, row))
         lo, hi = row["static_friction_band_lo_kn"], row["static_friction_band_hi_kn"]
         if lo is not None:
@@ -641,17 +778,28 @@ def measure_figure(report: dict, metric: str):
             if lo is not None:
                 # a bar under the marker (a percentile interval need not hold the estimate)
                 y_bar = y_opt * (1.0 - 0.02 * (1 + i % 3))
-                ax.plot([lo, hi], [y_bar, y_bar], color=colour, linewidth=2.5, marker="|",
-                        markersize=8)
-            ax.plot([x_opt], [y_opt], color=colour, marker="v", markersize=8, linestyle="none",
-                    markerfacecolor="none" if row["minimum_at_grid_edge"] else colour)
+                ax.plot(
+                    [lo, hi], [y_bar, y_bar], color=colour, linewidth=2.5, marker="|", markersize=8
+                )
+            ax.plot(
+                [x_opt],
+                [y_opt],
+                color=colour,
+                marker="v",
+                markersize=8,
+                linestyle="none",
+                markerfacecolor="none" if row["minimum_at_grid_edge"] else colour,
+            )
     if lowest and max(top) > 0.9 * min(lowest):  # near the minima: the band, the intervals
         ax.set_ylim(0.9 * min(lowest), max(top))
     ax.set_xlabel(label(FRICTION_AXIS))
     ax.set_ylabel(f"{label(metric)}, ensemble")
     ax.grid(True, alpha=0.3, linewidth=0.6)
-    ax.set_title(f"band: within {report['within_pct']:g} % of the minimum; marker: optimum, "
-                 f"bar: {report['bootstrap']['confidence_pct']:g} % CI", fontsize="small")
+    ax.set_title(
+        f"band: within {report['within_pct']:g} % of the minimum; marker: optimum, "
+        f"bar: {report['bootstrap']['confidence_pct']:g} % CI",
+        fontsize="small",
+    )
     ax.legend(fontsize="small")
     return fig
 
@@ -668,19 +816,27 @@ def excess_figure(report: dict, metric: str):
     top = report["within_pct"]
     for i, row in enumerate(part["rows"]):
         fs = np.array(row["curve"][FRICTION_AXIS], dtype=float)
-        e = np.array([np.nan if v is None else v for v in row["curve"]["excess_pct"]],
-                     dtype=float)
+        e = np.array([np.nan if v is None else v for v in row["curve"]["excess_pct"]], dtype=float)
         ax.plot(fs, e, color=f"C{i % 10}", marker=".", label=_row_label(report, row))
         if np.isfinite(e).any():
             top = max(top, float(np.nanmax(e)))
-    ax.axhline(report["within_pct"], color="black", linestyle="--", linewidth=0.9,
-               label=f"tolerance {report['within_pct']:g} %")
+    ax.axhline(
+        report["within_pct"],
+        color="black",
+        linestyle="--",
+        linewidth=0.9,
+        label=f"tolerance {report['within_pct']:g} %",
+    )
     for window in part["window"]:
         for lo, hi in window["window_ranges_kn"]:
             ax.axvspan(lo, hi, color="tab:green", alpha=0.15, linewidth=0)
         if window["minimax_static_friction_kn"] is not None:
-            ax.axvline(window["minimax_static_friction_kn"], color="tab:red", linewidth=1.0,
-                       label="minimax: least worst-case excess")
+            ax.axvline(
+                window["minimax_static_friction_kn"],
+                color="tab:red",
+                linewidth=1.0,
+                label="minimax: least worst-case excess",
+            )
     ax.set_xlabel(label(FRICTION_AXIS))
     ax.set_ylabel("excess over the minimum [%]")
     ax.set_ylim(0.0, min(top, 10.0 * report["within_pct"]) * 1.05)
@@ -692,10 +848,13 @@ def excess_figure(report: dict, metric: str):
 
 def _html_table(header: list[str], body: list[list[str]], caption: str) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
-    rows = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>"
-                   for r in body)
-    return (f"<table><caption>{html.escape(caption)}</caption><thead><tr>{head}</tr></thead>"
-            f"<tbody>{rows}</tbody></table>")
+    rows = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body
+    )
+    return (
+        f"<table><caption>{html.escape(caption)}</caption><thead><tr>{head}</tr></thead>"
+        f"<tbody>{rows}</tbody></table>"
+    )
 
 
 def _img(png: bytes, alt: str) -> str:
@@ -720,54 +879,77 @@ def html_text(report: dict, figures: dict[str, list[bytes]] | None = None) -> st
     figures = figures if figures is not None else report_figures(report)
     e = html.escape
     first, *items = _preamble(report)
-    parts = [f"<h1>Ride report: {e(report['sweep_name'])}</h1>",
-             f"<p>{e(first.replace('`', ''))}</p>",
-             "<ul>" + "".join(f"<li>{e(item[2:])}</li>" for item in items if item) + "</ul>"]
+    parts = [
+        f"<h1>Ride report: {e(report['sweep_name'])}</h1>",
+        f"<p>{e(first.replace('`', ''))}</p>",
+        "<ul>" + "".join(f"<li>{e(item[2:])}</li>" for item in items if item) + "</ul>",
+    ]
     for metric, part in report["measures"].items():
         parts.append(f"<h2>{e(part['label'])} (<code>{e(metric)}</code>)</h2>")
-        parts.append(_html_table(*measure_table(report, metric),
-                                 f"{metric}: optimum, confidence interval, band and flags"))
-        notes = [f"{_key_line(report, row)}: {row['note']}" for row in part["rows"]
-                 if row["note"]] + [line[2:] for line in _needed_lines(report, part["rows"])]
+        parts.append(
+            _html_table(
+                *measure_table(report, metric),
+                f"{metric}: optimum, confidence interval, band and flags",
+            )
+        )
+        notes = [
+            f"{_key_line(report, row)}: {row['note']}" for row in part["rows"] if row["note"]
+        ] + [line[2:] for line in _needed_lines(report, part["rows"])]
         if notes:
             parts.append("<ul>" + "".join(f"<li>{e(n)}</li>" for n in notes) + "</ul>")
-        parts.append(_html_table(*window_table(report, part["window"]),
-                                 f"{metric}: robust window"))
-        parts.append("<ul>" + "".join(f"<li>{e(w['note'])}</li>" for w in part["window"])
-                     + "</ul>")
-        parts += [_img(png, f"{metric} figure {i + 1}")
-                  for i, png in enumerate(figures.get(metric, []))]
+        parts.append(_html_table(*window_table(report, part["window"]), f"{metric}: robust window"))
+        parts.append("<ul>" + "".join(f"<li>{e(w['note'])}</li>" for w in part["window"]) + "</ul>")
+        parts += [
+            _img(png, f"{metric} figure {i + 1}") for i, png in enumerate(figures.get(metric, []))
+        ]
     if report["window_all_measures"]:
         parts.append("<h2>Robust window of all measures together</h2>")
-        parts.append(_html_table(*window_table(report, report["window_all_measures"]),
-                                 "all measures: robust window"))
-        parts.append("<ul>" + "".join(f"<li>{e(w['note'])}</li>"
-                                      for w in report["window_all_measures"]) + "</ul>")
+        parts.append(
+            _html_table(
+                *window_table(report, report["window_all_measures"]), "all measures: robust window"
+            )
+        )
+        parts.append(
+            "<ul>"
+            + "".join(f"<li>{e(w['note'])}</li>" for w in report["window_all_measures"])
+            + "</ul>"
+        )
     if report["omitted_measures"]:
-        parts.append("<p>Not reported: " + e("; ".join(
-            f"{m} ({why})" for m, why in report["omitted_measures"].items())) + ".</p>")
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>Ride report: {e(report['sweep_name'])}</title><style>{_STYLE}</style>"
-            "</head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
+        parts.append(
+            "<p>Not reported: "
+            + e("; ".join(f"{m} ({why})" for m, why in report["omitted_measures"].items()))
+            + ".</p>"
+        )
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>Ride report: {e(report['sweep_name'])}</title><style>{_STYLE}</style>"
+        "</head><body>\n" + "\n".join(parts) + "\n</body></html>\n"
+    )
 
 
 def report_figures(report: dict) -> dict[str, list[bytes]]:
     """PNG bytes of the figures of every measure: :func:`measure_figure`, :func:`excess_figure`."""
     from .figures import png_bytes
 
-    return {metric: [png_bytes(measure_figure(report, metric)),
-                     png_bytes(excess_figure(report, metric))]
-            for metric in report["measures"]}
+    return {
+        metric: [
+            png_bytes(measure_figure(report, metric)),
+            png_bytes(excess_figure(report, metric)),
+        ]
+        for metric in report["measures"]
+    }
 
 
 def write_report(directory: str | os.PathLike, report: dict) -> list[Path]:
     """Write ``DIR/report.md`` and ``DIR/report.html`` atomically; returns their paths."""
     directory = Path(directory)
     texts = {REPORT_MD: markdown_text(report), REPORT_HTML: html_text(report)}
-    return [storage.write_atomically(directory / name,
-                                     lambda tmp, text=text: Path(tmp).write_text(
-                                         text, encoding="utf-8"))
-            for name, text in texts.items()]
+    return [
+        storage.write_atomically(
+            directory / name, lambda tmp, text=text: Path(tmp).write_text(text, encoding="utf-8")
+        )
+        for name, text in texts.items()
+    ]
 
 
 def report_json(report: dict, written: Sequence[Path] = ()) -> str:
@@ -775,8 +957,11 @@ def report_json(report: dict, written: Sequence[Path] = ()) -> str:
     return storage.to_json({**report, "written": [str(p) for p in written]})
 
 
-def report(directory: str | os.PathLike, within_pct: float | str = DEFAULT_WITHIN_PCT,
-           speeds_kmh: tuple[float, float] | str | None = None) -> dict[str, pd.DataFrame]:
+def report(
+    directory: str | os.PathLike,
+    within_pct: float | str = DEFAULT_WITHIN_PCT,
+    speeds_kmh: tuple[float, float] | str | None = None,
+) -> dict[str, pd.DataFrame]:
     """The report's tables as DataFrames (``frictionride.report(DIR)``), writing nothing:
     ``{metric: its per-speed table}`` for each ride measure reported, ``"window_<metric>"``
     for each measure's robust window, and ``"window"`` for all measures at once (where there
@@ -794,4 +979,3 @@ def report(directory: str | os.PathLike, within_pct: float | str = DEFAULT_WITHI
 
 
 make_callable(__name__, report)
-

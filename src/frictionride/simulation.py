@@ -12,8 +12,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import comfort, convolution, irregularity, kernel, metrics, profile_file, track
-from . import vehicle as vehicles
+from . import (
+    comfort,
+    convolution,
+    irregularity,
+    kernel,
+    metrics,
+    profile_file,
+    track,
+    vehicle as vehicles,
+)
 from .errors import ParameterError
 from .parameters import Parameters, chirp_end_s, resolve
 
@@ -34,8 +42,9 @@ _NO_SERIES = np.empty((kernel.N_SERIES, 0))
 _FULL_HISTORY_TOLERANCE = 1e-300
 
 
-def green_for(params: Parameters, speed_ms: float | None = None,
-              offset_m: float = 0.0) -> track.GreenFunction | None:
+def green_for(
+    params: Parameters, speed_ms: float | None = None, offset_m: float = 0.0
+) -> track.GreenFunction | None:
     """The track's moving-frame Green's function for ``params`` (disk-cached); None for a
     rigid track. ``offset_m``: the deflection that far ahead of the impulse (the coupling
     between two wheels, :func:`coupling_for`).
@@ -47,8 +56,9 @@ def green_for(params: Parameters, speed_ms: float | None = None,
         return None
     tolerance = params["track.green_tolerance"]
     if params["run.convolution"] == "full":
-        sigma = track.decay_rate_per_s(params["track.mass_per_length_kg_per_m"],
-                                       params["track.foundation_damping_ns_per_m2"])
+        sigma = track.decay_rate_per_s(
+            params["track.mass_per_length_kg_per_m"], params["track.foundation_damping_ns_per_m2"]
+        )
         duration = (time_grid(params).n_steps + 2) * params.dt_s
         tolerance = min(tolerance, max(math.exp(-sigma * duration), _FULL_HISTORY_TOLERANCE))
     return track.compute_green_function(
@@ -69,12 +79,16 @@ def profile_for(params: Parameters) -> irregularity.Profile:
     # the time grid's last step can fall up to a step and a half past the run's length
     # (the lead-in and the section are each rounded to whole steps); the front wheel runs
     # the vehicle's length ahead of the rear one
-    length = (params.total_length_m + 2 * params.speed_ms * params.dt_s
-              + float(np.ptp(vehicles.wheel_positions_m(params))))
+    length = (
+        params.total_length_m
+        + 2 * params.speed_ms * params.dt_s
+        + float(np.ptp(vehicles.wheel_positions_m(params)))
+    )
     path = params["irregularity.profile_path"]
     if path is not None:
-        prof = profile_file.read_profile(path, params.total_length_m,
-                                         lead_in_m=params.lead_in_m, reach_m=length)
+        prof = profile_file.read_profile(
+            path, params.total_length_m, lead_in_m=params.lead_in_m, reach_m=length
+        )
     else:
         prof = irregularity.synthesize(
             params.irregularity_amplitude_m_rad,
@@ -85,8 +99,9 @@ def profile_for(params: Parameters) -> irregularity.Profile:
         )
     rms_mm = params["irregularity.rms_mm"]
     if rms_mm is not None:
-        prof = irregularity.rescaled_to_rms(prof, rms_mm * 1e-3, params.lead_in_m,
-                                            params.total_length_m)
+        prof = irregularity.rescaled_to_rms(
+            prof, rms_mm * 1e-3, params.lead_in_m, params.total_length_m
+        )
     return prof
 
 
@@ -120,9 +135,15 @@ def profile_samples(params: Parameters, grid: TimeGrid, profile: irregularity.Pr
     return np.ascontiguousarray(r, dtype=np.float64), params.speed_ms * float(profile.slope(0.0))
 
 
-def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int,
-                    history_steps: int | None = None, method: str | None = None,
-                    fit_scale: float = 1.0, min_head_steps: int = 0) -> convolution.Convolution:
+def convolution_for(
+    params: Parameters,
+    green: track.GreenFunction,
+    n_steps: int,
+    history_steps: int | None = None,
+    method: str | None = None,
+    fit_scale: float = 1.0,
+    min_head_steps: int = 0,
+) -> convolution.Convolution:
     """The run's convolution (``run.convolution`` unless ``method``), the history cut at
     the Green's function's length; none at all on a rigid track. The recursive tail's fit
     meets ``run.convolution_tolerance`` times ``fit_scale`` of the largest weight (a cross
@@ -136,16 +157,25 @@ def convolution_for(params: Parameters, green: track.GreenFunction, n_steps: int
     try:
         # the Green's function itself: a cross function (offset_m != 0) brings its exact
         # hat weights, a wheel's own is taken by its samples
-        return convolution.build(green, params.dt_s, length,
-                                 params["run.convolution_quadrature"],
-                                 method or params["run.convolution"], tolerance, n_steps,
-                                 green.tolerance, min_head_steps=min_head_steps)
+        return convolution.build(
+            green,
+            params.dt_s,
+            length,
+            params["run.convolution_quadrature"],
+            method or params["run.convolution"],
+            tolerance,
+            n_steps,
+            green.tolerance,
+            min_head_steps=min_head_steps,
+        )
     except convolution.ConvolutionFitError as exc:
         raise ParameterError(
-            "run.convolution_tolerance", tolerance,
+            "run.convolution_tolerance",
+            tolerance,
             f"cannot be met by the recursive convolution at run.dt_s = {params.dt_s:g} s "
             f"and run.speed_kmh = {params['run.speed_kmh']:g} on this track (best fit error "
-            f"{exc.error:.3g}); use a larger tolerance or run.convolution = direct") from None
+            f"{exc.error:.3g}); use a larger tolerance or run.convolution = direct",
+        ) from None
 
 
 def lane_vehicle(params: Parameters) -> list[float]:
@@ -190,10 +220,21 @@ class LaneOutputs:
     stats: np.ndarray
 
 
-def run_lanes(conv: convolution.Convolution, vehicle: np.ndarray, r_m: np.ndarray,
-              v0_ms: float, dt_s: float, n_lead: int = 0, *, zr0_m: float = 0.0,
-              keep_steps: int = 0, series: np.ndarray | None = None,
-              fir: np.ndarray | None = None, down: int = 1, n_dec: int = 0) -> LaneOutputs:
+def run_lanes(
+    conv: convolution.Convolution,
+    vehicle: np.ndarray,
+    r_m: np.ndarray,
+    v0_ms: float,
+    dt_s: float,
+    n_lead: int = 0,
+    *,
+    zr0_m: float = 0.0,
+    keep_steps: int = 0,
+    series: np.ndarray | None = None,
+    fir: np.ndarray | None = None,
+    down: int = 1,
+    n_dec: int = 0,
+) -> LaneOutputs:
     """The compiled lanes kernel (:func:`frictionride.kernel.run_lanes`) on the vehicle
     table ``vehicle`` (a row of :data:`~frictionride.kernel.LANE_FIELDS` per lane, as
     :func:`lane_vehicle` makes) over the profile ``r_m`` with the convolution ``conv``: the
@@ -204,34 +245,69 @@ def run_lanes(conv: convolution.Convolution, vehicle: np.ndarray, r_m: np.ndarra
     vehicle = np.ascontiguousarray(vehicle, dtype=np.float64)
     r = np.ascontiguousarray(r_m, dtype=np.float64)
     if vehicle.ndim != 2 or vehicle.shape[1] != len(kernel.LANE_FIELDS):
-        raise ValueError(f"vehicle must be a table of {len(kernel.LANE_FIELDS)} columns "
-                         f"(kernel.LANE_FIELDS), not of shape {vehicle.shape}")
+        raise ValueError(
+            f"vehicle must be a table of {len(kernel.LANE_FIELDS)} columns "
+            f"(kernel.LANE_FIELDS), not of shape {vehicle.shape}"
+        )
     if conv.poles.size > kernel.TERMS_CAP:
-        raise ValueError(f"the kernel takes at most {kernel.TERMS_CAP} exponential terms, "
-                         f"not {conv.poles.size}")
+        raise ValueError(
+            f"the kernel takes at most {kernel.TERMS_CAP} exponential terms, not {conv.poles.size}"
+        )
     if r.ndim != 1 or r.size < 2 or not 0 <= n_lead < r.size or keep_steps > r.size:
-        raise ValueError(f"a profile of at least 2 steps with 0 <= n_lead < its {r.size} "
-                         "steps and at most that many kept")
-    if series is not None and series.shape not in ((kernel.N_SERIES, r.size),
-                                                   (kernel.N_SERIES, 0)):
-        raise ValueError(f"series must be of shape {(kernel.N_SERIES, r.size)} (or 0 wide: "
-                         "none)")
+        raise ValueError(
+            f"a profile of at least 2 steps with 0 <= n_lead < its {r.size} "
+            "steps and at most that many kept"
+        )
+    if series is not None and series.shape not in ((kernel.N_SERIES, r.size), (kernel.N_SERIES, 0)):
+        raise ValueError(f"series must be of shape {(kernel.N_SERIES, r.size)} (or 0 wide: none)")
     n = vehicle.shape[0]
-    out = LaneOutputs(np.empty((n, keep_steps)), np.empty((n, keep_steps), dtype=np.uint8),
-                      np.empty((n, keep_steps)), np.empty(n), np.empty((n, 3)),
-                      np.empty((n, n_dec)), np.empty((n, kernel.N_STATS)))
-    kernel.run_lanes(conv.head, float(conv.c0), conv.poles, conv.residues, r, float(v0_ms),
-                     float(zr0_m), vehicle, float(dt_s), int(n_lead), out.ac, out.stick, out.dq,
-                     out.a2, out.loss, _NO_SERIES if series is None else series,
-                     np.ones(1) if fir is None else fir, int(down), out.dec, out.stats)
+    out = LaneOutputs(
+        np.empty((n, keep_steps)),
+        np.empty((n, keep_steps), dtype=np.uint8),
+        np.empty((n, keep_steps)),
+        np.empty(n),
+        np.empty((n, 3)),
+        np.empty((n, n_dec)),
+        np.empty((n, kernel.N_STATS)),
+    )
+    kernel.run_lanes(
+        conv.head,
+        float(conv.c0),
+        conv.poles,
+        conv.residues,
+        r,
+        float(v0_ms),
+        float(zr0_m),
+        vehicle,
+        float(dt_s),
+        int(n_lead),
+        out.ac,
+        out.stick,
+        out.dq,
+        out.a2,
+        out.loss,
+        _NO_SERIES if series is None else series,
+        np.ones(1) if fir is None else fir,
+        int(down),
+        out.dec,
+        out.stats,
+    )
     return out
 
 
-def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, v0_ms: float,
-               history_steps: int | None = None, method: str | None = None,
-               zr0_m: float = 0.0, conv: convolution.Convolution | None = None,
-               n_lead: int = 0, a2_out: np.ndarray | None = None,
-               loss_out: np.ndarray | None = None) -> np.ndarray:
+def run_kernel(
+    params: Parameters,
+    green: track.GreenFunction,
+    r_m: np.ndarray,
+    v0_ms: float,
+    history_steps: int | None = None,
+    method: str | None = None,
+    zr0_m: float = 0.0,
+    conv: convolution.Convolution | None = None,
+    n_lead: int = 0,
+    a2_out: np.ndarray | None = None,
+    loss_out: np.ndarray | None = None,
+) -> np.ndarray:
     """Run the compiled kernel on one vehicle (one lane, the same code a sweep runs); returns
     the ``(len(kernel.SERIES), n + 1)`` series array.
 
@@ -246,8 +322,9 @@ def run_kernel(params: Parameters, green: track.GreenFunction, r_m: np.ndarray, 
     if conv is None:
         conv = convolution_for(params, green, n_steps, history_steps, method)
     out = np.empty((kernel.N_SERIES, n_steps + 1))
-    lanes = run_lanes(conv, [lane_vehicle(params)], r_m, v0_ms, params.dt_s, n_lead,
-                      zr0_m=zr0_m, series=out)
+    lanes = run_lanes(
+        conv, [lane_vehicle(params)], r_m, v0_ms, params.dt_s, n_lead, zr0_m=zr0_m, series=out
+    )
     if a2_out is not None:
         a2_out[:] = lanes.a2
     if loss_out is not None:
@@ -263,15 +340,26 @@ def streamed_filter(params: Parameters, grid: "TimeGrid") -> tuple[np.ndarray, i
     V / wavelength_min beyond the band the working rate keeps."""
     fs = 1.0 / grid.dt_s
     hf_cutoff = params.speed_ms / params["irregularity.wavelength_min_m"]
-    if (grid.n_steps + 1 - grid.n_lead < 8 or fs < comfort.MIN_RATE_HZ
-            or hf_cutoff >= comfort.KEPT_BAND_HZ):
+    if (
+        grid.n_steps + 1 - grid.n_lead < 8
+        or fs < comfort.MIN_RATE_HZ
+        or hf_cutoff >= comfort.KEPT_BAND_HZ
+    ):
         return np.ones(1), 1
     return comfort.streamed_filter(fs)
 
 
-def run_group(lane_params: list[Parameters], grid: "TimeGrid", conv: convolution.Convolution,
-              r_m: np.ndarray, v0_ms: float, profile: irregularity.Profile, numerics: dict,
-              profile_stats: dict | None = None, series: np.ndarray | None = None) -> list[dict]:
+def run_group(
+    lane_params: list[Parameters],
+    grid: "TimeGrid",
+    conv: convolution.Convolution,
+    r_m: np.ndarray,
+    v0_ms: float,
+    profile: irregularity.Profile,
+    numerics: dict,
+    profile_stats: dict | None = None,
+    series: np.ndarray | None = None,
+) -> list[dict]:
     """Run vehicles on one track and profile (one kernel call) and return each one's
     summary: the one pipeline of :func:`simulate` (a group of one) and of a sweep's groups.
 
@@ -281,8 +369,18 @@ def run_group(lane_params: list[Parameters], grid: "TimeGrid", conv: convolution
     of the first lane."""
     n_all = grid.n_steps + 1
     fir, down = streamed_filter(lane_params[0], grid)
-    lanes = run_lanes(conv, [lane_vehicle(p) for p in lane_params], r_m, v0_ms, grid.dt_s,
-                      grid.n_lead, series=series, fir=fir, down=down, n_dec=-(-n_all // down))
+    lanes = run_lanes(
+        conv,
+        [lane_vehicle(p) for p in lane_params],
+        r_m,
+        v0_ms,
+        grid.dt_s,
+        grid.n_lead,
+        series=series,
+        fir=fir,
+        down=down,
+        n_dec=-(-n_all // down),
+    )
     dec, stats, a2, loss = lanes.dec, lanes.stats, lanes.a2, lanes.loss
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
@@ -291,12 +389,22 @@ def run_group(lane_params: list[Parameters], grid: "TimeGrid", conv: convolution
     for j, params in enumerate(lane_params):
         section = metrics.Section.of_kernel(stats[j], n_all - grid.n_lead)
         if down > 1:
-            signal = {"resampled": comfort.finish_streamed(dec[j], fs, n_all, 0.0,
-                                                           section.ac_last)}
+            signal = {"resampled": comfort.finish_streamed(dec[j], fs, n_all, 0.0, section.ac_last)}
         else:
             signal = {"ac": dec[j]}
-        out.append(summary_of(params, grid, section, profile, numerics, profile_stats,
-                              float(a2[j]), loss[j], **signal))
+        out.append(
+            summary_of(
+                params,
+                grid,
+                section,
+                profile,
+                numerics,
+                profile_stats,
+                float(a2[j]),
+                loss[j],
+                **signal,
+            )
+        )
     return out
 
 
@@ -309,12 +417,18 @@ def profile_summary(params: Parameters, profile: irregularity.Profile) -> dict:
     """RMS and peak of the irregularity over the evaluated section (mm): the same for every
     run of a sweep group, so a group computes it once."""
     x0, x1 = params.lead_in_m, params.total_length_m
-    return {"irregularity_rms_mm": profile.rms_m(x0, x1) * 1e3,
-            "irregularity_peak_mm": profile.peak_m(x0, x1) * 1e3}
+    return {
+        "irregularity_rms_mm": profile.rms_m(x0, x1) * 1e3,
+        "irregularity_peak_mm": profile.peak_m(x0, x1) * 1e3,
+    }
 
 
-def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunction | None,
-                     conv: convolution.Convolution) -> dict:
+def numerics_summary(
+    params: Parameters,
+    grid: TimeGrid,
+    green: track.GreenFunction | None,
+    conv: convolution.Convolution,
+) -> dict:
     """The numerics that produced a run, for its summary and its row: time step and steps,
     the evaluated section's place, the convolution (method, exact head, exponential terms,
     achieved fit error) and the Green's function's cut time."""
@@ -335,10 +449,19 @@ def numerics_summary(params: Parameters, grid: TimeGrid, green: track.GreenFunct
     }
 
 
-def summary_of(params: Parameters, grid: TimeGrid, section: "metrics.Section",
-               profile: irregularity.Profile, numerics: dict, profile_stats: dict | None = None,
-               a2_correction: float = 0.0, loss: np.ndarray | None = None, *,
-               resampled=None, ac: np.ndarray | None = None) -> dict:
+def summary_of(
+    params: Parameters,
+    grid: TimeGrid,
+    section: "metrics.Section",
+    profile: irregularity.Profile,
+    numerics: dict,
+    profile_stats: dict | None = None,
+    a2_correction: float = 0.0,
+    loss: np.ndarray | None = None,
+    *,
+    resampled=None,
+    ac: np.ndarray | None = None,
+) -> dict:
     """The run's summary dict from its evaluated ``section`` (:class:`metrics.Section`)
     and its car body acceleration over the whole run, at the working rate (``resampled``,
     ``(y, fs_work_hz)``) or at full rate (``ac``); every metric is taken over the section,
@@ -358,14 +481,23 @@ def summary_of(params: Parameters, grid: TimeGrid, section: "metrics.Section",
         "contact_law": params["contact.law"],
         **numerics,
     }
-    summary.update(metrics.summarize_section(
-        section, n_all=grid.n_steps + 1, n_lead=grid.n_lead, dt_s=grid.dt_s,
-        distance_m=params["run.distance_m"], a2_correction=a2_correction,
-        hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
-        wb_weighting=params["comfort.wb_weighting"], resampled=resampled, ac=ac,
-        contact_loss=(float(loss[0]), int(loss[1])) if (loss is not None and
-                                                         params["contact.law"] == "hertz") else None,
-    ))
+    summary.update(
+        metrics.summarize_section(
+            section,
+            n_all=grid.n_steps + 1,
+            n_lead=grid.n_lead,
+            dt_s=grid.dt_s,
+            distance_m=params["run.distance_m"],
+            a2_correction=a2_correction,
+            hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+            wb_weighting=params["comfort.wb_weighting"],
+            resampled=resampled,
+            ac=ac,
+            contact_loss=(float(loss[0]), int(loss[1]))
+            if (loss is not None and params["contact.law"] == "hertz")
+            else None,
+        )
+    )
     summary.update(profile_summary(params, profile) if profile_stats is None else profile_stats)
     return summary
 
@@ -383,8 +515,11 @@ def series_frame(grid: TimeGrid, params: Parameters, r_m: np.ndarray, out: np.nd
     return pd.DataFrame(data)
 
 
-def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any] | None = None,
-             series: bool = True) -> RunResult:
+def simulate(
+    preset: str | Mapping[str, Any] = "paper",
+    overrides: Mapping[str, Any] | None = None,
+    series: bool = True,
+) -> RunResult:
     """Run the oscillator over the track once.
 
     ``preset`` names a parameter preset (``"paper"``) or is a full parameter mapping;
@@ -403,15 +538,24 @@ def simulate(preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, 
     r, v0 = profile_samples(params, grid, profile)
     conv = convolution_for(params, green, grid.n_steps)
     out = np.empty((kernel.N_SERIES, grid.n_steps + 1 if series else 0))
-    summary, = run_group([params], grid, conv, r, v0, profile,
-                         numerics_summary(params, grid, green, conv), series=out)
+    (summary,) = run_group(
+        [params],
+        grid,
+        conv,
+        r,
+        v0,
+        profile,
+        numerics_summary(params, grid, green, conv),
+        series=out,
+    )
     frame = series_frame(grid, params, r, out) if series else None
     summary["elapsed_s"] = time.perf_counter() - started
     return RunResult(params, summary, frame)
 
 
-def green_function(preset: str | Mapping[str, Any] = "paper",
-                   overrides: Mapping[str, Any] | None = None):
+def green_function(
+    preset: str | Mapping[str, Any] = "paper", overrides: Mapping[str, Any] | None = None
+):
     """The moving-frame Green's function at the contact point as a DataFrame
     (``t_s``, ``g_m_per_ns``); its summary is in ``frame.attrs["summary"]``.
 
@@ -464,9 +608,9 @@ class Coupling:
         poles = np.zeros((len(self.pairs), n_terms), dtype=np.complex128)
         residues = np.zeros((len(self.pairs), n_terms), dtype=np.complex128)
         for p, c in enumerate(self.convolutions):
-            heads[p, :c.head.size] = c.head  # c_H..c_1
-            poles[p, :c.poles.size] = c.poles
-            residues[p, :c.poles.size] = c.residues
+            heads[p, : c.head.size] = c.head  # c_H..c_1
+            poles[p, : c.poles.size] = c.poles
+            residues[p, : c.poles.size] = c.residues
         head_len = np.array([c.head.size for c in self.convolutions], dtype=np.int64)
         c0s = np.array([c.c0 for c in self.convolutions])
         pair_i = np.array([i for i, _ in self.pairs], dtype=np.int64)
@@ -478,14 +622,27 @@ class Coupling:
             return " ".join(f"{i + 1}-{j + 1}" for i, j, *_ in pairs)
 
         cross = [(i, j) for i, j in self.pairs if i != j]
-        return {"coupled_pairs": names(cross),
-                "dropped_pairs": names(self.dropped),
-                "dropped_coupling_max": max((rt for *_, rt in self.dropped), default=0.0)}
+        exact = [
+            (i, j)
+            for (i, j), c in zip(self.pairs, self.convolutions)
+            if i != j and c.method != "recursive"
+        ]
+        return {
+            "coupled_pairs": names(cross),
+            # pairs summed over their whole history: a tail no fit could meet
+            "direct_pairs": names(exact),
+            "dropped_pairs": names(self.dropped),
+            "dropped_coupling_max": max((rt for *_, rt in self.dropped), default=0.0),
+        }
 
 
-def coupling_for(params: Parameters, n_steps: int, positions_m: np.ndarray,
-                 green: track.GreenFunction | None = None,
-                 conv: convolution.Convolution | None = None) -> Coupling:
+def coupling_for(
+    params: Parameters,
+    n_steps: int,
+    positions_m: np.ndarray,
+    green: track.GreenFunction | None = None,
+    conv: convolution.Convolution | None = None,
+) -> Coupling:
     """The beam's coupling of wheels at ``positions_m`` (ahead positive): every wheel's own
     convolution (``conv``, of ``green``, if already made) and, for every ordered pair, the
     convolution of the Green's function at their offset, kept where its
@@ -510,8 +667,9 @@ def coupling_for(params: Parameters, n_steps: int, positions_m: np.ndarray,
                 continue
             offset = float(positions_m[i] - positions_m[j])
             if offset not in at_offset:
-                at_offset[offset] = _cross_convolution(params, green_for(params, offset_m=offset),
-                                                       n_steps, own, tolerance)
+                at_offset[offset] = _cross_convolution(
+                    params, green_for(params, offset_m=offset), n_steps, own, tolerance
+                )
             cross, ratio = at_offset[offset]
             if ratio < tolerance:
                 dropped.append((i, j, ratio))
@@ -526,8 +684,13 @@ def _largest_weight(conv: convolution.Convolution) -> float:
     return max(abs(conv.c0), float(np.max(np.abs(conv.head), initial=0.0)))
 
 
-def _cross_convolution(params: Parameters, green: track.GreenFunction, n_steps: int,
-                       own: convolution.Convolution, tolerance: float):
+def _cross_convolution(
+    params: Parameters,
+    green: track.GreenFunction,
+    n_steps: int,
+    own: convolution.Convolution,
+    tolerance: float,
+):
     """``(convolution, coupling ratio)`` of a cross Green's function: its weights summed
     against the wheel's own ``own`` (both as direct sums over the history, exact); where it
     is kept, the run's method, its tail fitted to ``run.convolution_tolerance`` of the
@@ -538,16 +701,28 @@ def _cross_convolution(params: Parameters, green: track.GreenFunction, n_steps: 
     if ratio < tolerance or params["run.convolution"] != "recursive":
         return direct, ratio
     scale = _largest_weight(own) / max(_largest_weight(direct), 1e-300)
-    chirp_s = chirp_end_s(params["track.bending_stiffness_nm2"],
-                          params["track.mass_per_length_kg_per_m"],
-                          params["track.foundation_stiffness_n_per_m2"],
-                          params["track.foundation_damping_ns_per_m2"], green.offset_m)
-    head = min(math.ceil(chirp_s / params.dt_s), direct.head.size)
-    return convolution_for(params, green, n_steps, fit_scale=scale, min_head_steps=head), ratio
+    chirp_s = chirp_end_s(
+        params["track.bending_stiffness_nm2"],
+        params["track.mass_per_length_kg_per_m"],
+        params["track.foundation_stiffness_n_per_m2"],
+        params["track.foundation_damping_ns_per_m2"],
+        green.offset_m,
+    )
+    head = math.ceil(chirp_s / params.dt_s)
+    if head >= direct.head.size:  # the chirp outlasts the history: nothing left to fit
+        return direct, ratio
+    try:
+        return (
+            convolution_for(params, green, n_steps, fit_scale=scale, min_head_steps=head),
+            ratio,
+        )
+    except ParameterError:  # no fit meets the tolerance: the exact sum, slower
+        return direct, ratio
 
 
-def wheel_profiles(params: Parameters, grid: TimeGrid, profile: irregularity.Profile,
-                   positions_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wheel_profiles(
+    params: Parameters, grid: TimeGrid, profile: irregularity.Profile, positions_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``(r, slope)``: the profile under every wheel at every step, r(V t + x_i - x_rear)
     (m; the rear wheel starts at the profile's 0), and each wheel's start velocity
     V r'(x_i - x_rear) (m/s)."""
@@ -562,7 +737,7 @@ def wheel_profiles(params: Parameters, grid: TimeGrid, profile: irregularity.Pro
 def _output_key(key: str, output: str) -> str:
     for unit in ("_ms2",):
         if key.endswith(unit):
-            return f"{key[:-len(unit)]}_{output}{unit}"
+            return f"{key[: -len(unit)]}_{output}{unit}"
     return f"{key}_{output}"
 
 
@@ -570,11 +745,18 @@ def _output_key(key: str, output: str) -> str:
 _OUTPUT_METRICS = ("a_eff_ms2", "a_max_ms2", "a_wb_rms_ms2", "sperling_wz")
 
 
-def run_vehicle_group(lane_params: list[Parameters], grid: TimeGrid, coupling: Coupling,
-                      r_m: np.ndarray, slope_ms: np.ndarray, profile: irregularity.Profile,
-                      numerics: dict, profile_stats: dict | None = None,
-                      series: dict | None = None,
-                      models: list[vehicles.Vehicle] | None = None) -> list[dict]:
+def run_vehicle_group(
+    lane_params: list[Parameters],
+    grid: TimeGrid,
+    coupling: Coupling,
+    r_m: np.ndarray,
+    slope_ms: np.ndarray,
+    profile: irregularity.Profile,
+    numerics: dict,
+    profile_stats: dict | None = None,
+    series: dict | None = None,
+    models: list[vehicles.Vehicle] | None = None,
+) -> list[dict]:
     """:func:`run_group` for vehicles with several wheels: run every lane's vehicle on the
     group's track and profile (``r_m``, one row per wheel, and ``slope_ms``) and return each
     one's summary. ``series``, a dict, receives the first lane's full series. ``models``:
@@ -590,8 +772,7 @@ def run_vehicle_group(lane_params: list[Parameters], grid: TimeGrid, coupling: C
     n_c, n_el, n_o = len(m0.contacts), len(m0.elements), len(m0.outputs)
     q_start, v_start = m0.start(r_m[:, 0], slope_ms)
     mats = [m.step_matrices(grid.dt_s) for m in models]
-    a_inv, ymat, wmat, mbt, bmb = (np.ascontiguousarray([mt[k] for mt in mats])
-                                   for k in range(5))
+    a_inv, ymat, wmat, mbt, bmb = (np.ascontiguousarray([mt[k] for mt in mats]) for k in range(5))
     acc = np.empty((n_lanes, n_o, n_all))
     dq = np.empty((n_lanes, n_c, n_all))
     stick = np.empty((n_lanes, n_el, n_all), dtype=np.uint8)
@@ -601,38 +782,88 @@ def run_vehicle_group(lane_params: list[Parameters], grid: TimeGrid, coupling: C
     ff = np.empty((n_el, width))
     counts = np.zeros((n_lanes, kernel.N_COUNTS))
     kernel.run_vehicle_lanes(
-        *coupling.kernel_arguments(), r_m, q_start, v_start, m0.element_rows(),
-        m0.contact_rows(), m0.output_rows(),
+        *coupling.kernel_arguments(),
+        r_m,
+        q_start,
+        v_start,
+        m0.element_rows(),
+        m0.contact_rows(),
+        m0.output_rows(),
         np.ascontiguousarray([m.element_table() for m in models]),
         np.ascontiguousarray([m.contact_table() for m in models]),
-        a_inv, ymat, wmat, mbt, bmb, grid.dt_s, acc, dq, stick, coords, w, ff, counts)
+        a_inv,
+        ymat,
+        wmat,
+        mbt,
+        bmb,
+        grid.dt_s,
+        acc,
+        dq,
+        stick,
+        coords,
+        w,
+        ff,
+        counts,
+    )
     if series is not None:
-        series.update(coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0],
-                      stick=stick[0], model=m0)
+        series.update(
+            coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0], stick=stick[0], model=m0
+        )
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
     out = []
     for lane, (params, model) in enumerate(zip(lane_params, models)):
-        out.append(_vehicle_summary(params, model, grid, acc[lane], dq[lane], stick[lane],
-                                    counts[lane], profile, numerics, profile_stats))
+        out.append(
+            _vehicle_summary(
+                params,
+                model,
+                grid,
+                acc[lane],
+                dq[lane],
+                stick[lane],
+                counts[lane],
+                profile,
+                numerics,
+                profile_stats,
+            )
+        )
     return out
 
 
-def _vehicle_summary(params: Parameters, model: vehicles.Vehicle, grid: TimeGrid,
-                     acc: np.ndarray, dq: np.ndarray, stick: np.ndarray, counts: np.ndarray,
-                     profile: irregularity.Profile, numerics: dict, profile_stats: dict) -> dict:
+def _vehicle_summary(
+    params: Parameters,
+    model: vehicles.Vehicle,
+    grid: TimeGrid,
+    acc: np.ndarray,
+    dq: np.ndarray,
+    stick: np.ndarray,
+    counts: np.ndarray,
+    profile: irregularity.Profile,
+    numerics: dict,
+    profile_stats: dict,
+) -> dict:
     """One vehicle's summary: the metrics of the car body's centre (the summary's own keys),
     of every other car body output (keys with its name), every wheel's contact force and
     every friction element's sticking, and the kernel's counts."""
-    common = dict(dt_s=grid.dt_s, distance_m=params["run.distance_m"], n_lead=grid.n_lead,
-                  hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
-                  wb_weighting=params["comfort.wb_weighting"])
+    common = dict(
+        dt_s=grid.dt_s,
+        distance_m=params["run.distance_m"],
+        n_lead=grid.n_lead,
+        hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+        wb_weighting=params["comfort.wb_weighting"],
+    )
     section = slice(grid.n_lead, None)
-    per_contact = [metrics.summarize(ac=acc[0], stick=stick[0], dq=dq[i],
-                                     static_load_n=c.static_load_n, **common)
-                   if i else None for i, c in enumerate(model.contacts)]
-    main = metrics.summarize(ac=acc[0], stick=stick[0], dq=dq[0],
-                             static_load_n=model.contacts[0].static_load_n, **common)
+    per_contact = [
+        metrics.summarize(
+            ac=acc[0], stick=stick[0], dq=dq[i], static_load_n=c.static_load_n, **common
+        )
+        if i
+        else None
+        for i, c in enumerate(model.contacts)
+    ]
+    main = metrics.summarize(
+        ac=acc[0], stick=stick[0], dq=dq[0], static_load_n=model.contacts[0].static_load_n, **common
+    )
     per_contact[0] = main
     summary = {
         "speed_kmh": params["run.speed_kmh"],
@@ -668,8 +899,13 @@ def _vehicle_summary(params: Parameters, model: vehicles.Vehicle, grid: TimeGrid
         summary[f"dq_rms_n_{i + 1}"] = float(np.sqrt(np.mean(dq[i, section] ** 2)))
         summary[f"contact_loss_time_s_{i + 1}"] = s["contact_loss_time_s"]
     for o, (name, _) in enumerate(model.outputs[1:], start=1):
-        other = metrics.summarize(ac=acc[o], stick=stick[0], dq=dq[0],
-                                  static_load_n=model.contacts[0].static_load_n, **common)
+        other = metrics.summarize(
+            ac=acc[o],
+            stick=stick[0],
+            dq=dq[0],
+            static_load_n=model.contacts[0].static_load_n,
+            **common,
+        )
         for key in _OUTPUT_METRICS:
             summary[_output_key(key, name)] = other[key]
     for name, value in zip(kernel.COUNT_FIELDS, counts):
@@ -681,12 +917,10 @@ def _vehicle_summary(params: Parameters, model: vehicles.Vehicle, grid: TimeGrid
 def vehicle_numerics(params: Parameters, grid: TimeGrid, green, conv, coupling: Coupling) -> dict:
     """:func:`numerics_summary` of a vehicle with several wheels, with its coupling and the
     order of its switches (1: they fall at the end of a step)."""
-    return {**numerics_summary(params, grid, green, conv), **coupling.summary(),
-            "switch_order": 1}
+    return {**numerics_summary(params, grid, green, conv), **coupling.summary(), "switch_order": 1}
 
 
-def vehicle_series_frame(grid: TimeGrid, params: Parameters, r_m: np.ndarray,
-                         series: dict):
+def vehicle_series_frame(grid: TimeGrid, params: Parameters, r_m: np.ndarray, series: dict):
     """A vehicle's series as a DataFrame: time and place, the profile under every wheel,
     the coordinates (their names carry units), every car body output's acceleration, every
     wheel's contact force and rail deflection, every friction element's force and stick
@@ -721,7 +955,14 @@ def simulate_vehicle(params: Parameters, series: bool = True) -> tuple[dict, Any
     profile = profile_for(params)
     r, slope = wheel_profiles(params, grid, profile, positions)
     out = {} if series else None
-    summary, = run_vehicle_group([params], grid, coupling, r, slope, profile,
-                                 vehicle_numerics(params, grid, green, conv, coupling),
-                                 series=out)
+    (summary,) = run_vehicle_group(
+        [params],
+        grid,
+        coupling,
+        r,
+        slope,
+        profile,
+        vehicle_numerics(params, grid, green, conv, coupling),
+        series=out,
+    )
     return summary, (vehicle_series_frame(grid, params, r, out) if series else None)

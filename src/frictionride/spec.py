@@ -106,8 +106,12 @@ MAX_AXIS_VALUES = 1_000_000
 
 def _capped(key: str, raw: Any, n: int) -> int:
     if n > MAX_AXIS_VALUES:
-        raise SpecError(f"axes.{key}", raw, f"has {n:.4g} values; an axis may have at most "
-                        f"{MAX_AXIS_VALUES:.0e} (and the grid at most --max-runs runs)")
+        raise SpecError(
+            f"axes.{key}",
+            raw,
+            f"has {n:.4g} values; an axis may have at most "
+            f"{MAX_AXIS_VALUES:.0e} (and the grid at most --max-runs runs)",
+        )
     return n
 
 
@@ -148,9 +152,11 @@ def _axis_values(key: str, raw: Any) -> list:
             else:
                 values = [_clean(start + (stop - start) * i / (num - 1)) for i in range(num)]
         else:
-            raise SpecError(f"axes.{key}", raw,
-                            "must be a list, {start, stop, step}, {start, stop, num} "
-                            "or {start, count}")
+            raise SpecError(
+                f"axes.{key}",
+                raw,
+                "must be a list, {start, stop, step}, {start, stop, num} or {start, count}",
+            )
     else:
         raise SpecError(f"axes.{key}", raw, "must be a list or a table")
     if not values:
@@ -188,11 +194,14 @@ def check_kinds(spec: "SweepSpec") -> None:
     for key, values in spec.axes.items():
         kinds = {_kind(v) for v in values} - {None}
         if len(kinds) > 1:
-            raise SpecError(f"axes.{key}", values,
-                            f"mixes {' and '.join(sorted(kinds))} values; a runs table's "
-                            "column holds one type: give one kind (numbers only, say, for "
-                            "run.lead_in_m instead of auto) or sweep the other in a spec of "
-                            "its own")
+            raise SpecError(
+                f"axes.{key}",
+                values,
+                f"mixes {' and '.join(sorted(kinds))} values; a runs table's "
+                "column holds one type: give one kind (numbers only, say, for "
+                "run.lead_in_m instead of auto) or sweep the other in a spec of "
+                "its own",
+            )
 
 
 def null_column_types(spec: "SweepSpec") -> dict[str, str]:
@@ -207,7 +216,8 @@ def null_column_types(spec: "SweepSpec") -> dict[str, str]:
             continue
         kind = _kind(given[0])
         out[column_name(key)] = {"word": "string", "boolean": "bool"}.get(
-            kind, "int64" if all(isinstance(v, int) for v in given) else "float64")
+            kind, "int64" if all(isinstance(v, int) for v in given) else "float64"
+        )
     return out
 
 
@@ -242,13 +252,20 @@ class SweepSpec:
             yield {**self.fixed, **dict(zip(keys, combo))}
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "preset": self.preset, "set": dict(self.fixed),
-                "axes": {k: list(v) for k, v in self.axes.items()}}
+        return {
+            "name": self.name,
+            "preset": self.preset,
+            "set": dict(self.fixed),
+            "axes": {k: list(v) for k, v in self.axes.items()},
+        }
 
     def to_toml(self) -> str:
         """The resolved spec (every axis as its explicit list of values)."""
+
         def fmt(v):
-            return json.dumps(v)  # TOML basic strings, numbers and booleans read as JSON writes them
+            return json.dumps(
+                v
+            )  # TOML basic strings, numbers and booleans read as JSON writes them
 
         lines = [f"name = {fmt(self.name)}", f"preset = {fmt(self.preset)}", "", "[set]"]
         lines += [f"{fmt(k)} = {fmt(v)}" for k, v in self.fixed.items()]
@@ -261,8 +278,11 @@ def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
     """Validate a spec document (the parsed TOML) into a :class:`SweepSpec`."""
     for key in doc:
         if key not in _TOP_LEVEL:
-            raise SpecError(key, doc[key], f"unknown top-level key in {source}; allowed: "
-                            + ", ".join(_TOP_LEVEL))
+            raise SpecError(
+                key,
+                doc[key],
+                f"unknown top-level key in {source}; allowed: " + ", ".join(_TOP_LEVEL),
+            )
     name = doc.get("name", Path(source).stem)
     if not isinstance(name, str) or not name.strip():
         raise SpecError("name", name, "must be a non-empty string")
@@ -291,13 +311,20 @@ def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
         if "preset" not in doc:
             preset = axes[PRESET_AXIS][0]
         elif preset not in axes[PRESET_AXIS]:
-            raise SpecError("preset", preset, f"is not on axes.{PRESET_AXIS} "
-                            f"({', '.join(axes[PRESET_AXIS])}): each run takes its preset from "
-                            "the axis; leave the top-level preset out or put it on the axis")
+            raise SpecError(
+                "preset",
+                preset,
+                f"is not on axes.{PRESET_AXIS} "
+                f"({', '.join(axes[PRESET_AXIS])}): each run takes its preset from "
+                "the axis; leave the top-level preset out or put it on the axis",
+            )
     if "static_friction_kn" in axes or "static_friction_kn" in fixed:
         if "vehicle.normal_force_n" in axes or "vehicle.normal_force_n" in fixed:
-            raise SpecError("static_friction_kn", "", "cannot be given together with "
-                            "vehicle.normal_force_n (it sets the normal force)")
+            raise SpecError(
+                "static_friction_kn",
+                "",
+                "cannot be given together with vehicle.normal_force_n (it sets the normal force)",
+            )
     return SweepSpec(name.strip(), preset, dict(fixed), axes)
 
 

@@ -62,8 +62,7 @@ def check_creatable(path: str | os.PathLike, key: str) -> None:
             if not parent.is_dir():
                 raise ParameterError(key, str(path), f"cannot be written: {parent} is a file")
             if not path.is_dir() and not os.access(parent, os.W_OK | os.X_OK):
-                raise ParameterError(key, str(path), f"cannot be written: {parent} is not "
-                                     "writable")
+                raise ParameterError(key, str(path), f"cannot be written: {parent} is not writable")
             return
 
 
@@ -102,8 +101,11 @@ def content_digest(table: pa.Table) -> str:
     for name, column in zip(table.column_names, table.columns):
         h.update(f"{name}\0{column.type}\0{len(column)}\0".encode())
         column = column.combine_chunks() if column.num_chunks != 1 else column.chunk(0)
-        if pa.types.is_floating(column.type) or pa.types.is_integer(column.type) \
-                or pa.types.is_boolean(column.type):
+        if (
+            pa.types.is_floating(column.type)
+            or pa.types.is_integer(column.type)
+            or pa.types.is_boolean(column.type)
+        ):
             values = column.to_numpy(zero_copy_only=False)
             valid = np.asarray(column.is_valid().to_numpy(zero_copy_only=False), dtype=np.uint8)
             h.update(np.ascontiguousarray(values).tobytes())
@@ -132,8 +134,12 @@ def arrow_table(frame, null_types: Mapping[str, str] | None = None) -> pa.Table:
     return table
 
 
-def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any],
-                null_types: Mapping[str, str] | None = None) -> Path:
+def write_table(
+    frame,
+    path: str | os.PathLike,
+    metadata: Mapping[str, Any],
+    null_types: Mapping[str, str] | None = None,
+) -> Path:
     """Write ``frame`` (a pandas DataFrame) to ``path`` as Parquet, atomically.
 
     The write is atomic (:func:`write_atomically`). ``metadata`` is stored as JSON under the
@@ -144,8 +150,12 @@ def write_table(frame, path: str | os.PathLike, metadata: Mapping[str, Any],
 
     path = Path(path)
     table = arrow_table(frame, null_types)
-    doc = {"version": __version__, **metadata, "n_rows": table.num_rows,
-           "content_sha256": content_digest(table)}
+    doc = {
+        "version": __version__,
+        **metadata,
+        "n_rows": table.num_rows,
+        "content_sha256": content_digest(table),
+    }
     meta = dict(table.schema.metadata or {})
     meta[METADATA_KEY] = to_json(doc).encode()
     table = table.replace_schema_metadata(meta)

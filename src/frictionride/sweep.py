@@ -33,16 +33,36 @@ import numpy as np
 from . import folder, kernel, storage
 from ._callable import make_callable
 from ._watch import watch_parent
+from .convolution import rigid
 from .errors import ParameterError, shown
 from .parameters import GEOMETRY_KEYS, LaneError, Parameters, auto_dt_s, check_lanes, resolve
-from .convolution import rigid
-from .simulation import (Coupling, convolution_for, coupling_for, green_for,
-                         numerics_summary, profile_for, profile_samples, profile_summary,
-                         run_group, run_lanes, run_vehicle_group, time_grid, vehicle_numerics,
-                         wheel_profiles)
+from .simulation import (
+    Coupling,
+    convolution_for,
+    coupling_for,
+    green_for,
+    numerics_summary,
+    profile_for,
+    profile_samples,
+    profile_summary,
+    run_group,
+    run_lanes,
+    run_vehicle_group,
+    time_grid,
+    vehicle_numerics,
+    wheel_profiles,
+)
+from .spec import (
+    PRESET_AXIS,
+    SpecError,
+    SweepSpec,
+    check_kinds,
+    column_name,
+    is_lane_axis,
+    is_vehicle_key,
+    null_column_types,
+)
 from .vehicle import wheel_positions_m
-from .spec import (PRESET_AXIS, SpecError, SweepSpec, check_kinds, column_name, is_lane_axis,
-                   is_vehicle_key, null_column_types)
 
 RUNS = folder.RUNS
 SPEC_FILE = folder.SPEC_FILE
@@ -135,15 +155,20 @@ def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:
     try:  # the time from the first point's steps, where that point is valid
         first = resolve_point(spec.preset, next(iter(spec.points())))
         steps = first.total_length_m / (first.speed_ms * first.dt_s)
-        cost = (f" and take about {n * steps * _NS_PER_STEP * 1e-9 / 3600:.3g} CPU-hours (at "
-                f"{steps:.3g} steps a run, its first point, and about {_NS_PER_STEP:g} ns per "
-                "step)")
+        cost = (
+            f" and take about {n * steps * _NS_PER_STEP * 1e-9 / 3600:.3g} CPU-hours (at "
+            f"{steps:.3g} steps a run, its first point, and about {_NS_PER_STEP:g} ns per "
+            "step)"
+        )
     except (ParameterError, ZeroDivisionError):
         cost = ""
-    raise SpecError("axes", f"{n:.4g} runs",
-                    f"the grid {shape} has more runs than --max-runs = {max_runs}; it would "
-                    f"write about {disk_gb:.3g} GB of runs tables{cost}; shrink an axis, or "
-                    f"pass --max-runs {n} to run it")
+    raise SpecError(
+        "axes",
+        f"{n:.4g} runs",
+        f"the grid {shape} has more runs than --max-runs = {max_runs}; it would "
+        f"write about {disk_gb:.3g} GB of runs tables{cost}; shrink an axis, or "
+        f"pass --max-runs {n} to run it",
+    )
 
 
 def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
@@ -157,18 +182,21 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
     check_size(spec, max_runs)
     group_keys = [k for k in spec.axes if not is_lane_axis(k)]
     lane_keys = [k for k in spec.axes if is_lane_axis(k)]
-    lanes = tuple(dict(zip(lane_keys, combo))
-                  for combo in itertools.product(*(spec.axes[k] for k in lane_keys)))
-    combos = [dict(zip(group_keys, combo))
-              for combo in itertools.product(*(spec.axes[k] for k in group_keys))]
+    lanes = tuple(
+        dict(zip(lane_keys, combo))
+        for combo in itertools.product(*(spec.axes[k] for k in lane_keys))
+    )
+    combos = [
+        dict(zip(group_keys, combo))
+        for combo in itertools.product(*(spec.axes[k] for k in group_keys))
+    ]
 
     def resolved(point: dict) -> Parameters:
         try:
             return resolve_point(spec.preset, point)
         except ParameterError as exc:
             axes = {k: point[k] for k in spec.axes}
-            raise SpecError(exc.key, exc.value,
-                            f"{exc.allowed} (at grid point {axes})") from None
+            raise SpecError(exc.key, exc.value, f"{exc.allowed} (at grid point {axes})") from None
 
     first_group = {**spec.fixed, **combos[0]}
     lane_params = [resolved({**first_group, **lane}) for lane in lanes]
@@ -178,8 +206,9 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
     for lane, params in zip(lanes, lane_params):
         rid = run_id(params)
         if rid in ids:
-            raise SpecError("axes", lane, f"gives the same runs as {ids[rid]}; axis values "
-                            "must differ")
+            raise SpecError(
+                "axes", lane, f"gives the same runs as {ids[rid]}; axis values must differ"
+            )
         ids[rid] = lane
     groups: dict[str, GroupTask] = {}
     group_params = []
@@ -189,8 +218,11 @@ def plan(spec: SweepSpec, max_runs: int = MAX_RUNS) -> list[GroupTask]:
         group_params.append(params)
         gid = group_id(params)
         if gid in groups:  # two axis values that resolve alike (say 80 and 80.0)
-            raise SpecError("axes", combo, "gives the same runs as "
-                            f"{dict(groups[gid].overrides)}; axis values must differ")
+            raise SpecError(
+                "axes",
+                combo,
+                f"gives the same runs as {dict(groups[gid].overrides)}; axis values must differ",
+            )
         groups[gid] = GroupTask(gid, spec.preset, overrides, lanes, tuple(spec.axes))
     _check_auto_steps(combos, lanes, group_params, lane_params)
     try:
@@ -212,8 +244,9 @@ def _check_auto_steps(combos, lanes, group_params, lane_params) -> None:
     for combo, g in zip(combos, group_params):
         if g["run.dt_s"] == "auto":
             own = {k: v for k, v in g.items() if not is_vehicle_key(k)}
-            _refuse_split_auto_step(lanes, [auto_dt_s({**v, **own}) for v in lane_values],
-                                    f" at grid point {combo}")
+            _refuse_split_auto_step(
+                lanes, [auto_dt_s({**v, **own}) for v in lane_values], f" at grid point {combo}"
+            )
 
 
 def _refuse_split_auto_step(lanes, steps, where: str = "") -> None:
@@ -222,11 +255,14 @@ def _refuse_split_auto_step(lanes, steps, where: str = "") -> None:
     group's runs share one step."""
     for lane, step in zip(lanes, steps):
         if step != steps[0]:
-            raise SpecError("run.dt_s", "auto",
-                            f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and {step:g} s "
-                            f"for {lane}{where}, but a group's runs share one time step: give "
-                            "run.dt_s a number in [set], or sweep these vehicles in separate "
-                            "specs")
+            raise SpecError(
+                "run.dt_s",
+                "auto",
+                f"chooses {steps[0]:g} s for the vehicle {lanes[0]} and {step:g} s "
+                f"for {lane}{where}, but a group's runs share one time step: give "
+                "run.dt_s a number in [set], or sweep these vehicles in separate "
+                "specs",
+            )
 
 
 def _check_presets_share_groups(spec: SweepSpec, lanes, lane_params) -> None:
@@ -239,25 +275,39 @@ def _check_presets_share_groups(spec: SweepSpec, lanes, lane_params) -> None:
     for name_b, b in others:
         if group_id(a) == group_id(b):
             continue
-        key = next(k for k in a if not is_vehicle_key(k) and storage.to_json(a[k])
-                   != storage.to_json(b[k]))
-        raise SpecError(f"axes.{PRESET_AXIS}", spec.axes[PRESET_AXIS],
-                        "presets on one axis must agree on every key that is not a vehicle key "
-                        "(after [set] and the other axes), because the preset axis is a lane "
-                        f"axis (the runs of a group share one track and profile); {key} is "
-                        f"{shown(a[key])} in {name_a!r} and {shown(b[key])} in {name_b!r}: set "
-                        "it in [set], or sweep the presets in separate specs")
+        key = next(
+            k for k in a if not is_vehicle_key(k) and storage.to_json(a[k]) != storage.to_json(b[k])
+        )
+        raise SpecError(
+            f"axes.{PRESET_AXIS}",
+            spec.axes[PRESET_AXIS],
+            "presets on one axis must agree on every key that is not a vehicle key "
+            "(after [set] and the other axes), because the preset axis is a lane "
+            f"axis (the runs of a group share one track and profile); {key} is "
+            f"{shown(a[key])} in {name_a!r} and {shown(b[key])} in {name_b!r}: set "
+            "it in [set], or sweep the presets in separate specs",
+        )
 
 
 def _numerics_key(params: Parameters) -> tuple:
     """What a group's Green's function and convolution depend on."""
-    return tuple((k, v) for k, v in params.items()
-                 if k.startswith("track.") or k in ("run.speed_kmh", "run.dt_s", "run.convolution",
-                                                    "run.convolution_tolerance",
-                                                    "run.coupling_tolerance",
-                                                    *GEOMETRY_KEYS,
-                                                    "run.convolution_quadrature",
-                                                    "run.distance_m", "run.lead_in_m"))
+    return tuple(
+        (k, v)
+        for k, v in params.items()
+        if k.startswith("track.")
+        or k
+        in (
+            "run.speed_kmh",
+            "run.dt_s",
+            "run.convolution",
+            "run.convolution_tolerance",
+            "run.coupling_tolerance",
+            *GEOMETRY_KEYS,
+            "run.convolution_quadrature",
+            "run.distance_m",
+            "run.lead_in_m",
+        )
+    )
 
 
 def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
@@ -272,11 +322,22 @@ def preflight(tasks: list[GroupTask], progress: bool = False) -> None:
     for task in tasks:
         p0 = resolve_point(task.preset, task.point(0))
         numerics.setdefault(_numerics_key(p0), p0)
-        profiles.setdefault(tuple((k, v) for k, v in p0.items()
-                                  if k.startswith("irregularity.") or k.startswith("run.")
-                                  or k in GEOMETRY_KEYS), p0)
-    bar = tqdm(total=len(numerics) + len(profiles), disable=not progress, unit="item",
-               desc="Green's functions, fits and profiles", dynamic_ncols=True, leave=False)
+        profiles.setdefault(
+            tuple(
+                (k, v)
+                for k, v in p0.items()
+                if k.startswith("irregularity.") or k.startswith("run.") or k in GEOMETRY_KEYS
+            ),
+            p0,
+        )
+    bar = tqdm(
+        total=len(numerics) + len(profiles),
+        disable=not progress,
+        unit="item",
+        desc="Green's functions, fits and profiles",
+        dynamic_ncols=True,
+        leave=False,
+    )
     try:
         for p in numerics.values():
             grid = time_grid(p)
@@ -311,23 +372,40 @@ class PreparedGroup:
     def chunks(self) -> list[slice]:
         """The group's work items: LANE_WIDTH lanes each (the kernel's chunk), in order."""
         n = len(self.params)
-        return [slice(lo, min(lo + kernel.LANE_WIDTH, n))
-                for lo in range(0, n, kernel.LANE_WIDTH)]
+        return [slice(lo, min(lo + kernel.LANE_WIDTH, n)) for lo in range(0, n, kernel.LANE_WIDTH)]
 
     def run(self, lanes: slice) -> list[dict]:
         """The summaries of the runs ``lanes`` (a work item; GIL-free in the kernel)."""
         if isinstance(self.conv, Coupling):  # a vehicle with several wheels
-            return run_vehicle_group(self.params[lanes], self.grid, self.conv, self.r,
-                                     self.v0, self.profile, self.numerics, self.profile_stats)
-        return run_group(self.params[lanes], self.grid, self.conv, self.r, self.v0,
-                         self.profile, self.numerics, self.profile_stats)
+            return run_vehicle_group(
+                self.params[lanes],
+                self.grid,
+                self.conv,
+                self.r,
+                self.v0,
+                self.profile,
+                self.numerics,
+                self.profile_stats,
+            )
+        return run_group(
+            self.params[lanes],
+            self.grid,
+            self.conv,
+            self.r,
+            self.v0,
+            self.profile,
+            self.numerics,
+            self.profile_stats,
+        )
 
     def frame(self, summaries: list[dict]):
         """The group's runs table from every run's summary, in lane order."""
         import pandas as pd
 
-        rows = [_row(self.task, lane, p, summary)
-                for lane, (p, summary) in enumerate(zip(self.params, summaries))]
+        rows = [
+            _row(self.task, lane, p, summary)
+            for lane, (p, summary) in enumerate(zip(self.params, summaries))
+        ]
         frame = pd.DataFrame(rows)
         frame.attrs["parameters"] = _Shared(p.to_dict() for p in self.params)
         return frame
@@ -348,9 +426,11 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
     params = task.lane_parameters()
     for p in params:
         if group_id(p) != task.group_id:  # the plan's split of the keys is wrong
-            raise RuntimeError(f"a run of group {task.group_id} resolves to group "
-                               f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
-                               "out of step with the parameters")
+            raise RuntimeError(
+                f"a run of group {task.group_id} resolves to group "
+                f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
+                "out of step with the parameters"
+            )
     # run.dt_s = auto: the plan checked every group (_check_auto_steps); a group checks
     # again, from its own resolved runs, before it runs
     _refuse_split_auto_step(task.lanes, [p.dt_s for p in params])
@@ -363,20 +443,36 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
         positions = wheel_positions_m(p0)
         coupling = coupling_for(p0, grid.n_steps, positions, green, conv)
         r, slopes = wheel_profiles(p0, grid, profile, positions)
-        return PreparedGroup(task, params, grid, coupling, r, slopes, profile,
-                             profile_summary(p0, profile),
-                             vehicle_numerics(p0, grid, green, conv, coupling))
+        return PreparedGroup(
+            task,
+            params,
+            grid,
+            coupling,
+            r,
+            slopes,
+            profile,
+            profile_summary(p0, profile),
+            vehicle_numerics(p0, grid, green, conv, coupling),
+        )
     r, v0 = profile_samples(p0, grid, profile)
-    return PreparedGroup(task, params, grid, conv, r, v0, profile,
-                         profile_summary(p0, profile),  # the lanes share the section
-                         numerics_summary(p0, grid, green, conv))
+    return PreparedGroup(
+        task,
+        params,
+        grid,
+        conv,
+        r,
+        v0,
+        profile,
+        profile_summary(p0, profile),  # the lanes share the section
+        numerics_summary(p0, grid, green, conv),
+    )
 
 
 def compute_group(task: GroupTask, threads: int = 1):
     """Run one group's lanes, its work items on ``threads`` threads; returns its runs table
     (a DataFrame, one row per run, with the runs' resolved parameters in
     ``attrs["parameters"]``)."""
-    (_, frame), = _thread_pool([task], threads)
+    ((_, frame),) = _thread_pool([task], threads)
     return frame
 
 
@@ -395,8 +491,11 @@ def _thread_pool(tasks, threads: int):
     groups: dict[str, list] = {}  # group id -> [prepared, summaries by item, items left]
 
     def harvest(block: bool):
-        done, _ = wait(list(pending), return_when=FIRST_COMPLETED) if block else \
-            ([f for f in pending if f.done()], None)
+        done, _ = (
+            wait(list(pending), return_when=FIRST_COMPLETED)
+            if block
+            else ([f for f in pending if f.done()], None)
+        )
         finished = []
         for future in done:
             gid, pos = pending.pop(future)
@@ -466,14 +565,18 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
         if spec_file.read_text() != spec.to_toml():
             if not overwrite:
                 raise SweepDirectoryError(
-                    "--out", str(directory),
+                    "--out",
+                    str(directory),
                     "holds the results of a different sweep spec; choose another folder or "
-                    "pass --overwrite to replace them")
+                    "pass --overwrite to replace them",
+                )
             return True
     elif directory.exists() and any(directory.iterdir()) and not overwrite:
-        raise SweepDirectoryError("--out", str(directory),
-                                  "exists and is not a sweep folder; choose another folder or "
-                                  "pass --overwrite")
+        raise SweepDirectoryError(
+            "--out",
+            str(directory),
+            "exists and is not a sweep folder; choose another folder or pass --overwrite",
+        )
     return False
 
 
@@ -494,14 +597,19 @@ def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> None
 def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Path:
     from . import __version__
 
-    return storage.write_table(frame, group_path(directory, task.group_id), {
-        "kind": "sweep_runs",
-        "spec_name": spec.name,
-        "axes": spec.axis_columns,
-        "group_id": task.group_id,
-        "package_version": __version__,
-        "parameters": frame.attrs.get("parameters", []),
-    }, null_column_types(spec))
+    return storage.write_table(
+        frame,
+        group_path(directory, task.group_id),
+        {
+            "kind": "sweep_runs",
+            "spec_name": spec.name,
+            "axes": spec.axis_columns,
+            "group_id": task.group_id,
+            "package_version": __version__,
+            "parameters": frame.attrs.get("parameters", []),
+        },
+        null_column_types(spec),
+    )
 
 
 def _clear_temporaries(directory: Path, gid: str) -> None:
@@ -515,9 +623,9 @@ def _clear_temporaries(directory: Path, gid: str) -> None:
 class Mending:
     """What a sweep does to the files it found in ``runs/`` before it runs."""
 
-    done: set[str]                               # groups with a sound file
-    restore: list[tuple[Path, Path]]             # a sound stray copy, moved into its place
-    set_aside: list[tuple[Path, str]]            # files moved out of runs/, and why
+    done: set[str]  # groups with a sound file
+    restore: list[tuple[Path, Path]]  # a sound stray copy, moved into its place
+    set_aside: list[tuple[Path, str]]  # files moved out of runs/, and why
 
     def messages(self) -> list[str]:
         out = [f"restored {src.name} as {dst.name}" for src, dst in self.restore]
@@ -544,8 +652,12 @@ def mending_of(tasks: list[GroupTask], state: folder.FolderState) -> Mending:
     restore = []
     for check in state.strays:
         gid = check.group_id
-        if gid in lanes and gid not in done and check.n_rows == lanes[gid] \
-                and check.path not in involved:
+        if (
+            gid in lanes
+            and gid not in done
+            and check.n_rows == lanes[gid]
+            and check.path not in involved
+        ):
             restore.append((check.path, group_path(state.directory, gid)))
             done.add(gid)
         else:
@@ -595,35 +707,42 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
 
     parent = os.getpid()
     if backend == "loky":
+
         def run(tasks):
             # each worker watches this process from its start (the initializer), not from its
             # first task: a worker still importing when the sweep is killed exits too
             with parallel_config(backend="loky", initializer=watch_parent, initargs=(parent,)):
                 par = Parallel(n_jobs=jobs, return_as="generator_unordered")
                 yield from par(delayed(_task_result)(task, 1) for task in tasks)
+
         return run, (lambda: None)
 
     if backend == "dask":
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:
-            raise SpecError("--backend", "dask", "needs dask[distributed]: "
-                            "pip install 'frictionride[dask]'") from None
+            raise SpecError(
+                "--backend", "dask", "needs dask[distributed]: pip install 'frictionride[dask]'"
+            ) from None
         if scheduler:
             try:
                 client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
             except (OSError, TimeoutError, ValueError) as exc:
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                raise SpecError("--scheduler", scheduler,
-                                f"cannot be reached within {SCHEDULER_TIMEOUT_S} s ({reason}); "
-                                "give the address of a running Dask scheduler, such as "
-                                "tcp://host:8786, or leave --scheduler out for a local "
-                                "cluster") from None
+                raise SpecError(
+                    "--scheduler",
+                    scheduler,
+                    f"cannot be reached within {SCHEDULER_TIMEOUT_S} s ({reason}); "
+                    "give the address of a running Dask scheduler, such as "
+                    "tcp://host:8786, or leave --scheduler out for a local "
+                    "cluster",
+                ) from None
             cluster = None
             watch = None  # workers on other machines cannot watch this process
         else:
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
+            )
             client = Client(cluster)
             watch = parent
 
@@ -636,6 +755,7 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
             client.close()
             if cluster is not None:
                 cluster.close()
+
         return run, close
     raise SpecError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
 
@@ -648,8 +768,7 @@ def _warm_kernel() -> float:
     """Load the compiled kernel (compiling it on the first run after an install); seconds."""
     started = time.perf_counter()
     # through the wrapper a sweep's groups use, so that its argument types are theirs
-    run_lanes(rigid(), np.zeros((1, len(kernel.LANE_FIELDS))), np.zeros(2), 0.0, 1e-4,
-              n_dec=2)
+    run_lanes(rigid(), np.zeros((1, len(kernel.LANE_FIELDS))), np.zeros(2), 0.0, 1e-4, n_dec=2)
     return time.perf_counter() - started
 
 
@@ -664,12 +783,16 @@ class SweepReport:
     groups_by_others: int = 0
 
     def as_dict(self) -> dict:
-        return {"directory": str(self.directory), "groups_total": self.groups_total,
-                "groups_skipped": self.groups_skipped,
-                "groups_run": self.groups_total - self.groups_skipped - self.groups_by_others,
-                "groups_by_other_sweeps": self.groups_by_others,
-                "groups_set_aside_or_restored": self.groups_mended,
-                "runs_total": self.runs_total, "elapsed_s": self.elapsed_s}
+        return {
+            "directory": str(self.directory),
+            "groups_total": self.groups_total,
+            "groups_skipped": self.groups_skipped,
+            "groups_run": self.groups_total - self.groups_skipped - self.groups_by_others,
+            "groups_by_other_sweeps": self.groups_by_others,
+            "groups_set_aside_or_restored": self.groups_mended,
+            "runs_total": self.runs_total,
+            "elapsed_s": self.elapsed_s,
+        }
 
 
 def _jobs(jobs) -> int:
@@ -691,10 +814,18 @@ def _capped(jobs: int, backend: str, tasks: list[GroupTask]) -> int:
     return min(jobs, max(1, items))
 
 
-def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None,
-              backend: str = "threads", scheduler: str | None = None, overwrite: bool = False,
-              progress: bool = True, aggregate: bool = True,
-              max_runs: int = MAX_RUNS) -> SweepReport:
+def run_sweep(
+    spec: SweepSpec,
+    directory: str | Path,
+    *,
+    jobs: int | None = None,
+    backend: str = "threads",
+    scheduler: str | None = None,
+    overwrite: bool = False,
+    progress: bool = True,
+    aggregate: bool = True,
+    max_runs: int = MAX_RUNS,
+) -> SweepReport:
     """Run every group of ``spec`` not yet soundly in ``directory`` and aggregate the result.
 
     Before anything is written: the grid's size is checked (``max_runs``), every point is
@@ -707,8 +838,11 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
 
     started = time.perf_counter()
     directory = Path(directory)
-    say = (lambda text: print(f"frictionride: {text}", file=sys.stderr, flush=True)) \
-        if progress else (lambda text: None)
+    say = (
+        (lambda text: print(f"frictionride: {text}", file=sys.stderr, flush=True))
+        if progress
+        else (lambda text: None)
+    )
     jobs = _jobs(jobs)
     check_out_path(directory)
     tasks = plan(spec, max_runs)  # validates every point before anything is written
@@ -727,15 +861,22 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
         for text in mending.messages():
             say(text)
         if pending:
-            say("loading the compiled kernel (compiling it the first time, which takes a "
-                "minute or so) ...")
+            say(
+                "loading the compiled kernel (compiling it the first time, which takes a "
+                "minute or so) ..."
+            )
             say(f"kernel ready in {_warm_kernel():.1f} s")
         skipped = len(tasks) - len(pending)
         if skipped:
             say(f"resuming: {skipped} of {len(tasks)} groups already written")
-        bar = tqdm(total=spec.n_runs, initial=spec.n_runs - sum(t.n_runs for t in pending),
-                   unit="run", disable=not progress, desc=f"{spec.name}: runs",
-                   dynamic_ncols=True)
+        bar = tqdm(
+            total=spec.n_runs,
+            initial=spec.n_runs - sum(t.n_runs for t in pending),
+            unit="run",
+            disable=not progress,
+            desc=f"{spec.name}: runs",
+            dynamic_ncols=True,
+        )
         by_others = 0
         try:
             todo = pending
@@ -769,8 +910,11 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
                         lock.release()
                 todo = []
                 if deferred:
-                    bar.write(f"frictionride: waiting for {len(deferred)} groups another sweep "
-                              "of this folder is computing", file=sys.stderr)
+                    bar.write(
+                        f"frictionride: waiting for {len(deferred)} groups another sweep "
+                        "of this folder is computing",
+                        file=sys.stderr,
+                    )
                 for task in deferred:
                     lock = folder.GroupLock(directory, task.group_id)
                     lock.acquire(blocking=True)
@@ -788,9 +932,15 @@ def run_sweep(spec: SweepSpec, directory: str | Path, *, jobs: int | None = None
         from .aggregate import write_aggregates
 
         write_aggregates(directory, spec.axis_columns)
-    return SweepReport(directory, len(tasks), len(tasks) - len(pending), spec.n_runs,
-                       time.perf_counter() - started,
-                       len(mending.restore) + len(mending.set_aside), by_others)
+    return SweepReport(
+        directory,
+        len(tasks),
+        len(tasks) - len(pending),
+        spec.n_runs,
+        time.perf_counter() - started,
+        len(mending.restore) + len(mending.set_aside),
+        by_others,
+    )
 
 
 def load_spec(spec) -> SweepSpec:
@@ -804,13 +954,24 @@ def load_spec(spec) -> SweepSpec:
         return spec_mod.parse(spec)
     if isinstance(spec, (str, os.PathLike)):
         return spec_mod.load(spec)
-    raise SpecError("spec", type(spec).__name__,
-                    "must be a SweepSpec, a spec document (dict) or the path of a TOML file")
+    raise SpecError(
+        "spec",
+        type(spec).__name__,
+        "must be a SweepSpec, a spec document (dict) or the path of a TOML file",
+    )
 
 
-def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
-          backend: str = "threads", scheduler: str | None = None, progress: bool = False,
-          max_runs: int = MAX_RUNS, overwrite: bool = False):
+def sweep(
+    spec,
+    out: str | Path | None = None,
+    jobs: int | None = None,
+    *,
+    backend: str = "threads",
+    scheduler: str | None = None,
+    progress: bool = False,
+    max_runs: int = MAX_RUNS,
+    overwrite: bool = False,
+):
     """Run a sweep and return its runs table (a DataFrame sorted by the spec's axes).
 
     ``spec``: what :func:`load_spec` takes. With ``out``, the sweep runs into that folder
@@ -820,8 +981,16 @@ def sweep(spec, out: str | Path | None = None, jobs: int | None = None, *,
     """
     spec = load_spec(spec)
     if out is not None:
-        run_sweep(spec, out, jobs=jobs, backend=backend, scheduler=scheduler,
-                  overwrite=overwrite, progress=progress, max_runs=max_runs)
+        run_sweep(
+            spec,
+            out,
+            jobs=jobs,
+            backend=backend,
+            scheduler=scheduler,
+            overwrite=overwrite,
+            progress=progress,
+            max_runs=max_runs,
+        )
         return read_runs(out)
     jobs = _jobs(jobs)
     tasks = plan(spec, max_runs)
@@ -853,7 +1022,6 @@ def load_axes(directory: str | Path) -> list[str]:
     from .spec import load
 
     return load(Path(directory) / SPEC_FILE).axis_columns
-
 
 
 make_callable(__name__, sweep)

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import parameters as _rules
 from ._jit import kernel, prange
 from .errors import ParameterError
-from . import parameters as _rules
 from .parameters import check_track, green_samples
 
 __all__ = [
@@ -139,19 +139,30 @@ def _green_samples(t_s, sigma, w0sq, a, speed, mass, u_min, phase_per_panel, x_g
 # validation: the rules are the parameters module's
 
 
-def _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m, foundation_stiffness_n_per_m2,
-                 foundation_damping_ns_per_m2, speed_ms):
+def _check_track(
+    bending_stiffness_nm2,
+    mass_per_length_kg_per_m,
+    foundation_stiffness_n_per_m2,
+    foundation_damping_ns_per_m2,
+    speed_ms,
+):
     """Validated floats (EI, m, k, c, V) by :func:`frictionride.parameters.check_track`."""
-    return check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
-                       foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2, speed_ms)
+    return check_track(
+        bending_stiffness_nm2,
+        mass_per_length_kg_per_m,
+        foundation_stiffness_n_per_m2,
+        foundation_damping_ns_per_m2,
+        speed_ms,
+    )
 
 
 # --------------------------------------------------------------------------------------------
 # evaluation
 
 
-def _evaluate(t_s, ei, m, k, c, v, *, u_min=_U_MIN, n_nodes=_GL_NODES,
-              phase_per_panel=_PHASE_PER_PANEL):
+def _evaluate(
+    t_s, ei, m, k, c, v, *, u_min=_U_MIN, n_nodes=_GL_NODES, phase_per_panel=_PHASE_PER_PANEL
+):
     """g at the times ``t_s`` (validated inputs); quadrature settings exposed for tests."""
     shape = np.shape(t_s)
     t = np.ascontiguousarray(np.ravel(t_s), dtype=np.float64)
@@ -160,19 +171,29 @@ def _evaluate(t_s, ei, m, k, c, v, *, u_min=_U_MIN, n_nodes=_GL_NODES,
     a = math.sqrt(ei / m)
     x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
     out = np.empty_like(t)
-    _green_samples(t, sigma, w0sq, a, v, m, float(u_min), float(phase_per_panel), x_gl, w_gl,
-                   out)
+    _green_samples(t, sigma, w0sq, a, v, m, float(u_min), float(phase_per_panel), x_gl, w_gl, out)
     return out.reshape(shape)
 
 
-def green_function_at(times_s, bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                      foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
-                      speed_ms: float, *, offset_m: float = 0.0) -> np.ndarray:
+def green_function_at(
+    times_s,
+    bending_stiffness_nm2: float,
+    mass_per_length_kg_per_m: float,
+    foundation_stiffness_n_per_m2: float,
+    foundation_damping_ns_per_m2: float,
+    speed_ms: float,
+    *,
+    offset_m: float = 0.0,
+) -> np.ndarray:
     """g(s) in m/(N s) at arbitrary times ``times_s`` (s; g = 0 for s <= 0), not cached;
     ``offset_m`` != 0: the cross function g_ij at d = offset_m (:func:`compute_green_function`)."""
-    ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
-                                  foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
-                                  speed_ms)
+    ei, m, k, c, v = _check_track(
+        bending_stiffness_nm2,
+        mass_per_length_kg_per_m,
+        foundation_stiffness_n_per_m2,
+        foundation_damping_ns_per_m2,
+        speed_ms,
+    )
     t = np.asarray(times_s, dtype=np.float64)
     if not np.all(np.isfinite(t)):
         raise ParameterError("times_s", "non-finite", "times must be finite")
@@ -307,8 +328,11 @@ class GreenFunction:
 
     @property
     def critical_speed_ms(self) -> float:
-        return critical_speed_ms(self.bending_stiffness_nm2, self.mass_per_length_kg_per_m,
-                                 self.foundation_stiffness_n_per_m2)
+        return critical_speed_ms(
+            self.bending_stiffness_nm2,
+            self.mass_per_length_kg_per_m,
+            self.foundation_stiffness_n_per_m2,
+        )
 
     def summary(self) -> dict:
         """JSON-able scalars, keys with units."""
@@ -344,16 +368,23 @@ _ZETA_M_THREE_HALVES = -0.02548520188983305  # zeta(-3/2)
 
 def _sqrt_start_correction(ei, m, sigma, v, dt):
     """What the trapezoid sum of g on step dt misses of Int g ds, in m/N."""
-    a0 = 1.0 / (math.sqrt(2.0 * math.pi) * m ** 0.75 * ei ** 0.25)
+    a0 = 1.0 / (math.sqrt(2.0 * math.pi) * m**0.75 * ei**0.25)
     a1 = -a0 * (sigma + v * v / (4.0 * math.sqrt(ei / m)))
-    return -_ZETA_M_HALF * a0 * dt ** 1.5 - _ZETA_M_THREE_HALVES * a1 * dt ** 2.5
+    return -_ZETA_M_HALF * a0 * dt**1.5 - _ZETA_M_THREE_HALVES * a1 * dt**2.5
 
 
-def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                           foundation_stiffness_n_per_m2: float,
-                           foundation_damping_ns_per_m2: float, speed_ms: float, dt_s: float,
-                           tolerance: float = 1e-10, cache: bool = True, *,
-                           offset_m: float = 0.0) -> GreenFunction:
+def compute_green_function(
+    bending_stiffness_nm2: float,
+    mass_per_length_kg_per_m: float,
+    foundation_stiffness_n_per_m2: float,
+    foundation_damping_ns_per_m2: float,
+    speed_ms: float,
+    dt_s: float,
+    tolerance: float = 1e-10,
+    cache: bool = True,
+    *,
+    offset_m: float = 0.0,
+) -> GreenFunction:
     """Sampled Green's function g(j*dt) of the track at the contact point moving at
     ``speed_ms`` (m/s, 0 allowed, below :func:`critical_speed_ms`).
 
@@ -387,9 +418,13 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     or a non-finite offset.
     """
     started = time.perf_counter()
-    ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
-                                  foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
-                                  speed_ms)
+    ei, m, k, c, v = _check_track(
+        bending_stiffness_nm2,
+        mass_per_length_kg_per_m,
+        foundation_stiffness_n_per_m2,
+        foundation_damping_ns_per_m2,
+        speed_ms,
+    )
     n = green_samples(c, m, dt_s, tolerance)
     dt, tol = float(dt_s), float(tolerance)
     sigma = c / (2.0 * m)
@@ -407,11 +442,22 @@ def compute_green_function(bending_stiffness_nm2: float, mass_per_length_kg_per_
     integral = dt * (body.sum() - 0.5 * body[-1]) + _sqrt_start_correction(ei, m, sigma, v, dt)
     i_peak = int(np.argmax(np.abs(g)))
     return GreenFunction(
-        t_s=t, g_m_per_ns=g, dt_s=dt, speed_ms=v, tolerance=tol, truncation_time_s=t_cut,
-        n_samples=n, integral_m_per_n=float(integral), peak_m_per_ns=float(g[i_peak]),
-        peak_time_s=float(t[i_peak]), bending_stiffness_nm2=ei, mass_per_length_kg_per_m=m,
-        foundation_stiffness_n_per_m2=k, foundation_damping_ns_per_m2=c,
-        elapsed_s=time.perf_counter() - started, cache_hit=hit,
+        t_s=t,
+        g_m_per_ns=g,
+        dt_s=dt,
+        speed_ms=v,
+        tolerance=tol,
+        truncation_time_s=t_cut,
+        n_samples=n,
+        integral_m_per_n=float(integral),
+        peak_m_per_ns=float(g[i_peak]),
+        peak_time_s=float(t[i_peak]),
+        bending_stiffness_nm2=ei,
+        mass_per_length_kg_per_m=m,
+        foundation_stiffness_n_per_m2=k,
+        foundation_damping_ns_per_m2=c,
+        elapsed_s=time.perf_counter() - started,
+        cache_hit=hit,
     )
 
 
@@ -470,8 +516,9 @@ _LINEAR_TAIL_CAP = 6.0e4
 
 
 @kernel(parallel=True)
-def _cross_green_samples(t_s, sigma, w0sq, a, speed, offset, mass, u_min, phase_per_panel,
-                         x_gl, w_gl, order, out):
+def _cross_green_samples(
+    t_s, sigma, w0sq, a, speed, offset, mass, u_min, phase_per_panel, x_gl, w_gl, order, out
+):
     """out[j] = g_ij(t_s[j]) at offset d; ``order`` spreads the costly early samples
     (cs^2 panels each) over the threads."""
     scale = 1.0 / (math.pi * mass * math.sqrt(a))
@@ -513,8 +560,9 @@ def _hat_factor(x, first, sh_half, ch_half):
     if z.real * z.real + z.imag * z.imag < 0.25:
         # sinh(z)/z = Sum_{n <= 7} z^(2n)/(2n+1)! (the next term is < 4e-19 for |z| < 1/2)
         z2 = z * z
-        shz = 1.0 + z2 * (_S3 + z2 * (_S5 + z2 * (_S7 + z2 * (_S9 + z2 * (
-            _S11 + z2 * (_S13 + z2 * _S15))))))
+        shz = 1.0 + z2 * (
+            _S3 + z2 * (_S5 + z2 * (_S7 + z2 * (_S9 + z2 * (_S11 + z2 * (_S13 + z2 * _S15)))))
+        )
     else:
         shz = complex(sh_half * math.cos(z.imag), ch_half * math.sin(z.imag)) / z
     return shz * shz
@@ -529,8 +577,12 @@ def _hat_integrand(u, q, cs, cv, inv_m, sdt, first, sh_half, ch_half):
     hm = _hat_factor(complex(-sdt, (w - cv * u) * inv_m), first, sh_half, ch_half)
     pp = w + cs * u
     pm = w - cs * u
-    return (math.sin(pp) * hp.real + math.cos(pp) * hp.imag
-            + math.sin(pm) * hm.real + math.cos(pm) * hm.imag) / (2.0 * w)
+    return (
+        math.sin(pp) * hp.real
+        + math.cos(pp) * hp.imag
+        + math.sin(pm) * hm.real
+        + math.cos(pm) * hm.imag
+    ) / (2.0 * w)
 
 
 @kernel
@@ -603,8 +655,9 @@ def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, 
         mid = u + half
         acc = 0.0
         for i in range(n):
-            acc += w_gl[i] * _hat_integrand(mid + half * x_gl[i], q, cs, cv, inv_m, sdt, first,
-                                             sh_half, ch_half)
+            acc += w_gl[i] * _hat_integrand(
+                mid + half * x_gl[i], q, cs, cv, inv_m, sdt, first, sh_half, ch_half
+            )
         total += half * acc
         u += h
     # the tails of the terms of H that carry W in their phase
@@ -632,8 +685,10 @@ def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, 
             acc = 0.0
             for i in range(n):
                 x = mid + half * x_gl[i]
-                acc += w_gl[i] * (_linear_term(x, q, cs, cv, sdt, 1.0, first)
-                                  + _linear_term(x, q, cs, cv, sdt, -1.0, first))
+                acc += w_gl[i] * (
+                    _linear_term(x, q, cs, cv, sdt, 1.0, first)
+                    + _linear_term(x, q, cs, cv, sdt, -1.0, first)
+                )
             total += half * acc
             u += h
         if clin * u_end >= _LINEAR_TAIL_SPAN:
@@ -643,8 +698,22 @@ def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, 
 
 
 @kernel(parallel=True)
-def _hat_weights(dt, n_weights, sigma, w0sq, a, speed, offset, mass, u_min, phase_per_panel,
-                 x_gl, w_gl, order, out):
+def _hat_weights(
+    dt,
+    n_weights,
+    sigma,
+    w0sq,
+    a,
+    speed,
+    offset,
+    mass,
+    u_min,
+    phase_per_panel,
+    x_gl,
+    w_gl,
+    order,
+    out,
+):
     """out[m] = c_m = Int g_ij(s) hat_m(s) ds, m = 0 .. n_weights - 1 (``order`` as above)."""
     scale = dt / (math.pi * mass * math.sqrt(a))
     sdt = sigma * dt
@@ -665,12 +734,24 @@ def _thread_order(n: int) -> np.ndarray:
     import numba
 
     p = max(1, int(numba.get_num_threads()))
-    return np.ascontiguousarray(np.concatenate([np.arange(r, n, p) for r in range(p)]),
-                                dtype=np.int64)
+    return np.ascontiguousarray(
+        np.concatenate([np.arange(r, n, p) for r in range(p)]), dtype=np.int64
+    )
 
 
-def _evaluate_cross(t_s, ei, m, k, c, v, offset, *, u_min=_U_MIN, n_nodes=_GL_NODES,
-                    phase_per_panel=_PHASE_PER_PANEL):
+def _evaluate_cross(
+    t_s,
+    ei,
+    m,
+    k,
+    c,
+    v,
+    offset,
+    *,
+    u_min=_U_MIN,
+    n_nodes=_GL_NODES,
+    phase_per_panel=_PHASE_PER_PANEL,
+):
     """g_ij at the times ``t_s`` for the offset d (validated inputs)."""
     shape = np.shape(t_s)
     t = np.ascontiguousarray(np.ravel(t_s), dtype=np.float64)
@@ -679,13 +760,38 @@ def _evaluate_cross(t_s, ei, m, k, c, v, offset, *, u_min=_U_MIN, n_nodes=_GL_NO
     a = math.sqrt(ei / m)
     x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
     out = np.empty_like(t)
-    _cross_green_samples(t, sigma, w0sq, a, v, float(offset), m, float(u_min),
-                         float(phase_per_panel), x_gl, w_gl, _thread_order(t.size), out)
+    _cross_green_samples(
+        t,
+        sigma,
+        w0sq,
+        a,
+        v,
+        float(offset),
+        m,
+        float(u_min),
+        float(phase_per_panel),
+        x_gl,
+        w_gl,
+        _thread_order(t.size),
+        out,
+    )
     return out.reshape(shape)
 
 
-def _hat_weights_of(ei, m, k, c, v, dt, n_weights, offset, *, u_min=_U_MIN,
-                    n_nodes=_GL_NODES, phase_per_panel=_PHASE_PER_PANEL):
+def _hat_weights_of(
+    ei,
+    m,
+    k,
+    c,
+    v,
+    dt,
+    n_weights,
+    offset,
+    *,
+    u_min=_U_MIN,
+    n_nodes=_GL_NODES,
+    phase_per_panel=_PHASE_PER_PANEL,
+):
     """c_0 .. c_{n_weights-1} (validated inputs); quadrature settings exposed for tests."""
     sigma = c / (2.0 * m)
     w0sq = k / m - sigma * sigma
@@ -693,8 +799,22 @@ def _hat_weights_of(ei, m, k, c, v, dt, n_weights, offset, *, u_min=_U_MIN,
     x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
     n = int(n_weights)
     out = np.empty(n)
-    _hat_weights(float(dt), n, sigma, w0sq, a, v, float(offset), m, float(u_min),
-                 float(phase_per_panel), x_gl, w_gl, _thread_order(n), out)
+    _hat_weights(
+        float(dt),
+        n,
+        sigma,
+        w0sq,
+        a,
+        v,
+        float(offset),
+        m,
+        float(u_min),
+        float(phase_per_panel),
+        x_gl,
+        w_gl,
+        _thread_order(n),
+        out,
+    )
     return out
 
 
@@ -708,10 +828,16 @@ def _check_offset(offset_m) -> float:
     return d
 
 
-def cross_hat_weights(bending_stiffness_nm2: float, mass_per_length_kg_per_m: float,
-                      foundation_stiffness_n_per_m2: float, foundation_damping_ns_per_m2: float,
-                      speed_ms: float, dt_s: float, n_weights: int,
-                      offset_m: float) -> np.ndarray:
+def cross_hat_weights(
+    bending_stiffness_nm2: float,
+    mass_per_length_kg_per_m: float,
+    foundation_stiffness_n_per_m2: float,
+    foundation_damping_ns_per_m2: float,
+    speed_ms: float,
+    dt_s: float,
+    n_weights: int,
+    offset_m: float,
+) -> np.ndarray:
     """The convolution weights c_m = Int_0^inf g_ij(s) hat_m(s) ds, m = 0 .. n_weights - 1,
     in m/N, of the Green's function at offset ``offset_m`` (d = x_i - x_j, ahead positive;
     0 allowed: the contact's own function, exactly, without its sqrt(s) start's quadrature
@@ -720,9 +846,13 @@ def cross_hat_weights(bending_stiffness_nm2: float, mass_per_length_kg_per_m: fl
     damped wave is integrated against the hat in closed form (see the comment above
     :func:`_hat_factor`), so no sampling of g enters, and Sum_m c_m = Int_0^{(L+1) dt} g ds
     but for the last hat's half. Not cached (:func:`compute_green_function` caches them)."""
-    ei, m, k, c, v = _check_track(bending_stiffness_nm2, mass_per_length_kg_per_m,
-                                  foundation_stiffness_n_per_m2, foundation_damping_ns_per_m2,
-                                  speed_ms)
+    ei, m, k, c, v = _check_track(
+        bending_stiffness_nm2,
+        mass_per_length_kg_per_m,
+        foundation_stiffness_n_per_m2,
+        foundation_damping_ns_per_m2,
+        speed_ms,
+    )
     dt = float(dt_s)
     if not (math.isfinite(dt) and dt > 0.0):
         raise ParameterError("run.dt_s", dt_s, "must be > 0")
@@ -731,8 +861,9 @@ def cross_hat_weights(bending_stiffness_nm2: float, mass_per_length_kg_per_m: fl
 
 def _cross_cache_version() -> str:
     """The cross function's cache version: the sample quadrature's, and the weights'."""
-    return (f"{_cache_version()}:{CROSS_ALGORITHM_VERSION}:L{_LINEAR_TAIL_SPAN!r}"
-            f":C{_LINEAR_TAIL_CAP!r}")
+    return (
+        f"{_cache_version()}:{CROSS_ALGORITHM_VERSION}:L{_LINEAR_TAIL_SPAN!r}:C{_LINEAR_TAIL_CAP!r}"
+    )
 
 
 def _sampled_cross_green(ei, m, k, c, v, dt, tolerance, offset, version):
@@ -759,27 +890,43 @@ def _cross_samples(args, use_cache):
             except OSError:
                 pass
             else:
-                return (np.array(g, dtype=np.float64), np.array(weights, dtype=np.float64),
-                        _computations == before)
+                return (
+                    np.array(g, dtype=np.float64),
+                    np.array(weights, dtype=np.float64),
+                    _computations == before,
+                )
     g, weights = _sampled_cross_green(*args)
     return g, weights, False
 
 
 def _cross_result(ei, m, k, c, v, dt, tol, offset, n, t_cut, cache, started):
     """:func:`compute_green_function` for an offset d != 0."""
-    g, weights, hit = _cross_samples((ei, m, k, c, v, dt, tol, offset, _cross_cache_version()),
-                                     cache)
+    g, weights, hit = _cross_samples(
+        (ei, m, k, c, v, dt, tol, offset, _cross_cache_version()), cache
+    )
     g.setflags(write=False)
     weights.setflags(write=False)
     t = np.arange(n) * dt
     t.setflags(write=False)
     i_peak = int(np.argmax(np.abs(g)))
     return GreenFunction(
-        t_s=t, g_m_per_ns=g, dt_s=dt, speed_ms=v, tolerance=tol, truncation_time_s=t_cut,
-        n_samples=n, integral_m_per_n=float(np.sum(weights)), peak_m_per_ns=float(g[i_peak]),
-        peak_time_s=float(t[i_peak]), bending_stiffness_nm2=ei, mass_per_length_kg_per_m=m,
-        foundation_stiffness_n_per_m2=k, foundation_damping_ns_per_m2=c,
-        elapsed_s=time.perf_counter() - started, cache_hit=hit,
-        algorithm_version=f"{ALGORITHM_VERSION}+{CROSS_ALGORITHM_VERSION}", offset_m=offset,
+        t_s=t,
+        g_m_per_ns=g,
+        dt_s=dt,
+        speed_ms=v,
+        tolerance=tol,
+        truncation_time_s=t_cut,
+        n_samples=n,
+        integral_m_per_n=float(np.sum(weights)),
+        peak_m_per_ns=float(g[i_peak]),
+        peak_time_s=float(t[i_peak]),
+        bending_stiffness_nm2=ei,
+        mass_per_length_kg_per_m=m,
+        foundation_stiffness_n_per_m2=k,
+        foundation_damping_ns_per_m2=c,
+        elapsed_s=time.perf_counter() - started,
+        cache_hit=hit,
+        algorithm_version=f"{ALGORITHM_VERSION}+{CROSS_ALGORITHM_VERSION}",
+        offset_m=offset,
         hat_weights_m_per_n=weights,
     )

@@ -194,9 +194,13 @@ class Vehicle:
         """Refuse a vehicle the kernel cannot integrate: a singular mass matrix (a
         coordinate no body moves), rows of the wrong length, no contact or no output."""
         n = self.n_coordinates
-        rows = ([b.bounce for b in self.bodies] + [b.pitch for b in self.bodies]
-                + [e.deflection for e in self.elements] + [c.wheel for c in self.contacts]
-                + [r for _, r in self.outputs])
+        rows = (
+            [b.bounce for b in self.bodies]
+            + [b.pitch for b in self.bodies]
+            + [e.deflection for e in self.elements]
+            + [c.wheel for c in self.contacts]
+            + [r for _, r in self.outputs]
+        )
         if any(np.shape(r) != (n,) for r in rows):
             raise ValueError(f"every row of a vehicle has its {n} coordinates")
         if not self.contacts or not self.outputs:
@@ -218,9 +222,15 @@ def _friction(params: Parameters) -> Friction | None:
     if not params["vehicle.friction"]:
         return None
     ls, lk = params.lenoir_slopes_n_per_m
-    return Friction(params["vehicle.friction_law"], params.static_friction_n,
-                    params.kinetic_friction_n, ls, lk, params["vehicle.stribeck_velocity_ms"],
-                    params["vehicle.stribeck_exponent"])
+    return Friction(
+        params["vehicle.friction_law"],
+        params.static_friction_n,
+        params.kinetic_friction_n,
+        ls,
+        lk,
+        params["vehicle.stribeck_velocity_ms"],
+        params["vehicle.stribeck_exponent"],
+    )
 
 
 def wheel_positions_m(params: Parameters) -> np.ndarray:
@@ -271,34 +281,55 @@ def build(params: Parameters) -> Vehicle:
         wheel = Body("wheel", mw, 0.0, _unit(n, 1), np.zeros(n))
         elements = (Element("suspension", body.bounce - wheel.bounce, k, c, friction),)
         contacts = (Contact("wheel", 0.0, wheel.bounce, q0, kh, law),)
-        return Vehicle(layout, names, (body, wheel), elements, contacts,
-                       (("centre", body.bounce),), {})
+        return Vehicle(
+            layout, names, (body, wheel), elements, contacts, (("centre", body.bounce),), {}
+        )
     if layout == "bogie":
         names = ("frame_z_m", "frame_pitch_rad", "wheel_1_z_m", "wheel_2_z_m")
         n = 4
-        frame = Body("frame", params["vehicle.bogie_frame_mass_kg"]
-                     + params["vehicle.carbody_mass_kg"],
-                     params["vehicle.bogie_pitch_inertia_kg_m2"], _unit(n, 0), _unit(n, 1))
+        frame = Body(
+            "frame",
+            params["vehicle.bogie_frame_mass_kg"] + params["vehicle.carbody_mass_kg"],
+            params["vehicle.bogie_pitch_inertia_kg_m2"],
+            _unit(n, 0),
+            _unit(n, 1),
+        )
         frames = [(frame, 0.0)]
         outputs = (("centre", frame.bounce),)
         bodies = [frame]
         first_wheel = 2
         geometry = {"wheelbase_m": wb}
     else:
-        names = ("carbody_z_m", "carbody_pitch_rad", "frame_1_pitch_rad",
-                 "frame_2_pitch_rad") + tuple(f"wheel_{i + 1}_z_m" for i in range(4))
+        names = (
+            "carbody_z_m",
+            "carbody_pitch_rad",
+            "frame_1_pitch_rad",
+            "frame_2_pitch_rad",
+        ) + tuple(f"wheel_{i + 1}_z_m" for i in range(4))
         n = 8
         half_s = 0.5 * params["vehicle.bogie_spacing_m"]
-        body = Body("carbody", params["vehicle.carbody_mass_kg"],
-                    params["vehicle.carbody_pitch_inertia_kg_m2"], _unit(n, 0), _unit(n, 1))
+        body = Body(
+            "carbody",
+            params["vehicle.carbody_mass_kg"],
+            params["vehicle.carbody_pitch_inertia_kg_m2"],
+            _unit(n, 0),
+            _unit(n, 1),
+        )
         frames = []
         for j, xp in enumerate((half_s, -half_s)):
-            frame = Body(f"frame_{j + 1}", params["vehicle.bogie_frame_mass_kg"],
-                         params["vehicle.bogie_pitch_inertia_kg_m2"], body.point(xp),
-                         _unit(n, 2 + j))
+            frame = Body(
+                f"frame_{j + 1}",
+                params["vehicle.bogie_frame_mass_kg"],
+                params["vehicle.bogie_pitch_inertia_kg_m2"],
+                body.point(xp),
+                _unit(n, 2 + j),
+            )
             frames.append((frame, xp))
-        outputs = (("centre", body.bounce), ("pivot_front", body.point(half_s)),
-                   ("pivot_rear", body.point(-half_s)))
+        outputs = (
+            ("centre", body.bounce),
+            ("pivot_front", body.point(half_s)),
+            ("pivot_rear", body.point(-half_s)),
+        )
         bodies = [body] + [f for f, _ in frames]
         first_wheel = 4
         geometry = {"wheelbase_m": wb, "bogie_spacing_m": 2 * half_s}
@@ -307,8 +338,10 @@ def build(params: Parameters) -> Vehicle:
         frame, xp = frames[0] if len(frames) == 1 or x > 0 else frames[1]
         wheel = Body(f"wheel_{i + 1}", mw, 0.0, _unit(n, first_wheel + i), np.zeros(n))
         bodies.append(wheel)
-        elements.append(Element(f"suspension_{i + 1}", frame.point(x - xp) - wheel.bounce, k,
-                                c, friction))
+        elements.append(
+            Element(f"suspension_{i + 1}", frame.point(x - xp) - wheel.bounce, k, c, friction)
+        )
         contacts.append(Contact(f"wheel_{i + 1}", float(x), wheel.bounce, q0, kh, law))
-    return Vehicle(layout, names, tuple(bodies), tuple(elements), tuple(contacts), outputs,
-                   geometry)
+    return Vehicle(
+        layout, names, tuple(bodies), tuple(elements), tuple(contacts), outputs, geometry
+    )
