@@ -375,7 +375,8 @@ def _from_weights(
     c = np.ascontiguousarray(krev[::-1])  # c_1..c_L
     past_end = run_steps is None or run_steps > history_steps
     beyond_tol = max(fit_tolerance, cut_tolerance) if past_end else 0.0
-    head_steps, z, a, err, k = _fit_cached(c, fit_tolerance, beyond_tol, min_head_steps)
+    floor = {"min_head_steps": min_head_steps} if min_head_steps else {}
+    head_steps, z, a, err, k = _fit_cached(c, fit_tolerance, beyond_tol, **floor)
     if not err <= fit_tolerance:
         raise ConvolutionFitError(
             f"the recursive tail's best fit has error {err:.3g} (relative to the largest "

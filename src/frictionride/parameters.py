@@ -323,48 +323,6 @@ _GREEN_TOLERANCE = Number(0.0, MAX_GREEN_TOLERANCE, low_open=True)
 
 _KEYS = [
     Key(
-        "vehicle.layout",
-        "-",
-        _choice(*LAYOUTS),
-        "eighth: one wheel under its share of the car body (the paper's model); bogie: one "
-        "side of a bogie, its frame (bounce, pitch) carrying its share of the car body at the "
-        "pivot, over two wheels vehicle.wheelbase_m apart; wagon: one side of a four-axle "
-        "wagon, the car body (bounce, pitch) resting at the pivots, vehicle.bogie_spacing_m "
-        "apart, on two bogie frames (each pitching about its pivot) over four wheels. Every "
-        "wheel has the suspension spring, damper and friction element of the vehicle.* keys",
-    ),
-    Key(
-        "vehicle.wheelbase_m",
-        "m",
-        _positive,
-        "distance between a bogie's two wheels (bogie, wagon)",
-        "< vehicle.bogie_spacing_m",
-    ),
-    Key(
-        "vehicle.bogie_spacing_m",
-        "m",
-        _positive,
-        "distance between the wagon's two bogie pivots (wagon)",
-    ),
-    Key(
-        "vehicle.bogie_frame_mass_kg",
-        "kg",
-        _positive,
-        "a bogie frame's mass on this side (bogie, wagon)",
-    ),
-    Key(
-        "vehicle.bogie_pitch_inertia_kg_m2",
-        "kg m^2",
-        _positive,
-        "a bogie frame's pitch inertia on this side, about its pivot (bogie, wagon)",
-    ),
-    Key(
-        "vehicle.carbody_pitch_inertia_kg_m2",
-        "kg m^2",
-        _positive,
-        "the car body's pitch inertia on this side, about its centre (wagon)",
-    ),
-    Key(
         "vehicle.carbody_mass_kg",
         "kg",
         _positive,
@@ -458,6 +416,48 @@ _KEYS = [
         "N",
         _non_negative,
         "static force pressing the wheel on the rail beyond the weight of Mc and Mw",
+    ),
+    Key(
+        "vehicle.layout",
+        "-",
+        _choice(*LAYOUTS),
+        "eighth: one wheel under its share of the car body (the paper's model); bogie: one "
+        "side of a bogie, its frame (bounce, pitch) carrying its share of the car body at the "
+        "pivot, over two wheels vehicle.wheelbase_m apart; wagon: one side of a four-axle "
+        "wagon, the car body (bounce, pitch) resting at the pivots, vehicle.bogie_spacing_m "
+        "apart, on two bogie frames (each pitching about its pivot) over four wheels. Every "
+        "wheel has the suspension spring, damper and friction element of the vehicle.* keys",
+    ),
+    Key(
+        "vehicle.wheelbase_m",
+        "m",
+        _positive,
+        "distance between a bogie's two wheels (bogie, wagon)",
+        "< vehicle.bogie_spacing_m",
+    ),
+    Key(
+        "vehicle.bogie_spacing_m",
+        "m",
+        _positive,
+        "distance between the wagon's two bogie pivots (wagon)",
+    ),
+    Key(
+        "vehicle.bogie_frame_mass_kg",
+        "kg",
+        _positive,
+        "a bogie frame's mass on this side (bogie, wagon)",
+    ),
+    Key(
+        "vehicle.bogie_pitch_inertia_kg_m2",
+        "kg m^2",
+        _positive,
+        "a bogie frame's pitch inertia on this side, about its pivot (bogie, wagon)",
+    ),
+    Key(
+        "vehicle.carbody_pitch_inertia_kg_m2",
+        "kg m^2",
+        _positive,
+        "the car body's pitch inertia on this side, about its centre (wagon)",
     ),
     Key(
         "track.model",
