@@ -1,4 +1,5 @@
-"""A run's numbers do not depend on the CPU's vector width (issue 10 item 7).
+"""A run's numbers do not depend on the CPU's vector width (issue 10 item 7), on the number of
+BLAS threads, or on what the disk cache held before (issue 22 item 1).
 
 Each check runs in fresh subprocesses, since numba reads its target CPU once, at import:
 the same small stick-slip sweep group is compiled for Haswell (AVX2, 256-bit vectors) and
@@ -8,6 +9,12 @@ every number that reaches a result must agree bit for bit: the Green's function 
 the exponential fit, one lane's series, its section sums and the group's table of metrics.
 The processes use the same numpy (OpenBLAS) kernels, so the fit agrees by construction;
 what OpenBLAS adds across machines is said in the README ("Results across machines").
+
+The same group is also run in fresh processes with one and with two OpenBLAS threads, each
+first with an empty cache and then with the cache the other filled: the fit's SVD of a
+Hankel matrix of ~4800 x 601 is split over OpenBLAS's threads, whose partial sums round
+differently, unless frictionride.arithmetic runs it on one thread (without that, the fit,
+the series and the table differ).
 """
 
 from __future__ import annotations
@@ -62,6 +69,34 @@ def _child_env(tmp: Path, name: str, extra: dict, numba_cache: str | None = None
     env["FRICTIONRIDE_CACHE_DIR"] = str(tmp / name / "frictionride")  # nothing from elsewhere
     env["OPENBLAS_NUM_THREADS"] = "1"  # the fit's linear algebra, the same in both
     return env
+
+
+def test_blas_threads_and_cache_history_change_no_bit(tmp_path):
+    def env(threads: int, cache: str) -> dict:
+        e = {k: v for k, v in os.environ.items() if not k.startswith("FRICTIONRIDE_CACHE_DIR")}
+        # numba's compiled code is shared with the test session (it changes no bit: above)
+        e["FRICTIONRIDE_CACHE_DIR"] = str(tmp_path / cache)
+        e["OPENBLAS_NUM_THREADS"] = str(threads)
+        return e
+
+    fresh = [(t, _spawn(["group"], env(t, f"cache{t}"))) for t in (1, 2)]
+    fresh = {t: _finish(p, f"{t} BLAS threads, empty cache") for t, p in fresh}
+    # each thread count again, reading the fits and Green's functions the other one cached
+    warm = [(t, _spawn(["group"], env(t, f"cache{3 - t}"))) for t in (1, 2)]
+    warm = {t: _finish(p, f"{t} BLAS threads, the other's cache") for t, p in warm}
+    assert not any(r["cache_hits_frictionride"] for r in fresh.values())
+    assert all(r["cache_hits_frictionride"] for r in warm.values())
+    reference = fresh[1]
+    assert reference["slip_events"] > 0
+    for name, other in [
+        ("2 threads", fresh[2]),
+        *[(f"{t} threads, warm", warm[t]) for t in (1, 2)],
+    ]:
+        differing = [k for k in reference["sha256"] if reference["sha256"][k] != other["sha256"][k]]
+        assert not differing, (
+            f"1 thread and {name} differ in {differing}: a_eff {reference['a_eff_ms2']} "
+            f"against {other['a_eff_ms2']}"
+        )
 
 
 def _spawn(args, env):
@@ -150,8 +185,10 @@ def _group_child() -> dict:
     import numba
     import numpy as np
 
-    from frictionride import kernel, metrics, simulation, spec, sweep
+    from frictionride import kernel, metrics, simulation, spec, sweep, track
 
+    # the fits another process left in the disk cache, read back below (same inputs)
+    fits_cached_before = any(track.cache_dir().rglob("*fit_tail*/*/output.pkl"))
     s = spec.SweepSpec(
         "determinism",
         "paper",
@@ -184,6 +221,7 @@ def _group_child() -> dict:
     asm = "".join(kernel._run_chunk.inspect_asm().values())
     return {
         "cache_hits": sum(kernel.run_lanes.stats.cache_hits.values()),
+        "cache_hits_frictionride": bool(green.cache_hit and fits_cached_before),
         "uses_zmm": "zmm" in asm,
         "cpu": numba.config.CPU_NAME,
         "stick_fraction_min": float(table["stick_fraction"].min()),

@@ -3,12 +3,15 @@ accident (oversized grids, damaged and stray group files, two sweeps racing, a k
 an unreachable scheduler, bad output paths), with the exit code, the message, the files and
 the row counts each must give."""
 
+import dataclasses
+import json
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import pandas as pd
@@ -536,3 +539,73 @@ def test_an_oversized_grid_is_refused_for_its_size_even_if_its_first_point_is_ba
     with pytest.raises(spec_mod.SpecError) as info:
         sweep.plan(s)
     assert info.value.key == "axes" and "1.2e+06 runs" in str(info.value)
+
+
+def _record_arithmetic(path, change):
+    """Rewrite ``path``'s recorded arithmetic with ``change(record) -> record`` (its content,
+    and so its checksum, untouched)."""
+    table = pq.read_table(path)
+    meta = dict(table.schema.metadata)
+    doc = json.loads(meta[b"frictionride"])
+    record = change(dict(doc["arithmetic"]))
+    if record is None:
+        del doc["arithmetic"]
+    else:
+        doc["arithmetic"] = record
+    meta[b"frictionride"] = json.dumps(doc).encode()
+    pq.write_table(table.replace_schema_metadata(meta), path)
+
+
+def test_every_group_file_records_the_arithmetic_it_was_computed_with(clean_sweep):
+    from frictionride.simulation import arithmetic_record
+
+    for path in (clean_sweep / "runs").glob("group-*.parquet"):
+        record = folder.check_file(path).arithmetic
+        assert record == arithmetic_record()
+        for field in ("numpy", "scipy", "numba", "fastmath", "blas", "cpu", "algorithms"):
+            assert record[field], field
+
+
+@pytest.mark.parametrize(
+    "change, said",
+    [
+        (lambda r: {**r, "numpy": "1.26.4"}, "numpy: 1.26.4 -> "),
+        (lambda r: {**r, "fastmath": "contract"}, "fastmath: contract -> "),
+        (lambda r: {**r, "cpu": "Intel(R) Xeon(R) Platinum 8375C"}, "cpu: Intel(R) Xeon(R)"),
+        (lambda r: None, "no arithmetic recorded"),
+    ],
+)
+def test_a_resumed_sweep_recomputes_groups_of_other_arithmetic(
+    clean_sweep, tmp_path, capsys, change, said
+):
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[1]
+    _record_arithmetic(victim, change)
+    code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
+    assert code == 0, err
+    assert f"set aside {victim.name} (computed with other arithmetic: " in err and said in err
+    assert json.loads(stdout)["groups_run"] == 1  # that group only, computed again
+    assert (out / "set_aside" / victim.name).exists()  # kept, not deleted
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+    assert (
+        folder.check_file(victim).arithmetic
+        == folder.check_file(clean_sweep / "runs" / victim.name).arithmetic
+    )
+
+
+def test_a_dask_resume_keeps_groups_from_other_machines_of_the_same_installation(clean_sweep):
+    """A Dask cluster's workers are other machines: their groups agree with this one's within
+    the cross-machine tolerance, and are kept; another installation's are not."""
+    tasks = sweep.plan(spec_mod.parse(tomllib.loads(TWO_GROUPS)))
+    other_cpu = {**folder.check_file(next((clean_sweep / "runs").glob("*.parquet"))).arithmetic}
+    other_cpu["cpu"] = "another CPU"
+    state = folder.inspect(clean_sweep)
+    gid = sorted(state.sound)[0]
+    state.sound[gid] = dataclasses.replace(state.sound[gid], arithmetic=other_cpu)
+    assert gid in sweep.mending_of(tasks, state, same_machine=False).done
+    mending = sweep.mending_of(tasks, state, same_machine=True)
+    assert gid not in mending.done and "cpu: another CPU -> " in mending.messages()[0]
+    state.sound[gid] = dataclasses.replace(
+        state.sound[gid], arithmetic={**other_cpu, "scipy": "1.11.0"}
+    )
+    assert gid not in sweep.mending_of(tasks, state, same_machine=False).done

@@ -36,6 +36,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from . import arithmetic
 from .errors import ParameterError
 
 #: Lowest sampling rate accepted for either index.
@@ -229,20 +230,22 @@ def _designed(design, *args) -> np.ndarray:
     """``design(*args)``, a filter designed with ``scipy.signal``, from the disk cache of
     :func:`frictionride.track.cache_dir` where it was designed before (keyed by the
     arguments and scipy's version), so that a run does not import ``scipy.signal``; read
-    only."""
+    only. Routed (:func:`frictionride.arithmetic.routed`): scipy's designs go through numpy's
+    transcendental functions and BLAS."""
     from importlib.metadata import version
 
     from .track import cached_function
 
-    cached = cached_function(design)
-    out = None
-    if cached is not None:
-        try:
-            out = cached(*args, version("scipy"))
-        except OSError:
-            out = None  # the cache went away or filled the disk: design it here
-    if out is None:
-        out = design(*args, None)
+    def designed():
+        cached = cached_function(design)
+        if cached is not None:
+            try:
+                return cached(*args, version("scipy"))
+            except OSError:
+                pass  # the cache went away or filled the disk: design it here
+        return design(*args, None)
+
+    out = arithmetic.routed(f"design:{design.__name__}", designed)
     out = np.array(out, dtype=np.float64)
     out.setflags(write=False)
     return out
@@ -546,7 +549,7 @@ def _sperling(a: np.ndarray, fs_work: float) -> float:
     # Zero-padded to a fast FFT length (a prime length costs ten times as much); the
     # padding interpolates the spectrum and leaves its integral, by Parseval, unchanged.
     n_fft = scipy.fft.next_fast_len(a.size, real=True)
-    spectrum = scipy.fft.rfft(a - a.mean(), n_fft)
+    spectrum = arithmetic.routed("fft", scipy.fft.rfft, a - a.mean(), n_fft)
     freq = scipy.fft.rfftfreq(n_fft, 1.0 / fs_work)
     lo, hi = SPERLING_BAND_HZ
     band = (freq >= lo) & (freq <= hi)

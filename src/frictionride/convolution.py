@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import arithmetic
+
 QUADRATURES = ("trapezoid", "sqrt")
 
 # exact moments of sqrt(x) against the hat functions on [0, 1]:
@@ -32,13 +34,13 @@ _FIRST_LL, _FIRST_LR, _FIRST_RR = 16.0 / 105.0, 4.0 / 35.0, 2.0 / 7.0
 
 def _sqrt_moments(j: np.ndarray):
     """``Int_0^1 sqrt(j-1+x) * {(1-x)^2, x(1-x), x^2} dx`` for intervals j >= 1."""
-    x, w = np.polynomial.legendre.leggauss(24)
+    x, w = arithmetic.leggauss(24)
     x = 0.5 * (x + 1.0)
     w = 0.5 * w
     root = np.sqrt(j[:, None] - 1.0 + x[None, :])
-    ll = root @ (w * (1 - x) ** 2)
-    lr = root @ (w * x * (1 - x))
-    rr = root @ (w * x * x)
+    ll = arithmetic.matmul(root, w * (1 - x) ** 2)
+    lr = arithmetic.matmul(root, w * x * (1 - x))
+    rr = arithmetic.matmul(root, w * x * x)
     first = j == 1  # sqrt(x) is not smooth at 0: use the exact Beta values
     ll[first], lr[first], rr[first] = _FIRST_LL, _FIRST_LR, _FIRST_RR
     return ll, lr, rr
@@ -152,7 +154,7 @@ def _pencil_poles(y: np.ndarray, n_terms_max: int):
     """Matrix-pencil singular vectors of the Hankel matrix of ``y``."""
     pencil = int(min(PENCIL_WINDOW, max(n_terms_max + 2, y.size // 3)))
     hankel = np.lib.stride_tricks.sliding_window_view(y, pencil + 1)
-    _, sing, vt = np.linalg.svd(hankel, full_matrices=False)
+    _, sing, vt = arithmetic.svd(hankel)
     return sing, vt
 
 
@@ -200,11 +202,11 @@ def fit_exponentials(
     best = None
     for p in range(2, min(max_terms, sing.size - 1) + 1, 2):
         v = vt[:p].T
-        z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+        z = arithmetic.eigvals(arithmetic.matmul(arithmetic.pinv(v[:-1]), v[1:]))
         if np.any(np.abs(z) >= 1.0):
             continue
         vander = z[None, :] ** j[:, None]
-        a, *_ = np.linalg.lstsq(vander, y.astype(np.complex128), rcond=None)
+        a = arithmetic.lstsq(vander, y.astype(np.complex128))
         zk, ak = _folded(z, a)
         err = float(np.max(np.abs(_evaluate(zk, ak, y.size) - y)) / scale)
         if beyond_tol > 0.0:
@@ -235,7 +237,7 @@ def _tail_fit(
         # residues against every weight, not just the coarse grid's
         zz = np.concatenate([z, np.conj(z[z.imag > 1e-14 * np.abs(z)])])
         vander = zz[None, :] ** np.arange(tail.size)[:, None]
-        aa, *_ = np.linalg.lstsq(vander, tail.astype(np.complex128), rcond=None)
+        aa = arithmetic.lstsq(vander, tail.astype(np.complex128))
         z, a = _folded(zz, aa)
     err = float(np.max(np.abs(_evaluate(z, a, tail.size) - tail)) / scale)
     if beyond_tol > 0.0:
@@ -303,12 +305,14 @@ def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float, min_head_steps
     # it stay as they were
     extra = {"min_head_steps": int(min_head_steps)} if min_head_steps else {}
     fn = cached_function(fit_tail)
-    if fn is not None:
-        try:
-            return fn(c, rel_tol, beyond_tol, **extra)
-        except OSError:
-            pass
-    return fit_tail(c, rel_tol, beyond_tol, **extra)
+    # every BLAS call of the fit is routed (one thread each); one limit for all of them
+    with arithmetic.one_thread():
+        if fn is not None:
+            try:
+                return fn(c, rel_tol, beyond_tol, **extra)
+            except OSError:
+                pass
+        return fit_tail(c, rel_tol, beyond_tol, **extra)
 
 
 #: below this many history weights the direct sum is as cheap as a fitted tail

@@ -64,6 +64,9 @@ class FileCheck:
     n_rows: int | None
     run_ids: tuple[str, ...]
     problem: str | None  # None: a sound group file
+    #: the arithmetic the group was computed with (its metadata's ``arithmetic``; None when
+    #: written before frictionride recorded it)
+    arithmetic: dict | None = field(default=None, compare=False)
     table: object = field(default=None, repr=False, compare=False)  # pyarrow Table, if kept
 
     @property
@@ -93,7 +96,7 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
             table.num_rows,
             ids,
             "holds a run_id twice" if len(set(ids)) != len(ids) else None,
-            table if keep_table else None,
+            table=table if keep_table else None,
         )
     if meta.get("kind") != "sweep_runs" or gid is None or not ids:
         return FileCheck(path, gid, table.num_rows, ids, "not a group file written by a sweep")
@@ -106,8 +109,17 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
             table.num_rows,
             ids,
             f"holds group {gid}, whose file is {group_path('.', gid).name}",
+            meta.get("arithmetic"),
         )
-    return FileCheck(path, gid, table.num_rows, ids, None, table if keep_table else None)
+    return FileCheck(
+        path,
+        gid,
+        table.num_rows,
+        ids,
+        None,
+        meta.get("arithmetic"),
+        table if keep_table else None,
+    )
 
 
 @dataclass

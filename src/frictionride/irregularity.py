@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from frictionride import arithmetic
 from frictionride.errors import ParameterError, ProfileError
 from frictionride.parameters import check_amplitude, check_band, check_seed
 
@@ -55,7 +56,7 @@ _SAMPLES_PER_WAVELENGTH = 30.0
 # Largest real FFT the synthesis will allocate (~64 MiB of float64 plus the spectrum).
 MAX_SYNTHESIS_SAMPLES = 2**23
 # Gauss-Legendre nodes on [-1, 1]: 4 nodes integrate r^2 (degree 6 per piece) exactly.
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(4)
+_GL_NODES, _GL_WEIGHTS = arithmetic.leggauss(4)
 # Relative slack on the profile's x range: x = V*n*dt may overshoot the end by rounding, and
 # a measured file's x (written as decimals) may fall short of the run's ends by as much.
 _RANGE_SLACK = 1e-9
@@ -101,8 +102,8 @@ def _atan_difference(w1, w2, w0):
     # atan(b) - atan(a) = atan((b - a)/(1 + a*b)) for a*b >= 0; at b = inf it is atan(1/a).
     return np.where(
         finite,
-        np.arctan2(w0 * (w2f - w1), w0 * w0 + w1 * w2f),
-        np.arctan2(w0, w1),
+        arithmetic.transcendental("arctan2", np.arctan2, w0 * (w2f - w1), w0 * w0 + w1 * w2f),
+        arithmetic.transcendental("arctan2", np.arctan2, w0, w1),
     )
 
 
@@ -354,9 +355,10 @@ def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length
 
     phase = 2 * math.pi * np.random.default_rng(seed).random(k_hi)[k_lo - 1 :]
     spectrum = np.zeros(n_samples // 2 + 1, dtype=complex)
-    bspline_gain = (2 + np.cos(k * d_omega * step_m)) / 3
-    spectrum[k] = (0.5 * n_samples) * line_amplitude / bspline_gain * np.exp(1j * phase)
-    coef = np.fft.irfft(spectrum, n=n_samples)
+    bspline_gain = (2 + arithmetic.transcendental("cos", np.cos, k * d_omega * step_m)) / 3
+    rotation = arithmetic.transcendental("exp", np.exp, 1j * phase)
+    spectrum[k] = (0.5 * n_samples) * line_amplitude / bspline_gain * rotation
+    coef = arithmetic.routed("fft", np.fft.irfft, spectrum, n=n_samples)
 
     # Pieces [i*h, (i+1)*h] for i = 0 .. n_pieces-1; one spare piece past length_m.
     n_pieces = math.ceil(length_m / step_m * (1 - 1e-12)) + 1

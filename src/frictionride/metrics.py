@@ -12,7 +12,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.fft
 
-from . import comfort
+from . import arithmetic, comfort
 from ._jit import kernel
 from .kernel import STATS_FIELDS, count_loss
 
@@ -39,7 +39,7 @@ def amplitude_spectrum(signal: np.ndarray, dt_s: float, window: str = "hann"):
     # zero-padded to a length the FFT factors quickly (a run's length often has a large prime
     # factor): the bins get finer, the amplitudes keep their scaling
     nfft = scipy.fft.next_fast_len(n, real=True)
-    spec = scipy.fft.rfft(x * w, n=nfft)
+    spec = arithmetic.routed("fft", scipy.fft.rfft, x * w, n=nfft)
     freq = scipy.fft.rfftfreq(nfft, dt_s)
     amp = 2.0 * np.abs(spec) / w.sum()
     return freq, amp
@@ -57,7 +57,7 @@ def peak_frequency_hz(
         return float("nan")
     i = sel[np.argmax(amp[sel])]
     if 0 < i < freq.size - 1 and amp[i - 1] > 0 and amp[i + 1] > 0:
-        la, lb, lc = np.log(amp[i - 1 : i + 2])
+        la, lb, lc = arithmetic.transcendental("log", np.log, amp[i - 1 : i + 2])
         den = la - 2 * lb + lc
         shift = 0.5 * (la - lc) / den if den != 0 else 0.0
         return float(freq[i] + shift * (freq[1] - freq[0]))
@@ -70,7 +70,7 @@ def _power(signal: np.ndarray, dt_s: float):
     x = np.asarray(signal, dtype=np.float64)
     x = x - x.mean()
     nfft = scipy.fft.next_fast_len(x.size, real=True)
-    p = np.abs(scipy.fft.rfft(x, n=nfft)) ** 2
+    p = np.abs(arithmetic.routed("fft", scipy.fft.rfft, x, n=nfft)) ** 2
     return scipy.fft.rfftfreq(nfft, dt_s), p, nfft, x.size
 
 

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import (
+    arithmetic,
     comfort,
     convolution,
     irregularity,
@@ -420,6 +421,20 @@ def profile_summary(params: Parameters, profile: irregularity.Profile) -> dict:
     return {
         "irregularity_rms_mm": profile.rms_m(x0, x1) * 1e3,
         "irregularity_peak_mm": profile.peak_m(x0, x1) * 1e3,
+    }
+
+
+def arithmetic_record() -> dict:
+    """What this process computes a result's bits with, for every group file of a sweep
+    (``arithmetic`` in its metadata): :func:`frictionride.arithmetic.fingerprint` and
+    frictionride's algorithm versions (Green's function, cross Green's functions, the tail's
+    fit). Two results with the same inputs and the same record have the same bits."""
+    return {
+        **arithmetic.fingerprint(),
+        "algorithms": (
+            f"green {track.ALGORITHM_VERSION}, cross {track.CROSS_ALGORITHM_VERSION}, "
+            f"fit {convolution.FIT_VERSION}"
+        ),
     }
 
 

@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import folder, kernel, storage
+from . import arithmetic, folder, kernel, storage
 from ._callable import make_callable
 from ._watch import watch_parent
 from .convolution import rigid
@@ -38,6 +38,7 @@ from .errors import ParameterError, shown
 from .parameters import GEOMETRY_KEYS, LaneError, Parameters, auto_dt_s, check_lanes, resolve
 from .simulation import (
     Coupling,
+    arithmetic_record,
     convolution_for,
     coupling_for,
     green_for,
@@ -408,6 +409,8 @@ class PreparedGroup:
         ]
         frame = pd.DataFrame(rows)
         frame.attrs["parameters"] = _Shared(p.to_dict() for p in self.params)
+        # recorded where the group is computed (a Dask worker's machine, not the client's)
+        frame.attrs["arithmetic"] = arithmetic_record()
         return frame
 
 
@@ -607,6 +610,7 @@ def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Pa
             "group_id": task.group_id,
             "package_version": __version__,
             "parameters": frame.attrs.get("parameters", []),
+            "arithmetic": frame.attrs.get("arithmetic") or arithmetic_record(),
         },
         null_column_types(spec),
     )
@@ -633,11 +637,27 @@ class Mending:
         return out
 
 
-def mending_of(tasks: list[GroupTask], state: folder.FolderState) -> Mending:
+def mending_of(
+    tasks: list[GroupTask], state: folder.FolderState, same_machine: bool = True
+) -> Mending:
     """Decide, touching nothing, which group files a sweep of ``tasks`` trusts, restores and
-    sets aside (into ``DIR/set_aside/``, never deleted; their groups are recomputed)."""
+    sets aside (into ``DIR/set_aside/``, never deleted; their groups are recomputed).
+
+    A group computed with other arithmetic than this process's (another frictionride,
+    library version or compilation contract, or, with ``same_machine``, another CPU or BLAS:
+    :func:`frictionride.simulation.arithmetic_record`), or written before groups recorded it,
+    is set aside and recomputed, so that a folder never mixes the two silently. A Dask sweep
+    passes ``same_machine=False``: its workers' machines are not the client's, and results
+    from other machines agree within the cross-machine tolerance, not bit for bit."""
     lanes = {t.group_id: t.n_runs for t in tasks}
     involved = {p for _, paths in state.duplicates for p in paths}
+    current = arithmetic_record()
+    ignore = () if same_machine else arithmetic.MACHINE_FIELDS
+
+    def other_arithmetic(check) -> str | None:
+        changed = arithmetic.differences(check.arithmetic, current, ignore)
+        return f"computed with other arithmetic: {'; '.join(changed)}" if changed else None
+
     done: set[str] = set()
     aside: list[tuple[Path, str]] = [(c.path, f"damaged: {c.problem}") for c in state.damaged]
     for gid, check in state.sound.items():
@@ -647,6 +667,8 @@ def mending_of(tasks: list[GroupTask], state: folder.FolderState) -> Mending:
             aside.append((check.path, "not a group of this spec"))
         elif check.n_rows != lanes[gid]:
             aside.append((check.path, f"holds {check.n_rows} runs of the group's {lanes[gid]}"))
+        elif other_arithmetic(check):
+            aside.append((check.path, other_arithmetic(check)))
         else:
             done.add(gid)
     restore = []
@@ -657,6 +679,7 @@ def mending_of(tasks: list[GroupTask], state: folder.FolderState) -> Mending:
             and gid not in done
             and check.n_rows == lanes[gid]
             and check.path not in involved
+            and not other_arithmetic(check)
         ):
             restore.append((check.path, group_path(state.directory, gid)))
             done.add(gid)
@@ -848,7 +871,7 @@ def run_sweep(
     tasks = plan(spec, max_runs)  # validates every point before anything is written
     replaced = check_directory(spec, directory, overwrite)
     state = folder.FolderState(directory) if replaced else folder.inspect(directory)
-    mending = mending_of(tasks, state)
+    mending = mending_of(tasks, state, same_machine=backend != "dask")
     pending = [t for t in tasks if t.group_id not in mending.done]
     jobs = _capped(jobs, backend, pending)
     # a Dask scheduler is reached first, then the numerics are made: both can refuse

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import parameters as _rules
+from . import arithmetic, parameters as _rules
 from ._jit import kernel, prange
 from .errors import ParameterError
 from .parameters import check_track, green_samples
@@ -169,7 +169,7 @@ def _evaluate(
     sigma = c / (2.0 * m)
     w0sq = k / m - sigma * sigma
     a = math.sqrt(ei / m)
-    x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
+    x_gl, w_gl = arithmetic.leggauss(n_nodes)
     out = np.empty_like(t)
     _green_samples(t, sigma, w0sq, a, v, m, float(u_min), float(phase_per_panel), x_gl, w_gl, out)
     return out.reshape(shape)
@@ -243,8 +243,11 @@ _memorized: dict = {}
 
 def cached_function(fn, folder: Path | None = None):
     """``fn`` memorized by joblib under ``folder`` (default :func:`cache_dir`), or None if the
-    folder cannot be written (then the caller computes without a cache)."""
-    folder = cache_dir() if folder is None else folder
+    folder cannot be written (then the caller computes without a cache). The entries live in
+    a subfolder named by :func:`frictionride.arithmetic.cache_tag`: another library version
+    or compilation contract misses them (joblib's own key is the function's code and its
+    arguments, algorithm versions included)."""
+    folder = (cache_dir() if folder is None else Path(folder)) / arithmetic.cache_tag()
     key = (str(folder), fn.__module__, fn.__qualname__)
     if key in _memorized:
         return _memorized[key]
@@ -758,7 +761,7 @@ def _evaluate_cross(
     sigma = c / (2.0 * m)
     w0sq = k / m - sigma * sigma
     a = math.sqrt(ei / m)
-    x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
+    x_gl, w_gl = arithmetic.leggauss(n_nodes)
     out = np.empty_like(t)
     _cross_green_samples(
         t,
@@ -796,7 +799,7 @@ def _hat_weights_of(
     sigma = c / (2.0 * m)
     w0sq = k / m - sigma * sigma
     a = math.sqrt(ei / m)
-    x_gl, w_gl = np.polynomial.legendre.leggauss(int(n_nodes))
+    x_gl, w_gl = arithmetic.leggauss(n_nodes)
     n = int(n_weights)
     out = np.empty(n)
     _hat_weights(

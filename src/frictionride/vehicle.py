@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernel
+from . import arithmetic, kernel
 from .parameters import FRICTION_LAWS, Parameters
 
 
@@ -174,11 +174,11 @@ class Vehicle:
         m = self.mass_matrix()
         b = self.element_rows()
         c = np.array([e.damping_ns_per_m for e in self.elements])
-        a = m + 0.5 * dt_s * (b.T * c) @ b
-        a_inv = np.linalg.inv(a)
-        y = a_inv @ b.T
-        m_inv_bt = np.linalg.solve(m, b.T)
-        return a_inv, y, b @ y, m_inv_bt, b @ m_inv_bt
+        a = m + 0.5 * dt_s * arithmetic.matmul(b.T * c, b)
+        a_inv = arithmetic.inv(a)
+        y = arithmetic.matmul(a_inv, b.T)
+        m_inv_bt = arithmetic.solve(m, b.T)
+        return a_inv, y, arithmetic.matmul(b, y), m_inv_bt, arithmetic.matmul(b, m_inv_bt)
 
     def start(self, r0_m: np.ndarray, slope0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates and velocities at the start: every wheel on the profile (``r0_m``,
@@ -186,8 +186,8 @@ class Vehicle:
         least-squares solution where the layout cannot meet both (the presets can)."""
         lhs = np.vstack([self.contact_rows(), self.element_rows()])
         zeros = np.zeros(len(self.elements))
-        q0 = np.linalg.lstsq(lhs, np.concatenate([r0_m, zeros]), rcond=None)[0]
-        v0 = np.linalg.lstsq(lhs, np.concatenate([slope0, zeros]), rcond=None)[0]
+        q0 = arithmetic.lstsq(lhs, np.concatenate([r0_m, zeros]))
+        v0 = arithmetic.lstsq(lhs, np.concatenate([slope0, zeros]))
         return q0, v0
 
     def check(self) -> None:
@@ -208,7 +208,7 @@ class Vehicle:
         if not self.elements:
             raise ValueError("a vehicle needs at least one suspension element")
         m = self.mass_matrix()
-        if np.linalg.matrix_rank(m) < n:
+        if arithmetic.matrix_rank(m) < n:
             raise ValueError("the vehicle's mass matrix is singular: a coordinate moves no body")
 
 
