@@ -12,14 +12,15 @@ import subprocess
 import sys
 import time
 import tomllib
+import warnings
 from pathlib import Path
 
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from frictionride import cli, folder, spec as spec_mod, sweep
-from frictionride.errors import ParameterError
+from frictionride import cli, folder, spec as spec_mod, storage, sweep
+from frictionride.errors import FolderNote, ParameterError
 
 #: 2 groups (speeds) x 2 lanes (friction) x 2 seeds -> 4 groups of 2 runs, short runs
 TWO_GROUPS = """
@@ -81,10 +82,14 @@ def _copy(clean_sweep, tmp_path):
     return out
 
 
-def _runs(directory):
-    return (
-        sweep.read_runs(directory).drop(columns="elapsed_s", errors="ignore").reset_index(drop=True)
-    )
+def _runs(directory, legacy=False):
+    """The runs table as read back; ``legacy``: the folder holds group files without a
+    whole-file checksum, whose reading notes them."""
+    with warnings.catch_warnings():
+        if legacy:
+            warnings.filterwarnings("ignore", "note: .* carry no whole-file checksum", FolderNote)
+        frame = sweep.read_runs(directory)
+    return frame.drop(columns="elapsed_s", errors="ignore").reset_index(drop=True)
 
 
 # ------------------------------------------------------------------------------------------
@@ -211,7 +216,7 @@ def test_a_truncated_group_file_is_refused_by_aggregate_and_plot_and_mended_by_a
     _half(victim)
     for command in ("aggregate", "plot"):
         line = _refused(capsys, command, out, key="DIR")
-        assert victim.name in line and "unreadable" in line and "--repair" in line
+        assert victim.name in line and "whole-file checksum" in line and "--repair" in line
     code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
     assert code == 0
     assert f"set aside {victim.name} (damaged" in err
@@ -221,11 +226,17 @@ def test_a_truncated_group_file_is_refused_by_aggregate_and_plot_and_mended_by_a
     pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
 
 
+@pytest.mark.parametrize("whole_file", [True, False], ids=["whole-file", "content-only"])
 def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(
-    clean_sweep, tmp_path, capsys
+    clean_sweep, tmp_path, capsys, whole_file
 ):
+    """Caught by the whole-file checksum, and, in a folder written before those existed
+    (no sidecar), by the content checksum the file records of itself."""
     out = _copy(clean_sweep, tmp_path)
     victim = sorted((out / "runs").glob("group-*.parquet"))[0]
+    if not whole_file:
+        for side in out.rglob(f"*{storage.CHECKSUM_SUFFIX}"):
+            side.unlink()
     table = pq.read_table(victim)
     frame = table.to_pandas()
     frame.loc[0, "a_eff_ms2"] *= 1.01  # a plausible number, still a valid Parquet file
@@ -236,10 +247,11 @@ def test_a_group_file_whose_content_changed_is_caught_by_its_checksum(
     )
     pq.write_table(changed, victim)
     line = _refused(capsys, "aggregate", out, key="DIR")
-    assert victim.name in line and "checksum" in line
+    assert victim.name in line
+    assert ("whole-file checksum" if whole_file else "its recorded checksum") in line
     assert cli.main(["sweep", "--repair", str(out), "--jobs", "1", "--quiet"]) == 0
     capsys.readouterr()
-    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+    pd.testing.assert_frame_equal(_runs(out, legacy=not whole_file), _runs(clean_sweep))
 
 
 def test_a_stray_copy_is_refused_then_set_aside_and_never_counted_twice(
@@ -554,6 +566,7 @@ def _record_arithmetic(path, change):
         doc["arithmetic"] = record
     meta[b"frictionride"] = json.dumps(doc).encode()
     pq.write_table(table.replace_schema_metadata(meta), path)
+    storage.write_checksum(path)  # as the other installation would have recorded it
 
 
 def test_every_group_file_records_the_arithmetic_it_was_computed_with(clean_sweep):
@@ -609,3 +622,186 @@ def test_a_dask_resume_keeps_groups_from_other_machines_of_the_same_installation
         state.sound[gid], arithmetic={**other_cpu, "scipy": "1.11.0"}
     )
     assert gid not in sweep.mending_of(tasks, state, same_machine=False).done
+
+
+# ------------------------------------------------------------------------------------------
+# whole-file integrity: every file a sweep writes has a checksum of all its bytes beside it
+
+
+def _flip(path: Path, at: int, xor: int = 0x01) -> None:
+    data = bytearray(path.read_bytes())
+    data[at] ^= xor
+    path.write_bytes(bytes(data))
+
+
+def _places(data: bytes) -> dict[str, int]:
+    """Byte offsets across a group file's structure: its header, its data pages, its footer's
+    column metadata and schema, each copy of frictionride's metadata (the Parquet key-value
+    entry and the copy inside the serialised Arrow schema), and the footer's length and
+    magic."""
+    n = len(data)
+    footer_start = n - 8 - int.from_bytes(data[-8:-4], "little")
+    meta = data.find(b"frictionride")
+    arrow = data.find(b"ARROW:schema")
+    assert 0 < footer_start < meta < arrow < n, (footer_start, meta, arrow, n)
+    places = {
+        "header magic": 1,
+        "first data page": 4 + 40,
+        "last data page": footer_start - 40,
+        "column chunk metadata": footer_start + 60,
+        "schema column name": data.rfind(b"a_eff_ms2", 0, meta) + 2,
+        "metadata JSON parameters": meta + 600,
+        "metadata JSON content_sha256": data.find(b"content_sha256") + 30,
+        "Arrow schema copy start": arrow + 200,
+        "Arrow schema copy middle": (arrow + n) // 2,
+        "footer length": n - 7,
+        "footer magic": n - 2,
+    }
+    places.update({f"{pct} % of the file": n * pct // 100 for pct in (15, 30, 50, 70, 90)})
+    return places
+
+
+PLACES = [
+    "header magic",
+    "first data page",
+    "last data page",
+    "column chunk metadata",
+    "schema column name",
+    "metadata JSON parameters",
+    "metadata JSON content_sha256",
+    "Arrow schema copy start",
+    "Arrow schema copy middle",
+    "footer length",
+    "footer magic",
+    *(f"{pct} % of the file" for pct in (15, 30, 50, 70, 90)),
+]
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_one_flipped_byte_anywhere_in_a_group_file_is_caught_and_mended(
+    clean_sweep, tmp_path, capsys, place
+):
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[1]
+    at = _places(victim.read_bytes())[place]
+    _flip(victim, at)
+    for command in ("aggregate", "report"):
+        line = _refused(capsys, command, out, key="DIR")
+        assert victim.name in line and "whole-file checksum" in line and "--repair" in line
+    code, stdout, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
+    assert code == 0, err
+    assert f"set aside {victim.name} (damaged" in err
+    assert json.loads(stdout)["groups_run"] == 1
+    assert (out / folder.SET_ASIDE / victim.name).exists()  # nothing deleted
+    assert storage.verify_checksum(victim)  # the recomputed file has its record
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_the_places_flipped_are_those_named(clean_sweep):
+    """The offsets land where their names say (so that the test above covers the schema,
+    the data pages, the footer and each metadata copy)."""
+    victim = sorted((clean_sweep / "runs").glob("group-*.parquet"))[1]
+    data = victim.read_bytes()
+    places = _places(data)
+    assert set(places) == set(PLACES) and len(set(places.values())) == len(PLACES)
+    assert data[places["header magic"] - 1 : places["header magic"] + 3] == b"PAR1"
+    assert data[places["footer magic"] - 2 : places["footer magic"] + 2] == b"PAR1"
+    meta = data.find(b"frictionride")
+    assert data[places["schema column name"] - 2 :].startswith(b"a_eff_ms2")
+    assert meta < places["metadata JSON parameters"] < data.find(b"ARROW:schema")
+    # the copy inside the Arrow schema is base64: its decoded bytes hold the same JSON key
+    import pyarrow.parquet as pq_
+
+    arrow = pq_.read_metadata(victim).metadata[b"ARROW:schema"]
+    assert b"content_sha256" in __import__("base64").b64decode(arrow)
+
+
+@pytest.mark.parametrize("damage", ["sha256", "record", "json", "other file", "missing bytes"])
+def test_a_damaged_checksum_record_makes_its_file_damaged(clean_sweep, tmp_path, capsys, damage):
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[0]
+    side = storage.checksum_path(victim)
+    record = json.loads(side.read_text())
+    if damage == "sha256":  # the record's own checksum catches a changed digest
+        record["sha256"] = "0" * 64
+        side.write_text(json.dumps(record))
+    elif damage == "record":
+        _flip(side, side.read_text().index('"size_bytes"') + 15)
+    elif damage == "json":
+        side.write_bytes(side.read_bytes()[:40])
+    elif damage == "other file":  # a record copied from another group's file
+        other = sorted((out / "runs").glob("group-*.parquet"))[1]
+        shutil.copy(storage.checksum_path(other), side)
+    else:
+        victim.write_bytes(victim.read_bytes()[:-1])
+    line = _refused(capsys, "aggregate", out, key="DIR")
+    assert victim.name in line, line
+    assert side.name in line or damage == "missing bytes", line
+    if damage in ("sha256", "record"):  # said to be the record's damage, not the file's
+        assert "fails its own checksum" in line, line
+    code, _, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
+    assert code == 0 and f"set aside {victim.name} (damaged" in err
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_a_damaged_spec_file_is_refused_and_mended_by_a_rerun_with_the_spec(
+    clean_sweep, tmp_path, capsys
+):
+    out = _copy(clean_sweep, tmp_path)
+    spec_file = out / folder.SPEC_FILE
+    text = spec_file.read_text()
+    # a plausible edit that still parses: another speed
+    spec_file.write_text(text.replace("[80, 120]", "[80, 121]", 1))
+    assert spec_file.read_text() != text
+    for command in ("aggregate", "report", "plot"):
+        line = _refused(capsys, command, out, key="DIR")
+        assert "spec.toml is damaged" in line and "whole-file checksum" in line
+    line = _refused(capsys, "sweep", "--repair", out, key="--repair")
+    assert "spec.toml is damaged" in line and "--out" in line
+    code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
+    assert code == 0, err
+    assert "set aside spec.toml (damaged" in err
+    assert json.loads(stdout)["groups_run"] == 0
+    assert spec_file.read_text() == text and storage.verify_checksum(spec_file)
+    assert (out / folder.SET_ASIDE / folder.SPEC_FILE).exists()
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+def test_a_damaged_aggregate_is_set_aside_and_made_anew(clean_sweep, tmp_path, capsys):
+    out = _copy(clean_sweep, tmp_path)
+    surface = out / "surface.parquet"
+    clean = pd.read_parquet(surface)
+    _flip(surface, surface.stat().st_size // 2)
+    code, _, err = _main(capsys, "plot", out, "--out", tmp_path / "figures")
+    assert code == 0, err
+    assert (out / folder.SET_ASIDE / "surface.parquet").exists()
+    assert storage.verify_checksum(surface)
+    pd.testing.assert_frame_equal(pd.read_parquet(surface), clean)
+
+
+def test_a_folder_written_before_whole_file_checksums_is_read_with_a_note(
+    clean_sweep, tmp_path, capsys
+):
+    out = _copy(clean_sweep, tmp_path)
+    for side in out.rglob(f"*{storage.CHECKSUM_SUFFIX}"):
+        side.unlink()
+    code, _, err = _main(capsys, "aggregate", out)
+    assert code == 0, err
+    assert "note: 4 file(s)" in err and "carry no whole-file checksum" in err
+    code, stdout, err = _main(capsys, "sweep", _spec(tmp_path), "--out", out, "--jobs", 1)
+    assert code == 0 and json.loads(stdout)["groups_run"] == 0
+    assert "carry no whole-file checksum" in err
+    assert storage.verify_checksum(out / folder.SPEC_FILE)  # the spec gets its record
+    with pytest.warns(FolderNote, match="note: 4 file"):
+        sweep.read_runs(out)
+    pd.testing.assert_frame_equal(_runs(out, legacy=True), _runs(clean_sweep))
+
+
+def test_every_file_a_sweep_writes_has_its_checksum_record(clean_sweep):
+    written = [clean_sweep / folder.SPEC_FILE, clean_sweep / "surface.parquet"]
+    written += [clean_sweep / "optimum.parquet", *(clean_sweep / "runs").glob("group-*")]
+    assert len(written) == 7
+    for path in written:
+        assert storage.verify_checksum(path), path
+    # the records stay out of the runs dataset that analysts read
+    assert len(pd.read_parquet(clean_sweep / "runs")) == 8

@@ -20,6 +20,7 @@ would depend on ``run.distance_m``. The plain mean stays in ``surface.parquet`` 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -27,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from . import folder, storage
-from .errors import ParameterError
+from .errors import FolderNote, ParameterError
 
 FRICTION_AXIS = "static_friction_kn"
 SEED_AXIS = "seed"
@@ -490,6 +491,8 @@ def read_runs(directory: str | os.PathLike) -> pd.DataFrame:
         )
     # every file verified (rows and checksum as recorded, named after its group, no run twice)
     state = folder.require_clean(directory, keep_tables=True)
+    for note in state.notes():
+        warnings.warn(note, FolderNote, stacklevel=2)
     runs = runs_frame({g: c.table for g, c in state.sound.items()})
     if runs.empty:
         raise ParameterError("directory", str(directory), f"{RUNS_FOLDER}/ holds no runs")
@@ -531,7 +534,10 @@ def write_aggregates(directory: str | os.PathLike, axes: Sequence[str]) -> dict[
     }
     return {
         kind: storage.write_table(
-            frame, directory / name, {"kind": kind, "axes": axes, "n_runs": len(runs), **extra}
+            frame,
+            directory / name,
+            {"kind": kind, "axes": axes, "n_runs": len(runs), **extra},
+            checksum=True,
         )
         for kind, (frame, name, extra) in tables.items()
     }

@@ -10,9 +10,10 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from pathlib import Path
 
-from .errors import FrictionRideError, ParameterError
+from .errors import FolderNote, FrictionRideError, ParameterError
 
 #: Convenience flags and the parameter key each one sets.
 _FLAG_KEYS = {
@@ -208,6 +209,7 @@ def _positive_int(flag: str, value) -> int | None:
 
 def _cmd_sweep(args) -> int:
     from . import spec as spec_mod
+    from .folder import SPEC_FILE, verify_plain
     from .sweep import run_sweep
 
     if args.repair is not None:
@@ -218,7 +220,17 @@ def _cmd_sweep(args) -> int:
                 "takes the folder's own spec: give no SPEC.toml and no --out with it",
             )
         out = _sweep_dir(args.repair, "--repair")
-        spec = spec_mod.load(out / "spec.toml")
+        try:
+            verify_plain(out, SPEC_FILE)
+        except ParameterError as exc:
+            raise ParameterError(
+                "--repair",
+                args.repair,
+                f"{exc.allowed}; --repair takes the folder's own spec, so rerun the sweep "
+                f"with its spec file instead (frictionride sweep SPEC.toml --out {out}), "
+                f"which sets the damaged {SPEC_FILE} aside",
+            ) from None
+        spec = spec_mod.load(out / SPEC_FILE)
     elif args.spec is None:
         raise ParameterError(
             "SPEC.toml", "", "is needed: the sweep's spec file (or --repair DIR to mend a folder)"
@@ -436,7 +448,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FolderNote)
+            shown = warnings.showwarning
+
+            def show(message, category, *rest, **kw):
+                if issubclass(category, FolderNote):
+                    print(f"frictionride: {message}", file=sys.stderr)
+                else:
+                    shown(message, category, *rest, **kw)
+
+            warnings.showwarning = show
+            return args.func(args)
     except FrictionRideError as exc:
         print(f"frictionride: error: {exc}", file=sys.stderr)
         return 2

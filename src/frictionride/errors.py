@@ -43,5 +43,10 @@ class ParameterError(FrictionRideError, ValueError):
         super().__init__(f"{_shown_key(key)} = {shown(value)}: {allowed}")
 
 
+class FolderNote(UserWarning):
+    """Something a reader of a sweep folder should know that does not stop it (files that
+    carry no whole-file checksum); the CLI prints it as a ``frictionride: note:`` line."""
+
+
 class ProfileError(ParameterError):
     """A measured irregularity profile cannot be used."""

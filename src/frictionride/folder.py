@@ -10,10 +10,14 @@ Layout::
     DIR/set_aside/             files a repair moved out of runs/ (never deleted)
     DIR/.locks/                advisory locks of groups being computed
 
-Every group file records its row count and a SHA-256 of its content in its metadata
-(:func:`frictionride.storage.write_table`); a file whose footer cannot be read, whose rows or
-checksum differ from those recorded, or that is not named after the group it holds, is not
-trusted.
+Every file a sweep writes (the group files, ``spec.toml``, the aggregates) has a whole-file
+checksum beside it, ``_<name>.sha256`` (:func:`frictionride.storage.write_checksum`), checked
+before anything in the file is parsed. Every group file also records its row count and a
+SHA-256 of its content in its metadata (:func:`frictionride.storage.write_table`). A file
+whose bytes fail their checksum, that cannot be parsed, whose rows or content differ from
+those recorded, or that is not named after the group it holds, is not trusted. Files written
+before whole-file checksums were recorded have no sidecar; they are read, checked by their
+content checksum, and noted (:meth:`FolderState.notes`).
 """
 
 from __future__ import annotations
@@ -67,6 +71,8 @@ class FileCheck:
     #: the arithmetic the group was computed with (its metadata's ``arithmetic``; None when
     #: written before frictionride recorded it)
     arithmetic: dict | None = field(default=None, compare=False)
+    #: its bytes passed their whole-file checksum (False: it has none, or is damaged)
+    whole_file: bool = field(default=False, compare=False)
     table: object = field(default=None, repr=False, compare=False)  # pyarrow Table, if kept
 
     @property
@@ -80,7 +86,7 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
     row count only."""
     path = Path(path)
     try:
-        table, meta = storage.read_verified(path)
+        table, meta, whole_file = storage.read_verified(path)
     except storage.DamagedFileError as exc:
         return FileCheck(path, None, None, (), str(exc))
     gid = meta.get("group_id")
@@ -96,6 +102,7 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
             table.num_rows,
             ids,
             "holds a run_id twice" if len(set(ids)) != len(ids) else None,
+            whole_file=whole_file,
             table=table if keep_table else None,
         )
     if meta.get("kind") != "sweep_runs" or gid is None or not ids:
@@ -110,6 +117,7 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
             ids,
             f"holds group {gid}, whose file is {group_path('.', gid).name}",
             meta.get("arithmetic"),
+            whole_file,
         )
     return FileCheck(
         path,
@@ -118,6 +126,7 @@ def check_file(path: str | os.PathLike, keep_table: bool = False) -> FileCheck:
         ids,
         None,
         meta.get("arithmetic"),
+        whole_file,
         table if keep_table else None,
     )
 
@@ -135,6 +144,20 @@ class FolderState:
     @property
     def clean(self) -> bool:
         return not (self.damaged or self.strays or self.duplicates)
+
+    def notes(self) -> list[str]:
+        """What a reader should know that does not stop it: sound group files that carry no
+        whole-file checksum (written before frictionride recorded one; a plain table of an
+        analyst's own never had one)."""
+        bare = [c.path.name for c in self.sound.values() if c.group_id and not c.whole_file]
+        if not bare:
+            return []
+        named = ", ".join(bare[:3]) + (f" and {len(bare) - 3} more" if len(bare) > 3 else "")
+        return [
+            f"note: {len(bare)} file(s) of {self.directory / RUNS} carry no whole-file "
+            f"checksum ({named}; written before frictionride recorded one): they are "
+            "checked by their content checksum only"
+        ]
 
     def problems(self) -> list[str]:
         """One phrase per untrusted file, naming it."""
@@ -190,7 +213,8 @@ def require_clean(directory: str | os.PathLike, keep_tables: bool = False) -> Fo
 
 
 def set_aside(directory: str | os.PathLike, path: Path) -> Path:
-    """Move ``path`` out of ``runs/`` into ``DIR/set_aside/`` (never overwriting)."""
+    """Move ``path`` out of ``runs/`` into ``DIR/set_aside/`` (never overwriting), its
+    whole-file checksum with it."""
     target_dir = Path(directory) / SET_ASIDE
     target_dir.mkdir(exist_ok=True)
     target = target_dir / path.name
@@ -199,7 +223,21 @@ def set_aside(directory: str | os.PathLike, path: Path) -> Path:
         target = target_dir / f"{path.stem}.{n}{path.suffix}"
         n += 1
     os.replace(path, target)
+    side = storage.checksum_path(path)
+    if side.exists():
+        os.replace(side, storage.checksum_path(target))
     return target
+
+
+def verify_plain(directory: str | os.PathLike, name: str) -> bool:
+    """Check ``DIR/name`` (``spec.toml``, an aggregate) against its whole-file checksum:
+    True if it passed, False if it carries none; :class:`~frictionride.errors.ParameterError`
+    naming the file if it fails."""
+    path = Path(directory) / name
+    try:
+        return storage.verify_checksum(path)
+    except storage.DamagedFileError as exc:
+        raise ParameterError("DIR", str(directory), f"{name} is damaged: {exc}") from None
 
 
 class GroupLock:

@@ -19,7 +19,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from . import aggregate, spec
+from . import aggregate, folder, spec, storage
 from .aggregate import (
     FRICTION_AXIS,
     SEED_AXIS,
@@ -403,6 +403,10 @@ def load_aggregates(
     directory = Path(directory)
     surface_path = directory / aggregate.SURFACE_FILE
     optimum_path = directory / aggregate.OPTIMUM_FILE
+    for path in (surface_path, optimum_path):
+        if path.is_file() and not _sound_aggregate(path):
+            # derived from the runs: set aside (never deleted) and made anew below
+            folder.set_aside(directory, path)
     present = surface_path.is_file() and optimum_path.is_file()
     recorded = aggregate.stored_axes(surface_path) if present else None
     axes = list(axes) if axes is not None else recorded or aggregate.runs_axes(directory)
@@ -418,6 +422,14 @@ def load_aggregates(
     return pd.read_parquet(surface_path), pd.read_parquet(optimum_path), axes
 
 
+def _sound_aggregate(path: Path) -> bool:
+    try:
+        storage.read_verified(path)
+    except storage.DamagedFileError:
+        return False
+    return True
+
+
 def _runs_newer(directory: Path, *outputs: Path) -> bool:
     written = min(p.stat().st_mtime for p in outputs)
     return any(p.stat().st_mtime > written for p in aggregate.runs_files(directory))
@@ -430,7 +442,10 @@ def sweep_name(directory: str | os.PathLike) -> str:
 
     directory = Path(directory)
     spec_path = directory / SPEC_FILE
-    return spec.load(spec_path).name if spec_path.is_file() else directory.resolve().name
+    if not spec_path.is_file():
+        return directory.resolve().name
+    folder.verify_plain(directory, SPEC_FILE)
+    return spec.load(spec_path).name
 
 
 def file_stem(name: str) -> str:

@@ -42,7 +42,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from . import aggregate, storage
+from . import aggregate, folder, storage
 from ._callable import make_callable
 from .aggregate import FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns, split_unit
 from .errors import ParameterError
@@ -115,6 +115,7 @@ def _sweep_axes(directory: Path, axes: Sequence[str] | None) -> list[str]:
     if not (directory / SPEC_FILE).is_file():
         raise ParameterError("DIR", str(directory), f"is not a sweep folder (no {SPEC_FILE})")
     if axes is not None:
+        folder.verify_plain(directory, SPEC_FILE)
         return list(axes)
     from .sweep import load_axes
 
@@ -504,6 +505,7 @@ def _sweep_name(directory: Path) -> str:
     from . import spec
     from .folder import SPEC_FILE
 
+    folder.verify_plain(directory, SPEC_FILE)
     return spec.load(directory / SPEC_FILE).name
 
 

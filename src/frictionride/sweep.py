@@ -565,6 +565,8 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
     check_out_path(directory)
     spec_file = directory / SPEC_FILE
     if spec_file.exists():
+        if _spec_file_damaged(spec_file):
+            return False  # not trusted, so not compared: prepare_directory sets it aside
         if spec_file.read_text() != spec.to_toml():
             if not overwrite:
                 raise SweepDirectoryError(
@@ -583,18 +585,47 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
     return False
 
 
-def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> None:
+def _spec_file_damaged(spec_file: Path) -> str | None:
+    """Why ``spec_file`` fails its whole-file checksum or cannot be read as text, or None."""
+    try:
+        storage.verify_checksum(spec_file)
+        spec_file.read_text(encoding="utf-8")
+    except storage.DamagedFileError as exc:
+        return str(exc)
+    except (OSError, ValueError) as exc:
+        return f"unreadable: {exc}"
+    return None
+
+
+def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> list[str]:
     """Create ``directory`` for ``spec``; refuse one that holds a different spec unless
-    ``overwrite``, in which case the old runs and aggregates are removed."""
+    ``overwrite``, in which case the old runs and aggregates are removed. A ``spec.toml``
+    that fails its whole-file checksum is set aside and written anew from ``spec`` (the
+    groups are checked against ``spec`` anyway). Returns what it did, as messages."""
     directory = Path(directory)
+    done = []
     if check_directory(spec, directory, overwrite):
         shutil.rmtree(directory / RUNS, ignore_errors=True)
         for name in ("surface.parquet", "optimum.parquet"):
             (directory / name).unlink(missing_ok=True)
+            storage.checksum_path(directory / name).unlink(missing_ok=True)
     (directory / RUNS).mkdir(parents=True, exist_ok=True)
     spec_file = directory / SPEC_FILE
-    if not spec_file.exists() or spec_file.read_text() != spec.to_toml():
-        storage.write_atomically(spec_file, lambda tmp: Path(tmp).write_text(spec.to_toml()))
+    damaged = _spec_file_damaged(spec_file) if spec_file.exists() else None
+    if damaged:
+        folder.set_aside(directory, spec_file)
+        done.append(f"set aside {SPEC_FILE} (damaged: {damaged}); written anew from the spec")
+    if (
+        not spec_file.exists()
+        or spec_file.read_text(encoding="utf-8") != spec.to_toml()
+        or not storage.checksum_path(spec_file).exists()
+    ):
+        storage.write_atomically(
+            spec_file,
+            lambda tmp: Path(tmp).write_text(spec.to_toml(), encoding="utf-8"),
+            checksum=True,
+        )
+    return done
 
 
 def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Path:
@@ -613,14 +644,19 @@ def _write_group(directory: Path, spec: SweepSpec, task: GroupTask, frame) -> Pa
             "arithmetic": frame.attrs.get("arithmetic") or arithmetic_record(),
         },
         null_column_types(spec),
+        checksum=True,
     )
 
 
 def _clear_temporaries(directory: Path, gid: str) -> None:
     """An interrupted write of group ``gid`` leaves a hidden temporary; whoever holds the
     group's claim removes it (another sweep's write in flight holds the claim)."""
-    for stale in (Path(directory) / RUNS).glob(f".{folder.GROUP_PREFIX}{gid}*.tmp"):
-        stale.unlink(missing_ok=True)
+    runs = Path(directory) / RUNS
+    name = f"{folder.GROUP_PREFIX}{gid}"
+    # the file's and its checksum record's (``._group-<id>.parquet.sha256.*.tmp``)
+    for pattern in (f".{name}*.tmp", f".{storage.CHECKSUM_PREFIX}{name}*.tmp"):
+        for stale in runs.glob(pattern):
+            stale.unlink(missing_ok=True)
 
 
 @dataclass
@@ -690,7 +726,11 @@ def mending_of(
 
 def _apply(directory: Path, mending: Mending) -> None:
     for src, dst in mending.restore:
+        # a restored copy passed its own content checksum (and its whole-file one, if it
+        # had one); its record names the file, so it is made anew under the file's new name
         os.replace(src, dst)
+        storage.checksum_path(src).unlink(missing_ok=True)
+        storage.write_checksum(dst)
     for path, _ in mending.set_aside:
         folder.set_aside(directory, path)
 
@@ -879,9 +919,10 @@ def run_sweep(
     try:
         say(f"{spec.n_runs} runs in {len(tasks)} groups; {len(pending)} groups to run")
         preflight(pending, progress)
-        prepare_directory(spec, directory, overwrite)
+        for text in prepare_directory(spec, directory, overwrite):
+            say(text)
         _apply(directory, mending)
-        for text in mending.messages():
+        for text in mending.messages() + state.notes():
             say(text)
         if pending:
             say(
@@ -1041,9 +1082,11 @@ def read_runs(directory: str | Path):
 
 
 def load_axes(directory: str | Path) -> list[str]:
-    """The axis columns of the sweep in ``directory`` (from its spec)."""
+    """The axis columns of the sweep in ``directory`` (from its spec, checked against its
+    whole-file checksum first)."""
     from .spec import load
 
+    folder.verify_plain(directory, SPEC_FILE)
     return load(Path(directory) / SPEC_FILE).axis_columns
 
 
