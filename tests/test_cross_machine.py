@@ -108,6 +108,7 @@ _ROUTES = {
     "exp",
     "arctan2",
     "fft",
+    "roots",
 }
 _VEHICLE_ROUTES = {"inv", "solve"}
 
@@ -233,6 +234,13 @@ def _blas_calls(tree: ast.AST) -> list[str]:
             isinstance(node, ast.Attribute)
             and node.attr in ("linalg", "leggauss", "dot")
             and not (isinstance(node.value, ast.Name) and node.value.id == "arithmetic")
+        ) or (
+            # numpy's roots (the companion matrix's eigenvalues); a spline's own .roots()
+            # (scipy's closed forms for the quadratic pieces of a cubic's derivative) is not
+            isinstance(node, ast.Attribute)
+            and node.attr == "roots"
+            and isinstance(node.value, ast.Name)
+            and node.value.id in ("np", "numpy")
         ):
             found.append(f"line {node.lineno}: .{node.attr}")
         elif isinstance(node, ast.ImportFrom) and node.module and "linalg" in node.module:
@@ -258,6 +266,7 @@ def test_the_blas_check_finds_each_kind_of_call():
     assert len(_blas_calls(ast.parse(code))) == 3
     assert _blas_calls(ast.parse("from scipy.linalg import solve\n"))
     assert not _blas_calls(ast.parse("x, w = arithmetic.leggauss(4)\n"))
+    assert _blas_calls(ast.parse("p = np.roots([1.0, 2.0, 3.0])\n"))
 
 
 # ------------------------------------------------------------------------------------------
@@ -318,9 +327,14 @@ def _child(cases: dict) -> dict:
         if seed is not None:
             routes[name] = sorted(seen)
         # a fresh process would redesign the filters: forget this one's
-        from frictionride import comfort
+        from frictionride import comfort, standards
 
-        for fn in (comfort._wb_sos, comfort._resampling_filter, comfort._wb_zi):
+        for fn in (
+            comfort._wb_sos,
+            comfort._resampling_filter,
+            comfort._wb_zi,
+            standards._wb_settling_s,
+        ):
             fn.cache_clear()
     return {"summaries": summaries, "routes": routes}
 

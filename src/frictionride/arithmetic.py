@@ -130,6 +130,13 @@ def matrix_rank(a) -> int:
     return int(routed("matrix_rank", np.linalg.matrix_rank, a))
 
 
+def roots(coefficients):
+    """A polynomial's roots (numpy.roots: the eigenvalues of its companion matrix, LAPACK)."""
+    import numpy as np
+
+    return routed("roots", np.roots, coefficients)
+
+
 def matmul(a, b):
     import numpy as np
 

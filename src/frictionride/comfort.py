@@ -30,14 +30,29 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass
 from functools import lru_cache
-from types import MappingProxyType
 
 import numpy as np
 
 from . import arithmetic
 from .errors import ParameterError
+
+# the Wb weightings as published live in frictionride.standards (below the rules, which
+# need the settling time); re-exported here, where the indices are
+from .standards import (  # noqa: F401
+    WB_BUTTERWORTH_Q,
+    WB_DEFAULT,
+    WB_EN12299,
+    WB_ISO2631,
+    WB_SETTLING_TOLERANCE,
+    WB_WEIGHTINGS,
+    WbWeighting,
+    _omega,
+    wb_parameters,
+    wb_response,
+    wb_sections,
+    wb_settling_s,
+)
 
 #: Lowest sampling rate accepted for either index.
 MIN_RATE_HZ = 250.0
@@ -48,91 +63,6 @@ KEPT_BAND_HZ = 150.0
 _ALIAS_ATTENUATION_DB = 60.0
 
 
-# --- Wb: vertical acceleration on the floor ---------------------------------------------
-@dataclass(frozen=True)
-class WbWeighting:
-    """One published parameter set of the Wb weighting, as its source writes it: ``name``
-    (the key of :data:`WB_WEIGHTINGS`), the ``standard`` it is the Wb of, the ``source`` of
-    the values.
-
-    Frequencies in Hz, Q and K dimensionless. The band limits f1 (high pass) and f2 (low
-    pass) are second-order Butterworth (Q = 1/sqrt 2); f3, f4, q4 the acceleration-velocity
-    transition; f5, q5, f6, q6 the upward step, whose gain goes from ``step_gain_low`` below
-    f5 to ``step_gain_low (f6/f5)^2`` above f6 (0.4 to 1.024 in both sets). ``k`` is the gain
-    K as the source prints it: the step's low-frequency gain when ``k_is_high_frequency_gain``
-    is false (step ``K (1 + s/(q5 w5) + s^2/w5^2) / (1 + s/(q6 w6) + s^2/w6^2)``), its
-    high-frequency gain when true (step ``K (w5^2/w6^2) (1 + ...) / (1 + ...)``, i.e. K times
-    the ratio of the monic polynomials ``(s^2 + w5 s/q5 + w5^2) / (s^2 + w6 s/q6 + w6^2)``).
-    """
-
-    name: str
-    standard: str
-    source: str
-    f1_hz: float
-    f2_hz: float
-    f3_hz: float
-    f4_hz: float
-    q4: float
-    f5_hz: float
-    q5: float
-    f6_hz: float
-    q6: float
-    k: float
-    k_is_high_frequency_gain: bool
-
-    @property
-    def step_gain_low(self) -> float:
-        """Gain of the upward step below f5 (dimensionless)."""
-        if self.k_is_high_frequency_gain:
-            return self.k * (self.f5_hz / self.f6_hz) ** 2
-        return self.k
-
-
-#: Wb of EN 12299 as the railway comfort codes implement it (PyRidy
-#: ``pyridy/processing/comfort.py``, comfpy ``comfpy/filters.py``); the default.
-WB_EN12299 = WbWeighting(
-    name="en12299",
-    standard="EN 12299",
-    source="EN 12299 as coded by PyRidy (pyridy/processing/comfort.py) and comfpy "
-    "(comfpy/filters.py)",
-    f1_hz=0.4,
-    f2_hz=100.0,
-    f3_hz=16.0,
-    f4_hz=16.0,
-    q4=0.63,
-    f5_hz=2.5,
-    q5=0.8,
-    f6_hz=4.0,
-    q6=0.8,
-    k=0.4,
-    k_is_high_frequency_gain=False,
-)
-#: Wb of ISO 2631-4:2001 and ISO 8041 (parameters of ISO 8041 as tabulated in the Larson Davis
-#: HVM200 manual, Table 3.1; ISO 2631-4 Table A.1 differs only in rounding Q1 to 0.71).
-WB_ISO2631 = WbWeighting(
-    name="iso2631",
-    standard="ISO 2631-4 / ISO 8041",
-    source="ISO 8041 as tabulated in the Larson Davis HVM200 manual, Table 3.1",
-    f1_hz=0.4,
-    f2_hz=100.0,
-    f3_hz=16.0,
-    f4_hz=16.0,
-    q4=0.55,
-    f5_hz=2.5,
-    q5=0.90,
-    f6_hz=4.0,
-    q6=0.95,
-    k=1.024,
-    k_is_high_frequency_gain=True,
-)
-#: The Wb weightings by name.
-WB_WEIGHTINGS = MappingProxyType({w.name: w for w in (WB_EN12299, WB_ISO2631)})
-#: The weighting used unless another is asked for.
-WB_DEFAULT = WB_EN12299.name
-#: Q of the Butterworth band limits.
-WB_BUTTERWORTH_Q = 1.0 / math.sqrt(2.0)
-#: Envelope left of the slowest mode of the Wb filter when the transient is discarded.
-WB_SETTLING_TOLERANCE = 1e-3
 #: Shortest evaluated stretch of the Wb-weighted signal: one period at 0.5 Hz.
 WB_MIN_EVALUATED_S = 2.0
 
@@ -146,78 +76,6 @@ SPERLING_MIN_DURATION_S = 4.0
 SPERLING_FACTOR = (2.0 * 100.0**2) ** 0.15
 
 
-def _omega(f_hz: float) -> float:
-    return 2.0 * math.pi * f_hz
-
-
-def wb_parameters(weighting: str = WB_DEFAULT) -> WbWeighting:
-    """The parameter set of the Wb weighting named ``weighting`` (a key of
-    :data:`WB_WEIGHTINGS`: ``"en12299"`` or ``"iso2631"``)."""
-    try:
-        return WB_WEIGHTINGS[weighting]
-    except (KeyError, TypeError):
-        raise ParameterError(
-            "comfort.wb_weighting", weighting, "must be one of " + ", ".join(WB_WEIGHTINGS)
-        ) from None
-
-
-def wb_sections(weighting: str = WB_DEFAULT) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
-    """The analogue Wb weighting (see :func:`wb_parameters`) as four second-order factors
-    ``(zeros, poles, gain, f_prewarp_hz)`` in s (rad/s): high pass, low pass, transition,
-    step. The product of their transfer functions is
-
-    ``Hh = s^2 / (s^2 + sqrt2 w1 s + w1^2)``, ``Hl = w2^2 / (s^2 + sqrt2 w2 s + w2^2)``,
-    ``Ht = (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)``,
-    ``Hs = Ks (1 + s/(Q5 w5) + s^2/w5^2) / (1 + s/(Q6 w6) + s^2/w6^2)``,
-
-    Ks the step's low-frequency gain :attr:`WbWeighting.step_gain_low` (K for EN 12299,
-    K w5^2/w6^2 for ISO 2631-4 / ISO 8041; 0.4 in both).
-    """
-    p = wb_parameters(weighting)
-    w1, w2, w3, w4, w5, w6 = map(_omega, (p.f1_hz, p.f2_hz, p.f3_hz, p.f4_hz, p.f5_hz, p.f6_hz))
-    q1 = WB_BUTTERWORTH_Q
-    return [
-        (np.zeros(2), np.roots([1.0, w1 / q1, w1 * w1]), 1.0, p.f1_hz),
-        (np.zeros(0), np.roots([1.0, w2 / q1, w2 * w2]), w2 * w2, p.f2_hz),
-        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),
-        (
-            np.roots([1.0, w5 / p.q5, w5 * w5]),
-            np.roots([1.0, w6 / p.q6, w6 * w6]),
-            p.step_gain_low * (w6 / w5) ** 2,
-            p.f6_hz,
-        ),
-    ]
-
-
-def wb_response(f_hz, weighting: str = WB_DEFAULT) -> np.ndarray:
-    """The analogue Wb weighting H(j 2 pi f) (complex, dimensionless) at ``f_hz``."""
-    sections = wb_sections(weighting)
-    s = 1j * 2.0 * np.pi * np.asarray(f_hz, dtype=np.float64)
-    h = np.ones_like(s)
-    for zeros, poles, gain, _ in sections:
-        h = (
-            h
-            * gain
-            * np.prod([s - z for z in zeros], axis=0)
-            / np.prod([s - p for p in poles], axis=0)
-        )
-    return h
-
-
-def wb_settling_s(weighting: str = WB_DEFAULT) -> float:
-    """Settling time of the Wb filter (s): the time in which the envelope exp(-sigma t) of
-    its slowest analogue mode (the 0.4 Hz high pass, sigma = w1/sqrt2, in both weightings)
-    falls to :data:`WB_SETTLING_TOLERANCE`; 3.89 s. A weighted signal is evaluated from
-    this time on."""
-    return _wb_settling_s(wb_parameters(weighting).name)
-
-
-@lru_cache(maxsize=None)
-def _wb_settling_s(name: str) -> float:
-    sigma = min(float(np.min(-poles.real)) for _, poles, _, _ in wb_sections(name))
-    return math.log(1.0 / WB_SETTLING_TOLERANCE) / sigma
-
-
 def wb_sos(fs_hz: float, weighting: str = WB_DEFAULT) -> np.ndarray:
     """The Wb weighting at sampling rate ``fs_hz`` as second-order sections: every analogue
     factor by the bilinear transform, prewarped at its own corner frequency (f1, f2, f4, f6).
@@ -228,13 +86,13 @@ def wb_sos(fs_hz: float, weighting: str = WB_DEFAULT) -> np.ndarray:
 
 def _designed(design, *args) -> np.ndarray:
     """``design(*args)``, a filter designed with ``scipy.signal``, from the disk cache of
-    :func:`frictionride.track.cache_dir` where it was designed before (keyed by the
+    :func:`frictionride.cache.cache_dir` where it was designed before (keyed by the
     arguments and scipy's version), so that a run does not import ``scipy.signal``; read
     only. Routed (:func:`frictionride.arithmetic.routed`): scipy's designs go through numpy's
     transcendental functions and BLAS."""
     from importlib.metadata import version
 
-    from .track import cached_function
+    from .cache import cached_function
 
     def designed():
         cached = cached_function(design)

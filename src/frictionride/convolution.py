@@ -299,7 +299,7 @@ def fit_tail(
 
 
 def _fit_cached(c: np.ndarray, rel_tol: float, beyond_tol: float, min_head_steps: int = 0):
-    from .track import cached_function
+    from .cache import cached_function
 
     # the head's floor is passed only where set, so that the cache keys of the fits without
     # it stay as they were

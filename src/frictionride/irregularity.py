@@ -26,6 +26,17 @@ from frictionride import arithmetic
 from frictionride.errors import ParameterError, ProfileError
 from frictionride.parameters import check_amplitude, check_band, check_seed
 
+# the levels and the synthesis grid live in frictionride.standards (below the rules, which
+# need them); re-exported here
+from frictionride.standards import (  # noqa: F401
+    _BASE_STEP_M,
+    _SAMPLES_PER_WAVELENGTH,
+    LEVEL_AMPLITUDES_M_RAD,
+    MAX_SYNTHESIS_SAMPLES,
+    SYNTHESIS_PERIOD_M,
+    synthesis_grid,
+)
+
 if TYPE_CHECKING:  # scipy is imported where a spline is made: the CLI starts without it
     from scipy.interpolate import PPoly
 
@@ -46,15 +57,6 @@ __all__ = [
 
 OMEGA_C_RAD_PER_M = 0.8246
 OMEGA_R_RAD_PER_M = 0.0206
-LEVEL_AMPLITUDES_M_RAD = {"low": 4.032e-7, "high": 1.080e-6}
-
-#: Synthesis period in m for every run up to this length (see :func:`synthesize`).
-SYNTHESIS_PERIOD_M = 8192.0
-# Coarsest synthesis step, and the minimum number of samples per shortest wavelength.
-_BASE_STEP_M = 0.1
-_SAMPLES_PER_WAVELENGTH = 30.0
-# Largest real FFT the synthesis will allocate (~64 MiB of float64 plus the spectrum).
-MAX_SYNTHESIS_SAMPLES = 2**23
 # Gauss-Legendre nodes on [-1, 1]: 4 nodes integrate r^2 (degree 6 per piece) exactly.
 _GL_NODES, _GL_WEIGHTS = arithmetic.leggauss(4)
 # Relative slack on the profile's x range: x = V*n*dt may overshoot the end by rounding, and
@@ -287,19 +289,6 @@ class Profile:
 # --------------------------------------------------------------------------------------
 # Synthesis
 # --------------------------------------------------------------------------------------
-
-
-def synthesis_grid(length_m: float, wavelength_min_m: float) -> tuple[float, float]:
-    """(period_m, step_m) of the synthesis; both depend only on their stated inputs."""
-    if length_m <= SYNTHESIS_PERIOD_M:
-        period_m = SYNTHESIS_PERIOD_M
-    else:
-        period_m = float(2 ** math.ceil(math.log2(length_m)))
-    step_m = _BASE_STEP_M
-    # 1e-9 tolerance: 30*0.1 is 3.0000000000000004 in binary, and 3 m must keep the 0.1 m step.
-    while wavelength_min_m < _SAMPLES_PER_WAVELENGTH * step_m * (1 - 1e-9):
-        step_m /= 2
-    return period_m, step_m
 
 
 def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length_m) -> Profile:

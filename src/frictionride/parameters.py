@@ -821,7 +821,7 @@ class Parameters(Mapping[str, Any]):
 
     @property
     def irregularity_amplitude_m_rad(self) -> float:
-        from .irregularity import LEVEL_AMPLITUDES_M_RAD
+        from .standards import LEVEL_AMPLITUDES_M_RAD
 
         a = self["irregularity.amplitude_m_rad"]
         return a if a is not None else LEVEL_AMPLITUDES_M_RAD[self["irregularity.level"]]
@@ -829,10 +829,10 @@ class Parameters(Mapping[str, Any]):
     @property
     def lead_in_m(self) -> float:
         """The lead-in in m: ``run.lead_in_m``, or for ``auto`` the distance covered in the
-        Wb filter's settling time (:func:`frictionride.comfort.wb_settling_s`, 3.89 s)."""
+        Wb filter's settling time (:func:`frictionride.standards.wb_settling_s`, 3.89 s)."""
         lead = self["run.lead_in_m"]
         if lead == "auto":
-            from .comfort import wb_settling_s
+            from .standards import wb_settling_s
 
             return self.speed_ms * wb_settling_s(self["comfort.wb_weighting"])
         return lead
@@ -1042,7 +1042,7 @@ def green_samples(c: float, m: float, dt_s: float, tolerance: float) -> int:
 def check_band(wavelength_min_m: float, wavelength_max_m: float, length_m: float) -> None:
     """A synthesis band the irregularity module can make over ``length_m``:
     0 < wavelength_min < wavelength_max <= the synthesis period, on a grid it can hold."""
-    from .irregularity import MAX_SYNTHESIS_SAMPLES, synthesis_grid
+    from .standards import MAX_SYNTHESIS_SAMPLES, synthesis_grid
 
     wmin = _positive("irregularity.wavelength_min_m", wavelength_min_m)
     wmax = _positive("irregularity.wavelength_max_m", wavelength_max_m)

@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import cmath
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +29,7 @@ import numpy as np
 
 from . import arithmetic, parameters as _rules
 from ._jit import kernel, prange
+from .cache import cache_dir, cached_function
 from .errors import ParameterError
 from .parameters import check_track, green_samples
 
@@ -225,43 +224,6 @@ def _sampled_green(ei, m, k, c, v, dt, tolerance, version):
 
 # --------------------------------------------------------------------------------------------
 # disk cache
-
-
-def cache_dir() -> Path:
-    """``$FRICTIONRIDE_CACHE_DIR``, else ``$XDG_CACHE_HOME/frictionride``, else
-    ``~/.cache/frictionride``."""
-    explicit = os.environ.get("FRICTIONRIDE_CACHE_DIR")
-    if explicit:
-        return Path(explicit).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    return base / "frictionride"
-
-
-_memorized: dict = {}
-
-
-def cached_function(fn, folder: Path | None = None):
-    """``fn`` memorized by joblib under ``folder`` (default :func:`cache_dir`), or None if the
-    folder cannot be written (then the caller computes without a cache). The entries live in
-    a subfolder named by :func:`frictionride.arithmetic.cache_tag`: another library version
-    or compilation contract misses them (joblib's own key is the function's code and its
-    arguments, algorithm versions included)."""
-    folder = (cache_dir() if folder is None else Path(folder)) / arithmetic.cache_tag()
-    key = (str(folder), fn.__module__, fn.__qualname__)
-    if key in _memorized:
-        return _memorized[key]
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError:
-        return None  # not cached this time; checked again on the next call
-    import joblib
-
-    func = joblib.Memory(location=str(folder), verbose=0).cache(fn)
-    _memorized[key] = func
-    return func
 
 
 def _cached_function(folder: Path):

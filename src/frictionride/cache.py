@@ -1,0 +1,51 @@
+"""The disk cache of what is slow to make and fixed by its inputs: the sampled Green's
+functions, the tail's exponential fits, the filter designs. joblib memorizes each function
+under :func:`cache_dir`, in a subfolder named for the arithmetic of this installation
+(:func:`frictionride.arithmetic.cache_tag`). Kept below every module that caches, so that none
+imports another for its cache.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from . import arithmetic
+
+
+def cache_dir() -> Path:
+    """``$FRICTIONRIDE_CACHE_DIR``, else ``$XDG_CACHE_HOME/frictionride``, else
+    ``~/.cache/frictionride``."""
+    explicit = os.environ.get("FRICTIONRIDE_CACHE_DIR")
+    if explicit:
+        return Path(explicit).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "frictionride"
+
+
+_memorized: dict = {}
+
+
+def cached_function(fn, folder: Path | None = None):
+    """``fn`` memorized by joblib under ``folder`` (default :func:`cache_dir`), or None if the
+    folder cannot be written (then the caller computes without a cache). The entries live in
+    a subfolder named by :func:`frictionride.arithmetic.cache_tag`: another library version
+    or compilation contract misses them (joblib's own key is the function's code and its
+    arguments, algorithm versions included)."""
+    folder = (cache_dir() if folder is None else Path(folder)) / arithmetic.cache_tag()
+    key = (str(folder), fn.__module__, fn.__qualname__)
+    if key in _memorized:
+        return _memorized[key]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        return None  # not cached this time; checked again on the next call
+    import joblib
+
+    func = joblib.Memory(location=str(folder), verbose=0).cache(fn)
+    _memorized[key] = func
+    return func
