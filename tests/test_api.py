@@ -74,24 +74,24 @@ def test_in_memory_sweep_refuses_bad_input_before_work():
         frictionride.sweep(DOC, max_runs=3)
 
 
-def _readme_block(marker):
+def _docs_block(marker):
     import re
     from pathlib import Path
 
-    text = (Path(__file__).parent.parent / "README.md").read_text()
+    text = (Path(__file__).parent.parent / "docs" / "guide" / "reading-outputs.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     (block,) = [b for b in blocks if marker in b]
     return block
 
 
-def test_the_readme_duckdb_query_runs_over_two_sweeps(tmp_path, monkeypatch, capsys):
+def test_the_docs_duckdb_query_runs_over_two_sweeps(tmp_path, monkeypatch, capsys):
     duckdb = pytest.importorskip("duckdb")
     monkeypatch.chdir(tmp_path)
     for name, speeds in (("fig12", [80, 120]), ("surface", [80, 100, 120])):
         doc = {**DOC, "name": name, "axes": {**DOC["axes"], "run.speed_kmh": speeds}}
         frictionride.sweep(doc, out=tmp_path / "results" / name, jobs=1)
     namespace = {}
-    exec(_readme_block("import duckdb"), namespace)
+    exec(_docs_block("import duckdb"), namespace)
     best = namespace["best"]
     assert duckdb is namespace["duckdb"]
     runs = pd.concat([sweep.read_runs(tmp_path / "results" / n) for n in ("fig12", "surface")])
