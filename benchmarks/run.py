@@ -813,7 +813,10 @@ def convergence(quick):
 def markdown(res):
     m = res["per_step"]["methods"]
     lines = [
-        f"Machine: {res['machine']}; frictionride {res['version']}; "
+        f"Machine: {res['machine']}"
+        + (f", {res['cpu_model']}, {res['vector_isa']}" if "cpu_model" in res else "")
+        + (f"; measured {res['date_utc']} UTC" if "date_utc" in res else "")
+        + f"; frictionride {res['version']}; "
         f"{'quick' if res['quick'] else 'full'} mode; `python benchmarks/run.py"
         f"{' --quick' if res['quick'] else ''}`.",
         "",
@@ -1043,6 +1046,43 @@ SECTIONS = {
 }
 
 
+def _cpu_model() -> str:
+    """The CPU's model name as the system reports it (``/proc/cpuinfo`` on Linux)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine_record() -> dict:
+    """When and on what the harness ran: the date (UTC), the CPU model, and the widest vectors
+    of doubles LLVM may use on this CPU (numba compiles for the host, so these are the
+    kernel's). The timings mean little without them: the shared machine's speed varies."""
+    import datetime
+
+    import llvmlite.binding as llvm
+
+    features = {name for name, on in llvm.get_host_cpu_features().items() if on}
+    if "avx512f" in features:
+        isa, bits = "AVX-512", 512
+    elif "avx2" in features or "avx" in features:
+        isa, bits = "AVX2" if "avx2" in features else "AVX", 256
+    else:
+        isa, bits = "SSE2 or other", 128
+    return {
+        "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
+        "cpu_model": _cpu_model(),
+        "llvm_cpu": llvm.get_host_cpu_name(),
+        "vector_width_bits": bits,
+        "vector_isa": f"{isa}: {bits}-bit vectors, {bits // 64} doubles a vector "
+        f"(LLVM target {llvm.get_host_cpu_name()}"
+        f"{', FMA' if 'fma' in features else ''})",
+    }
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
@@ -1063,6 +1103,7 @@ def main(argv=None):
         "quick": args.quick,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}",
+        **machine_record(),
     }
     for name, fn in SECTIONS.items():
         t0 = time.perf_counter()

@@ -11,7 +11,6 @@ copies land in ``_generated/`` and ``notebooks/`` beside this file (neither is c
 """
 
 import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -65,14 +64,19 @@ html_sidebars = {"changelog": [], "reproducibility": []}
 
 def _copy_notebooks():
     """The notebooks into notebooks/ beside this file: as executed by the notebook tests
-    (FRICTIONRIDE_NOTEBOOKS_DIR) or, without them, as committed (no outputs)."""
+    (FRICTIONRIDE_NOTEBOOKS_DIR) or, without them, as committed (no outputs).
+
+    A notebook in the repository's notebooks/ links to a page as ``../docs/PAGE.md``; its copy
+    sits in docs/notebooks/, where the same page is ``../PAGE.md``. The links are rewritten
+    so, and the build then checks every one (a page that does not exist is a warning)."""
     source = Path(os.environ.get("FRICTIONRIDE_NOTEBOOKS_DIR", ROOT / "notebooks"))
     target = HERE / "notebooks"
     target.mkdir(exist_ok=True)
     for old in target.glob("*.ipynb"):
         old.unlink()
     for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
-        shutil.copyfile(source / path.name, target / path.name)
+        text = (source / path.name).read_text(encoding="utf-8")
+        (target / path.name).write_text(text.replace("](../docs/", "](../"), encoding="utf-8")
 
 
 _copy_notebooks()

@@ -8,8 +8,15 @@
 
 Both are written when the build starts and included by ``reference/parameters.md`` and
 ``performance.md``.
+
+The build is nitpicky (``-n``): every cross-reference must resolve. The docstrings also name
+frictionride's internal functions and constants, which the API reference does not document;
+such a reference is accepted, as plain code, when the name exists in the package (looked up
+from the module the docstring belongs to, as Python would), and stays a warning when it does
+not, so a docstring naming a function that was renamed or removed fails the build.
 """
 
+import importlib
 import importlib.util
 import json
 import re
@@ -36,8 +43,7 @@ def parameters_markdown() -> str:
     for row in keys_table():
         lines += [
             f"`{row['key']}`",
-            f": **unit** {_escape(row['unit'])} · **paper value** "
-            f"`{_value(row['paper_value'])}`",
+            f": **unit** {_escape(row['unit'])} · **paper value** `{_value(row['paper_value'])}`",
             f": **allowed:** {_escape(row['allowed'])}",
             f": {_escape(row['doc'])}",
             "",
@@ -46,7 +52,9 @@ def parameters_markdown() -> str:
 
 
 def _harness(root: Path):
-    spec = importlib.util.spec_from_file_location("_frictionride_bench", root / "benchmarks" / "run.py")
+    spec = importlib.util.spec_from_file_location(
+        "_frictionride_bench", root / "benchmarks" / "run.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -77,7 +85,53 @@ def _write(app, config):
             path.write_text(text)
 
 
+def _exists(dotted: str) -> bool:
+    """Whether ``dotted`` names a module, or an attribute reached from one by getattr."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def _internal_name(target: str, module: str | None) -> str | None:
+    """The frictionride name a docstring's reference ``target`` means, or None."""
+    scopes = []
+    if module:
+        parts = module.split(".")
+        scopes = [".".join(parts[:i]) for i in range(len(parts), 0, -1)]
+    for scope in [*scopes, "frictionride", ""]:
+        name = f"{scope}.{target}" if scope else target
+        if name.split(".")[0] == "frictionride" and _exists(name):
+            return name
+    # a docstring written in one module and documented under another name (the functions
+    # that ``frictionride._callable`` puts on the package) names its own module's objects
+    import sys
+
+    for module_name in sorted(sys.modules):
+        if module_name.startswith("frictionride.") and _exists(f"{module_name}.{target}"):
+            return f"{module_name}.{target}"
+    return None
+
+
+def _missing_reference(app, env, node, contnode):
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "").lstrip("~.")
+    if _internal_name(target, node.get("py:module")) is not None:
+        return contnode  # an existing internal name: shown as code, not linked
+    return None
+
+
 def setup(app):
     app.add_config_value("frictionride_root", "", "env")
     app.connect("config-inited", _write)
+    app.connect("missing-reference", _missing_reference)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

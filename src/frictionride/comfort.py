@@ -474,7 +474,7 @@ def a_wb_rms_ms2(
     least the settling time (before it the filter still remembers its start) and at least
     :data:`WB_MIN_EVALUATED_S` must follow it.
 
-    A sine of amplitude A at f gives |H(f)| A / sqrt 2 (:func:`wb_response`).
+    A sine of amplitude A at f gives ``|H(f)| A / sqrt(2)`` (:func:`wb_response`).
     """
     name = wb_parameters(weighting).name
     settle = wb_settling_s(name)
