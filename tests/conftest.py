@@ -75,6 +75,7 @@ class ExecutedNotebooks:
         from nbclient import NotebookClient
 
         scratch = self.folder / "scratch" / Path(name).stem
+        scratch.mkdir(parents=True)
         with pytest.MonkeyPatch.context() as mp:
             mp.setenv("FRICTIONRIDE_QUICK", "1")
             mp.setenv("FRICTIONRIDE_RESULTS_DIR", str(self.results_dir(name)))

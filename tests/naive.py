@@ -3,7 +3,7 @@
 It shares no code with the package's kernel: absolute coordinates zc, zw instead of centre
 of mass and relative motion; the contact equation (15) written with the paper's two sums
 over j and g_j = g(t_n - t_j), recomputed from scratch at every step (full history, O(n^2));
-stick and slip switched at step boundaries only (the rules of docs/model.md, "Oscillator and friction", no location inside the
+stick and slip switched at step boundaries only (the rules of docs/theory/oscillator.md, "Oscillator and friction", no location inside the
 step). On linear cases (locked suspension, no friction) it uses the same time discretisation
 as the kernel (velocity Verlet, damper trapezoidal), so the two must agree to rounding.
 """

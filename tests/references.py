@@ -1,6 +1,6 @@
 """Independent reference formulas for the track (plain numpy/scipy; no frictionride import).
 
-Each one restates a closed form or integral of docs/model.md, section "Beam Green's function
+Each one restates a closed form or integral of docs/theory/green.md, section "Beam Green's function
 at the contact point" ("Checks in closed form"), evaluated in the most direct way: adaptive
 quadrature in the wavenumber, split at the places where the integrand has its structure.
 SI units: EI in N m^2, m in kg/m, k in N/m^2, c in N s/m^2, V in m/s, omega in rad/s.
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import quad
 
-# The paper's track (docs/model.md, "Conventions and units").
+# The paper's track (docs/theory/index.md, "Conventions and units").
 PAPER_TRACK = dict(EI=6.4e6, m=268.0, k=70e6, c=54.821e3)
 PAPER_DT_S = 5e-5
 
@@ -41,7 +41,7 @@ def _wavenumber_scale(EI, k):
 def steady_deflection_m_per_n(EI, m, k, c, V):
     """Deflection under a constant unit load moving at V, at the load, in m/N (= Int_0^inf g ds).
 
-    docs/model.md: (1/pi) Int_0^inf D/(D^2 + (c V x)^2) dx, D = EI x^4 - m V^2 x^2 + k
+    docs/theory/green.md: (1/pi) Int_0^inf D/(D^2 + (c V x)^2) dx, D = EI x^4 - m V^2 x^2 + k
     (Fryba; Esveld); the static limit (V = 0) is lambda/(2k), lambda = (k/(4 EI))^(1/4).
     Split at multiples of lambda and at the minimum of D, x^2 = m V^2/(2 EI).
     """
@@ -58,7 +58,7 @@ def steady_deflection_m_per_n(EI, m, k, c, V):
 
 
 def static_deflection_m_per_n(EI, k):
-    """lambda/(2k), m/N: the V = 0 limit of :func:`steady_deflection_m_per_n` (docs/model.md)."""
+    """lambda/(2k), m/N: the V = 0 limit of :func:`steady_deflection_m_per_n` (docs/theory/green.md)."""
     return _wavenumber_scale(EI, k) / (2.0 * k)
 
 
@@ -66,7 +66,7 @@ def moving_receptance(omega, EI, m, k, c, V):
     """Receptance of the contact point moving at V, m/N (complex): the Fourier transform
     Int_0^inf g(s) exp(-i omega s) ds of the Green's function.
 
-    docs/model.md: alpha(omega) = (1/(2 pi)) Int_{-inf}^{inf} db /
+    docs/theory/green.md: alpha(omega) = (1/(2 pi)) Int_{-inf}^{inf} db /
     (EI b^4 - m (omega - b V)^2 + i c (omega - b V) + k).
     Real and imaginary parts by quad, split at the real parts of the zeros of the real part of
     the denominator (the resonant wavenumbers), at 0 and at multiples of lambda.
@@ -109,7 +109,7 @@ def fixed_receptance(omega, EI, m, k, c):
     """Receptance of a fixed point of the beam, m/N (complex): the V = 0 case of
     :func:`moving_receptance`.
 
-    docs/model.md: 1/(8 EI kappa^3), kappa = ((k + i omega c - m omega^2)/(4 EI))^(1/4) with
+    docs/theory/green.md: 1/(8 EI kappa^3), kappa = ((k + i omega c - m omega^2)/(4 EI))^(1/4) with
     Re(kappa) > 0 (the principal fourth root has its argument in (-pi/4, pi/4]).
     """
     kappa = ((k + 1j * omega * c - m * omega**2) / (4.0 * EI)) ** 0.25
@@ -120,10 +120,10 @@ def fixed_receptance(omega, EI, m, k, c):
 
 def free_beam_early_time(s, EI, m):
     """Early-time (free-beam) limit of the Green's function, m/(N s):
-    g(s) ~ sqrt(s/(2 pi)) / (m^(3/4) EI^(1/4)) as s -> 0 (docs/model.md, "The sqrt(s) start")."""
+    g(s) ~ sqrt(s/(2 pi)) / (m^(3/4) EI^(1/4)) as s -> 0 (docs/theory/green.md, "The sqrt(s) start")."""
     return np.sqrt(np.asarray(s, dtype=float) / (2.0 * np.pi)) / (m**0.75 * EI**0.25)
 
 
 def critical_speed_ms(EI, m, k):
-    """(4 k EI / m^2)^(1/4), m/s (docs/model.md; 397 m/s for the paper's track)."""
+    """(4 k EI / m^2)^(1/4), m/s (docs/theory/green.md; 397 m/s for the paper's track)."""
     return (4.0 * k * EI / m**2) ** 0.25

@@ -114,7 +114,7 @@ def test_linear_cases_match_the_full_history(case, method, bound):
 
 def test_stick_slip_effective_acceleration_matches_the_full_history():
     """Per run within 1e-3, on average within 2e-4: stick-slip runs are compared with loose,
-    statistical bounds (docs/model.md, "Stick-slip sensitivity")."""
+    statistical bounds (docs/theory/measures.md, "Stick-slip sensitivity")."""
     rel = []
     for i, fs in enumerate((1.0, 2.0, 3.0, 4.5, 6.0, 8.0)):
         over = {

@@ -179,7 +179,7 @@ def test_mean_square_over_seeds_matches_band_variance():
 
     # one window per seed: unbiased too, within 4 standard errors
     se_single = first_window.std(ddof=1) / np.sqrt(first_window.size)
-    assert 0.1 < first_window.std() < 0.5  # it does scatter (docs/model.md, "Irregularity")
+    assert 0.1 < first_window.std() < 0.5  # it does scatter (docs/theory/irregularity.md)
     assert abs(first_window.mean() - 1) < 4 * se_single
 
 
@@ -253,7 +253,7 @@ def test_long_runs_get_a_longer_period():
 
 
 def test_physics_md_rms_of_a_500_m_low_level_sample():
-    """A 500 m low-level 3-120 m sample has an RMS scattering around 2.6 mm (docs/model.md,
+    """A 500 m low-level 3-120 m sample has an RMS scattering around 2.6 mm (docs/theory/irregularity.md,
     "Irregularity").
 
     The ensemble RMS is sqrt(band variance) = 2.568 mm; a 500 m sample sees the 120 m waves

@@ -159,7 +159,7 @@ def test_friction_invariants_on_every_step(speed_kmh, fs_kn):
 
 
 def test_equations_of_motion_hold_on_every_step():
-    """Newton's laws (docs/model.md, "Oscillator and friction") recovered from the kernel's
+    """Newton's laws (docs/theory/oscillator.md, "Oscillator and friction") recovered from the kernel's
     recorded series:
     Mc ac = Fe + Ff and Mw aw = -dQ - Fe - Ff, and the contact equation."""
     params, grid, green, r, v0 = _setup({"run.speed_kmh": 120.0, "run.distance_m": 100.0})
@@ -175,7 +175,7 @@ def test_equations_of_motion_hold_on_every_step():
 
 def test_stick_slip_agrees_statistically_with_naive():
     """The naive switches at step boundaries only, which moves every switching instant by up
-    to a step: compare the effective acceleration over seeds, not series (docs/model.md,
+    to a step: compare the effective acceleration over seeds, not series (docs/theory/measures.md,
     "Stick-slip sensitivity"). The bound is 1e-3 run by run (measured here: under 1e-4)."""
     rel = []
     for seed in range(4):

@@ -33,7 +33,7 @@ def _harmonic_run(overrides, wavelength_m, amplitude_m=1e-4, duration_s=6.0, ram
 
 def _vehicle_receptance(omega, mc, mw, ko, co, locked):
     """Wheel displacement per unit dQ (the force pressing the rail), N -> m, complex:
-    Zw = beta dQ (the oscillator of docs/model.md, "Oscillator and friction", with
+    Zw = beta dQ (the oscillator of docs/theory/oscillator.md, "Oscillator and friction", with
     e^{i omega t})."""
     if locked:
         return 1.0 / ((mc + mw) * omega**2)
@@ -115,7 +115,7 @@ def _dq_at(dt_s, quadrature, t_common):
 def test_time_step_convergence_of_a_linear_case(quadrature, order):
     """Halving dt shrinks the error by 2^order: about four with the sqrt-start quadrature;
     the paper's trapezoid keeps an O(dt^1.5) bias of the track compliance from g ~ sqrt(t)
-    (docs/model.md, "The sqrt(s) start"), so it converges more slowly."""
+    (docs/theory/green.md, "The sqrt(s) start"), so it converges more slowly."""
     dts = [2e-4, 1e-4, 5e-5, 2.5e-5]
     t = np.arange(0.05, 0.4, 2e-4)
     sols = [_dq_at(dt, quadrature, t) for dt in dts]

@@ -1,6 +1,6 @@
 """Tests of frictionride.track against the independent formulas in tests/references.py.
 
-Everything is checked on the paper's track (docs/model.md, "Conventions and units"):
+Everything is checked on the paper's track (docs/theory/index.md, "Conventions and units"):
 EI = 6.4e6 N m^2, m = 268 kg/m, k = 70e6 N/m^2, c = 54.821e3 N s/m^2, dt = 5e-5 s.
 """
 
@@ -44,7 +44,7 @@ def paper_green(speed_kmh: float, dt_s: float = DT, tolerance: float = 1e-10):
 
 
 def early_coefficients(speed_ms):
-    """g(s) = A0 s^(1/2) + A1 s^(3/2) + ...: A0 from the free-beam limit (docs/model.md, "The
+    """g(s) = A0 s^(1/2) + A1 s^(3/2) + ...: A0 from the free-beam limit (docs/theory/green.md, "The
     sqrt(s) start"), A1 from the factor exp(-sigma s) and the s-dependence of cos(b V s) in
     the scaled integral."""
     a0 = float(ref.free_beam_early_time(1.0, EI, M))
@@ -57,12 +57,12 @@ def early_coefficients(speed_ms):
 
 def test_critical_speed_of_paper_track():
     v_cr = track.critical_speed_ms(EI, M, K)
-    assert v_cr == pytest.approx(397.0, abs=0.5)  # docs/model.md, "Checks in closed form"
+    assert v_cr == pytest.approx(397.0, abs=0.5)  # docs/theory/green.md, "Checks in closed form"
     assert v_cr == pytest.approx(ref.critical_speed_ms(EI, M, K), rel=1e-14)
 
 
 def test_decay_rate_of_paper_track():
-    # sigma = c/(2m): docs/model.md, "Decay rate and cut"
+    # sigma = c/(2m): docs/theory/green.md, "Decay rate and cut"
     assert track.decay_rate_per_s(M, C) == pytest.approx(102.3, abs=0.05)
 
 
