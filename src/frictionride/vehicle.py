@@ -21,7 +21,7 @@ elements' rows, P the contacts', K and C the springs and dampers, phi the fricti
 
     M q'' = -B^T (K B q + C B q' + phi) - P^T dQ
 
-(docs/model.md, "Vehicles"). :func:`build` assembles the presets' layouts from the
+(docs/theory/vehicles.md). :func:`build` assembles the presets' layouts from the
 parameter keys; :class:`Vehicle` can also be made directly, for any arrangement of bodies.
 This module computes matrices and tables only: the equations live in the kernel.
 """
