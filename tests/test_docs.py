@@ -327,3 +327,20 @@ def test_the_site_says_how_long_the_surface_takes_when_and_where(site):
     section = section[: section.index("examples/surface.toml")]
     assert re.search(r"measured (on )?20\d\d-\d\d-\d\d", section), "the date of that figure"
     assert "2-core" in section and "x86_64" in section, "the machine of that figure"
+
+
+def test_the_docs_pages_named_in_the_repository_exist():
+    """A page named by its path (``docs/theory/green.md``) in the README, the pages, the
+    notebooks, the tests or the benchmarks exists: a page renamed or split leaves no pointer
+    to nothing behind. The changelog may name what was; the package's own comments are not
+    checked here yet."""
+    places = [README, *(p for p in PAGES if p.name != "changelog.md")]
+    for folder, pattern in (("notebooks", "*.ipynb"), ("tests", "*.py"), ("benchmarks", "*.py")):
+        places += sorted((ROOT / folder).glob(pattern))
+    missing = [
+        f"{_name(path)}: {page}"
+        for path in places
+        for page in re.findall(r"\bdocs/[\w./-]*?\.md\b", path.read_text(encoding="utf-8"))
+        if not (ROOT / page).exists() and "PAGE" not in page
+    ]
+    assert not missing, missing
