@@ -344,3 +344,11 @@ def test_the_docs_pages_named_in_the_repository_exist():
         if not (ROOT / page).exists() and "PAGE" not in page
     ]
     assert not missing, missing
+
+
+def test_the_parameter_reference_lists_every_key(site):
+    from frictionride.parameters import keys_table
+
+    text = site.page("reference/parameters.html").text
+    missing = [row["key"] for row in keys_table() if row["key"] not in text]
+    assert not missing, missing
