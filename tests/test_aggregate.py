@@ -408,7 +408,10 @@ def test_write_aggregates(tmp_path):
     pd.testing.assert_frame_equal(
         pd.read_parquet(paths["optimum"]), optimum(runs, AXES), check_dtype=False
     )
+    # each aggregate with its whole-file checksum record, nothing else
     assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "_optimum.parquet.sha256",
+        "_surface.parquet.sha256",
         "optimum.parquet",
         "runs",
         "surface.parquet",

@@ -74,6 +74,7 @@ def write_runs(directory, runs, metadata=None):
             group,
             directory / "runs" / f"group-{gid}.parquet",
             {"kind": "sweep_runs", "group_id": gid, **(metadata or {})},
+            checksum=True,
         )
 
 

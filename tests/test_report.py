@@ -71,6 +71,7 @@ def write_sweep(directory, runs, axes=AXES, name="synthetic"):
             group,
             directory / "runs" / f"group-{gid}.parquet",
             {"kind": "sweep_runs", "group_id": gid, "axes": axes},
+            checksum=True,
         )
     return directory
 

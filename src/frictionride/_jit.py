@@ -19,7 +19,7 @@ C math library (whose sin, cos and exp the Green's function calls) and the same 
 (AVX2) and for the host's AVX-512 with 512-bit vectors, and the host's build loaded back
 from the cache, agree bit for bit. Code outside numba is not covered: the recursive
 convolution's fit (numpy.linalg through OpenBLAS) depends on the kernels OpenBLAS picks for
-the CPU and on its thread count (the README's Performance section says when that matters).
+the CPU and on its thread count (docs/reproducibility.md says when that matters).
 
 ``FRICTIONRIDE_FASTMATH=reassoc``, read once when this module is imported, compiles the
 former contract instead, re-association and contraction, with the lanes kernel's former

@@ -5,7 +5,7 @@ product with g exactly on each step; they differ in how g is taken between its s
 
 ``trapezoid``  (the paper's eq. 13) g linear on each step:
                c_0 = (dt/6) G[1],  c_m = (dt/6) (G[m-1] + 4 G[m] + G[m+1]).
-               Near s = 0, g ~ sqrt(s) (docs/model.md, "The sqrt(s) start"), so the first
+               Near s = 0, g ~ sqrt(s) (docs/theory/green.md, "The sqrt(s) start"), so the first
                steps are under-counted by about 0.2079 g(dt) dt in all: a bias of the track
                compliance that shrinks as dt^1.5 (0.1 % of the integral at dt = 5e-5 s on the
                paper's track).

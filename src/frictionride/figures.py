@@ -9,7 +9,7 @@ the paper's Figs. 3-11.
 - :func:`relative_velocity_figure`: relative velocity, stick phases shaded (Fig. 10).
 
 Figures are :class:`matplotlib.figure.Figure` objects on the Agg canvas; pyplot and its global
-state are never touched. Series columns carry SI units (see README); the figures show forces
+state are never touched. Series columns carry SI units (see docs/guide/outputs.md); the figures show forces
 in kN and the irregularity in mm.
 """
 

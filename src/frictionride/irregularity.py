@@ -112,7 +112,7 @@ def _atan_difference(w1, w2, w0):
 def band_variance_m2(amplitude_m_rad, omega_1, omega_2):
     """Variance in m^2 of the ORE B176 spectrum between Omega_1 and Omega_2 (rad/m).
 
-    The closed form of docs/model.md, "Irregularity", Int_{Omega_1}^{Omega_2} S dOmega =
+    The closed form of docs/theory/irregularity.md, Int_{Omega_1}^{Omega_2} S dOmega =
     A*Omega_c^2/(Omega_c^2 - Omega_r^2) * [atan(W/Omega_r)/Omega_r - atan(W/Omega_c)/Omega_c],
     with the arctangent differences taken in a form that keeps full relative precision even
     for very narrow bands. Array-like omegas broadcast; 0 <= omega_1 <= omega_2 <= inf.

@@ -2,7 +2,7 @@
 
 Imports numpy and numba (through :mod:`frictionride._jit`) only; it checks nothing (the
 callers validate) and works in SI units, every quantity a dynamic part measured from static
-equilibrium, positive downward (docs/model.md, "Conventions and units").
+equilibrium, positive downward (docs/theory/index.md, "Conventions and units").
 
 Oscillator, in centre-of-mass and relative coordinates (M = Mc + Mw, mu = Mc Mw / M):
 
@@ -13,7 +13,7 @@ The centre of mass never feels the friction, so only the relative coordinate sti
 slips. In stick zr'' = 0 and the friction force that holds it is
 ``F_req = ko zr - (Mc/M) dQ`` (= -Fe - Mc dQ/M), which holds while |F_req| <= Fs. Joining
 the bodies at zr' = 0 keeps zg' unchanged: it is the momentum-conserving join of
-docs/model.md, "Switching rules".
+docs/theory/oscillator.md, "Switching rules".
 
 Time step: velocity Verlet (second order) for zg and zr; the contact force at step n comes
 from the contact equation (15) with the discrete convolution (13), implicit in dQ_n:
@@ -95,7 +95,7 @@ def _zero_crossing(v0, a0, a1, dt):
     return 0.5 * (lo + hi)
 
 
-# The model's equations, each once (docs/model.md, "Equations of motion"); both kernels
+# The model's equations, each once (docs/theory/oscillator.md, "Equations of motion"); both kernels
 # build their steps from these.
 
 
@@ -899,7 +899,7 @@ def _run_chunk(
         x[IMU, w] = m_tot / (mc * mw)
         x[IDEN, w] = 1.0 / (1.0 + x[KH, w] * c0)
         x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])
-        # start in equilibrium on the profile ("Start of a run" in docs/model.md), or with
+        # start in equilibrium on the profile ("Start of a run" in docs/theory/irregularity.md), or with
         # the car body released at zr0 above the wheel, the wheel on the profile unloaded
         x[ZG, w] = r[0] + x[CW, w] * zr0
         x[VG, w] = v0

@@ -596,7 +596,7 @@ DERIVED_KEYS = tuple(DERIVED)
 _PAPER: Mapping[str, Any] = MappingProxyType(
     {
         "vehicle.layout": "eighth",
-        # the geometry and bodies of the bogie and wagon layouts (README, "Vehicles", says where
+        # the geometry and bodies of the bogie and wagon layouts (docs/guide/vehicles.md says where
         # each value comes from); the eighth does not use them
         "vehicle.wheelbase_m": 1.8,
         "vehicle.bogie_spacing_m": 9.0,
@@ -648,7 +648,7 @@ _PAPER: Mapping[str, Any] = MappingProxyType(
 
 
 # The Y25 bogie's wagon, an eighth of it (one wheel), laden and empty, with the load-
-# proportional (Lenoir) damper. Where each value comes from (README, "Presets"):
+# proportional (Lenoir) damper. Where each value comes from (docs/guide/presets.md):
 # - laden: the paper's eighth of an 80 t wagon (Mc 9350 kg, Mw 650 kg, ko 2.5 MN/m, kH
 #   1.68 GN/m, N 36.699 kN) with the paper's damper read as a pure Lenoir link (the paper
 #   preset's lenoir_factor), kappa = N / (Mc g) = 0.400, N_0 = 0;
@@ -1324,7 +1324,7 @@ def auto_dt_s(v: Mapping[str, Any]) -> float:
     stick-slip switch excite; the car body's own modes are far slower. So
     dt = sqrt(12 eps) / omega, within the stability and Stribeck limits
     (:func:`dt_limits_s`), rounded down to two significant digits so that the chosen step
-    reads as a number. docs/model.md, "Time step", gives the measurements it was checked
+    reads as a number. docs/theory/oscillator.md, "Time step", gives the measurements it was checked
     against; tests/test_auto_dt.py runs cases it was not derived from."""
     omega = max(
         2.0 * math.pi * (v["run.speed_kmh"] / 3.6) / v["irregularity.wavelength_min_m"],

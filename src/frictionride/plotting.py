@@ -295,7 +295,7 @@ def surface_figure(
 #: line styles of :func:`optima_figure`: one per combination of the axes within a panel
 _LINE_STYLES = ("-", "--", ":", "-.")
 _OPTIMA_TITLE = (
-    "minimum of each ensemble-mean ride measure\nbars: p05–p95 of per-seed optima; "
+    "minimum of each ride measure's ensemble value\nbars: p05–p95 of per-seed optima; "
     "hollow: at the grid edge"
 )
 

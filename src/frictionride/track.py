@@ -3,7 +3,7 @@
 An infinite Euler-Bernoulli beam (bending stiffness EI, mass per length m) on a Kelvin-Voigt
 foundation (stiffness k, damping c per length) takes a unit vertical impulse at the contact
 point at time 0; ``g(s)`` is the deflection, at time ``s``, of the point that has moved on with
-the load at speed V (docs/model.md, "Beam Green's function at the contact point"):
+the load at speed V (docs/theory/green.md):
 
     g(s) = (1/pi) Int_0^inf exp(-sigma s) sin(wd(b) s) cos(b V s) / (m wd(b)) db,
     sigma = c/(2m),  wd(b)^2 = (EI b^4 + k)/m - sigma^2.
@@ -324,7 +324,7 @@ class GreenFunction:
 # and the s-dependence of cos(cs u), with Int sin(u^2)/u^2 = 2 Int sin(u^2) = sqrt(pi/2)).
 # A trapezoid sum of A s^p on step h starting at 0 is short of the integral by
 # -zeta(-p) A h^(p+1) (generalised Euler-Maclaurin, Navot 1961). For p = 1/2 that is
-# 0.2079 A0 h^(3/2) (docs/model.md, "The sqrt(s) start"); g(dt)*dt/6 is the first interval's
+# 0.2079 A0 h^(3/2) (docs/theory/green.md, "The sqrt(s) start"); g(dt)*dt/6 is the first interval's
 # share of it only (the concave start makes the next intervals short too) and leaves 1.9e-4
 # of the integral at the paper's dt; with both terms below the rest is ~5e-9.
 _ZETA_M_HALF = -0.2078862249773545  # zeta(-1/2)
@@ -363,7 +363,7 @@ def compute_green_function(
     variable, see the module docstring). ``integral_m_per_n`` is the trapezoid sum over
     j = 0 .. ceil(T/dt) plus the sqrt-start correction -zeta(-1/2) A0 dt^(3/2)
     - zeta(-3/2) A1 dt^(5/2) of the two leading terms A0 s^(1/2) + A1 s^(3/2) of g
-    (about 0.2079 g(dt) dt, docs/model.md, "The sqrt(s) start"; g(dt) dt/6 would correct the
+    (about 0.2079 g(dt) dt, docs/theory/green.md, "The sqrt(s) start"; g(dt) dt/6 would correct the
     first interval only and leave ~2e-4 of the integral at dt = 5e-5 s, this leaves ~5e-9).
 
     Results are kept in a joblib disk cache under :func:`cache_dir` (key: every input and
