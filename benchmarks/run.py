@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import frictionride
-from frictionride import kernel, simulation, spec as spec_mod, sweep
+from frictionride import execution, kernel, simulation, spec as spec_mod, sweep
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -632,7 +632,7 @@ def pace(quick):
     groups = [_group_shape(80.0), _group_shape(120.0)]
     items = [(g, lanes) for g in groups for lanes in g.chunks]
     step_runs = sum(len(g.params) * g.grid.n_steps for g in groups)
-    sweep._warm_kernel()
+    execution.warm_kernel()
     best = {}
     for _ in range(1 if quick else 3):
         for threads in (1, 2):

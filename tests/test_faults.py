@@ -19,7 +19,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from frictionride import cli, folder, spec as spec_mod, storage, sweep
+from frictionride import cli, execution, folder, planning, spec as spec_mod, storage, sweep
 from frictionride.errors import FolderNote, ParameterError
 
 #: 2 groups (speeds) x 2 lanes (friction) x 2 seeds -> 4 groups of 2 runs, short runs
@@ -140,13 +140,13 @@ def test_planning_grows_with_groups_and_vehicles_not_with_points(monkeypatch):
     """A grid of 10^6 runs (2000 groups x 500 lanes) plans with 2500 resolutions, and every
     group shares one tuple of lanes."""
     calls = []
-    real = sweep.resolve
+    real = planning.resolve
 
     def counting(preset, overrides):
         calls.append(1)
         return real(preset, overrides)
 
-    monkeypatch.setattr(sweep, "resolve", counting)
+    monkeypatch.setattr(planning, "resolve", counting)
     s = spec_mod.parse(
         {
             "axes": {
@@ -342,7 +342,7 @@ def test_an_unreachable_scheduler_is_refused_before_anything_is_written(
     tmp_path, capsys, monkeypatch
 ):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 2)
+    monkeypatch.setattr(execution, "SCHEDULER_TIMEOUT_S", 2)
     line = _refused(
         capsys,
         "sweep",
@@ -517,7 +517,7 @@ def test_the_progress_names_its_phases(tmp_path, capsys):
 def test_the_warm_up_compiles_the_signature_a_sweep_uses(tmp_path):
     from frictionride import kernel
 
-    sweep._warm_kernel()
+    execution.warm_kernel()
     before = set(kernel.run_lanes.signatures)
     (task,) = sweep.plan(
         spec_mod.parse(

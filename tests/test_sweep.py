@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from frictionride import kernel, simulate, spec as spec_mod, sweep
+from frictionride import execution, kernel, simulate, spec as spec_mod, sweep
 from frictionride.spec import SpecError
 
 SMALL = """
@@ -194,8 +194,8 @@ def test_the_thread_pool_keeps_each_groups_lanes_in_order():
     }
     tasks = sweep.plan(spec_mod.parse(doc))
     assert sum(-(-t.n_runs // kernel.LANE_WIDTH) for t in tasks) > 2 * 2 + 1
-    two = {t.group_id: f for t, f in sweep._thread_pool(tasks, 2)}
-    one = {t.group_id: f for t, f in sweep._thread_pool(tasks, 1)}
+    two = {t.group_id: f for t, f in execution.thread_pool(tasks, 2)}
+    one = {t.group_id: f for t, f in execution.thread_pool(tasks, 1)}
     assert set(two) == {t.group_id for t in tasks}
     for task in tasks:
         frame = two[task.group_id]

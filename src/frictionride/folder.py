@@ -25,11 +25,14 @@ from __future__ import annotations
 import errno
 import fcntl
 import os
+import shutil
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import storage
+from . import arithmetic, storage
 from .errors import ParameterError
+from .spec import SpecError, SweepSpec, null_column_types
 
 RUNS = "runs"
 SPEC_FILE = "spec.toml"
@@ -274,3 +277,211 @@ class GroupLock:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+
+
+# -------------------------------------------------------------------------------------------
+# a sweep's folder: its spec, its group files, its mending
+
+
+class SweepDirectoryError(SpecError):
+    """The output folder cannot take this sweep."""
+
+
+def check_out_path(directory: Path, flag: str = "--out") -> None:
+    """Refuse a folder path that cannot be made: an existing file, or a file on its way."""
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise SweepDirectoryError(flag, str(directory), "is a file; name a folder for the sweep")
+    storage.check_creatable(directory, flag)
+
+
+def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
+    """Refuse a ``directory`` that holds a different spec (unless ``overwrite``) or is not a
+    sweep folder, touching nothing; True if it holds a different spec to be replaced."""
+    directory = Path(directory)
+    check_out_path(directory)
+    spec_file = directory / SPEC_FILE
+    if spec_file.exists():
+        if _spec_file_damaged(spec_file):
+            return False  # not trusted, so not compared: prepare_directory sets it aside
+        if spec_file.read_text() != spec.to_toml():
+            if not overwrite:
+                raise SweepDirectoryError(
+                    "--out",
+                    str(directory),
+                    "holds the results of a different sweep spec; choose another folder or "
+                    "pass --overwrite to replace them",
+                )
+            return True
+    elif directory.exists() and any(directory.iterdir()) and not overwrite:
+        raise SweepDirectoryError(
+            "--out",
+            str(directory),
+            "exists and is not a sweep folder; choose another folder or pass --overwrite",
+        )
+    return False
+
+
+def _spec_file_damaged(spec_file: Path) -> str | None:
+    """Why ``spec_file`` fails its whole-file checksum or cannot be read as text, or None."""
+    try:
+        storage.verify_checksum(spec_file)
+        spec_file.read_text(encoding="utf-8")
+    except storage.DamagedFileError as exc:
+        return str(exc)
+    except (OSError, ValueError) as exc:
+        return f"unreadable: {exc}"
+    return None
+
+
+def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> list[str]:
+    """Create ``directory`` for ``spec``; refuse one that holds a different spec unless
+    ``overwrite``, in which case the old runs and aggregates are removed. A ``spec.toml``
+    that fails its whole-file checksum is set aside and written anew from ``spec`` (the
+    groups are checked against ``spec`` anyway). Returns what it did, as messages."""
+    directory = Path(directory)
+    done = []
+    if check_directory(spec, directory, overwrite):
+        shutil.rmtree(directory / RUNS, ignore_errors=True)
+        for name in ("surface.parquet", "optimum.parquet"):
+            (directory / name).unlink(missing_ok=True)
+            storage.checksum_path(directory / name).unlink(missing_ok=True)
+    (directory / RUNS).mkdir(parents=True, exist_ok=True)
+    spec_file = directory / SPEC_FILE
+    damaged = _spec_file_damaged(spec_file) if spec_file.exists() else None
+    if damaged:
+        set_aside(directory, spec_file)
+        done.append(f"set aside {SPEC_FILE} (damaged: {damaged}); written anew from the spec")
+    if (
+        not spec_file.exists()
+        or spec_file.read_text(encoding="utf-8") != spec.to_toml()
+        or not storage.checksum_path(spec_file).exists()
+    ):
+        storage.write_atomically(
+            spec_file,
+            lambda tmp: Path(tmp).write_text(spec.to_toml(), encoding="utf-8"),
+            checksum=True,
+        )
+    return done
+
+
+def write_group(directory: Path, spec: SweepSpec, gid: str, frame) -> Path:
+    """Write group ``gid``'s runs table (``frame``, as :mod:`frictionride.execution` made
+    it, with the runs' parameters and the arithmetic record in its ``attrs``) to its file,
+    with its whole-file checksum record."""
+    from . import __version__
+
+    record = frame.attrs.get("arithmetic")
+    if not record:
+        raise RuntimeError(f"group {gid}'s table carries no arithmetic record")
+
+    return storage.write_table(
+        frame,
+        group_path(directory, gid),
+        {
+            "kind": "sweep_runs",
+            "spec_name": spec.name,
+            "axes": spec.axis_columns,
+            "group_id": gid,
+            "package_version": __version__,
+            "parameters": frame.attrs.get("parameters", []),
+            "arithmetic": record,
+        },
+        null_column_types(spec),
+        checksum=True,
+    )
+
+
+def clear_temporaries(directory: Path, gid: str) -> None:
+    """An interrupted write of group ``gid`` leaves a hidden temporary; whoever holds the
+    group's claim removes it (another sweep's write in flight holds the claim)."""
+    runs = Path(directory) / RUNS
+    name = f"{GROUP_PREFIX}{gid}"
+    # the file's and its checksum record's (``._group-<id>.parquet.sha256.*.tmp``)
+    for pattern in (f".{name}*.tmp", f".{storage.CHECKSUM_PREFIX}{name}*.tmp"):
+        for stale in runs.glob(pattern):
+            stale.unlink(missing_ok=True)
+
+
+@dataclass
+class Mending:
+    """What a sweep does to the files it found in ``runs/`` before it runs."""
+
+    done: set[str]  # groups with a sound file
+    restore: list[tuple[Path, Path]]  # a sound stray copy, moved into its place
+    set_aside: list[tuple[Path, str]]  # files moved out of runs/, and why
+
+    def messages(self) -> list[str]:
+        out = [f"restored {src.name} as {dst.name}" for src, dst in self.restore]
+        out += [f"set aside {p.name} ({why})" for p, why in self.set_aside]
+        return out
+
+
+def mending_of(
+    lanes: Mapping[str, int], state: FolderState, current: dict, same_machine: bool = True
+) -> Mending:
+    """Decide, touching nothing, which group files a sweep of the groups ``lanes`` (group id:
+    its number of runs) trusts, restores and
+    sets aside (into ``DIR/set_aside/``, never deleted; their groups are recomputed).
+
+    A group computed with other arithmetic than ``current`` (this process's: another frictionride,
+    library version or compilation contract, or, with ``same_machine``, another CPU or BLAS:
+    :func:`frictionride.simulation.arithmetic_record`), or written before groups recorded it,
+    is set aside and recomputed, so that a folder never mixes the two silently. A Dask sweep
+    passes ``same_machine=False``: its workers' machines are not the client's, and results
+    from other machines agree within the cross-machine tolerance, not bit for bit."""
+    involved = {p for _, paths in state.duplicates for p in paths}
+    ignore = () if same_machine else arithmetic.MACHINE_FIELDS
+
+    def other_arithmetic(check) -> str | None:
+        changed = arithmetic.differences(check.arithmetic, current, ignore)
+        return f"computed with other arithmetic: {'; '.join(changed)}" if changed else None
+
+    done: set[str] = set()
+    aside: list[tuple[Path, str]] = [(c.path, f"damaged: {c.problem}") for c in state.damaged]
+    for gid, check in state.sound.items():
+        if check.path in involved:
+            aside.append((check.path, "shares run_ids with another group file"))
+        elif gid not in lanes:
+            aside.append((check.path, "not a group of this spec"))
+        elif check.n_rows != lanes[gid]:
+            aside.append((check.path, f"holds {check.n_rows} runs of the group's {lanes[gid]}"))
+        elif other_arithmetic(check):
+            aside.append((check.path, other_arithmetic(check)))
+        else:
+            done.add(gid)
+    restore = []
+    for check in state.strays:
+        gid = check.group_id
+        if (
+            gid in lanes
+            and gid not in done
+            and check.n_rows == lanes[gid]
+            and check.path not in involved
+            and not other_arithmetic(check)
+        ):
+            restore.append((check.path, group_path(state.directory, gid)))
+            done.add(gid)
+        else:
+            aside.append((check.path, f"a stray copy: {check.problem}"))
+    return Mending(done, restore, aside)
+
+
+def apply_mending(directory: Path, mending: Mending) -> None:
+    for src, dst in mending.restore:
+        # a restored copy passed its own content checksum (and its whole-file one, if it
+        # had one); its record names the file, so it is made anew under the file's new name
+        os.replace(src, dst)
+        storage.checksum_path(src).unlink(missing_ok=True)
+        storage.write_checksum(dst)
+    for path, _ in mending.set_aside:
+        set_aside(directory, path)
+
+
+def sound_group(directory: Path, gid: str, n_runs: int) -> bool:
+    """Group ``gid`` has a sound file of its ``n_runs`` runs."""
+    path = group_path(directory, gid)
+    if not path.exists():
+        return False
+    check = check_file(path)
+    return check.sound and check.n_rows == n_runs
