@@ -69,18 +69,9 @@ class PreparedGroup:
 
     def run(self, lanes: slice) -> list[dict]:
         """The summaries of the runs ``lanes`` (a work item; GIL-free in the kernel)."""
-        if isinstance(self.conv, Coupling):  # a vehicle with several wheels
-            return run_vehicle_group(
-                self.params[lanes],
-                self.grid,
-                self.conv,
-                self.r,
-                self.v0,
-                self.profile,
-                self.numerics,
-                self.profile_stats,
-            )
-        return run_group(
+        # a vehicle with several wheels couples its wheels through the rail
+        runner = run_vehicle_group if isinstance(self.conv, Coupling) else run_group
+        return runner(
             self.params[lanes],
             self.grid,
             self.conv,
