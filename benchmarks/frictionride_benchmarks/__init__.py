@@ -1,0 +1,1 @@
+"""frictionride's benchmark harness, one module per section (``python benchmarks/run.py``)."""
