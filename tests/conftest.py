@@ -98,3 +98,20 @@ class ExecutedNotebooks:
 @pytest.fixture(scope="session")
 def executed_notebooks(tmp_path_factory):
     return ExecutedNotebooks(tmp_path_factory.mktemp("notebooks"))
+
+
+#: test files that share the session's notebook execution (``executed_notebooks``): one
+#: xdist group, so that the notebooks run once, on one worker
+_NOTEBOOK_FILES = {"test_docs.py", "test_notebooks.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``, set in pyproject.toml), a test file runs
+    whole on one worker, so that its module fixtures (fresh processes, sweeps, executed
+    notebooks) are made once; the two files of the notebooks share a group."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = item.path.name
+            item.add_marker(
+                pytest.mark.xdist_group("notebooks" if name in _NOTEBOOK_FILES else name)
+            )
