@@ -17,6 +17,7 @@ import pytest
 
 import naive_vehicle as nv
 from frictionride import irregularity, simulate, simulation, vehicle
+from frictionride.errors import ParameterError
 from frictionride.parameters import resolve
 
 AMPLITUDE_M = 1e-3
@@ -545,3 +546,31 @@ def test_dt_convergence_through_stick_slip():
     assert errors[0] < 1e-3, errors
     assert errors[-1] < errors[0], errors
     assert max(slips) - min(slips) <= 3, slips
+
+
+@pytest.mark.parametrize("field", [0, 1], ids=["unsettled states", "unconverged contacts"])
+def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field):
+    """An iterative solve that does not converge refuses the run (no summary of an
+    unconverged answer), naming the run and what to change. The kernel's count is forced
+    here: its passes converge on every run the suite makes."""
+    from frictionride import kernel as kernel_mod
+
+    real = kernel_mod.run_vehicle_lanes
+
+    def unconverged(*args):
+        real(*args)
+        args[-1][0, field] = 3  # the counts of the first lane
+
+    monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", unconverged)
+    overrides = {"run.speed_kmh": 80.0, "static_friction_kn": 1.5, "run.distance_m": 20.0}
+    with pytest.raises(ParameterError) as info:
+        simulate("bogie", overrides)
+    text = str(info.value)
+    assert (
+        info.value.key == "run.dt_s"
+        and "3 " + kernel_mod.COUNT_FIELDS[field].replace("_", " ") in text
+    )
+    assert "bogie run at run.speed_kmh = 80" in text and "static_friction_kn = 1.5" in text
+    monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", real)
+    summary = simulate("bogie", overrides).summary  # converged: the counts say so
+    assert summary["unsettled_steps"] == 0 and summary["unconverged_contact_steps"] == 0

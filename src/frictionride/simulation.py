@@ -820,6 +820,7 @@ def run_vehicle_group(
         ff,
         counts,
     )
+    _refuse_unsettled(lane_params, counts)
     if series is not None:
         series.update(
             coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0], stick=stick[0], model=m0
@@ -843,6 +844,25 @@ def run_vehicle_group(
             )
         )
     return out
+
+
+def _refuse_unsettled(lane_params: list[Parameters], counts: np.ndarray) -> None:
+    """Refuse the runs whose iterative solves did not converge at some step (the stick and
+    slip states, or the coupled contact equations, after :data:`kernel.NEWTON_PASSES`
+    passes): their numbers would be an unconverged answer, which is not given."""
+    for params, row in zip(lane_params, counts):
+        fs_kn = params["vehicle.mu_static"] * params["vehicle.normal_force_n"] / 1e3
+        failed = {name: int(n) for name, n in zip(kernel.COUNT_FIELDS, row) if n}
+        if failed:
+            said = ", ".join(f"{n} {name.replace('_', ' ')}" for name, n in failed.items())
+            raise ParameterError(
+                "run.dt_s",
+                params.dt_s,
+                f"leaves {said} (not settled within {kernel.NEWTON_PASSES} passes) in the "
+                f"{params['vehicle.layout']} run at run.speed_kmh = {params['run.speed_kmh']:g}, "
+                f"static_friction_kn = {fs_kn:.6g}, irregularity.seed = "
+                f"{params['irregularity.seed']}; a smaller run.dt_s settles them",
+            )
 
 
 def _vehicle_summary(
