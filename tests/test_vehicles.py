@@ -500,10 +500,19 @@ def test_general_kernel_on_the_eighth_linear(overrides):
     np.testing.assert_array_equal(fast.series["stick"].to_numpy(), frame["stick_1"].to_numpy())
 
 
-def test_general_kernel_on_the_eighth_stick_slip():
-    """Measured: a_eff 1.1e-5 apart (the general kernel switches at the end of a step, the
-    fast one inside it), 67 slip events in both, the same stick fraction."""
-    ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 200.0}
+@pytest.mark.parametrize(
+    "law",
+    [{}, {"vehicle.friction_law": "lenoir"}, {"vehicle.friction_law": "stribeck"}],
+    ids=["constant", "lenoir", "stribeck"],
+)
+def test_general_kernel_on_the_eighth_stick_slip(law):
+    """Measured: a_eff 1.1e-5 (constant), 2.4e-6 (Lenoir) and 7.1e-6 (Stribeck) apart (the
+    general kernel switches at the end of a step, the fast one inside it), 67, 67 and 70 slip
+    events in both, the same stick fraction. The general kernel is the bogie's and the
+    wagon's: their friction laws are checked here against the eighth's own. Lenoir's limits
+    made blind to the spring's deflection would move a_eff by 1.9e-3 (its distance from the
+    constant law here)."""
+    ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 200.0, **law}
     fast, summary, frame = _both_kernels(ov)
     assert 0.0 < fast.summary["stick_fraction"] < 1.0 and fast.summary["slip_events"] > 20
     assert abs(summary["a_eff_ms2"] / fast.summary["a_eff_ms2"] - 1.0) < 1e-4
