@@ -583,3 +583,39 @@ def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field)
     monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", real)
     summary = simulate("bogie", overrides).summary  # converged: the counts say so
     assert summary["unsettled_steps"] == 0 and summary["unconverged_contact_steps"] == 0
+
+
+def test_the_car_body_measures_run_once_per_output_not_once_per_wheel(monkeypatch):
+    """The car body's spectral measures (Wb, Sperling, the spectrum) are made once for each
+    car body output, not again for every wheel; every wheel's contact keys are still those
+    the whole metrics of its contact force give."""
+    from frictionride import metrics
+
+    calls = []
+    real = metrics._spectral
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(metrics, "_spectral", counted)
+    ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 20.0}
+    params = resolve("wagon", ov)
+    summary, frame = simulation.simulate_vehicle(params, series=True)
+    model = vehicle.build(params)
+    assert len(model.contacts) == 4 and len(calls) == len(model.outputs)
+    grid = simulation.time_grid(params)
+    for i, contact in enumerate(model.contacts):
+        full = metrics.summarize(
+            ac=frame["ac_ms2"].to_numpy(),
+            stick=frame["stick_1"].to_numpy().astype(np.uint8),
+            dq=frame[f"dq_n_{i + 1}"].to_numpy(),
+            dt_s=grid.dt_s,
+            distance_m=params["run.distance_m"],
+            n_lead=grid.n_lead,
+            static_load_n=contact.static_load_n,
+            hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+        )
+        for key in ("dq_min_n", "dq_max_n", "dq_rms_n", "contact_loss_time_s"):
+            if key in full:
+                assert summary[f"{key}_{i + 1}"] == full[key], (i, key)

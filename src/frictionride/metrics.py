@@ -366,6 +366,35 @@ def summarize(
     )
 
 
+def _contact_fields(section: Section, dt_s: float, contact_loss=None) -> dict:
+    """The contact force's part of a section's metrics (see :func:`summarize`)."""
+    loss_time, loss_events = section.loss_time_steps, section.loss_events
+    if contact_loss is not None:
+        loss_time, loss_events = contact_loss
+    return {
+        "dq_min_n": section.dq_min_n,
+        "dq_max_n": section.dq_max_n,
+        "contact_loss": bool(section.loss_steps > 0 or loss_events > 0),
+        "contact_loss_steps": int(section.loss_steps),
+        "contact_loss_time_s": float(loss_time) * dt_s,
+        "contact_loss_events": int(loss_events),
+    }
+
+
+def summarize_contact(*, ac, stick, dq, dt_s, static_load_n, n_lead=0) -> dict:
+    """The contact keys of :func:`summarize` (``dq_min_n``, ``dq_max_n``, ``contact_loss``,
+    ``contact_loss_steps``, ``contact_loss_time_s``, ``contact_loss_events``) of one wheel's
+    ``dq`` (N), with the same bits, without the car body's spectral measures: for every
+    wheel of a vehicle but the one whose keys the summary's own are."""
+    ac_all = np.ascontiguousarray(ac, dtype=np.float64)
+    if np.size(stick) != ac_all.size or np.size(dq) != ac_all.size:
+        raise ValueError("ac, stick and dq of one length")
+    section = Section.of_series(
+        ac_all[n_lead:], np.asarray(stick)[n_lead:], np.asarray(dq)[n_lead:], static_load_n
+    )
+    return _contact_fields(section, dt_s)
+
+
 def summarize_section(
     section: Section,
     *,
@@ -388,9 +417,6 @@ def summarize_section(
         raise ValueError(
             f"a section of {section.n} samples in a run of {n_all} with {n_lead} lead-in samples"
         )
-    loss_time, loss_events = section.loss_time_steps, section.loss_events
-    if contact_loss is not None:
-        loss_time, loss_events = contact_loss
     stick_fraction = section.stick_steps / section.n
     return {
         "a_eff_ms2": _trapezoid_rms(
@@ -401,12 +427,7 @@ def summarize_section(
         "stick_distance_m": stick_fraction * distance_m,
         # a slip event is a stick -> slip transition inside the section
         "slip_events": int(section.slip_events),
-        "dq_min_n": section.dq_min_n,
-        "dq_max_n": section.dq_max_n,
-        "contact_loss": bool(section.loss_steps > 0 or loss_events > 0),
-        "contact_loss_steps": int(section.loss_steps),
-        "contact_loss_time_s": float(loss_time) * dt_s,
-        "contact_loss_events": int(loss_events),
+        **_contact_fields(section, dt_s, contact_loss),
         **_spectral(
             section.n,
             n_all,

@@ -888,9 +888,15 @@ def _vehicle_summary(
         wb_weighting=params["comfort.wb_weighting"],
     )
     section = slice(grid.n_lead, None)
+    # every wheel's contact force; the car body's spectral measures once, with the first
     per_contact = [
-        metrics.summarize(
-            ac=acc[0], stick=stick[0], dq=dq[i], static_load_n=c.static_load_n, **common
+        metrics.summarize_contact(
+            ac=acc[0],
+            stick=stick[0],
+            dq=dq[i],
+            dt_s=grid.dt_s,
+            static_load_n=c.static_load_n,
+            n_lead=grid.n_lead,
         )
         if i
         else None
