@@ -619,3 +619,31 @@ def test_the_car_body_measures_run_once_per_output_not_once_per_wheel(monkeypatc
         for key in ("dq_min_n", "dq_max_n", "dq_rms_n", "contact_loss_time_s"):
             if key in full:
                 assert summary[f"{key}_{i + 1}"] == full[key], (i, key)
+
+
+@pytest.mark.parametrize("preset", ["bogie", "wagon"])
+@pytest.mark.parametrize("law", ["constant", "stribeck"])
+def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
+    """At every sample of a bogie's and a wagon's run, every friction element's force is at
+    most its static limit Fs (the constant and the Stribeck laws: Fs = mu_s N). Before a
+    joined element could break away again within its step, the wagon at 200 km/h held up to
+    1.48 Fs for a step."""
+    for kmh in (80.0, 120.0, 200.0):
+        ov = {
+            "run.speed_kmh": kmh,
+            "static_friction_kn": 2.0,
+            "run.distance_m": 100.0,
+            "vehicle.friction_law": law,
+        }
+        params = resolve(preset, ov)
+        summary, frame = simulation.simulate_vehicle(params, series=True)
+        model = vehicle.build(params)
+        assert summary["slip_events"] > 10
+        for e, row in enumerate(model.element_table()):
+            force = frame[f"friction_n_{e + 1}"].to_numpy()
+            limit = row[simulation.kernel.EFS]  # the element's Fs (N)
+            assert limit > 0 and np.max(np.abs(force)) <= limit * (1 + 1e-12), (
+                kmh,
+                e,
+                np.max(np.abs(force)) / limit,
+            )

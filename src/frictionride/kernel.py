@@ -1454,8 +1454,9 @@ def _run_vehicle(
 
         # the friction elements: the stuck ones hold their deflection's acceleration at 0
         # (their forces solve a small linear system), the slipping ones pull with their
-        # kinetic force against the deflection's rate; each element may switch once a
-        # step, and the passes end when nothing switches and the falling friction settled
+        # kinetic force against the deflection's rate; each element may break away once a
+        # step and join once (a join may be followed by a break away, not the reverse), and
+        # the passes end when nothing switches and the falling friction settled
         settled = False
         for _ in range(NEWTON_PASSES):
             for e in range(n_el):
@@ -1501,14 +1502,17 @@ def _run_vehicle(
                 if s[e] != 0.0:
                     moved = max(moved, abs(phi[e] - phi_prev[e]))
                     size = max(size, abs(phi[e]))
-                if switched[e] != 0.0:
-                    continue
+                if switched[e] > 0.0:
+                    continue  # it broke away this step: it slips to the step's end
                 if s[e] == 0.0:
+                    # stuck, or joined this step: a force past the static limit breaks it
+                    # away (once a step; a join then a break away is a reversal), so that
+                    # no stuck element holds more than its limit
                     if _exceeds(phi[e], fsz[e]):
                         s[e] = 1.0 if phi[e] > 0.0 else -1.0
                         switched[e] = 1.0
                         changed = True
-                elif el[e, EFRIC] != 0.0 and s[e] * uend[e] <= 0.0:
+                elif switched[e] == 0.0 and el[e, EFRIC] != 0.0 and s[e] * uend[e] <= 0.0:
                     s[e] = 0.0
                     switched[e] = -1.0  # a join
                     changed = True
