@@ -446,3 +446,19 @@ def _green(path):
 def _table(path):
     pd.DataFrame({"a": [1, 2]}).to_parquet(path)
     return path
+
+
+@pytest.mark.parametrize("where", [0.3, 0.5, 0.7, 0.9])
+def test_a_damaged_run_file_is_refused_not_plotted(run_file, tmp_path, capsys, where):
+    """A byte changed in a run's series (a value that still decodes) is caught by the
+    content checksum the file records: exit 2 naming it, no figure drawn."""
+    damaged = tmp_path / "damaged.parquet"
+    data = bytearray(run_file.read_bytes())
+    data[int(len(data) * where)] ^= 0xFF
+    damaged.write_bytes(bytes(data))
+    before = sorted(tmp_path.rglob("*"))
+    assert main(["plot", str(damaged), "--out", str(tmp_path / "figures")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"frictionride: error: TARGET = '{damaged}': ") and "damaged" in err
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written

@@ -112,9 +112,15 @@ class RunSeries:
 
 def read_run(path: str | os.PathLike) -> RunSeries:
     """The run series at ``path`` (written by ``frictionride simulate --out``), restricted to
-    its evaluated section. Raises :class:`ParameterError` for any other file."""
+    its evaluated section, its content checked against the checksum it recorded (and its
+    bytes against a whole-file checksum beside it, if it has one). Raises
+    :class:`ParameterError` for any other file, and for a damaged one."""
     path = Path(path)
     meta = _metadata(path)
+    try:
+        table, meta, _ = storage.read_verified(path)
+    except storage.DamagedFileError as exc:
+        raise ParameterError("TARGET", str(path), f"is damaged: {exc}") from None
     if meta.get("kind") != RUN_SERIES_KIND:
         raise ParameterError(
             "TARGET",
@@ -125,7 +131,7 @@ def read_run(path: str | os.PathLike) -> RunSeries:
     parameters = meta.get("parameters", {})
     summary = meta.get("summary", {})
     start_m = summary.get("section_start_m", parameters.get("run.lead_in_m", 0.0))
-    series = section_of(pd.read_parquet(path), start_m)
+    series = section_of(table.to_pandas(), start_m)
     if len(series) < 2:
         raise ParameterError(
             "TARGET", str(path), "holds fewer than two samples of the evaluated section"
