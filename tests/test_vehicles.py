@@ -647,3 +647,26 @@ def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
                 e,
                 np.max(np.abs(force)) / limit,
             )
+
+
+def test_a_vehicles_contact_losses_are_summed_over_its_wheels_alike():
+    """Steps, events and time without contact: each the sum over the wheels (the time was
+    the largest wheel's while the others were summed). A bogie on a rough track at
+    160 km/h under Hertzian contact loses contact at both wheels."""
+    ov = {
+        "run.speed_kmh": 160.0,
+        "static_friction_kn": 2.0,
+        "run.distance_m": 60.0,
+        "irregularity.rms_mm": 10.0,
+        "irregularity.wavelength_min_m": 1.0,
+        "contact.law": "hertz",
+    }
+    params = resolve("bogie", ov)
+    summary, _ = simulation.simulate_vehicle(params, series=False)
+    times = [summary[f"contact_loss_time_s_{i}"] for i in (1, 2)]
+    assert all(t > 0 for t in times) and summary["contact_loss"]
+    assert summary["contact_loss_time_s"] == pytest.approx(sum(times), rel=1e-12)
+    # the summed steps give the summed time, to a step per loss
+    dt = simulation.time_grid(params).dt_s
+    steps_time = summary["contact_loss_steps"] * dt
+    assert abs(steps_time - sum(times)) <= summary["contact_loss_events"] * dt

@@ -930,9 +930,11 @@ def _vehicle_summary(
     # the wheels: the extremes over all of them, and each one's
     summary["dq_min_n"] = float(min(s["dq_min_n"] for s in per_contact))
     summary["dq_max_n"] = float(max(s["dq_max_n"] for s in per_contact))
+    # a vehicle's contact losses summed over its wheels: steps, events and time alike (each
+    # wheel's time is contact_loss_time_s_i)
     for key in ("contact_loss_steps", "contact_loss_events"):
         summary[key] = int(sum(s[key] for s in per_contact))
-    summary["contact_loss_time_s"] = float(max(s["contact_loss_time_s"] for s in per_contact))
+    summary["contact_loss_time_s"] = float(sum(s["contact_loss_time_s"] for s in per_contact))
     summary["contact_loss"] = bool(any(s["contact_loss"] for s in per_contact))
     for i, s in enumerate(per_contact):
         summary[f"dq_min_n_{i + 1}"] = s["dq_min_n"]
