@@ -22,6 +22,7 @@ from .laws import laws
 from .pace import pace
 from .per_step import per_step
 from .report import markdown
+from .roofline import roofline
 from .sweep_kernel import sweep_kernel
 from .throughput import throughput
 from .vehicles import vehicles
@@ -37,6 +38,7 @@ SECTIONS = {
     "throughput": throughput,
     "pace": pace,
     "vehicles": vehicles,
+    "roofline": roofline,
 }
 
 
@@ -88,7 +90,7 @@ def main(argv=None):
         metavar="SECTION",
         help="run one section and print its JSON "
         "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-        "throughput, pace, vehicles); nothing is written",
+        "throughput, pace, vehicles, roofline); nothing is written",
     )
     args = ap.parse_args(argv)
     if args.only:

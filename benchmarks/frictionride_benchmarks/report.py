@@ -214,6 +214,27 @@ def markdown(res):
                 f"| {name} | {row['wheels']} | {row['ns_per_step_run']:.0f} | "
                 f"{row['coupled_pairs'] or '–'} | {row['dropped_pairs'] or '–'} |"
             )
+    rf = res.get("roofline")
+    if rf is not None:
+        vec = rf["run_chunk_double_instructions"]
+        peak = (
+            f"{rf['peak_gflops_per_core']:.1f} GFLOP/s a core at {rf['cpu_mhz']:.0f} MHz without "
+            f"contracted multiply-adds, so {100 * rf['fraction_of_peak']:.0f} % of it, and "
+            f"{rf['ns_per_step_run_at_peak']:.1f} ns per step·run at the peak"
+            if rf.get("peak_gflops_per_core")
+            else "the peak unknown (no clock reported)"
+        )
+        lines += [
+            "",
+            f"Roofline of the history sum ({rf['lanes']} lanes, one thread): "
+            f"{rf['ns_per_step_run']:.1f} ns per step·run; {rf['exponential_terms']} "
+            f"exponential terms and {rf['exact_steps']} exact weights make "
+            f"{rf['history_flops_per_step_run']} flops and {rf['history_bytes_per_step_run']} "
+            f"bytes per step·run, {rf['history_gflops']:.1f} GFLOP/s; the machine's peak is "
+            f"{peak}. The kernel's chunk compiles to {vec['ymm_packed']} packed 256-bit, "
+            f"{vec['zmm_packed']} packed 512-bit, {vec['xmm_packed']} packed 128-bit and "
+            f"{vec['scalar']} scalar double-precision arithmetic instructions.",
+        ]
     cw = res.get("cold_warm")
     if cw is None:
         return "\n".join(lines) + "\n"
