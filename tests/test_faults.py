@@ -805,3 +805,42 @@ def test_every_file_a_sweep_writes_has_its_checksum_record(clean_sweep):
         assert storage.verify_checksum(path), path
     # the records stay out of the runs dataset that analysts read
     assert len(pd.read_parquet(clean_sweep / "runs")) == 8
+
+
+def test_a_damaged_group_with_a_sound_copy_gets_the_copy_back_in_its_place(
+    clean_sweep, tmp_path, capsys
+):
+    """The damaged file is set aside first, then the sound copy restored into its place (the
+    other order overwrote the damaged file and then set the restored one aside, leaving the
+    group without a file)."""
+    out = _copy(clean_sweep, tmp_path)
+    victim = sorted((out / "runs").glob("group-*.parquet"))[0]
+    shutil.copy(victim, out / "runs" / "copy.parquet")
+    _flip(victim, victim.stat().st_size // 2)
+    code, stdout, err = _main(capsys, "sweep", "--repair", out, "--jobs", 1)
+    assert code == 0, err
+    assert f"set aside {victim.name} (damaged" in err
+    assert f"restored copy.parquet as {victim.name}" in err
+    assert json.loads(stdout)["groups_run"] == 0
+    assert (out / folder.SET_ASIDE / victim.name).exists()  # the damaged one, kept
+    assert storage.verify_checksum(victim)  # the copy, in place, with its record
+    pd.testing.assert_frame_equal(_runs(out), _runs(clean_sweep))
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        ParameterError("run.dt_s", 5e-05, "leaves 3 unsettled steps"),
+        spec_mod.SpecError("axes", ["a", 1], "mixes number and word"),
+        folder.SweepDirectoryError("--out", "/x", "is a file"),
+    ],
+    ids=["parameter", "spec", "directory"],
+)
+def test_a_refusal_crosses_a_process_boundary_as_itself(error):
+    """A refusal raised in a loky or Dask worker is pickled to the sweep: it must arrive as
+    the same error (the CLI's exit 2), not fail to unpickle into a traceback."""
+    import pickle
+
+    back = pickle.loads(pickle.dumps(error))
+    assert type(back) is type(error) and str(back) == str(error)
+    assert (back.key, back.value, back.allowed) == (error.key, error.value, error.allowed)

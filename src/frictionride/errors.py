@@ -42,6 +42,11 @@ class ParameterError(FrictionRideError, ValueError):
         self.allowed = allowed
         super().__init__(f"{_shown_key(key)} = {shown(value)}: {allowed}")
 
+    def __reduce__(self):
+        # made again from its three parts where it is unpickled (a refusal raised in a
+        # loky or Dask worker reaches the sweep as itself, and the CLI as exit 2)
+        return (type(self), (self.key, self.value, self.allowed))
+
 
 class FolderNote(UserWarning):
     """Something a reader of a sweep folder should know that does not stop it (files that

@@ -225,7 +225,10 @@ def set_aside(directory: str | os.PathLike, path: Path) -> Path:
     while target.exists():
         target = target_dir / f"{path.stem}.{n}{path.suffix}"
         n += 1
-    os.replace(path, target)
+    try:
+        os.replace(path, target)
+    except FileNotFoundError:  # another process moved it first
+        return target
     side = storage.checksum_path(path)
     if side.exists():
         os.replace(side, storage.checksum_path(target))
@@ -468,20 +471,28 @@ def mending_of(
 
 
 def apply_mending(directory: Path, mending: Mending) -> None:
-    for src, dst in mending.restore:
-        # a restored copy passed its own content checksum (and its whole-file one, if it
-        # had one); its record names the file, so it is made anew under the file's new name
-        os.replace(src, dst)
-        storage.checksum_path(src).unlink(missing_ok=True)
-        storage.write_checksum(dst)
+    """Carry ``mending`` out: first every file set aside (a damaged file in a group's place
+    among them), then every sound copy restored into its group's place."""
     for path, _ in mending.set_aside:
         set_aside(directory, path)
+    for src, dst in mending.restore:
+        # a restored copy passed its own content checksum (and its whole-file one, if it
+        # had one); its record names the file, so it is made anew for the file's new name,
+        # before the file moves there (as every record is written before its file)
+        storage.write_checksum(dst, src)
+        os.replace(src, dst)
+        storage.checksum_path(src).unlink(missing_ok=True)
 
 
-def sound_group(directory: Path, gid: str, n_runs: int) -> bool:
-    """Group ``gid`` has a sound file of its ``n_runs`` runs."""
+def sound_group(
+    directory: Path, gid: str, n_runs: int, current: dict | None = None, ignore=()
+) -> bool:
+    """Group ``gid`` has a sound file of its ``n_runs`` runs (computed with the arithmetic
+    ``current``, if given, less the fields ``ignore``)."""
     path = group_path(directory, gid)
     if not path.exists():
         return False
     check = check_file(path)
+    if current is not None and arithmetic.differences(check.arithmetic, current, ignore):
+        return False
     return check.sound and check.n_rows == n_runs

@@ -174,7 +174,10 @@ def verify_checksum(path: str | os.PathLike) -> bool:
             f"its checksum record {side.name} is for {record.get('file')!r} "
             f"({record.get('format')!r}), not for {path.name!r} ({CHECKSUM_FORMAT!r})"
         )
-    size, digest = _bytes_digest(path)
+    try:
+        size, digest = _bytes_digest(path)
+    except FileNotFoundError:
+        raise DamagedFileError("is gone (moved or removed while it was being read)") from None
     if size != record.get("size_bytes"):
         raise DamagedFileError(
             f"{size} bytes where its whole-file checksum ({side.name}) recorded "

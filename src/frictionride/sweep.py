@@ -22,7 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import execution, folder, storage
+from . import arithmetic, execution, folder, storage
 from ._callable import make_callable
 from .execution import (  # noqa: F401  (the sweep's API, as before the split)
     BACKENDS,
@@ -117,6 +117,14 @@ def run_sweep(
     replaced = folder.check_directory(spec, directory, overwrite)
     state = folder.FolderState(directory) if replaced else folder.inspect(directory)
     mending = mending_of(tasks, state, same_machine=backend != "dask")
+    # a group another sweep of this folder writes meanwhile counts only if its arithmetic
+    # is this sweep's (as the mending's files do)
+    current = arithmetic_record()
+    ignore = () if backend != "dask" else arithmetic.MACHINE_FIELDS
+
+    def written(task) -> bool:
+        return folder.sound_group(directory, task.group_id, task.n_runs, current, ignore)
+
     pending = [t for t in tasks if t.group_id not in mending.done]
     jobs = execution.capped(jobs, backend, pending)
     # a Dask scheduler is reached first, then the numerics are made: both can refuse
@@ -160,13 +168,20 @@ def run_sweep(
                         if not lock.acquire():
                             deferred.append(task)  # another sweep is computing it
                             continue
-                        if folder.sound_group(directory, task.group_id, task.n_runs):
-                            # another sweep has written it
+                        if written(task):  # another sweep has written it
                             lock.release()
                             by_others += 1
                             bar.update(task.n_runs)
                             continue
                         folder.clear_temporaries(directory, task.group_id)
+                        stale = folder.group_path(directory, task.group_id)
+                        if stale.exists():  # unsound, or of other arithmetic: kept aside
+                            folder.set_aside(directory, stale)
+                            bar.write(
+                                f"frictionride: set aside {stale.name} (written meanwhile, "
+                                "not trusted)",
+                                file=sys.stderr,
+                            )
                         held[task.group_id] = lock
                         yield task
 
@@ -189,7 +204,7 @@ def run_sweep(
                     lock = folder.GroupLock(directory, task.group_id)
                     lock.acquire(blocking=True)
                     lock.release()
-                    if folder.sound_group(directory, task.group_id, task.n_runs):
+                    if written(task):
                         by_others += 1
                         bar.update(task.n_runs)
                     else:
