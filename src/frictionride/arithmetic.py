@@ -17,10 +17,11 @@ kernel, goes through libraries whose bits are the machine's:
 
 Every such call on a run's path is made by :func:`routed`, which does two things:
 
-1. It holds one lock and limits BLAS to one thread for the call (threadpoolctl), so that on
-   one machine the bits depend on the inputs only, never on ``OPENBLAS_NUM_THREADS``, the
-   number of cores, or a sweep's other threads. ``OPENBLAS_CORETYPE`` is left as the
-   environment sets it.
+1. For a call that uses BLAS or LAPACK it holds one lock and limits BLAS to one thread
+   (threadpoolctl), so that on one machine the bits depend on the inputs only, never on
+   ``OPENBLAS_NUM_THREADS``, the number of cores, or a sweep's other threads.
+   ``OPENBLAS_CORETYPE`` is left as the environment sets it. The FFTs and ufuncs, which use
+   no BLAS, skip both (:func:`fft`, :func:`transcendental`).
 2. It passes the result through :data:`perturbation` (None in production): the tests set it
    to move every such result by a few units in the last place, which is what another CPU or
    library version does, and check that the run's outputs stay within the cross-machine
@@ -74,10 +75,15 @@ def one_thread():
             _depth = 0
 
 
-def routed(name: str, fn: Callable, *args, **kwargs):
-    """``fn(*args, **kwargs)`` on one BLAS thread, its result passed through
-    :data:`perturbation` when set. ``name`` says which route it is (for the tests)."""
-    with one_thread():
+def routed(name: str, fn: Callable, *args, blas: bool = True, **kwargs):
+    """``fn(*args, **kwargs)``, its result passed through :data:`perturbation` when set, on
+    one BLAS thread unless ``blas`` is false (a call that uses no BLAS: an FFT, a ufunc, which
+    then neither waits for the lock nor pays threadpoolctl's scan of the loaded libraries,
+    most of a millisecond a call). ``name`` says which route it is (for the tests)."""
+    if blas:
+        with one_thread():
+            out = fn(*args, **kwargs)
+    else:
         out = fn(*args, **kwargs)
     hook = perturbation
     return out if hook is None else hook(name, out)
@@ -151,9 +157,15 @@ def leggauss(n: int):
 
 
 def transcendental(name: str, fn: Callable, *args):
-    """A numpy ufunc of the profile's synthesis (``cos``, ``exp``, ``arctan2``): dispatched to
-    SIMD code by CPU, so routed like the BLAS calls."""
-    return routed(name, fn, *args)
+    """A numpy ufunc (``cos``, ``exp``, ``arctan2``, ``log``): dispatched to SIMD code by CPU,
+    so routed like the BLAS calls, but with no BLAS to limit."""
+    return routed(name, fn, *args, blas=False)
+
+
+def fft(fn: Callable, *args, **kwargs):
+    """An FFT of numpy's or scipy's (``fn``, e.g. ``scipy.fft.rfft``): its bits may follow the
+    library's version and the CPU's SIMD, so routed, but it uses no BLAS."""
+    return routed("fft", fn, *args, blas=False, **kwargs)
 
 
 # --------------------------------------------------------------------------------------------

@@ -407,7 +407,7 @@ def _sperling(a: np.ndarray, fs_work: float) -> float:
     # Zero-padded to a fast FFT length (a prime length costs ten times as much); the
     # padding interpolates the spectrum and leaves its integral, by Parseval, unchanged.
     n_fft = scipy.fft.next_fast_len(a.size, real=True)
-    spectrum = arithmetic.routed("fft", scipy.fft.rfft, a - a.mean(), n_fft)
+    spectrum = arithmetic.fft(scipy.fft.rfft, a - a.mean(), n_fft)
     freq = scipy.fft.rfftfreq(n_fft, 1.0 / fs_work)
     lo, hi = SPERLING_BAND_HZ
     band = (freq >= lo) & (freq <= hi)

@@ -347,7 +347,7 @@ def synthesize(amplitude_m_rad, wavelength_min_m, wavelength_max_m, seed, length
     bspline_gain = (2 + arithmetic.transcendental("cos", np.cos, k * d_omega * step_m)) / 3
     rotation = arithmetic.transcendental("exp", np.exp, 1j * phase)
     spectrum[k] = (0.5 * n_samples) * line_amplitude / bspline_gain * rotation
-    coef = arithmetic.routed("fft", np.fft.irfft, spectrum, n=n_samples)
+    coef = arithmetic.fft(np.fft.irfft, spectrum, n=n_samples)
 
     # Pieces [i*h, (i+1)*h] for i = 0 .. n_pieces-1; one spare piece past length_m.
     n_pieces = math.ceil(length_m / step_m * (1 - 1e-12)) + 1

@@ -39,7 +39,7 @@ def amplitude_spectrum(signal: np.ndarray, dt_s: float, window: str = "hann"):
     # zero-padded to a length the FFT factors quickly (a run's length often has a large prime
     # factor): the bins get finer, the amplitudes keep their scaling
     nfft = scipy.fft.next_fast_len(n, real=True)
-    spec = arithmetic.routed("fft", scipy.fft.rfft, x * w, n=nfft)
+    spec = arithmetic.fft(scipy.fft.rfft, x * w, n=nfft)
     freq = scipy.fft.rfftfreq(nfft, dt_s)
     amp = 2.0 * np.abs(spec) / w.sum()
     return freq, amp
@@ -70,7 +70,7 @@ def _power(signal: np.ndarray, dt_s: float):
     x = np.asarray(signal, dtype=np.float64)
     x = x - x.mean()
     nfft = scipy.fft.next_fast_len(x.size, real=True)
-    p = np.abs(arithmetic.routed("fft", scipy.fft.rfft, x, n=nfft)) ** 2
+    p = np.abs(arithmetic.fft(scipy.fft.rfft, x, n=nfft)) ** 2
     return scipy.fft.rfftfreq(nfft, dt_s), p, nfft, x.size
 
 
