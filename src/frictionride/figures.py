@@ -116,7 +116,7 @@ def read_run(path: str | os.PathLike) -> RunSeries:
     bytes against a whole-file checksum beside it, if it has one). Raises
     :class:`ParameterError` for any other file, and for a damaged one."""
     path = Path(path)
-    meta = _metadata(path)
+    _metadata(path)  # a file that is not Parquet at all is refused as such
     try:
         table, meta, _ = storage.read_verified(path)
     except storage.DamagedFileError as exc:

@@ -246,6 +246,15 @@ def verify_plain(directory: str | os.PathLike, name: str) -> bool:
         raise ParameterError("DIR", str(directory), f"{name} is damaged: {exc}") from None
 
 
+def load_spec(directory: str | os.PathLike) -> SweepSpec:
+    """The spec of the sweep folder ``directory`` (its ``spec.toml``), checked against its
+    whole-file checksum first (:func:`verify_plain`)."""
+    from .spec import load
+
+    verify_plain(directory, SPEC_FILE)
+    return load(Path(directory) / SPEC_FILE)
+
+
 class GroupLock:
     """An advisory, non-blocking claim on one group of a folder (``flock`` on
     ``DIR/.locks/<id>.lock``). The operating system releases it when its holder exits, so a
@@ -420,6 +429,15 @@ class Mending:
         return out
 
 
+def other_arithmetic(check: FileCheck, current: dict, same_machine: bool = True) -> str | None:
+    """Why the group file ``check`` does not count for a sweep computing with ``current``
+    (its record differs; with ``same_machine`` false the machine's fields do not count, see
+    :func:`mending_of`), or None if it counts."""
+    ignore = () if same_machine else arithmetic.MACHINE_FIELDS
+    changed = arithmetic.differences(check.arithmetic, current, ignore)
+    return f"computed with other arithmetic: {'; '.join(changed)}" if changed else None
+
+
 def mending_of(
     lanes: Mapping[str, int], state: FolderState, current: dict, same_machine: bool = True
 ) -> Mending:
@@ -434,12 +452,6 @@ def mending_of(
     passes ``same_machine=False``: its workers' machines are not the client's, and results
     from other machines agree within the cross-machine tolerance, not bit for bit."""
     involved = {p for _, paths in state.duplicates for p in paths}
-    ignore = () if same_machine else arithmetic.MACHINE_FIELDS
-
-    def other_arithmetic(check) -> str | None:
-        changed = arithmetic.differences(check.arithmetic, current, ignore)
-        return f"computed with other arithmetic: {'; '.join(changed)}" if changed else None
-
     done: set[str] = set()
     aside: list[tuple[Path, str]] = [(c.path, f"damaged: {c.problem}") for c in state.damaged]
     for gid, check in state.sound.items():
@@ -449,8 +461,8 @@ def mending_of(
             aside.append((check.path, "not a group of this spec"))
         elif check.n_rows != lanes[gid]:
             aside.append((check.path, f"holds {check.n_rows} runs of the group's {lanes[gid]}"))
-        elif other_arithmetic(check):
-            aside.append((check.path, other_arithmetic(check)))
+        elif why := other_arithmetic(check, current, same_machine):
+            aside.append((check.path, why))
         else:
             done.add(gid)
     restore = []
@@ -461,7 +473,7 @@ def mending_of(
             and gid not in done
             and check.n_rows == lanes[gid]
             and check.path not in involved
-            and not other_arithmetic(check)
+            and not other_arithmetic(check, current, same_machine)
         ):
             restore.append((check.path, group_path(state.directory, gid)))
             done.add(gid)
@@ -485,14 +497,14 @@ def apply_mending(directory: Path, mending: Mending) -> None:
 
 
 def sound_group(
-    directory: Path, gid: str, n_runs: int, current: dict | None = None, ignore=()
+    directory: Path, gid: str, n_runs: int, current: dict | None = None, same_machine=True
 ) -> bool:
     """Group ``gid`` has a sound file of its ``n_runs`` runs (computed with the arithmetic
-    ``current``, if given, less the fields ``ignore``)."""
+    ``current``, if given: :func:`other_arithmetic`)."""
     path = group_path(directory, gid)
     if not path.exists():
         return False
     check = check_file(path)
-    if current is not None and arithmetic.differences(check.arithmetic, current, ignore):
+    if current is not None and other_arithmetic(check, current, same_machine):
         return False
     return check.sound and check.n_rows == n_runs

@@ -19,7 +19,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from . import aggregate, folder, spec, storage
+from . import aggregate, folder, storage
 from .aggregate import (
     FRICTION_AXIS,
     SEED_AXIS,
@@ -444,8 +444,7 @@ def sweep_name(directory: str | os.PathLike) -> str:
     spec_path = directory / SPEC_FILE
     if not spec_path.is_file():
         return directory.resolve().name
-    folder.verify_plain(directory, SPEC_FILE)
-    return spec.load(spec_path).name
+    return folder.load_spec(directory).name
 
 
 def file_stem(name: str) -> str:

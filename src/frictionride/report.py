@@ -502,11 +502,7 @@ def build_report(
 
 
 def _sweep_name(directory: Path) -> str:
-    from . import spec
-    from .folder import SPEC_FILE
-
-    folder.verify_plain(directory, SPEC_FILE)
-    return spec.load(directory / SPEC_FILE).name
+    return folder.load_spec(directory).name
 
 
 def _checked_speeds(runs: pd.DataFrame, keys: list[str], speeds_kmh) -> tuple[float, float]:

@@ -851,9 +851,9 @@ def _refuse_unsettled(lane_params: list[Parameters], counts: np.ndarray) -> None
     slip states, or the coupled contact equations, after :data:`kernel.NEWTON_PASSES`
     passes): their numbers would be an unconverged answer, which is not given."""
     for params, row in zip(lane_params, counts):
-        fs_kn = params.static_friction_n / 1e3
         failed = {name: int(n) for name, n in zip(kernel.COUNT_FIELDS, row) if n}
         if failed:
+            fs_kn = params.static_friction_n / 1e3
             said = ", ".join(f"{n} {name.replace('_', ' ')}" for name, n in failed.items())
             raise ParameterError(
                 "run.dt_s",

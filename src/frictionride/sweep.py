@@ -22,7 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import arithmetic, execution, folder, storage
+from . import execution, folder, storage
 from ._callable import make_callable
 from .execution import (  # noqa: F401  (the sweep's API, as before the split)
     BACKENDS,
@@ -116,14 +116,14 @@ def run_sweep(
     tasks = plan(spec, max_runs)  # validates every point before anything is written
     replaced = folder.check_directory(spec, directory, overwrite)
     state = folder.FolderState(directory) if replaced else folder.inspect(directory)
-    mending = mending_of(tasks, state, same_machine=backend != "dask")
+    same_machine = backend != "dask"
+    mending = mending_of(tasks, state, same_machine)
     # a group another sweep of this folder writes meanwhile counts only if its arithmetic
     # is this sweep's (as the mending's files do)
     current = arithmetic_record()
-    ignore = () if backend != "dask" else arithmetic.MACHINE_FIELDS
 
     def written(task) -> bool:
-        return folder.sound_group(directory, task.group_id, task.n_runs, current, ignore)
+        return folder.sound_group(directory, task.group_id, task.n_runs, current, same_machine)
 
     pending = [t for t in tasks if t.group_id not in mending.done]
     jobs = execution.capped(jobs, backend, pending)
@@ -305,10 +305,7 @@ def read_runs(directory: str | Path):
 def load_axes(directory: str | Path) -> list[str]:
     """The axis columns of the sweep in ``directory`` (from its spec, checked against its
     whole-file checksum first)."""
-    from .spec import load
-
-    folder.verify_plain(directory, SPEC_FILE)
-    return load(Path(directory) / SPEC_FILE).axis_columns
+    return folder.load_spec(directory).axis_columns
 
 
 make_callable(__name__, sweep)
