@@ -54,6 +54,22 @@ class Mutant:
 
 MUTANTS = [
     Mutant(
+        "vehicle_lanes_mixed",
+        KERNEL,
+        "            ent = entry[lane]",
+        "            ent = entry[0]",
+        ("tests/test_vehicles.py::test_a_vehicle_lane_gives_the_same_bits_alone_as_beside_others",),
+        why="every lane's tail fed the first lane's force: lanes side by side not independent",
+    ),
+    Mutant(
+        "vehicle_head_weight_dropped",
+        KERNEL,
+        "                    + w7 * rows[7, lane]",
+        "                    + 0.0 * rows[7, lane]",
+        ("tests/test_vehicles.py",),
+        why="every eighth weight of the coupled heads lost (the wagon's chirps, the wheels' own)",
+    ),
+    Mutant(
         "layered_pad_damping_sign",
         "src/frictionride/layered.py",
         "    z01[:, 0] = -(t.kp + t.cp * alpha)",
@@ -88,8 +104,8 @@ MUTANTS = [
     Mutant(
         "friction_sign",
         KERNEL,
-        "    ar_s = (-ko * zr_n - co * vr_s - s * fk + p1) * inv_mu",
-        "    ar_s = (-ko * zr_n - co * vr_s + s * fk + p1) * inv_mu",
+        "    return (-ko * zr - co * vr - sf + p) * inv_mu",
+        "    return (-ko * zr - co * vr + sf + p) * inv_mu",
         KERNEL_TESTS,
         why="kinetic friction pushes the slip on instead of opposing it",
     ),
@@ -123,6 +139,7 @@ MUTANTS = [
         "            out[j] = math.exp(-sigma * s) * math.sqrt(s) * scale * integral",
         "            out[j] = math.exp(-0.5 * sigma * s) * math.sqrt(s) * scale * integral",
         ("tests/test_track.py",),
+        anchor="def _green_samples(t_s, sigma, w0sq, a, speed, mass, u_min, phase_per_panel, x_gl, w_gl, out):",
         why="exp(-c t / 4m) instead of exp(-c t / 2m)",
     ),
     Mutant(
@@ -136,10 +153,10 @@ MUTANTS = [
     Mutant(
         "a_eff_definition",
         "src/frictionride/metrics.py",
-        '        "a_eff_ms2": _trapezoid_rms(sum_sq + a2_correction, ac),',
-        '        "a_eff_ms2": float(np.sqrt(variance)),',
+        "    return float(np.sqrt(max(sum_sq - ends, 0.0) / (n - 1)))",
+        "    return float(np.sqrt(max(sum_sq, 0.0) / n))",
         ("tests/test_metrics.py",),
-        why="RMS about the mean instead of RMS",
+        why="the squares' plain mean (both ends whole) instead of the trapezoid",
     ),
     Mutant(
         "stick_count",
@@ -159,9 +176,9 @@ MUTANTS = [
     ),
     Mutant(
         "wb_q4",
-        "src/frictionride/comfort.py",
-        "        (np.array([-w3]), np.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
-        "        (np.array([-w3]), np.roots([1.0, w4 * p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+        "src/frictionride/standards.py",
+        "        (np.array([-w3]), arithmetic.roots([1.0, w4 / p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
+        "        (np.array([-w3]), arithmetic.roots([1.0, w4 * p.q4, w4 * w4]), w4 * w4 / w3, p.f4_hz),",
         ("tests/test_comfort.py",),
         why="Q4 of the Wb transition factor inverted",
     ),

@@ -1,6 +1,6 @@
 """Cross Green's functions of a vehicle with several contacts: ``track.compute_green_function``
 with ``offset_m`` (d = x_i - x_j, ahead positive), their exact hat weights, and
-``convolution.build_cross`` / ``coupling_ratio``.
+``simulation.cross_convolution`` (the builder production calls) / ``coupling_ratio``.
 
 The references are independent of the package: the steady deflection of the damped beam on
 its foundation at a distance from a moving unit load, by residues and by quadrature
@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import naive
-from frictionride import convolution, resolve, track
+from frictionride import convolution, resolve, simulation, track
 from frictionride.parameters import green_samples
 
 PAPER = resolve("paper")
@@ -380,19 +380,40 @@ def _convs(dt_s: float = 2.7e-4, speed_kmh: float = 80.0):
     return big_l, mine, direct
 
 
+def _production_cross(offset_m: float, dt_s: float = 2.7e-4, speed_kmh: float = 80.0):
+    """The cross pair's convolution as a run builds it (simulation.cross_convolution, the
+    fit to run.convolution_tolerance = 1e-10 of the wheel's own largest weight), over the
+    whole history of the Green's function (a run longer than it), with every pair kept."""
+    params = resolve(
+        "paper",
+        {"run.speed_kmh": speed_kmh, "run.dt_s": dt_s, "run.convolution_tolerance": 1e-10},
+    )
+    big_l, _, direct = _convs(dt_s, speed_kmh)
+    green = simulation.green_for(params, offset_m=offset_m)
+    return simulation.cross_convolution(params, green, 10 * big_l, direct, 0.0)
+
+
+def _slowest_wave_arrival_s(offset_m: float) -> float:
+    """|d| / (2 sqrt(a w0)): the bending wave at the foundation's cut-on frequency
+    w0 = sqrt(k/m - (c/2m)^2), the slowest that propagates, arrives at d (group velocity
+    2 sqrt(a w), a = sqrt(EI/m))."""
+    w0 = math.sqrt(K / M - (C / (2 * M)) ** 2)
+    return abs(offset_m) / (2 * math.sqrt(A * w0))
+
+
 @pytest.mark.parametrize("offset_m", [1.8, -1.8, 9.0, -9.0])
 def test_recursive_cross_convolution_meets_the_tolerance(offset_m):
-    """build_cross keeps the chirp in the head and fits the tail to 1e-10 of the largest
-    self weight, on every weight of the history."""
+    """The run's cross convolution keeps the chirp in the head and fits the tail to 1e-10
+    of the largest self weight, on every weight of the history."""
     big_l, mine, direct = _convs()
     g = cross(80.0, 2.7e-4, offset_m)
-    rec = convolution.build_cross(g, big_l, "recursive", 1e-10, reference=direct)
-    assert rec.method == "recursive" and rec.n_terms > 0
-    assert rec.head.size >= convolution.chirp_head_steps(g)
+    rec, ratio = _production_cross(offset_m)
+    assert rec.method == "recursive" and rec.n_terms > 0 and ratio > 1e-3
+    assert rec.history_steps == big_l
+    assert rec.head.size >= _slowest_wave_arrival_s(offset_m) / 2.7e-4
     exact = np.asarray(g.hat_weights_m_per_n[: big_l + 1])
-    assert np.max(
-        np.abs(convolution.all_weights(rec) - exact)
-    ) <= 1e-10 * convolution.largest_weight(direct) * (1 + 1e-9)
+    largest_own = float(np.max(np.abs(convolution.all_weights(direct))))
+    assert np.max(np.abs(convolution.all_weights(rec) - exact)) <= 1e-10 * largest_own * (1 + 1e-9)
     # build() on the GreenFunction takes the same exact weights
     plain = convolution.build(g, 2.7e-4, big_l, "trapezoid", "direct")
     np.testing.assert_array_equal(convolution.all_weights(plain), exact)
@@ -412,11 +433,9 @@ def test_coupling_ratios():
     l1 = {}
     for d in (1.8, -1.8, 9.0, -9.0, 10.8, -10.8):
         g = cross(80.0, 2.7e-4, d)
-        if abs(d) < 10:
-            rec = convolution.build_cross(g, big_l, "recursive", 1e-10, reference=direct)
-        else:
-            rec = convolution.build_cross(g, big_l, "direct")
+        rec, ratio = _production_cross(d)
         l1[d] = convolution.coupling_ratio(rec, direct)
+        assert ratio == pytest.approx(l1[d], rel=1e-6)
         # the fitted tail, evaluated over the history and bounded beyond, against the exact
         # weights: the same to the fit's error (1e-10 of the largest self weight a weight)
         by_weights = convolution.coupling_ratio(g, direct)

@@ -418,7 +418,7 @@ def test_far_cross_functions_keep_their_recursive_tail():
     n_steps = simulation.time_grid(params).n_steps
     own = simulation.convolution_for(params, simulation.green_for(params), n_steps)
     green = simulation.green_for(params, offset_m=9.0)
-    conv, ratio = simulation._cross_convolution(params, green, n_steps, own, 1e-3)
+    conv, ratio = simulation.cross_convolution(params, green, n_steps, own, 1e-3)
     assert ratio > 1e-3
     assert conv.method == "recursive"
     assert 0 < conv.n_terms and conv.head.size < 0.5 * conv.history_steps

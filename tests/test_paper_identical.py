@@ -156,6 +156,9 @@ def _same_arithmetic(recorded: dict, current: dict) -> list[str]:
     from frictionride import arithmetic
 
     ignore = ("frictionride", "blas_threads", "commit")  # the version moves with each release
+    # the eighth on the paper's (Kelvin) track computes through neither the layered track's
+    # Green's function nor the vehicle kernel: their versions do not make its bits
+    ignore += ("layered_algorithm", "vehicle_sums")
     return arithmetic.differences(recorded, current, ignore)
 
 

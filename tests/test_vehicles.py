@@ -12,11 +12,13 @@ frictionride.kernel.run_vehicle_lanes) against independent references.
 5. The general kernel's time-step convergence through stick and slip.
 """
 
+import math
+
 import numpy as np
 import pytest
 
 import naive_vehicle as nv
-from frictionride import irregularity, simulate, simulation, vehicle
+from frictionride import irregularity, simulate, simulation, spec as spec_mod, sweep, vehicle
 from frictionride.errors import ParameterError
 from frictionride.parameters import resolve
 
@@ -649,18 +651,22 @@ def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
             )
 
 
+#: A rough track at 160 km/h under Hertzian contact: wheels leave the rail.
+ROUGH_HERTZ = {
+    "run.speed_kmh": 160.0,
+    "static_friction_kn": 2.0,
+    "run.distance_m": 60.0,
+    "irregularity.rms_mm": 10.0,
+    "irregularity.wavelength_min_m": 1.0,
+    "contact.law": "hertz",
+}
+
+
 def test_a_vehicles_contact_losses_are_summed_over_its_wheels_alike():
     """Steps, events and time without contact: each the sum over the wheels (the time was
     the largest wheel's while the others were summed). A bogie on a rough track at
     160 km/h under Hertzian contact loses contact at both wheels."""
-    ov = {
-        "run.speed_kmh": 160.0,
-        "static_friction_kn": 2.0,
-        "run.distance_m": 60.0,
-        "irregularity.rms_mm": 10.0,
-        "irregularity.wavelength_min_m": 1.0,
-        "contact.law": "hertz",
-    }
+    ov = ROUGH_HERTZ
     params = resolve("bogie", ov)
     summary, _ = simulation.simulate_vehicle(params, series=False)
     times = [summary[f"contact_loss_time_s_{i}"] for i in (1, 2)]
@@ -670,3 +676,46 @@ def test_a_vehicles_contact_losses_are_summed_over_its_wheels_alike():
     dt = simulation.time_grid(params).dt_s
     steps_time = summary["contact_loss_steps"] * dt
     assert abs(steps_time - sum(times)) <= summary["contact_loss_events"] * dt
+
+
+def test_hertz_on_a_wagon_never_pulls():
+    """Under Hertzian contact a wheel's force Q0 + dQ is never negative: at every sample of
+    every wheel of a wagon on a rough track at 160 km/h, dQ >= -Q0 (exactly -Q0 in flight),
+    and each wheel's dq_min_n_i says the same. The run must lose contact somewhere, so that
+    the bound is met by flight and not only by a light track."""
+    ov = ROUGH_HERTZ
+    params = resolve("wagon", ov)
+    summary, frame = simulation.simulate_vehicle(params, series=True)
+    model = vehicle.build(params)
+    flights = 0
+    for i, contact in enumerate(model.contacts):
+        q0 = contact.static_load_n
+        dq = frame[f"dq_n_{i + 1}"].to_numpy()
+        assert q0 > 0 and np.min(dq) >= -q0, (i, np.min(dq), q0)
+        assert summary[f"dq_min_n_{i + 1}"] >= -q0
+        flights += int(np.count_nonzero(dq == -q0))
+        if summary[f"contact_loss_time_s_{i + 1}"] > 0:
+            assert np.min(dq) == -q0, i  # in flight the wheel carries nothing
+    assert summary["contact_loss"] and flights > 0
+
+
+@pytest.mark.parametrize("preset", ["bogie", "wagon"])
+def test_a_vehicle_lane_gives_the_same_bits_alone_as_beside_others(preset):
+    """The vehicle kernel steps a work item's lanes side by side (their coupled histories
+    summed across the lanes): each lane's results are bit for bit those it gives alone, so
+    that no result depends on which runs share its work item. Stick-slip at eight friction
+    levels."""
+    fixed = {"run.speed_kmh": 80.0, "run.distance_m": 30.0}
+    axes = {"static_friction_kn": [0.25 * i for i in range(8)]}
+    (task,) = sweep.plan(spec_mod.SweepSpec("lanes", preset, fixed, axes))
+    group = sweep.prepare_group(task)
+    together = group.run(slice(0, 8))
+    assert len(together) == 8 and sum(s["slip_events"] > 0 for s in together) >= 6
+    for lane in (0, 3, 7):
+        (alone,) = group.run(slice(lane, lane + 1))
+        for key, value in together[lane].items():
+            other = alone[key]
+            same = (value == other) or (
+                isinstance(value, float) and math.isnan(value) and math.isnan(other)
+            )
+            assert same, (lane, key, value, other)

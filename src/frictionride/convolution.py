@@ -342,7 +342,7 @@ def build(
     ``g`` holds the samples g(j dt), or is a :class:`frictionride.track.GreenFunction`: a
     contact's own function is taken by its samples, the same as passing them; a cross
     function (``offset_m`` != 0) by its exact hat weights (:func:`cross_weights`,
-    ``quadrature`` unused), as :func:`build_cross`.
+    ``quadrature`` unused), as :func:`frictionride.simulation.cross_convolution` builds it.
 
     Raises :class:`ConvolutionFitError` when the fit misses ``fit_tolerance``: a run with a
     tail less accurate than asked is never made.
@@ -420,84 +420,6 @@ def cross_weights(green, history_steps: int):
     if w.size < big_l + 1:
         raise ValueError(f"need {big_l + 1} cross weights, have {w.size}")
     return float(w[0]), np.ascontiguousarray(np.asarray(w[1 : big_l + 1], dtype=np.float64)[::-1])
-
-
-def chirp_head_steps(green) -> int:
-    """The exact head a cross function keeps before its tail is fitted, in steps: its weights
-    open with the chirp of phase d^2/(4 a s) of the bending waves, which arrive the faster the
-    shorter (group velocity 2 sqrt(a w)) down to the foundation's cut-on frequency
-    w0 = sqrt(k/m - sigma^2), at s = |d| / (2 sqrt(a w0)); after it the response rings down at
-    about w0, which a few exponentials follow (the same time as
-    ``frictionride.parameters.chirp_end_s``)."""
-    m = green.mass_per_length_kg_per_m
-    a = math.sqrt(green.bending_stiffness_nm2 / m)
-    sigma = green.foundation_damping_ns_per_m2 / (2.0 * m)
-    w0 = math.sqrt(max(green.foundation_stiffness_n_per_m2 / m - sigma * sigma, 0.0))
-    if w0 == 0.0:
-        return green.g_m_per_ns.size
-    return int(math.ceil(abs(green.offset_m) / (2.0 * math.sqrt(a * w0)) / green.dt_s))
-
-
-def largest_weight(conv) -> float:
-    """max_m |c_m| over the history of the weights a Convolution applies (c_0, the head and
-    a recursive tail's evaluated terms), or of a GreenFunction's weights (:func:`l1_norm`
-    says which)."""
-    if not isinstance(conv, Convolution):
-        return float(np.max(np.abs(_green_weights(conv))))
-    return float(np.max(np.abs(all_weights(conv))))
-
-
-def build_cross(
-    green,
-    history_steps: int,
-    method: str,
-    fit_tolerance: float = 1e-10,
-    run_steps: int | None = None,
-    cut_tolerance: float = 0.0,
-    reference=None,
-) -> Convolution:
-    """The convolution of a cross Green's function ``green`` (``offset_m`` != 0) by
-    :func:`build` (same methods, same fit check and :class:`ConvolutionFitError`, on the exact
-    hat weights of :func:`cross_weights`), with the two settings a cross function needs:
-
-    * the exact head keeps at least :func:`chirp_head_steps` weights (the chirp);
-    * ``fit_tolerance`` is taken relative to the largest weight of the receiving contact's
-      own function, not of the cross function (whose largest is 0.25 of it at 1.8 m, 0.05 at
-      9 m on the paper's track): ``build`` gets ``fit_tolerance`` times largest own / largest
-      cross, so that a weak coupling is not fitted finer than the self term it adds to.
-
-    ``reference``: the contact's own Convolution or GreenFunction; by default the zero-offset
-    function of the same track, speed, dt and tolerance, from the disk cache (computed if
-    absent)."""
-    if getattr(green, "hat_weights_m_per_n", None) is None:
-        raise ValueError("not a cross Green's function (offset 0): use build()")
-    if reference is None:
-        from . import track
-
-        reference = track.compute_green_function(
-            green.bending_stiffness_nm2,
-            green.mass_per_length_kg_per_m,
-            green.foundation_stiffness_n_per_m2,
-            green.foundation_damping_ns_per_m2,
-            green.speed_ms,
-            green.dt_s,
-            green.tolerance,
-        )
-    own = largest_weight(reference)
-    cross = float(np.max(np.abs(green.hat_weights_m_per_n[: int(history_steps) + 1])))
-    scale = own / cross if cross > 0.0 else 1.0
-    head = min(chirp_head_steps(green), int(history_steps))
-    return build(
-        green,
-        green.dt_s,
-        history_steps,
-        "sqrt",
-        method,
-        fit_tolerance * scale,
-        run_steps,
-        cut_tolerance,
-        min_head_steps=head,
-    )
 
 
 def all_weights(conv: Convolution, n: int | None = None) -> np.ndarray:

@@ -1213,6 +1213,10 @@ CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 #: NEWTON_PASSES passes, and steps whose coupled contact equations did not converge.
 COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
 N_COUNTS = len(COUNT_FIELDS)
+#: The order of the vehicle kernel's history sums (:func:`_vehicle_history`); bump it when
+#: it changes, so that a sweep folder never mixes groups summed in two orders (part of
+#: :func:`frictionride.simulation.arithmetic_record`).
+VEHICLE_SUMS_VERSION = "lanes-8"
 
 
 @kernel
@@ -1254,323 +1258,72 @@ def _dot_row(mat, row, vec):
     return acc
 
 
-@kernel
-def _run_vehicle(
-    lane,
-    heads,
-    head_len,
-    c0s,
-    poles,
-    residues,
-    pair_i,
-    pair_j,
-    r,
-    q_start,
-    v_start,
-    brows,
-    prows,
-    orows,
-    elements,
-    contacts,
-    a_inv,
-    ymat,
-    wmat,
-    mbt,
-    bmb,
-    dt,
-    acc_out,
-    dq_out,
-    stick_out,
-    coords_out,
-    w_out,
-    ff_out,
-    counts_out,
+@kernel(inline=True)
+def _vehicle_history(
+    heads, head_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
 ):
-    """One vehicle over the run (arguments as for :func:`run_vehicle_lanes`)."""
-    n = q_start.shape[0]
-    n_el = brows.shape[0]
-    n_c = prows.shape[0]
-    n_o = orows.shape[0]
-    n_pairs = pair_i.shape[0]
-    n_head = heads.shape[1]
+    """hist[i, lane]: the part of wheel i's convolution known before this step, every lane
+    at once (the lanes share the track, so each weight is loaded once for all of them and
+    every loop runs across the lanes). Pair p adds the beam's response to wheel pair_j[p]'s
+    force: its tail's terms, then its head, dQ_{n-H}..dQ_{n-1} of its own H against
+    heads[p, :H], eight weights at a time from the oldest, each eight summed in a fixed
+    order (nothing is reassociated: the same bits on any CPU, and each lane's the same as
+    were it alone)."""
+    n_lanes = hist.shape[1]
+    n_ring = ring.shape[1] // 2
     n_terms = poles.shape[1]
-    n_steps = r.shape[1] - 1
-    record = coords_out.shape[1] > 0 and lane == 0
-    el = elements[lane]
-    ct = contacts[lane]
-
-    # contacts: Hertz's static compression and constant (as the lanes kernel's), the
-    # contact equation's coupling at the current step
-    d0 = np.empty(n_c)
-    ch = np.empty(n_c)
-    inv_denom = np.empty(n_c)
-    c0mat = np.zeros((n_c, n_c))
-    for p in range(n_pairs):
-        c0mat[pair_i[p], pair_j[p]] += c0s[p]
-    coupled = False
-    for i in range(n_c):
-        for j in range(n_c):
-            if i != j and c0mat[i, j] != 0.0:
-                coupled = True
-    for i in range(n_c):
-        d0[i] = 1.5 * ct[i, CQ0] / ct[i, CKH]
-        ch[i] = ct[i, CQ0] / (d0[i] * np.sqrt(d0[i]))
-        inv_denom[i] = 1.0 / (1.0 + ct[i, CKH] * c0mat[i, i])
-
-    q = q_start.copy()
-    v = v_start.copy()
-    a = np.zeros(n)
-    qn = np.empty(n)
-    vs_ = np.empty(n)  # v + dt/2 a
-    rhs = np.empty(n)
-    afree = np.empty(n)
-    s = np.empty(n_el)
-    d = np.empty(n_el)
-    ustar = np.empty(n_el)
-    bafree = np.empty(n_el)
-    ba = np.empty(n_el)
-    uend = np.empty(n_el)
-    phi = np.zeros(n_el)
-    phi_prev = np.zeros(n_el)
-    fsz = np.empty(n_el)
-    fkz = np.empty(n_el)
-    switched = np.zeros(n_el)
-    stuck = np.empty(n_el, dtype=np.int64)
-    small = np.empty((n_el, n_el))
-    small_b = np.empty(n_el)
-    for e in range(n_el):
-        fs0, _ = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], 0.0)
-        s[e] = 0.0 if (el[e, EFRIC] != 0.0 and fs0 > 0.0) else 1.0
-    dq = np.zeros(n_c)
-    e0 = np.empty(n_c)
-    hist = np.empty(n_c)
-
-    n_ring = n_head + 1
-    ring = np.zeros((n_c, 2 * n_ring))
-    t_re = np.zeros((n_pairs, n_terms))
-    t_im = np.zeros((n_pairs, n_terms))
-
-    for o in range(n_o):
-        acc_out[lane, o, 0] = 0.0
-    for i in range(n_c):
-        dq_out[lane, i, 0] = 0.0
-    for e in range(n_el):
-        stick_out[lane, e, 0] = 1 if s[e] == 0.0 else 0
-    if record:
-        for x in range(n):
-            coords_out[x, 0] = q[x]
-        for i in range(n_c):
-            w_out[i, 0] = 0.0
-        for e in range(n_el):
-            ff_out[e, 0] = 0.0
-
-    slot = 0
-    for step in range(1, n_steps + 1):
-        slot = slot + 1 if slot + 1 < n_ring else 0
-        # the history of every pair's convolution (the lanes kernel's ring and terms)
-        for i in range(n_c):
-            hist[i] = 0.0
-        for p in range(n_pairs):
-            j = pair_j[p]
-            n_own = head_len[p]
-            # this pair's window, dQ_{n-H}..dQ_{n-1} of its own H, and its tail's entry
-            first = slot - n_own if slot >= n_own else slot - n_own + n_ring
-            # four partial sums in a fixed order (no reduction is reassociated: the same
-            # bits on any CPU), so that the additions do not wait on one another
-            # (as views, so that their indices count from 0 and need no wraparound)
-            weights = heads[p, :n_own]
-            window = ring[j, first : first + n_own]
-            h0 = h1 = h2 = h3 = 0.0
-            n_quads = n_own // 4
-            for b in range(n_quads):
-                m = 4 * b
-                h0 += weights[m] * window[m]
-                h1 += weights[m + 1] * window[m + 1]
-                h2 += weights[m + 2] * window[m + 2]
-                h3 += weights[m + 3] * window[m + 3]
-            h = (h0 + h1) + (h2 + h3)
-            for m in range(4 * n_quads, n_own):
-                h += weights[m] * window[m]
-            entry = ring[j, first - 1 if first > 0 else n_ring - 1]
+    hist[:, :] = 0.0
+    for p in range(pair_i.shape[0]):
+        j = pair_j[p]
+        n_own = head_len[p]
+        first = slot - n_own if slot >= n_own else slot - n_own + n_ring
+        window = ring[j]
+        h = hist[pair_i[p]]
+        entry = window[first - 1 if first > 0 else n_ring - 1]
+        # the tail's terms lane by lane (a few terms, short loops across the lanes cost more
+        # than they vectorise), each lane's terms contiguous
+        for lane in range(n_lanes):
+            hv = h[lane]
+            ent = entry[lane]
             for k in range(n_terms):
                 z = poles[p, k]
                 res = residues[p, k]
-                tr = (z.real * t_re[p, k] + entry) - z.imag * t_im[p, k]
-                ti = z.real * t_im[p, k] + z.imag * t_re[p, k]
-                t_re[p, k] = tr
-                t_im[p, k] = ti
-                h += res.real * tr - res.imag * ti
-            hist[pair_i[p]] += h
-
-        # positions explicit (velocity Verlet), then every contact's equation, together
-        for x in range(n):
-            qn[x] = _verlet_position(q[x], v[x], a[x], dt)
-            vs_[x] = v[x] + 0.5 * dt * a[x]
-        for i in range(n_c):
-            e0[i] = _dot_row(prows, i, qn) - hist[i] - r[i, step]
-        converged = False
-        for _ in range(NEWTON_PASSES):
-            change = 0.0
-            scale = 0.0
-            for i in range(n_c):
-                ei = e0[i]
-                for j in range(n_c):
-                    if j != i:
-                        ei -= c0mat[i, j] * dq[j]
-                qi, _ = _contact(
-                    ei, ct[i, CKH], inv_denom[i], ct[i, CHZ], ch[i], d0[i], ct[i, CQ0], c0mat[i, i]
+                a_re = t_re[p, lane, k]
+                a_im = t_im[p, lane, k]
+                tr = (z.real * a_re + ent) - z.imag * a_im
+                ti = z.real * a_im + z.imag * a_re
+                t_re[p, lane, k] = tr
+                t_im[p, lane, k] = ti
+                hv += res.real * tr - res.imag * ti
+            h[lane] = hv
+        n_blocks = n_own // 8
+        wts = heads[p]
+        for ib in range(n_blocks):
+            m = 8 * ib
+            w0, w1, w2, w3 = wts[m], wts[m + 1], wts[m + 2], wts[m + 3]
+            w4, w5, w6, w7 = wts[m + 4], wts[m + 5], wts[m + 6], wts[m + 7]
+            rows = window[first + m : first + m + 8]
+            for lane in range(n_lanes):
+                h[lane] += (
+                    ((w0 * rows[0, lane] + w1 * rows[1, lane]) + w2 * rows[2, lane])
+                    + w3 * rows[3, lane]
+                ) + (
+                    ((w4 * rows[4, lane] + w5 * rows[5, lane]) + w6 * rows[6, lane])
+                    + w7 * rows[7, lane]
                 )
-                change = max(change, abs(qi - dq[i]))
-                scale = max(scale, abs(qi))
-                dq[i] = qi
-            if not coupled or change <= 1e-14 * scale:
-                converged = True
-                break
-        if not converged:
-            counts_out[lane, 1] += 1.0
+        for m in range(8 * n_blocks, n_own):
+            wm = wts[m]
+            rm = window[first + m]
+            for lane in range(n_lanes):
+                h[lane] += wm * rm[lane]
 
-        # the forces known before the friction: springs at q_n, dampers at the
-        # trapezoid's known half, contacts
-        for e in range(n_el):
-            d[e] = _dot_row(brows, e, qn)
-            ustar[e] = _dot_row(brows, e, vs_)
-            fsz[e], fkz[e] = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], d[e])
-        for x in range(n):
-            acc = 0.0
-            for e in range(n_el):
-                acc -= brows[e, x] * (el[e, EK] * d[e] + el[e, EC] * ustar[e])
-            for i in range(n_c):
-                acc -= prows[i, x] * dq[i]
-            rhs[x] = acc
-        for x in range(n):
-            acc = 0.0
-            for y in range(n):
-                acc += a_inv[lane, x, y] * rhs[y]
-            afree[x] = acc
-        for e in range(n_el):
-            bafree[e] = _dot_row(brows, e, afree)
-            uend[e] = ustar[e] + 0.5 * dt * bafree[e]
-            switched[e] = 0.0
 
-        # the friction elements: the stuck ones hold their deflection's acceleration at 0
-        # (their forces solve a small linear system), the slipping ones pull with their
-        # kinetic force against the deflection's rate; each element may break away once a
-        # step and join once (a join may be followed by a break away, not the reverse), and
-        # the passes end when nothing switches and the falling friction settled
-        settled = False
-        for _ in range(NEWTON_PASSES):
-            for e in range(n_el):
-                phi_prev[e] = phi[e]
-                if s[e] != 0.0:
-                    force, _ = _kinetic(
-                        fsz[e],
-                        fkz[e],
-                        max(s[e] * uend[e], 0.0),
-                        el[e, ELAW],
-                        el[e, EVS],
-                        el[e, EDEX],
-                    )
-                    phi[e] = s[e] * force
-            n_s = 0
-            for e in range(n_el):
-                if s[e] == 0.0:
-                    stuck[n_s] = e
-                    n_s += 1
-            for row in range(n_s):
-                e = stuck[row]
-                acc = bafree[e]
-                for f in range(n_el):
-                    if s[f] != 0.0:
-                        acc -= wmat[lane, e, f] * phi[f]
-                small_b[row] = acc
-                for cc in range(n_s):
-                    small[row, cc] = wmat[lane, e, stuck[cc]]
-            if n_s > 0:
-                _solve_small(small, small_b, n_s)
-                for row in range(n_s):
-                    phi[stuck[row]] = small_b[row]
-            for e in range(n_el):
-                acc = bafree[e]
-                for f in range(n_el):
-                    acc -= wmat[lane, e, f] * phi[f]
-                ba[e] = acc
-                uend[e] = ustar[e] + 0.5 * dt * ba[e]
-            changed = False
-            moved = 0.0
-            size = 0.0
-            for e in range(n_el):
-                if s[e] != 0.0:
-                    moved = max(moved, abs(phi[e] - phi_prev[e]))
-                    size = max(size, abs(phi[e]))
-                if switched[e] > 0.0:
-                    continue  # it broke away this step: it slips to the step's end
-                if s[e] == 0.0:
-                    # stuck, or joined this step: a force past the static limit breaks it
-                    # away (once a step; a join then a break away is a reversal), so that
-                    # no stuck element holds more than its limit
-                    if _exceeds(phi[e], fsz[e]):
-                        s[e] = 1.0 if phi[e] > 0.0 else -1.0
-                        switched[e] = 1.0
-                        changed = True
-                elif switched[e] == 0.0 and el[e, EFRIC] != 0.0 and s[e] * uend[e] <= 0.0:
-                    s[e] = 0.0
-                    switched[e] = -1.0  # a join
-                    changed = True
-            if not changed and moved <= 1e-13 * size:
-                settled = True
-                break
-        if not settled:
-            counts_out[lane, 0] += 1.0
-
-        for x in range(n):
-            acc = afree[x]
-            for e in range(n_el):
-                acc -= ymat[lane, x, e] * phi[e]
-            v[x] = _trapezoid_velocity(v[x], a[x], acc, dt)
-            a[x] = acc
-            q[x] = qn[x]
-        # a join stops the deflection's rate at once, as an inelastic impulse that keeps the
-        # momentum (the M^-1-weighted projection onto B_S v = 0): the lanes kernel's join
-        joined = False
-        for e in range(n_el):
-            if switched[e] < 0.0:
-                joined = True
-        if joined:
-            n_s = 0
-            for e in range(n_el):
-                if s[e] == 0.0:
-                    stuck[n_s] = e
-                    n_s += 1
-            for row in range(n_s):
-                small_b[row] = _dot_row(brows, stuck[row], v)
-                for cc in range(n_s):
-                    small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
-            _solve_small(small, small_b, n_s)
-            for x in range(n):
-                acc = 0.0
-                for row in range(n_s):
-                    acc += mbt[lane, x, stuck[row]] * small_b[row]
-                v[x] -= acc
-
-        for i in range(n_c):
-            ring[i, slot] = dq[i]
-            ring[i, slot + n_ring] = dq[i]
-        for o in range(n_o):
-            acc_out[lane, o, step] = _dot_row(orows, o, a)
-        for i in range(n_c):
-            dq_out[lane, i, step] = dq[i]
-        for e in range(n_el):
-            stick_out[lane, e, step] = 1 if s[e] == 0.0 else 0
-        if record:
-            for x in range(n):
-                coords_out[x, step] = q[x]
-            for i in range(n_c):
-                acc = hist[i]
-                for j in range(n_c):
-                    acc += c0mat[i, j] * dq[j]
-                w_out[i, step] = acc
-            for e in range(n_el):
-                ff_out[e, step] = -phi[e]
+# Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
+# views of them, and is written out in the step's loop rather than in functions inlined
+# there: a view of a numba array, and every array passed to an inlined function, counts a
+# reference (atomically) when made and when dropped, which at every step of every lane cost
+# more than the step's arithmetic (measured: the bogie 1.5x slower in four inlined
+# functions, 1.9x as separate calls, than written out).
 
 
 @kernel
@@ -1605,7 +1358,8 @@ def run_vehicle_lanes(
     counts_out,
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
-    track and profile, one lane (vehicle) after another.
+    track and profile, the lanes (vehicles) side by side: every step takes the coupled
+    history of every lane at once (:func:`_vehicle_history`), then each lane's step.
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
@@ -1632,35 +1386,270 @@ def run_vehicle_lanes(
     contacts' dQ (N), the elements' stick flags; counts_out[lane] (:data:`COUNT_FIELDS`);
     and for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection
     under every wheel (m) and the friction forces (N)."""
-    for lane in range(elements.shape[0]):
-        _run_vehicle(
-            lane,
-            heads,
-            head_len,
-            c0s,
-            poles,
-            residues,
-            pair_i,
-            pair_j,
-            r,
-            q_start,
-            v_start,
-            brows,
-            prows,
-            orows,
-            elements,
-            contacts,
-            a_inv,
-            ymat,
-            wmat,
-            mbt,
-            bmb,
-            dt,
-            acc_out,
-            dq_out,
-            stick_out,
-            coords_out,
-            w_out,
-            ff_out,
-            counts_out,
+    n_lanes = elements.shape[0]
+    n = q_start.shape[0]
+    n_el = brows.shape[0]
+    n_c = prows.shape[0]
+    n_o = orows.shape[0]
+    n_pairs = pair_i.shape[0]
+    n_ring = heads.shape[1] + 1
+    n_steps = r.shape[1] - 1
+    record = coords_out.shape[1] > 0
+
+    # the contact equation's coupling at the current step (the track's: every lane's), and
+    # Hertz's static compression and constant (as the lanes kernel's) per lane
+    c0mat = np.zeros((n_c, n_c))
+    for p in range(n_pairs):
+        c0mat[pair_i[p], pair_j[p]] += c0s[p]
+    coupled = False
+    for i in range(n_c):
+        for j in range(n_c):
+            if i != j and c0mat[i, j] != 0.0:
+                coupled = True
+    coef = np.empty((n_lanes, n_c, 3))  # 1/(1 + kH c0), C_H, d0
+    for lane in range(n_lanes):
+        for i in range(n_c):
+            d0 = 1.5 * contacts[lane, i, CQ0] / contacts[lane, i, CKH]
+            coef[lane, i, 0] = 1.0 / (1.0 + contacts[lane, i, CKH] * c0mat[i, i])
+            coef[lane, i, 1] = contacts[lane, i, CQ0] / (d0 * np.sqrt(d0))
+            coef[lane, i, 2] = d0
+
+    # each lane's state: coordinates, rates, accelerations, stick (0) or slip (+-1) of every
+    # element, its friction force, every contact's force
+    q = np.empty((n_lanes, n))
+    v = np.empty((n_lanes, n))
+    a = np.zeros((n_lanes, n))
+    s = np.empty((n_lanes, n_el))
+    phi = np.zeros((n_lanes, n_el))
+    dq = np.zeros((n_lanes, n_c))
+    for lane in range(n_lanes):
+        el = elements[lane]
+        for x in range(n):
+            q[lane, x] = q_start[x]
+            v[lane, x] = v_start[x]
+        for e in range(n_el):
+            fs0, _ = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], 0.0)
+            s[lane, e] = 0.0 if (el[e, EFRIC] != 0.0 and fs0 > 0.0) else 1.0
+    # a step's scratch, reused lane after lane
+    qn = np.empty(n)
+    vs_ = np.empty(n)
+    rhs = np.empty(n)
+    afree = np.empty(n)
+    e0 = np.empty(n_c)
+    work = np.zeros((9, n_el))
+    stuck = np.empty(n_el, dtype=np.int64)
+    small = np.empty((n_el, n_el))
+    small_b = np.empty(n_el)
+    # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
+    ring = np.zeros((n_c, 2 * n_ring, n_lanes))
+    t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
+    t_im = np.zeros((n_pairs, n_lanes, poles.shape[1]))
+    hist = np.empty((n_c, n_lanes))
+
+    for lane in range(n_lanes):
+        for o in range(n_o):
+            acc_out[lane, o, 0] = 0.0
+        for i in range(n_c):
+            dq_out[lane, i, 0] = 0.0
+        for e in range(n_el):
+            stick_out[lane, e, 0] = 1 if s[lane, e] == 0.0 else 0
+    if record:
+        for x in range(n):
+            coords_out[x, 0] = q[0, x]
+        for i in range(n_c):
+            w_out[i, 0] = 0.0
+        for e in range(n_el):
+            ff_out[e, 0] = 0.0
+
+    slot = 0
+    for step in range(1, n_steps + 1):
+        slot = slot + 1 if slot + 1 < n_ring else 0
+        _vehicle_history(
+            heads, head_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
         )
+        for lane in range(n_lanes):
+            # the contacts (:func:`_contact`), coupled through the beam: Gauss-Seidel sweeps
+            for x in range(n):
+                qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], dt)
+                vs_[x] = v[lane, x] + 0.5 * dt * a[lane, x]
+            for i in range(n_c):
+                e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
+            converged = False
+            for _ in range(NEWTON_PASSES):
+                change = 0.0
+                scale = 0.0
+                for i in range(n_c):
+                    ei = e0[i]
+                    for j in range(n_c):
+                        if j != i:
+                            ei -= c0mat[i, j] * dq[lane, j]
+                    qi, _ = _contact(
+                        ei,
+                        contacts[lane, i, CKH],
+                        coef[lane, i, 0],
+                        contacts[lane, i, CHZ],
+                        coef[lane, i, 1],
+                        coef[lane, i, 2],
+                        contacts[lane, i, CQ0],
+                        c0mat[i, i],
+                    )
+                    change = max(change, abs(qi - dq[lane, i]))
+                    scale = max(scale, abs(qi))
+                    dq[lane, i] = qi
+                if not coupled or change <= 1e-14 * scale:
+                    converged = True
+                    break
+            if not converged:
+                counts_out[lane, 1] += 1.0
+            # the forces known before the friction: springs at q_n, dampers at the trapezoid's
+            # known half, contacts (``work`` rows 0-5, per element)
+            for e in range(n_el):
+                work[0, e] = _dot_row(brows, e, qn)
+                work[1, e] = _dot_row(brows, e, vs_)
+                work[2, e], work[3, e] = _limits(
+                    elements[lane, e, EFS],
+                    elements[lane, e, EFK],
+                    elements[lane, e, ELS],
+                    elements[lane, e, ELK],
+                    work[0, e],
+                )
+            for x in range(n):
+                acc = 0.0
+                for e in range(n_el):
+                    acc -= brows[e, x] * (
+                        elements[lane, e, EK] * work[0, e] + elements[lane, e, EC] * work[1, e]
+                    )
+                for i in range(n_c):
+                    acc -= prows[i, x] * dq[lane, i]
+                rhs[x] = acc
+            for x in range(n):
+                acc = 0.0
+                for y in range(n):
+                    acc += a_inv[lane, x, y] * rhs[y]
+                afree[x] = acc
+            for e in range(n_el):
+                work[4, e] = _dot_row(brows, e, afree)
+                work[5, e] = work[1, e] + 0.5 * dt * work[4, e]
+            # the friction elements' passes (``work`` rows 6-8)
+            for e in range(n_el):
+                work[7, e] = 0.0
+            settled = False
+            for _ in range(NEWTON_PASSES):
+                for e in range(n_el):
+                    work[6, e] = phi[lane, e]
+                    if s[lane, e] != 0.0:
+                        force, _ = _kinetic(
+                            work[2, e],
+                            work[3, e],
+                            max(s[lane, e] * work[5, e], 0.0),
+                            elements[lane, e, ELAW],
+                            elements[lane, e, EVS],
+                            elements[lane, e, EDEX],
+                        )
+                        phi[lane, e] = s[lane, e] * force
+                n_s = 0
+                for e in range(n_el):
+                    if s[lane, e] == 0.0:
+                        stuck[n_s] = e
+                        n_s += 1
+                for row in range(n_s):
+                    e = stuck[row]
+                    acc = work[4, e]
+                    for f in range(n_el):
+                        if s[lane, f] != 0.0:
+                            acc -= wmat[lane, e, f] * phi[lane, f]
+                    small_b[row] = acc
+                    for cc in range(n_s):
+                        small[row, cc] = wmat[lane, e, stuck[cc]]
+                if n_s > 0:
+                    _solve_small(small, small_b, n_s)
+                    for row in range(n_s):
+                        phi[lane, stuck[row]] = small_b[row]
+                for e in range(n_el):
+                    acc = work[4, e]
+                    for f in range(n_el):
+                        acc -= wmat[lane, e, f] * phi[lane, f]
+                    work[8, e] = acc
+                    work[5, e] = work[1, e] + 0.5 * dt * work[8, e]
+                changed = False
+                moved = 0.0
+                size = 0.0
+                for e in range(n_el):
+                    if s[lane, e] != 0.0:
+                        moved = max(moved, abs(phi[lane, e] - work[6, e]))
+                        size = max(size, abs(phi[lane, e]))
+                    if work[7, e] > 0.0:
+                        continue  # it broke away this step: it slips to the step's end
+                    if s[lane, e] == 0.0:
+                        # stuck, or joined this step: a force past the static limit breaks it away
+                        # (once a step; a join then a break away is a reversal), so that no stuck
+                        # element holds more than its limit
+                        if _exceeds(phi[lane, e], work[2, e]):
+                            s[lane, e] = 1.0 if phi[lane, e] > 0.0 else -1.0
+                            work[7, e] = 1.0
+                            changed = True
+                    elif (
+                        work[7, e] == 0.0
+                        and elements[lane, e, EFRIC] != 0.0
+                        and s[lane, e] * work[5, e] <= 0.0
+                    ):
+                        s[lane, e] = 0.0
+                        work[7, e] = -1.0  # a join
+                        changed = True
+                if not changed and moved <= 1e-13 * size:
+                    settled = True
+                    break
+            if not settled:
+                counts_out[lane, 0] += 1.0
+            # the velocities, and a join's momentum-keeping impulse
+            for x in range(n):
+                acc = afree[x]
+                for e in range(n_el):
+                    acc -= ymat[lane, x, e] * phi[lane, e]
+                v[lane, x] = _trapezoid_velocity(v[lane, x], a[lane, x], acc, dt)
+                a[lane, x] = acc
+                q[lane, x] = qn[x]
+            joined = False
+            for e in range(n_el):
+                if work[7, e] < 0.0:
+                    joined = True
+            if joined:
+                n_s = 0
+                for e in range(n_el):
+                    if s[lane, e] == 0.0:
+                        stuck[n_s] = e
+                        n_s += 1
+                for row in range(n_s):
+                    acc = 0.0
+                    for x in range(n):
+                        acc += brows[stuck[row], x] * v[lane, x]
+                    small_b[row] = acc
+                    for cc in range(n_s):
+                        small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
+                _solve_small(small, small_b, n_s)
+                for x in range(n):
+                    acc = 0.0
+                    for row in range(n_s):
+                        acc += mbt[lane, x, stuck[row]] * small_b[row]
+                    v[lane, x] -= acc
+            for i in range(n_c):
+                ring[i, slot, lane] = dq[lane, i]
+                ring[i, slot + n_ring, lane] = dq[lane, i]
+                dq_out[lane, i, step] = dq[lane, i]
+            for o in range(n_o):
+                acc = 0.0
+                for x in range(n):
+                    acc += orows[o, x] * a[lane, x]
+                acc_out[lane, o, step] = acc
+            for e in range(n_el):
+                stick_out[lane, e, step] = 1 if s[lane, e] == 0.0 else 0
+            if record and lane == 0:
+                for x in range(n):
+                    coords_out[x, step] = q[0, x]
+                for i in range(n_c):
+                    acc = hist[i, 0]
+                    for j in range(n_c):
+                        acc += c0mat[i, j] * dq[0, j]
+                    w_out[i, step] = acc
+                for e in range(n_el):
+                    ff_out[e, step] = -phi[0, e]

@@ -441,13 +441,17 @@ def arithmetic_record() -> dict:
     """What this process computes a result's bits with, for every group file of a sweep
     (``arithmetic`` in its metadata): :func:`frictionride.arithmetic.fingerprint` and
     frictionride's algorithm versions (Green's function, cross Green's functions, the tail's
-    fit). Two results with the same inputs and the same record have the same bits."""
+    fit; the layered track's Green's function, and the order of the vehicle kernel's sums,
+    which the eighth on the Kelvin track never computes through). Two results with the same
+    inputs and the same record have the same bits."""
     return {
         **arithmetic.fingerprint(),
         "algorithms": (
             f"green {track.ALGORITHM_VERSION}, cross {track.CROSS_ALGORITHM_VERSION}, "
             f"fit {convolution.FIT_VERSION}"
         ),
+        "layered_algorithm": layered.ALGORITHM_VERSION,
+        "vehicle_sums": kernel.VEHICLE_SUMS_VERSION,
     }
 
 
@@ -695,7 +699,7 @@ def coupling_for(
                 continue
             offset = float(positions_m[i] - positions_m[j])
             if offset not in at_offset:
-                at_offset[offset] = _cross_convolution(
+                at_offset[offset] = cross_convolution(
                     params, green_for(params, offset_m=offset), n_steps, own, tolerance
                 )
             cross, ratio = at_offset[offset]
@@ -712,7 +716,7 @@ def _largest_weight(conv: convolution.Convolution) -> float:
     return max(abs(conv.c0), float(np.max(np.abs(conv.head), initial=0.0)))
 
 
-def _cross_convolution(
+def cross_convolution(
     params: Parameters,
     green: track.GreenFunction,
     n_steps: int,
@@ -723,7 +727,8 @@ def _cross_convolution(
     against the wheel's own ``own`` (both as direct sums over the history, exact); where it
     is kept, the run's method, its tail fitted to ``run.convolution_tolerance`` of the
     wheel's own largest weight (a cross function's own largest is far smaller, and the fit
-    need be no finer than the wheel's own)."""
+    need be no finer than the wheel's own). The one builder of a cross pair's convolution:
+    production and the tests call it."""
     direct = convolution_for(params, green, n_steps, method="direct")
     ratio = convolution.coupling_ratio(direct, own)
     if ratio < tolerance or params["run.convolution"] != "recursive":
