@@ -562,7 +562,8 @@ def test_dt_convergence_through_stick_slip():
 @pytest.mark.parametrize("field", [0, 1], ids=["unsettled states", "unconverged contacts"])
 def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field):
     """An iterative solve that does not converge refuses the run (no summary of an
-    unconverged answer), naming the run and what to change. The kernel's count is forced
+    unconverged answer), naming the run, the first such step (its time and place) and what
+    to change. The kernel's count and first step are forced
     here: its passes converge on every run the suite makes."""
     from frictionride import kernel as kernel_mod
 
@@ -571,6 +572,7 @@ def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field)
     def unconverged(*args):
         real(*args)
         args[-1][0, field] = 3  # the counts of the first lane
+        args[-1][0, len(kernel_mod.COUNT_FIELDS) + field] = 17  # its first such step
 
     monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", unconverged)
     overrides = {"run.speed_kmh": 80.0, "static_friction_kn": 1.5, "run.distance_m": 20.0}
@@ -581,6 +583,8 @@ def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field)
         info.value.key == "run.dt_s"
         and "3 " + kernel_mod.COUNT_FIELDS[field].replace("_", " ") in text
     )
+    dt = simulation.time_grid(resolve("bogie", overrides)).dt_s
+    assert f"the first at step 17 (t = {17 * dt:.6g} s, x = {17 * dt * 80 / 3.6:.6g} m)" in text
     assert "bogie run at run.speed_kmh = 80" in text and "static_friction_kn = 1.5" in text
     monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", real)
     summary = simulate("bogie", overrides).summary  # converged: the counts say so

@@ -1210,9 +1210,10 @@ EK, EC, EFRIC, EFS, EFK, ELAW, ELS, ELK, EVS, EDEX = range(len(ELEMENT_FIELDS))
 CONTACT_FIELDS = ("kh", "hertz", "q0")
 CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 #: Columns of a vehicle run's counts: steps whose stick/slip states did not settle within
-#: NEWTON_PASSES passes, and steps whose coupled contact equations did not converge.
+#: NEWTON_PASSES passes, and steps whose coupled contact equations did not converge; the
+#: counts array holds after them the first such step of each (0: none).
 COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
-N_COUNTS = len(COUNT_FIELDS)
+N_COUNTS = 2 * len(COUNT_FIELDS)
 #: The order of the vehicle kernel's history sums (:func:`_vehicle_history`); bump it when
 #: it changes, so that a sweep folder never mixes groups summed in two orders (part of
 #: :func:`frictionride.simulation.arithmetic_record`).
@@ -1260,21 +1261,22 @@ def _dot_row(mat, row, vec):
 
 @kernel(inline=True)
 def _vehicle_history(
-    heads, head_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
+    heads, head_len, term_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
 ):
     """hist[i, lane]: the part of wheel i's convolution known before this step, every lane
     at once (the lanes share the track, so each weight is loaded once for all of them and
     every loop runs across the lanes). Pair p adds the beam's response to wheel pair_j[p]'s
-    force: its tail's terms, then its head, dQ_{n-H}..dQ_{n-1} of its own H against
+    force: its tail's own term_len[p] terms (no padding to the longest pair's), then its
+    head, dQ_{n-H}..dQ_{n-1} of its own H against
     heads[p, :H], eight weights at a time from the oldest, each eight summed in a fixed
     order (nothing is reassociated: the same bits on any CPU, and each lane's the same as
     were it alone)."""
     n_lanes = hist.shape[1]
     n_ring = ring.shape[1] // 2
-    n_terms = poles.shape[1]
     hist[:, :] = 0.0
     for p in range(pair_i.shape[0]):
         j = pair_j[p]
+        n_terms = term_len[p]
         n_own = head_len[p]
         first = slot - n_own if slot >= n_own else slot - n_own + n_ring
         window = ring[j]
@@ -1330,6 +1332,7 @@ def _vehicle_history(
 def run_vehicle_lanes(
     heads,
     head_len,
+    term_len,
     c0s,
     poles,
     residues,
@@ -1376,14 +1379,15 @@ def run_vehicle_lanes(
     Convolution: pair p adds to the history of wheel pair_i[p] the beam's response to
     wheel pair_j[p]'s force: heads[p, :head_len[p]] its exact weights c_H..c_1 (reversed,
     H = head_len[p], each pair its own), c0s[p] the weight of the current force, poles[p],
-    residues[p] the terms of its tail, c_m = Re Sum_k residues_k poles_k^(m-H-1) for m > H
-    (zeros where a pair has fewer). r[i]: the profile under wheel i at every step (m);
+    residues[p, :term_len[p]] the terms of its tail, c_m = Re Sum_k residues_k
+    poles_k^(m-H-1) for m > H (padded with zeros to the longest pair's). r[i]: the profile under wheel i at every step (m);
     q_start, v_start the coordinates and their rates at the start; brows, prows, orows the
     elements', contacts' and outputs' rows over the coordinates; elements[lane],
     contacts[lane] the tables of :data:`ELEMENT_FIELDS`, :data:`CONTACT_FIELDS`; a_inv,
     ymat, wmat, mbt, bmb[lane] the step's matrices (:meth:`frictionride.vehicle.Vehicle.
     step_matrices`). Out, per lane and step: the outputs' accelerations (m/s^2), the
-    contacts' dQ (N), the elements' stick flags; counts_out[lane] (:data:`COUNT_FIELDS`);
+    contacts' dQ (N), the elements' stick flags; counts_out[lane] (:data:`COUNT_FIELDS`,
+    then the first step of each);
     and for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection
     under every wheel (m) and the friction forces (N)."""
     n_lanes = elements.shape[0]
@@ -1465,7 +1469,18 @@ def run_vehicle_lanes(
     for step in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
         _vehicle_history(
-            heads, head_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
+            heads,
+            head_len,
+            term_len,
+            poles,
+            residues,
+            pair_i,
+            pair_j,
+            ring,
+            t_re,
+            t_im,
+            slot,
+            hist,
         )
         for lane in range(n_lanes):
             # the contacts (:func:`_contact`), coupled through the beam: Gauss-Seidel sweeps
@@ -1501,6 +1516,8 @@ def run_vehicle_lanes(
                     break
             if not converged:
                 counts_out[lane, 1] += 1.0
+                if counts_out[lane, 3] == 0.0:
+                    counts_out[lane, 3] = step
             # the forces known before the friction: springs at q_n, dampers at the trapezoid's
             # known half, contacts (``work`` rows 0-5, per element)
             for e in range(n_el):
@@ -1601,6 +1618,8 @@ def run_vehicle_lanes(
                     break
             if not settled:
                 counts_out[lane, 0] += 1.0
+                if counts_out[lane, 2] == 0.0:
+                    counts_out[lane, 2] = step
             # the velocities, and a join's momentum-keeping impulse
             for x in range(n):
                 acc = afree[x]

@@ -631,7 +631,7 @@ class Coupling:
     dropped: tuple[tuple[int, int, float], ...]
 
     def kernel_arguments(self) -> tuple[np.ndarray, ...]:
-        """``(heads, head_len, c0s, poles, residues, pair_i, pair_j)`` of
+        """``(heads, head_len, term_len, c0s, poles, residues, pair_i, pair_j)`` of
         :func:`frictionride.kernel.run_vehicle_lanes`: every pair's head and terms, padded
         with zeros to the longest."""
         n_head = max(max(c.head.size for c in self.convolutions), 1)
@@ -644,10 +644,11 @@ class Coupling:
             poles[p, : c.poles.size] = c.poles
             residues[p, : c.poles.size] = c.residues
         head_len = np.array([c.head.size for c in self.convolutions], dtype=np.int64)
+        term_len = np.array([c.poles.size for c in self.convolutions], dtype=np.int64)
         c0s = np.array([c.c0 for c in self.convolutions])
         pair_i = np.array([i for i, _ in self.pairs], dtype=np.int64)
         pair_j = np.array([j for _, j in self.pairs], dtype=np.int64)
-        return heads, head_len, c0s, poles, residues, pair_i, pair_j
+        return heads, head_len, term_len, c0s, poles, residues, pair_i, pair_j
 
     def summary(self) -> dict:
         def names(pairs):
@@ -862,12 +863,29 @@ def run_vehicle_group(
 def _refuse_unsettled(lane_params: list[Parameters], counts: np.ndarray) -> None:
     """Refuse the runs whose iterative solves did not converge at some step (the stick and
     slip states, or the coupled contact equations, after :data:`kernel.NEWTON_PASSES`
-    passes): their numbers would be an unconverged answer, which is not given."""
+    passes): their numbers would be an unconverged answer, which is not given. The error
+    names the run and the first step of each failure, with its time and place."""
+    n_fields = len(kernel.COUNT_FIELDS)
     for params, row in zip(lane_params, counts):
-        failed = {name: int(n) for name, n in zip(kernel.COUNT_FIELDS, row) if n}
+        failed = {
+            name: (int(row[k]), int(row[n_fields + k]))
+            for k, name in enumerate(kernel.COUNT_FIELDS)
+            if row[k]
+        }
         if failed:
             fs_kn = params.static_friction_n / 1e3
-            said = ", ".join(f"{n} {name.replace('_', ' ')}" for name, n in failed.items())
+
+            def first(step: int) -> str:
+                if step <= 0:
+                    return ""
+                t = step * params.dt_s
+                return (
+                    f", the first at step {step} (t = {t:.6g} s, x = {t * params.speed_ms:.6g} m)"
+                )
+
+            said = ", ".join(
+                f"{n} {name.replace('_', ' ')}{first(step)}" for name, (n, step) in failed.items()
+            )
             raise ParameterError(
                 "run.dt_s",
                 params.dt_s,
