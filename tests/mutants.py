@@ -70,6 +70,14 @@ MUTANTS = [
         why="every eighth weight of the coupled heads lost (the wagon's chirps, the wheels' own)",
     ),
     Mutant(
+        "vehicle_contact_inverse_transposed",
+        KERNEL,
+        "                lin_inv[lane, i, jc] = rhs_c[i]",
+        "                lin_inv[lane, jc, i] = rhs_c[i]",
+        ("tests/test_vehicles.py",),
+        why="the coupled linear contacts solved by the transposed inverse",
+    ),
+    Mutant(
         "layered_pad_damping_sign",
         "src/frictionride/layered.py",
         "    z01[:, 0] = -(t.kp + t.cp * alpha)",

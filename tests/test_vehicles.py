@@ -655,6 +655,28 @@ def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
             )
 
 
+@pytest.mark.parametrize("preset", ["bogie", "wagon"])
+def test_the_coupled_linear_contacts_meet_their_equations_at_every_step(preset):
+    """Each wheel's force meets its contact equation dQ_i = kH (zw_i - w_i - r_i) at every
+    sample, w_i the rail's deflection under it with every wheel's current force in it (the
+    wheels coupled through the beam: the kernel solves them together, directly for linear
+    contacts). Stick-slip at 120 km/h; measured 1e-12 of the largest force."""
+    params = resolve(
+        preset, {"run.speed_kmh": 120.0, "static_friction_kn": 1.5, "run.distance_m": 40.0}
+    )
+    summary, frame = simulation.simulate_vehicle(params, series=True)
+    model = vehicle.build(params)
+    assert summary["coupled_pairs"] and summary["slip_events"] > 0
+    q = np.array([frame[name].to_numpy() for name in model.coordinates])
+    for i, contact in enumerate(model.contacts):
+        dq = frame[f"dq_n_{i + 1}"].to_numpy()
+        gap = (
+            contact.wheel @ q - frame[f"w_m_{i + 1}"].to_numpy() - frame[f"r_m_{i + 1}"].to_numpy()
+        )
+        residual = dq[1:] - contact.stiffness_n_per_m * gap[1:]
+        assert np.max(np.abs(residual)) <= 1e-9 * np.max(np.abs(dq)), (i, np.max(np.abs(residual)))
+
+
 #: A rough track at 160 km/h under Hertzian contact: wheels leave the rail.
 ROUGH_HERTZ = {
     "run.speed_kmh": 160.0,

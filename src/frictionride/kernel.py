@@ -1367,7 +1367,8 @@ def run_vehicle_lanes(
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
     (:func:`_contact`, the wheels' equations coupled through the beam's weights at the
-    current step and solved together by Gauss-Seidel sweeps), the friction limits of
+    current step and solved together: linear contacts directly, Hertzian ones by
+    Gauss-Seidel sweeps), the friction limits of
     :func:`_limits` and :func:`_kinetic`. Stick and slip switch at the end of a step, not
     inside it: a stuck element holds its deflection's acceleration at zero, its force
     found with the other stuck ones' (a small linear system of W = B A^-1 B^T); it slips,
@@ -1417,6 +1418,28 @@ def run_vehicle_lanes(
             coef[lane, i, 0] = 1.0 / (1.0 + contacts[lane, i, CKH] * c0mat[i, i])
             coef[lane, i, 1] = contacts[lane, i, CQ0] / (d0 * np.sqrt(d0))
             coef[lane, i, 2] = d0
+    # a lane whose wheels are coupled and all in linear contact solves the contact equations
+    # directly: (I + K_H C0)^-1, made once (uncoupled wheels keep each one's own quotient)
+    direct = np.zeros(n_lanes, dtype=np.bool_)
+    lin_inv = np.zeros((n_lanes, n_c, n_c))
+    col = np.empty((n_c, n_c))
+    rhs_c = np.empty(n_c)
+    for lane in range(n_lanes):
+        linear = True
+        for i in range(n_c):
+            if contacts[lane, i, CHZ] != 0.0:
+                linear = False
+        direct[lane] = coupled and linear
+        if not direct[lane]:
+            continue
+        for jc in range(n_c):
+            for i in range(n_c):
+                for j in range(n_c):
+                    col[i, j] = (1.0 if i == j else 0.0) + contacts[lane, i, CKH] * c0mat[i, j]
+                rhs_c[i] = 1.0 if i == jc else 0.0
+            _solve_small(col, rhs_c, n_c)
+            for i in range(n_c):
+                lin_inv[lane, i, jc] = rhs_c[i]
 
     # each lane's state: coordinates, rates, accelerations, stick (0) or slip (+-1) of every
     # element, its friction force, every contact's force
@@ -1483,14 +1506,22 @@ def run_vehicle_lanes(
             hist,
         )
         for lane in range(n_lanes):
-            # the contacts (:func:`_contact`), coupled through the beam: Gauss-Seidel sweeps
+            # the contacts (:func:`_contact`), coupled through the beam: linear ones solved
+            # directly, (I + K_H C0) dQ = K_H e, by the lane's inverse; Hertzian ones by
+            # Gauss-Seidel sweeps of each wheel's Newton solve
             for x in range(n):
                 qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], dt)
                 vs_[x] = v[lane, x] + 0.5 * dt * a[lane, x]
             for i in range(n_c):
                 e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
-            converged = False
-            for _ in range(NEWTON_PASSES):
+            converged = direct[lane]
+            if converged:
+                for i in range(n_c):
+                    acc = 0.0
+                    for j in range(n_c):
+                        acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
+                    dq[lane, i] = acc
+            for _ in range(0 if converged else NEWTON_PASSES):
                 change = 0.0
                 scale = 0.0
                 for i in range(n_c):
