@@ -1252,6 +1252,16 @@ def _solve_small(a, b, n):
 
 
 @kernel(inline=True)
+def _count_unsettled(counts_out, lane, field, step):
+    """Count a step of lane ``lane`` whose solve ``field`` (:data:`COUNT_FIELDS`) did not
+    settle, and keep the first such step after the counts."""
+    counts_out[lane, field] += 1.0
+    first = len(COUNT_FIELDS) + field
+    if counts_out[lane, first] == 0.0:
+        counts_out[lane, first] = step
+
+
+@kernel(inline=True)
 def _dot_row(mat, row, vec):
     acc = 0.0
     for x in range(vec.shape[0]):
@@ -1282,8 +1292,8 @@ def _vehicle_history(
         window = ring[j]
         h = hist[pair_i[p]]
         entry = window[first - 1 if first > 0 else n_ring - 1]
-        # the tail's terms lane by lane (a few terms, short loops across the lanes cost more
-        # than they vectorise), each lane's terms contiguous
+        # the tail's terms lane by lane, each lane's terms contiguous (measured no slower
+        # than loops across the lanes, which are as short as the lanes are few)
         for lane in range(n_lanes):
             hv = h[lane]
             ent = entry[lane]
@@ -1521,7 +1531,8 @@ def run_vehicle_lanes(
                     for j in range(n_c):
                         acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
                     dq[lane, i] = acc
-            for _ in range(0 if converged else NEWTON_PASSES):
+            sweeps = 0 if converged else NEWTON_PASSES  # none where solved directly
+            for _ in range(sweeps):
                 change = 0.0
                 scale = 0.0
                 for i in range(n_c):
@@ -1546,9 +1557,7 @@ def run_vehicle_lanes(
                     converged = True
                     break
             if not converged:
-                counts_out[lane, 1] += 1.0
-                if counts_out[lane, 3] == 0.0:
-                    counts_out[lane, 3] = step
+                _count_unsettled(counts_out, lane, 1, step)
             # the forces known before the friction: springs at q_n, dampers at the trapezoid's
             # known half, contacts (``work`` rows 0-5, per element)
             for e in range(n_el):
@@ -1648,9 +1657,7 @@ def run_vehicle_lanes(
                     settled = True
                     break
             if not settled:
-                counts_out[lane, 0] += 1.0
-                if counts_out[lane, 2] == 0.0:
-                    counts_out[lane, 2] = step
+                _count_unsettled(counts_out, lane, 0, step)
             # the velocities, and a join's momentum-keeping impulse
             for x in range(n):
                 acc = afree[x]
@@ -1664,11 +1671,8 @@ def run_vehicle_lanes(
                 if work[7, e] < 0.0:
                     joined = True
             if joined:
-                n_s = 0
-                for e in range(n_el):
-                    if s[lane, e] == 0.0:
-                        stuck[n_s] = e
-                        n_s += 1
+                # stuck[:n_s] is still the stuck set: the settled pass switched nothing (an
+                # unsettled step refuses the run)
                 for row in range(n_s):
                     acc = 0.0
                     for x in range(n):
