@@ -52,7 +52,57 @@ class Mutant:
     why: str = field(default="", compare=False)
 
 
+VEHICLE_EVENTS = "tests/test_vehicle_events.py"
+
 MUTANTS = [
+    Mutant(
+        "vehicle_breakaway_at_step_end",
+        KERNEL,
+        "    return min(max(th, 0.0), 1.0)",
+        "    return 1.0",
+        (VEHICLE_EVENTS,),
+        why="a vehicle element's stick -> slip put at the end of its step (first order)",
+    ),
+    Mutant(
+        "vehicle_join_at_step_end",
+        KERNEL,
+        "        return _zero_crossing(r0, ra0, ra1, h) / h",
+        "        return 1.0",
+        (VEHICLE_EVENTS,),
+        why="a vehicle element's slip -> stick put at the end of its step (first order)",
+    ),
+    Mutant(
+        "vehicle_split_trapezoid_dropped",
+        KERNEL,
+        "                    a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)",
+        "                    a2_out[lane, o] += 0.0 * a2s[o]",
+        (VEHICLE_EVENTS,),
+        why="a vehicle's a_eff taken by the plain trapezoid across the switches' jumps",
+    ),
+    Mutant(
+        "vehicle_losses_summed",
+        "src/frictionride/metrics.py",
+        "                end = max(end, g1 / (g1 - g0))",
+        "                end += g1 / (g1 - g0)",
+        (VEHICLE_EVENTS,),
+        why="the wheels' losses starting in one step added, not joined",
+    ),
+    Mutant(
+        "vehicle_hertz_loss_unlocated",
+        "src/frictionride/simulation.py",
+        '            gap[i, section] if c.law == "hertz" else c.static_load_n + dq[i, section]',
+        "            c.static_load_n + dq[i, section]",
+        (VEHICLE_EVENTS,),
+        why="a Hertzian wheel's losses read from Q0 + dQ (0 in flight), not its compression",
+    ),
+    Mutant(
+        "vehicle_lenoir_blind",
+        KERNEL,
+        "                        work[0, e],",
+        "                        0.0,",
+        ("tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip",),
+        why="the vehicle kernel's Lenoir limits blind to the spring's deflection",
+    ),
     Mutant(
         "vehicle_lanes_mixed",
         KERNEL,

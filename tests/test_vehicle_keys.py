@@ -82,7 +82,6 @@ def test_geometry_keys_split_groups_and_masses_stay_lanes():
     "overrides, key",
     [
         ({"vehicle.wheelbase_m": 9.0}, "vehicle.wheelbase_m"),
-        ({"run.dt_s": "auto"}, "run.dt_s"),
         ({"vehicle.layout": "tram"}, "vehicle.layout"),
         ({"vehicle.bogie_pitch_inertia_kg_m2": 0.0}, "vehicle.bogie_pitch_inertia_kg_m2"),
         ({"run.coupling_tolerance": 2.0}, "run.coupling_tolerance"),

@@ -508,18 +508,22 @@ def test_general_kernel_on_the_eighth_linear(overrides):
     ids=["constant", "lenoir", "stribeck"],
 )
 def test_general_kernel_on_the_eighth_stick_slip(law):
-    """Measured: a_eff 1.1e-5 (constant), 2.4e-6 (Lenoir) and 7.1e-6 (Stribeck) apart (the
-    general kernel switches at the end of a step, the fast one inside it), 67, 67 and 70 slip
-    events in both, the same stick fraction. The general kernel is the bogie's and the
-    wagon's: their friction laws are checked here against the eighth's own. Lenoir's limits
-    made blind to the spring's deflection would move a_eff by 1.9e-3 (its distance from the
-    constant law here)."""
+    """Both kernels locate every switch inside its step, so they take the same switches and
+    the runs agree as closely as stick-slip allows (a 1e-12 change of input moves a_eff by
+    about 1e-4 of itself). Measured: a_eff 2.9e-9 (constant), 4.3e-9 (Lenoir) and 1.8e-8
+    (Stribeck) apart, Wb 2.5e-9, 2.1e-9 and 7.3e-9; 67, 67 and 70 slip events in both, the
+    same stick fraction. (Switching at the ends of steps, as the general kernel did, gave
+    1.1e-5, 2.4e-6 and 7.1e-6.) The general kernel is the bogie's and the wagon's: their
+    friction laws are checked here against the eighth's own. Lenoir's limits made blind to
+    the spring's deflection would move a_eff by 1.9e-3 (its distance from the constant law
+    here)."""
     ov = {"static_friction_kn": 1.5, "run.speed_kmh": 80.0, "run.distance_m": 200.0, **law}
     fast, summary, frame = _both_kernels(ov)
     assert 0.0 < fast.summary["stick_fraction"] < 1.0 and fast.summary["slip_events"] > 20
-    assert abs(summary["a_eff_ms2"] / fast.summary["a_eff_ms2"] - 1.0) < 1e-4
-    assert abs(summary["slip_events"] - fast.summary["slip_events"]) <= 3
-    assert abs(summary["stick_fraction"] - fast.summary["stick_fraction"]) < 1e-2
+    assert abs(summary["a_eff_ms2"] / fast.summary["a_eff_ms2"] - 1.0) < 1e-7
+    assert abs(summary["a_wb_rms_ms2"] / fast.summary["a_wb_rms_ms2"] - 1.0) < 1e-7
+    assert summary["slip_events"] == fast.summary["slip_events"]
+    assert abs(summary["stick_fraction"] - fast.summary["stick_fraction"]) < 1e-4
 
 
 # --------------------------------------------------------------------------------------------
@@ -544,10 +548,9 @@ def _dt_ladder():
 
 
 def test_dt_convergence_through_stick_slip():
-    """The general kernel switches at the end of a step (first order at the switches).
-    Measured a_eff = 0.188077, 0.1880665, 0.1880661, 0.1880663 m/s^2: successive differences
-    1.0e-5, 3.0e-7, 1.5e-7 (observed orders 5.1 and 1.0); the error at 5e-5 against the
-    finest 5.6e-5 relative."""
+    """The general kernel through stick and slip, 150 m with the lead-in: the error at the
+    paper's step against the finest below 1e-3 and falling (the orders, which a lead-in
+    rounded up to whole steps blurs, are in tests/test_vehicle_events.py)."""
     runs = _dt_ladder()
     a = np.array([runs[dt]["a_eff_ms2"] for dt in DT_LADDER_S])
     slips = [runs[dt]["slip_events"] for dt in DT_LADDER_S]
@@ -628,12 +631,13 @@ def test_the_car_body_measures_run_once_per_output_not_once_per_wheel(monkeypatc
 
 
 @pytest.mark.parametrize("preset", ["bogie", "wagon"])
-@pytest.mark.parametrize("law", ["constant", "stribeck"])
+@pytest.mark.parametrize("law", ["constant", "stribeck", "lenoir"])
 def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
     """At every sample of a bogie's and a wagon's run, every friction element's force is at
-    most its static limit Fs (the constant and the Stribeck laws: Fs = mu_s N). Before a
-    joined element could break away again within its step, the wagon at 200 km/h held up to
-    1.48 Fs for a step."""
+    most its static limit (the constant and the Stribeck laws: Fs = mu_s N; Lenoir's:
+    max(0, Fs + ls d) at the element's deflection d at that sample, from the series'
+    coordinates). Before a joined element could break away again within its step, the wagon
+    at 200 km/h held up to 1.48 Fs for a step."""
     for kmh in (80.0, 120.0, 200.0):
         ov = {
             "run.speed_kmh": kmh,
@@ -645,13 +649,18 @@ def test_no_friction_element_holds_more_than_its_static_limit(preset, law):
         summary, frame = simulation.simulate_vehicle(params, series=True)
         model = vehicle.build(params)
         assert summary["slip_events"] > 10
+        q = np.array([frame[name].to_numpy() for name in model.coordinates])
+        deflection = model.element_rows() @ q
         for e, row in enumerate(model.element_table()):
             force = frame[f"friction_n_{e + 1}"].to_numpy()
-            limit = row[simulation.kernel.EFS]  # the element's Fs (N)
-            assert limit > 0 and np.max(np.abs(force)) <= limit * (1 + 1e-12), (
+            fs = row[simulation.kernel.EFS]  # the element's Fs (N) at the static load
+            slope = row[simulation.kernel.ELS]  # Lenoir's (N/m), 0 under the other laws
+            assert (slope != 0.0) == (law == "lenoir")
+            limit = np.maximum(0.0, fs + slope * deflection[e])
+            assert fs > 0 and np.max(np.abs(force) - limit * (1 + 1e-12)) <= 0.0, (
                 kmh,
                 e,
-                np.max(np.abs(force)) / limit,
+                np.max(np.abs(force) / limit),
             )
 
 
@@ -675,54 +684,6 @@ def test_the_coupled_linear_contacts_meet_their_equations_at_every_step(preset):
         )
         residual = dq[1:] - contact.stiffness_n_per_m * gap[1:]
         assert np.max(np.abs(residual)) <= 1e-9 * np.max(np.abs(dq)), (i, np.max(np.abs(residual)))
-
-
-#: A rough track at 160 km/h under Hertzian contact: wheels leave the rail.
-ROUGH_HERTZ = {
-    "run.speed_kmh": 160.0,
-    "static_friction_kn": 2.0,
-    "run.distance_m": 60.0,
-    "irregularity.rms_mm": 10.0,
-    "irregularity.wavelength_min_m": 1.0,
-    "contact.law": "hertz",
-}
-
-
-def test_a_vehicles_contact_losses_are_summed_over_its_wheels_alike():
-    """Steps, events and time without contact: each the sum over the wheels (the time was
-    the largest wheel's while the others were summed). A bogie on a rough track at
-    160 km/h under Hertzian contact loses contact at both wheels."""
-    ov = ROUGH_HERTZ
-    params = resolve("bogie", ov)
-    summary, _ = simulation.simulate_vehicle(params, series=False)
-    times = [summary[f"contact_loss_time_s_{i}"] for i in (1, 2)]
-    assert all(t > 0 for t in times) and summary["contact_loss"]
-    assert summary["contact_loss_time_s"] == pytest.approx(sum(times), rel=1e-12)
-    # the summed steps give the summed time, to a step per loss
-    dt = simulation.time_grid(params).dt_s
-    steps_time = summary["contact_loss_steps"] * dt
-    assert abs(steps_time - sum(times)) <= summary["contact_loss_events"] * dt
-
-
-def test_hertz_on_a_wagon_never_pulls():
-    """Under Hertzian contact a wheel's force Q0 + dQ is never negative: at every sample of
-    every wheel of a wagon on a rough track at 160 km/h, dQ >= -Q0 (exactly -Q0 in flight),
-    and each wheel's dq_min_n_i says the same. The run must lose contact somewhere, so that
-    the bound is met by flight and not only by a light track."""
-    ov = ROUGH_HERTZ
-    params = resolve("wagon", ov)
-    summary, frame = simulation.simulate_vehicle(params, series=True)
-    model = vehicle.build(params)
-    flights = 0
-    for i, contact in enumerate(model.contacts):
-        q0 = contact.static_load_n
-        dq = frame[f"dq_n_{i + 1}"].to_numpy()
-        assert q0 > 0 and np.min(dq) >= -q0, (i, np.min(dq), q0)
-        assert summary[f"dq_min_n_{i + 1}"] >= -q0
-        flights += int(np.count_nonzero(dq == -q0))
-        if summary[f"contact_loss_time_s_{i + 1}"] > 0:
-            assert np.min(dq) == -q0, i  # in flight the wheel carries nothing
-    assert summary["contact_loss"] and flights > 0
 
 
 @pytest.mark.parametrize("preset", ["bogie", "wagon"])

@@ -1214,10 +1214,11 @@ CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 #: counts array holds after them the first such step of each (0: none).
 COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
 N_COUNTS = 2 * len(COUNT_FIELDS)
-#: The order of the vehicle kernel's history sums (:func:`_vehicle_history`); bump it when
-#: it changes, so that a sweep folder never mixes groups summed in two orders (part of
-#: :func:`frictionride.simulation.arithmetic_record`).
-VEHICLE_SUMS_VERSION = "lanes-8"
+#: The order of the vehicle kernel's history sums (:func:`_vehicle_history`) and the form of
+#: its step (``events-1``: the switches located inside the step, the contact losses any
+#: wheel's); bump it when either changes, so that a sweep folder never mixes groups of two
+#: (part of :func:`frictionride.simulation.arithmetic_record`).
+VEHICLE_SUMS_VERSION = "lanes-8-events-1"
 
 
 @kernel
@@ -1330,12 +1331,224 @@ def _vehicle_history(
                 h[lane] += wm * rm[lane]
 
 
+#: Most switches one step of a vehicle may take (each element's stick -> slip and slip ->
+#: stick located in turn, earliest first); a step that needs more refuses its run, as an
+#: unsettled one.
+EVENTS_CAP = 16
+
+
+@kernel
+def _substep_matrices(mass, damp, brows, h, a_inv, ymat, wmat, aug):
+    """The step's matrices (:meth:`frictionride.vehicle.Vehicle.step_matrices`) for a step
+    of h: A^-1 with A = M + h/2 B^T C B (``damp``), Y = A^-1 B^T and W = B Y, into a_inv,
+    ymat and wmat, by Gauss-Jordan elimination with partial pivoting (``aug``, n x 2n, its
+    scratch). For the rest of a step after a switch inside it."""
+    n = mass.shape[0]
+    for x in range(n):
+        for y in range(n):
+            aug[x, y] = mass[x, y] + 0.5 * h * damp[x, y]
+            aug[x, n + y] = 1.0 if x == y else 0.0
+    for col in range(n):
+        piv = col
+        for row in range(col + 1, n):
+            if abs(aug[row, col]) > abs(aug[piv, col]):
+                piv = row
+        if piv != col:
+            for cc in range(2 * n):
+                tmp = aug[col, cc]
+                aug[col, cc] = aug[piv, cc]
+                aug[piv, cc] = tmp
+        inv_p = 1.0 / aug[col, col]
+        for cc in range(2 * n):
+            aug[col, cc] *= inv_p
+        for row in range(n):
+            if row != col and aug[row, col] != 0.0:
+                f = aug[row, col]
+                for cc in range(2 * n):
+                    aug[row, cc] -= f * aug[col, cc]
+    for x in range(n):
+        for y in range(n):
+            a_inv[x, y] = aug[x, n + y]
+    for x in range(n):
+        for e in range(brows.shape[0]):
+            acc = 0.0
+            for y in range(n):
+                acc += a_inv[x, y] * brows[e, y]
+            ymat[x, e] = acc
+    for e in range(brows.shape[0]):
+        for f in range(brows.shape[0]):
+            wmat[e, f] = _dot_row(brows, e, ymat[:, f])
+
+
+@kernel(inline=True)
+def _hold_stuck(g, base, s, phi, stuck, small, small_b):
+    """The stuck elements' forces (N), into phi: those that hold each stuck element's
+    relative acceleration at zero, Sum_f g[e, f] phi_f = base[e] for every stuck e, with
+    base the elements' relative accelerations under no friction and the slipping elements'
+    phi given (g = W of the step, or B M^-1 B^T at an instant). Returns how many stick;
+    stuck[:n_s] lists them."""
+    n_el = s.shape[0]
+    n_s = 0
+    for e in range(n_el):
+        if s[e] == 0.0:
+            stuck[n_s] = e
+            n_s += 1
+    for row in range(n_s):
+        e = stuck[row]
+        acc = base[e]
+        for f in range(n_el):
+            if s[f] != 0.0:
+                acc -= g[e, f] * phi[f]
+        small_b[row] = acc
+        for cc in range(n_s):
+            small[row, cc] = g[e, stuck[cc]]
+    if n_s > 0:
+        _solve_small(small, small_b, n_s)
+        for row in range(n_s):
+            phi[stuck[row]] = small_b[row]
+    return n_s
+
+
+@kernel(inline=True)
+def _breakaway_fraction(f0, f1, limit):
+    """Where in a step a stuck element's force, linear from f0 to f1 (N), reaches its static
+    limit (a fraction of the step; 0 if it is past it already at the start)."""
+    if _exceeds(f0, limit):
+        return 0.0
+    lim = limit if f1 > 0.0 else -limit
+    th = (lim - f0) / (f1 - f0) if f1 != f0 else 0.0
+    return min(max(th, 0.0), 1.0)
+
+
+@kernel(inline=True)
+def _join_fraction(r0, ra0, ra1, h, s, fresh):
+    """Where in a step of h a slipping element's relative rate (m/s), quadratic from r0 with
+    the rates of change ra0 -> ra1, comes to rest (a fraction of the step; 2.0 for never).
+    An element that broke away at the step's start (``fresh``, r0 = 0) comes to rest at the
+    quadratic's other root, if it moved off in its direction s at all; else it is held at
+    rest, as the eighth's kernel does."""
+    if fresh == 0.0:
+        return _zero_crossing(r0, ra0, ra1, h) / h
+    if s * ra0 > 0.0 and s * (ra0 - ra1) > 0.0:
+        return min(2.0 * ra0 / (ra0 - ra1), 1.0)
+    return 2.0
+
+
+@kernel
+def _vehicle_event(
+    lane,
+    first,
+    th,
+    h,
+    q,
+    v,
+    a,
+    s,
+    phi,
+    phi0,
+    afin,
+    fresh,
+    elements,
+    brows,
+    mbt,
+    bmb,
+    work,
+    stuck,
+    small,
+    small_b,
+    afr,
+):
+    """The switch of element ``first`` of lane ``lane`` at th h into a step of h: the state
+    there from the step's prediction (positions cubic, velocities quadratic, accelerations
+    and friction forces linear, from q, v, a, phi0 at its start to afin and phi at its end),
+    the element switched (stick -> slip in the direction of its force; slip -> stick, or a
+    reversal where it cannot hold), every friction force of the new state (the slipping
+    ones kinetic at their rates, the stuck ones holding, :func:`_hold_stuck` with B M^-1 B^T),
+    so that the acceleration jumps by -M^-1 B^T (the forces' change), and a join's
+    momentum-keeping impulse. q, v, a, s, phi, phi0 of the lane are left at the switch,
+    after it; afr the acceleration just before it."""
+    n = q.shape[1]
+    n_el = s.shape[1]
+    tau = th * h
+    for x in range(n):
+        da = afin[x] - a[lane, x]
+        q[lane, x] += tau * v[lane, x] + 0.5 * tau * tau * a[lane, x] + da * tau**3 / (6.0 * h)
+        v[lane, x] += tau * a[lane, x] + da * tau * tau / (2.0 * h)
+        afr[x] = a[lane, x] + th * da
+    # the acceleration under no friction, from just before the switch
+    for e in range(n_el):
+        phi0[e] += th * (phi[lane, e] - phi0[e])
+    for x in range(n):
+        acc = afr[x]
+        for f in range(n_el):
+            acc += mbt[lane, x, f] * phi0[f]
+        a[lane, x] = acc
+    if th > 0.0:
+        for e in range(n_el):
+            fresh[lane, e] = 0.0
+    joined = s[lane, first] != 0.0
+    if joined:
+        s[lane, first] = 0.0
+    else:
+        s[lane, first] = 1.0 if phi0[first] > 0.0 else -1.0
+        fresh[lane, first] = 1.0
+    for _ in range(2):
+        for e in range(n_el):
+            d = _dot_row(brows, e, q[lane])
+            work[2, e], work[3, e] = _limits(
+                elements[lane, e, EFS],
+                elements[lane, e, EFK],
+                elements[lane, e, ELS],
+                elements[lane, e, ELK],
+                d,
+            )
+            work[4, e] = _dot_row(brows, e, a[lane])
+            if s[lane, e] != 0.0:
+                rate = 0.0 if fresh[lane, e] != 0.0 else s[lane, e] * _dot_row(brows, e, v[lane])
+                force, _ = _kinetic(
+                    work[2, e],
+                    work[3, e],
+                    max(rate, 0.0),
+                    elements[lane, e, ELAW],
+                    elements[lane, e, EVS],
+                    elements[lane, e, EDEX],
+                )
+                phi[lane, e] = s[lane, e] * force
+        n_s = _hold_stuck(bmb[lane], work[4], s[lane], phi[lane], stuck, small, small_b)
+        if not (joined and _exceeds(phi[lane, first], work[2, first])):
+            break
+        # it cannot hold: a reversal, slipping from rest the way its force pulls
+        s[lane, first] = 1.0 if phi[lane, first] > 0.0 else -1.0
+        fresh[lane, first] = 1.0
+        joined = False
+    for x in range(n):
+        acc = a[lane, x]
+        for f in range(n_el):
+            acc -= mbt[lane, x, f] * phi[lane, f]
+        a[lane, x] = acc
+    for e in range(n_el):
+        phi0[e] = phi[lane, e]
+    if joined:
+        # the join's impulse: every stuck element's rate exactly zero, momentum kept
+        for row in range(n_s):
+            small_b[row] = _dot_row(brows, stuck[row], v[lane])
+            for cc in range(n_s):
+                small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
+        _solve_small(small, small_b, n_s)
+        for x in range(n):
+            acc = 0.0
+            for row in range(n_s):
+                acc += mbt[lane, x, stuck[row]] * small_b[row]
+            v[lane, x] -= acc
+
+
 # Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
 # views of them, and is written out in the step's loop rather than in functions inlined
 # there: a view of a numba array, and every array passed to an inlined function, counts a
 # reference (atomically) when made and when dropped, which at every step of every lane cost
 # more than the step's arithmetic (measured: the bogie 1.5x slower in four inlined
-# functions, 1.9x as separate calls, than written out).
+# functions, 1.9x as separate calls, than written out). The switches, a few steps in a
+# hundred, are separate calls (:func:`_vehicle_event`).
 
 
 @kernel
@@ -1361,10 +1574,15 @@ def run_vehicle_lanes(
     wmat,
     mbt,
     bmb,
+    mass,
+    damp,
     dt,
+    n_lead,
     acc_out,
     dq_out,
+    gap_out,
     stick_out,
+    a2_out,
     coords_out,
     w_out,
     ff_out,
@@ -1378,29 +1596,34 @@ def run_vehicle_lanes(
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
     (:func:`_contact`, the wheels' equations coupled through the beam's weights at the
     current step and solved together: linear contacts directly, Hertzian ones by
-    Gauss-Seidel sweeps), the friction limits of
-    :func:`_limits` and :func:`_kinetic`. Stick and slip switch at the end of a step, not
-    inside it: a stuck element holds its deflection's acceleration at zero, its force
-    found with the other stuck ones' (a small linear system of W = B A^-1 B^T); it slips,
-    from the step on, when that force passes its static limit; a slipping element whose
-    rate would change sign joins, its rate stopped by a momentum-keeping impulse. So a
-    switch is first order in dt where the lanes kernel's is second (it locates the switch
-    inside the step).
+    Gauss-Seidel sweeps), the friction limits of :func:`_limits` and :func:`_kinetic`. A
+    stuck element holds its deflection's acceleration at zero, its force found with the
+    other stuck ones' (:func:`_hold_stuck`, with W = B A^-1 B^T). Stick and slip switch
+    inside the step, as the lanes kernel's: the step is first taken in the states it starts
+    in; where a stuck element's force (linear over the step) passes its static limit, or a
+    slipping element's rate (quadratic) comes to rest, the earliest such switch is taken
+    there (:func:`_vehicle_event`) and the rest of the step is taken again from it in the
+    new states, with the matrices of the shorter step (:func:`_substep_matrices`), until a
+    step's rest switches nothing. The car body outputs' acceleration jumps at a switch, so
+    the trapezoid of its square is split there: a2_out[lane, o] sums over the section (the
+    steps after n_lead) what the splits add to the plain trapezoid (m^2/s^4, in units of
+    dt), as the lanes kernel's a2 does.
 
     Convolution: pair p adds to the history of wheel pair_i[p] the beam's response to
     wheel pair_j[p]'s force: heads[p, :head_len[p]] its exact weights c_H..c_1 (reversed,
     H = head_len[p], each pair its own), c0s[p] the weight of the current force, poles[p],
     residues[p, :term_len[p]] the terms of its tail, c_m = Re Sum_k residues_k
-    poles_k^(m-H-1) for m > H (padded with zeros to the longest pair's). r[i]: the profile under wheel i at every step (m);
+    poles_k^(m-H-1) for m > H. r[i]: the profile under wheel i at every step (m);
     q_start, v_start the coordinates and their rates at the start; brows, prows, orows the
     elements', contacts' and outputs' rows over the coordinates; elements[lane],
     contacts[lane] the tables of :data:`ELEMENT_FIELDS`, :data:`CONTACT_FIELDS`; a_inv,
     ymat, wmat, mbt, bmb[lane] the step's matrices (:meth:`frictionride.vehicle.Vehicle.
-    step_matrices`). Out, per lane and step: the outputs' accelerations (m/s^2), the
-    contacts' dQ (N), the elements' stick flags; counts_out[lane] (:data:`COUNT_FIELDS`,
-    then the first step of each);
-    and for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection
-    under every wheel (m) and the friction forces (N)."""
+    step_matrices`), mass and damp[lane] M and B^T C B. Out, per lane and step: the
+    outputs' accelerations (m/s^2), the contacts' dQ (N) and total compression (m, Hertz;
+    0 for linear contacts; where gap_out is not 0 wide), the elements' stick flags; counts_out[lane]
+    (:data:`COUNT_FIELDS`, then the first step of each); and for lane 0, where coords_out
+    is not 0 wide, the coordinates, the rail's deflection under every wheel (m) and the
+    friction forces (N)."""
     n_lanes = elements.shape[0]
     n = q_start.shape[0]
     n_el = brows.shape[0]
@@ -1410,6 +1633,7 @@ def run_vehicle_lanes(
     n_ring = heads.shape[1] + 1
     n_steps = r.shape[1] - 1
     record = coords_out.shape[1] > 0
+    keep_gaps = gap_out.shape[2] > 0
 
     # the contact equation's coupling at the current step (the track's: every lane's), and
     # Hertz's static compression and constant (as the lanes kernel's) per lane
@@ -1450,14 +1674,31 @@ def run_vehicle_lanes(
             _solve_small(col, rhs_c, n_c)
             for i in range(n_c):
                 lin_inv[lane, i, jc] = rhs_c[i]
+    # the step's matrices, with a last slot for the rest of a step after a switch
+    mats_a = np.empty((n_lanes + 1, n, n))
+    mats_y = np.empty((n_lanes + 1, n, n_el))
+    mats_w = np.empty((n_lanes + 1, n_el, n_el))
+    mats_a[:n_lanes] = a_inv
+    mats_y[:n_lanes] = ymat
+    mats_w[:n_lanes] = wmat
+    rest = n_lanes
+    aug = np.empty((n, 2 * n))
+    # the friction forces' passes: one where no kinetic force depends on its rate
+    passes = np.ones(n_lanes, dtype=np.int64)
+    for lane in range(n_lanes):
+        for e in range(n_el):
+            if elements[lane, e, ELAW] == STRIBECK:
+                passes[lane] = NEWTON_PASSES
 
     # each lane's state: coordinates, rates, accelerations, stick (0) or slip (+-1) of every
-    # element, its friction force, every contact's force
+    # element, its friction force, every contact's force; an element that broke away at the
+    # instant its lane's state is at (``fresh``)
     q = np.empty((n_lanes, n))
     v = np.empty((n_lanes, n))
     a = np.zeros((n_lanes, n))
     s = np.empty((n_lanes, n_el))
     phi = np.zeros((n_lanes, n_el))
+    fresh = np.zeros((n_lanes, n_el))
     dq = np.zeros((n_lanes, n_c))
     for lane in range(n_lanes):
         el = elements[lane]
@@ -1472,11 +1713,18 @@ def run_vehicle_lanes(
     vs_ = np.empty(n)
     rhs = np.empty(n)
     afree = np.empty(n)
+    afin = np.empty(n)
+    afr = np.empty(n)
     e0 = np.empty(n_c)
+    gaps = np.zeros(n_c)
     work = np.zeros((9, n_el))
+    phi0 = np.empty(n_el)
     stuck = np.empty(n_el, dtype=np.int64)
     small = np.empty((n_el, n_el))
     small_b = np.empty(n_el)
+    out0 = np.empty(n_o)
+    out1 = np.empty(n_o)
+    a2s = np.empty(n_o)
     # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
     ring = np.zeros((n_c, 2 * n_ring, n_lanes))
     t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
@@ -1486,8 +1734,11 @@ def run_vehicle_lanes(
     for lane in range(n_lanes):
         for o in range(n_o):
             acc_out[lane, o, 0] = 0.0
+            a2_out[lane, o] = 0.0
         for i in range(n_c):
             dq_out[lane, i, 0] = 0.0
+            if keep_gaps:
+                gap_out[lane, i, 0] = coef[lane, i, 2] if contacts[lane, i, CHZ] != 0.0 else 0.0
         for e in range(n_el):
             stick_out[lane, e, 0] = 1 if s[lane, e] == 0.0 else 0
     if record:
@@ -1516,180 +1767,238 @@ def run_vehicle_lanes(
             hist,
         )
         for lane in range(n_lanes):
-            # the contacts (:func:`_contact`), coupled through the beam: linear ones solved
-            # directly, (I + K_H C0) dQ = K_H e, by the lane's inverse; Hertzian ones by
-            # Gauss-Seidel sweeps of each wheel's Newton solve
-            for x in range(n):
-                qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], dt)
-                vs_[x] = v[lane, x] + 0.5 * dt * a[lane, x]
-            for i in range(n_c):
-                e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
-            converged = direct[lane]
-            if converged:
-                for i in range(n_c):
-                    acc = 0.0
-                    for j in range(n_c):
-                        acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
-                    dq[lane, i] = acc
-            sweeps = 0 if converged else NEWTON_PASSES  # none where solved directly
-            for _ in range(sweeps):
-                change = 0.0
-                scale = 0.0
-                for i in range(n_c):
-                    ei = e0[i]
-                    for j in range(n_c):
-                        if j != i:
-                            ei -= c0mat[i, j] * dq[lane, j]
-                    qi, _ = _contact(
-                        ei,
-                        contacts[lane, i, CKH],
-                        coef[lane, i, 0],
-                        contacts[lane, i, CHZ],
-                        coef[lane, i, 1],
-                        coef[lane, i, 2],
-                        contacts[lane, i, CQ0],
-                        c0mat[i, i],
-                    )
-                    change = max(change, abs(qi - dq[lane, i]))
-                    scale = max(scale, abs(qi))
-                    dq[lane, i] = qi
-                if not coupled or change <= 1e-14 * scale:
-                    converged = True
-                    break
-            if not converged:
-                _count_unsettled(counts_out, lane, 1, step)
-            # the forces known before the friction: springs at q_n, dampers at the trapezoid's
-            # known half, contacts (``work`` rows 0-5, per element)
             for e in range(n_el):
-                work[0, e] = _dot_row(brows, e, qn)
-                work[1, e] = _dot_row(brows, e, vs_)
-                work[2, e], work[3, e] = _limits(
-                    elements[lane, e, EFS],
-                    elements[lane, e, EFK],
-                    elements[lane, e, ELS],
-                    elements[lane, e, ELK],
-                    work[0, e],
-                )
-            for x in range(n):
-                acc = 0.0
-                for e in range(n_el):
-                    acc -= brows[e, x] * (
-                        elements[lane, e, EK] * work[0, e] + elements[lane, e, EC] * work[1, e]
-                    )
+                phi0[e] = phi[lane, e]
+            mi = lane  # the matrices of the step (or of its rest)
+            h = dt
+            done = 0.0  # the fraction of the step behind
+            n_ev = 0
+            at_end = False
+            while True:
+                # the contacts (:func:`_contact`), coupled through the beam: linear ones
+                # solved directly, (I + K_H C0) dQ = K_H e, by the lane's inverse; Hertzian
+                # ones by Gauss-Seidel sweeps of each wheel's Newton solve
+                for x in range(n):
+                    qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], h)
+                    vs_[x] = v[lane, x] + 0.5 * h * a[lane, x]
                 for i in range(n_c):
-                    acc -= prows[i, x] * dq[lane, i]
-                rhs[x] = acc
-            for x in range(n):
-                acc = 0.0
-                for y in range(n):
-                    acc += a_inv[lane, x, y] * rhs[y]
-                afree[x] = acc
-            for e in range(n_el):
-                work[4, e] = _dot_row(brows, e, afree)
-                work[5, e] = work[1, e] + 0.5 * dt * work[4, e]
-            # the friction elements' passes (``work`` rows 6-8)
-            for e in range(n_el):
-                work[7, e] = 0.0
-            settled = False
-            for _ in range(NEWTON_PASSES):
-                for e in range(n_el):
-                    work[6, e] = phi[lane, e]
-                    if s[lane, e] != 0.0:
-                        force, _ = _kinetic(
-                            work[2, e],
-                            work[3, e],
-                            max(s[lane, e] * work[5, e], 0.0),
-                            elements[lane, e, ELAW],
-                            elements[lane, e, EVS],
-                            elements[lane, e, EDEX],
+                    e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
+                converged = direct[lane]
+                if converged:
+                    for i in range(n_c):
+                        acc = 0.0
+                        for j in range(n_c):
+                            acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
+                        dq[lane, i] = acc
+                sweeps = 0 if converged else NEWTON_PASSES  # none where solved directly
+                for _ in range(sweeps):
+                    change = 0.0
+                    scale = 0.0
+                    for i in range(n_c):
+                        ei = e0[i]
+                        for j in range(n_c):
+                            if j != i:
+                                ei -= c0mat[i, j] * dq[lane, j]
+                        qi, gaps[i] = _contact(
+                            ei,
+                            contacts[lane, i, CKH],
+                            coef[lane, i, 0],
+                            contacts[lane, i, CHZ],
+                            coef[lane, i, 1],
+                            coef[lane, i, 2],
+                            contacts[lane, i, CQ0],
+                            c0mat[i, i],
                         )
-                        phi[lane, e] = s[lane, e] * force
-                n_s = 0
+                        change = max(change, abs(qi - dq[lane, i]))
+                        scale = max(scale, abs(qi))
+                        dq[lane, i] = qi
+                    if not coupled or change <= 1e-14 * scale:
+                        converged = True
+                        break
+                if not converged:
+                    _count_unsettled(counts_out, lane, 1, step)
+                # the forces known before the friction: springs at q_n, dampers at the
+                # trapezoid's known half, contacts (``work`` rows 0-5, per element)
                 for e in range(n_el):
-                    if s[lane, e] == 0.0:
-                        stuck[n_s] = e
-                        n_s += 1
-                for row in range(n_s):
-                    e = stuck[row]
-                    acc = work[4, e]
-                    for f in range(n_el):
-                        if s[lane, f] != 0.0:
-                            acc -= wmat[lane, e, f] * phi[lane, f]
-                    small_b[row] = acc
-                    for cc in range(n_s):
-                        small[row, cc] = wmat[lane, e, stuck[cc]]
-                if n_s > 0:
-                    _solve_small(small, small_b, n_s)
-                    for row in range(n_s):
-                        phi[lane, stuck[row]] = small_b[row]
-                for e in range(n_el):
-                    acc = work[4, e]
-                    for f in range(n_el):
-                        acc -= wmat[lane, e, f] * phi[lane, f]
-                    work[8, e] = acc
-                    work[5, e] = work[1, e] + 0.5 * dt * work[8, e]
-                changed = False
-                moved = 0.0
-                size = 0.0
-                for e in range(n_el):
-                    if s[lane, e] != 0.0:
-                        moved = max(moved, abs(phi[lane, e] - work[6, e]))
-                        size = max(size, abs(phi[lane, e]))
-                    if work[7, e] > 0.0:
-                        continue  # it broke away this step: it slips to the step's end
-                    if s[lane, e] == 0.0:
-                        # stuck, or joined this step: a force past the static limit breaks it away
-                        # (once a step; a join then a break away is a reversal), so that no stuck
-                        # element holds more than its limit
-                        if _exceeds(phi[lane, e], work[2, e]):
-                            s[lane, e] = 1.0 if phi[lane, e] > 0.0 else -1.0
-                            work[7, e] = 1.0
-                            changed = True
-                    elif (
-                        work[7, e] == 0.0
-                        and elements[lane, e, EFRIC] != 0.0
-                        and s[lane, e] * work[5, e] <= 0.0
-                    ):
-                        s[lane, e] = 0.0
-                        work[7, e] = -1.0  # a join
-                        changed = True
-                if not changed and moved <= 1e-13 * size:
-                    settled = True
-                    break
-            if not settled:
-                _count_unsettled(counts_out, lane, 0, step)
-            # the velocities, and a join's momentum-keeping impulse
-            for x in range(n):
-                acc = afree[x]
-                for e in range(n_el):
-                    acc -= ymat[lane, x, e] * phi[lane, e]
-                v[lane, x] = _trapezoid_velocity(v[lane, x], a[lane, x], acc, dt)
-                a[lane, x] = acc
-                q[lane, x] = qn[x]
-            joined = False
-            for e in range(n_el):
-                if work[7, e] < 0.0:
-                    joined = True
-            if joined:
-                # stuck[:n_s] is still the stuck set: the settled pass switched nothing (an
-                # unsettled step refuses the run)
-                for row in range(n_s):
-                    acc = 0.0
-                    for x in range(n):
-                        acc += brows[stuck[row], x] * v[lane, x]
-                    small_b[row] = acc
-                    for cc in range(n_s):
-                        small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
-                _solve_small(small, small_b, n_s)
+                    work[0, e] = _dot_row(brows, e, qn)
+                    work[1, e] = _dot_row(brows, e, vs_)
+                    work[2, e], work[3, e] = _limits(
+                        elements[lane, e, EFS],
+                        elements[lane, e, EFK],
+                        elements[lane, e, ELS],
+                        elements[lane, e, ELK],
+                        work[0, e],
+                    )
                 for x in range(n):
                     acc = 0.0
-                    for row in range(n_s):
-                        acc += mbt[lane, x, stuck[row]] * small_b[row]
-                    v[lane, x] -= acc
+                    for e in range(n_el):
+                        acc -= brows[e, x] * (
+                            elements[lane, e, EK] * work[0, e] + elements[lane, e, EC] * work[1, e]
+                        )
+                    for i in range(n_c):
+                        acc -= prows[i, x] * dq[lane, i]
+                    rhs[x] = acc
+                for x in range(n):
+                    acc = 0.0
+                    for y in range(n):
+                        acc += mats_a[mi, x, y] * rhs[y]
+                    afree[x] = acc
+                for e in range(n_el):
+                    work[4, e] = _dot_row(brows, e, afree)
+                    work[5, e] = work[1, e] + 0.5 * h * work[4, e]
+                # the friction forces in the states the step is taken in: the slipping
+                # ones kinetic at their end rates (passes: the Stribeck law's depend on
+                # them), the stuck ones holding (``work`` rows 6-8)
+                settled = False
+                for _ in range(passes[lane]):
+                    n_s = 0
+                    for e in range(n_el):
+                        work[6, e] = phi[lane, e]
+                        if s[lane, e] == 0.0:
+                            n_s += 1
+                        else:
+                            force, _ = _kinetic(
+                                work[2, e],
+                                work[3, e],
+                                max(s[lane, e] * work[5, e], 0.0),
+                                elements[lane, e, ELAW],
+                                elements[lane, e, EVS],
+                                elements[lane, e, EDEX],
+                            )
+                            phi[lane, e] = s[lane, e] * force
+                    if n_s > 0:
+                        _hold_stuck(mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b)
+                    moved = 0.0
+                    size = 0.0
+                    for e in range(n_el):
+                        acc = work[4, e]
+                        for f in range(n_el):
+                            acc -= mats_w[mi, e, f] * phi[lane, f]
+                        work[8, e] = acc
+                        work[5, e] = work[1, e] + 0.5 * h * work[8, e]
+                        if s[lane, e] != 0.0:
+                            moved = max(moved, abs(phi[lane, e] - work[6, e]))
+                            size = max(size, abs(phi[lane, e]))
+                    if passes[lane] == 1 or moved <= 1e-13 * size:
+                        settled = True
+                        break
+                if not settled:
+                    _count_unsettled(counts_out, lane, 0, step)
+                for x in range(n):
+                    acc = afree[x]
+                    for e in range(n_el):
+                        acc -= mats_y[mi, x, e] * phi[lane, e]
+                    afin[x] = acc
+                # the earliest switch: a stuck element's force past its static limit, a
+                # slipping element's rate at rest
+                first = -1
+                th = 2.0
+                for e in range(n_el):
+                    if elements[lane, e, EFRIC] == 0.0:
+                        continue
+                    the = 2.0
+                    if s[lane, e] == 0.0:
+                        if _exceeds(phi[lane, e], work[2, e]):
+                            the = _breakaway_fraction(phi0[e], phi[lane, e], work[2, e])
+                    elif s[lane, e] * work[5, e] <= 0.0:
+                        r0 = 0.0
+                        ra0 = 0.0
+                        for x in range(n):
+                            r0 += brows[e, x] * v[lane, x]
+                            ra0 += brows[e, x] * a[lane, x]
+                        the = _join_fraction(r0, ra0, work[8, e], h, s[lane, e], fresh[lane, e])
+                    if the < th:
+                        th = the
+                        first = e
+                if first < 0:
+                    break
+                if n_ev == EVENTS_CAP:
+                    _count_unsettled(counts_out, lane, 0, step)
+                    break
+                if n_ev == 0:
+                    for o in range(n_o):
+                        acc = 0.0
+                        for x in range(n):
+                            acc += orows[o, x] * a[lane, x]
+                        out0[o] = acc
+                        out1[o] = acc
+                        a2s[o] = 0.0
+                n_ev += 1
+                _vehicle_event(
+                    lane,
+                    first,
+                    th,
+                    h,
+                    q,
+                    v,
+                    a,
+                    s,
+                    phi,
+                    phi0,
+                    afin,
+                    fresh,
+                    elements,
+                    brows,
+                    mbt,
+                    bmb,
+                    work,
+                    stuck,
+                    small,
+                    small_b,
+                    afr,
+                )
+                # the split trapezoid's piece up to the switch, and the next one's start
+                for o in range(n_o):
+                    acc = 0.0
+                    for x in range(n):
+                        acc += orows[o, x] * afr[x]
+                    a2s[o] += 0.5 * th * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
+                    acc = 0.0
+                    for x in range(n):
+                        acc += orows[o, x] * a[lane, x]
+                    out1[o] = acc
+                done += th * (1.0 - done)
+                if th >= 1.0 or 1.0 - done <= 1e-12:
+                    at_end = True  # switched at the step's end: nothing of it is left
+                    break
+                if th > 0.0:
+                    h = dt * (1.0 - done)
+                    _substep_matrices(
+                        mass[lane],
+                        damp[lane],
+                        brows,
+                        h,
+                        mats_a[rest],
+                        mats_y[rest],
+                        mats_w[rest],
+                        aug,
+                    )
+                    mi = rest
+            if not at_end:
+                for x in range(n):
+                    v[lane, x] = _trapezoid_velocity(v[lane, x], a[lane, x], afin[x], h)
+                    a[lane, x] = afin[x]
+                    q[lane, x] = qn[x]
+                for e in range(n_el):
+                    if fresh[lane, e] != 0.0 and s[lane, e] * work[5, e] < 0.0:
+                        # it broke away and was held at rest (:func:`_join_fraction`)
+                        rate = _dot_row(brows, e, v[lane]) / bmb[lane, e, e]
+                        for x in range(n):
+                            v[lane, x] -= mbt[lane, x, e] * rate
+                    fresh[lane, e] = 0.0
+            if n_ev > 0 and step > n_lead:
+                for o in range(n_o):
+                    acc = 0.0
+                    for x in range(n):
+                        acc += orows[o, x] * a[lane, x]
+                    a2s[o] += 0.5 * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
+                    a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)
             for i in range(n_c):
                 ring[i, slot, lane] = dq[lane, i]
                 ring[i, slot + n_ring, lane] = dq[lane, i]
                 dq_out[lane, i, step] = dq[lane, i]
+                if keep_gaps:
+                    gap_out[lane, i, step] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
             for o in range(n_o):
                 acc = 0.0
                 for x in range(n):

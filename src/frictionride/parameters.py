@@ -1622,15 +1622,6 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
             "their weight",
         )
 
-    if v["vehicle.layout"] != "eighth" and v["run.dt_s"] == "auto":
-        raise ParameterError(
-            "run.dt_s",
-            "auto",
-            f"is for vehicle.layout = eighth, whose step is second order "
-            f"through stick and slip; the {v['vehicle.layout']}'s switches "
-            "fall at the ends of steps (first order): give run.dt_s a number "
-            "(5e-05 s is the paper's)",
-        )
     if v["vehicle.layout"] == "wagon" and v["vehicle.wheelbase_m"] >= v["vehicle.bogie_spacing_m"]:
         raise ParameterError(
             "vehicle.wheelbase_m",

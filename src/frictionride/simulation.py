@@ -818,9 +818,15 @@ def run_vehicle_group(
     n_c, n_el, n_o = len(m0.contacts), len(m0.elements), len(m0.outputs)
     q_start, v_start = m0.start(r_m[:, 0], slope_ms)
     mats = [m.step_matrices(grid.dt_s) for m in models]
-    a_inv, ymat, wmat, mbt, bmb = (np.ascontiguousarray([mt[k] for mt in mats]) for k in range(5))
+    a_inv, ymat, wmat, mbt, bmb, mass, damp = (
+        np.ascontiguousarray([mt[k] for mt in mats]) for k in range(7)
+    )
     acc = np.empty((n_lanes, n_o, n_all))
     dq = np.empty((n_lanes, n_c, n_all))
+    # the wheels' compressions, where some contact is Hertzian (the linear ones' gap is Q0 + dQ)
+    hertz = any(c.law == "hertz" for m in models for c in m.contacts)
+    gap = np.empty((n_lanes, n_c, n_all if hertz else 0))
+    a2 = np.empty((n_lanes, n_o))
     stick = np.empty((n_lanes, n_el, n_all), dtype=np.uint8)
     width = n_all if series is not None else 0
     coords = np.empty((m0.n_coordinates, width))
@@ -842,10 +848,15 @@ def run_vehicle_group(
         wmat,
         mbt,
         bmb,
+        mass,
+        damp,
         grid.dt_s,
+        grid.n_lead,
         acc,
         dq,
+        gap,
         stick,
+        a2,
         coords,
         w,
         ff,
@@ -867,7 +878,9 @@ def run_vehicle_group(
                 grid,
                 acc[lane],
                 dq[lane],
+                gap[lane],
                 stick[lane],
+                a2[lane],
                 counts[lane],
                 profile,
                 numerics,
@@ -919,15 +932,22 @@ def _vehicle_summary(
     grid: TimeGrid,
     acc: np.ndarray,
     dq: np.ndarray,
+    gap: np.ndarray,
     stick: np.ndarray,
+    a2: np.ndarray,
     counts: np.ndarray,
     profile: irregularity.Profile,
     numerics: dict,
     profile_stats: dict,
 ) -> dict:
     """One vehicle's summary: the metrics of the car body's centre (the summary's own keys),
-    of every other car body output (keys with its name), every wheel's contact force and
-    every friction element's sticking, and the kernel's counts."""
+    of every other car body output (keys with its name; each a_eff with the kernel's split
+    trapezoid at the switches, ``a2``), every wheel's contact force and every friction
+    element's sticking, and the kernel's counts. Contact losses (:func:`metrics.
+    contact_losses`, from each wheel's total compression ``gap`` under Hertzian contact,
+    Q0 + dQ under linear): ``contact_loss_*`` the vehicle's, the time during which any wheel
+    is out of contact and the number of such intervals (one wheel's on a one-wheel
+    vehicle), ``contact_loss_time_s_i`` each wheel's."""
     common = dict(
         dt_s=grid.dt_s,
         distance_m=params["run.distance_m"],
@@ -936,6 +956,13 @@ def _vehicle_summary(
         wb_weighting=params["comfort.wb_weighting"],
     )
     section = slice(grid.n_lead, None)
+    gaps = np.array(
+        [
+            gap[i, section] if c.law == "hertz" else c.static_load_n + dq[i, section]
+            for i, c in enumerate(model.contacts)
+        ]
+    )
+    wheel_losses, (loss_steps, loss_time, loss_events) = metrics.contact_losses(gaps)
     # every wheel's contact force; the car body's spectral measures once, with the first
     per_contact = [
         metrics.summarize_contact(
@@ -945,13 +972,20 @@ def _vehicle_summary(
             dt_s=grid.dt_s,
             static_load_n=c.static_load_n,
             n_lead=grid.n_lead,
+            contact_loss=wheel_losses[i],
         )
         if i
         else None
         for i, c in enumerate(model.contacts)
     ]
     main = metrics.summarize(
-        ac=acc[0], stick=stick[0], dq=dq[0], static_load_n=model.contacts[0].static_load_n, **common
+        ac=acc[0],
+        stick=stick[0],
+        dq=dq[0],
+        static_load_n=model.contacts[0].static_load_n,
+        a2_correction=float(a2[0]),
+        contact_loss=wheel_losses[0],
+        **common,
     )
     per_contact[0] = main
     summary = {
@@ -978,12 +1012,11 @@ def _vehicle_summary(
     # the wheels: the extremes over all of them, and each one's
     summary["dq_min_n"] = float(min(s["dq_min_n"] for s in per_contact))
     summary["dq_max_n"] = float(max(s["dq_max_n"] for s in per_contact))
-    # a vehicle's contact losses summed over its wheels: steps, events and time alike (each
-    # wheel's time is contact_loss_time_s_i)
-    for key in ("contact_loss_steps", "contact_loss_events"):
-        summary[key] = int(sum(s[key] for s in per_contact))
-    summary["contact_loss_time_s"] = float(sum(s["contact_loss_time_s"] for s in per_contact))
-    summary["contact_loss"] = bool(any(s["contact_loss"] for s in per_contact))
+    # the vehicle's contact losses: any wheel out (each wheel's time is contact_loss_time_s_i)
+    summary["contact_loss_steps"] = loss_steps
+    summary["contact_loss_time_s"] = loss_time * grid.dt_s
+    summary["contact_loss_events"] = loss_events
+    summary["contact_loss"] = bool(loss_steps > 0 or loss_events > 0)
     for i, s in enumerate(per_contact):
         summary[f"dq_min_n_{i + 1}"] = s["dq_min_n"]
         summary[f"dq_max_n_{i + 1}"] = s["dq_max_n"]
@@ -995,6 +1028,7 @@ def _vehicle_summary(
             stick=stick[0],
             dq=dq[0],
             static_load_n=model.contacts[0].static_load_n,
+            a2_correction=float(a2[o]),
             **common,
         )
         for key in _OUTPUT_METRICS:
@@ -1007,8 +1041,8 @@ def _vehicle_summary(
 
 def vehicle_numerics(params: Parameters, grid: TimeGrid, green, conv, coupling: Coupling) -> dict:
     """:func:`numerics_summary` of a vehicle with several wheels, with its coupling and the
-    order of its switches (1: they fall at the end of a step)."""
-    return {**numerics_summary(params, grid, green, conv), **coupling.summary(), "switch_order": 1}
+    order of its switches (2: each is located inside its step)."""
+    return {**numerics_summary(params, grid, green, conv), **coupling.summary(), "switch_order": 2}
 
 
 def vehicle_series_frame(grid: TimeGrid, params: Parameters, r_m: np.ndarray, series: dict):

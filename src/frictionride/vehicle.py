@@ -170,15 +170,17 @@ class Vehicle:
     def step_matrices(self, dt_s: float) -> tuple[np.ndarray, ...]:
         """The matrices of the kernel's step at ``dt_s`` (:func:`kernel.run_vehicle_lanes`):
         A^-1 with A = M + dt/2 B^T C B (the damper taken trapezoidally), Y = A^-1 B^T,
-        W = B Y, M^-1 B^T and B M^-1 B^T (the joins' projection)."""
+        W = B Y, M^-1 B^T and B M^-1 B^T (a switch's jump and a join's projection), then M
+        and B^T C B themselves (for the rest of a step after a switch)."""
         m = self.mass_matrix()
         b = self.element_rows()
         c = np.array([e.damping_ns_per_m for e in self.elements])
-        a = m + 0.5 * dt_s * arithmetic.matmul(b.T * c, b)
+        bcb = arithmetic.matmul(b.T * c, b)
+        a = m + 0.5 * dt_s * bcb
         a_inv = arithmetic.inv(a)
         y = arithmetic.matmul(a_inv, b.T)
         m_inv_bt = arithmetic.solve(m, b.T)
-        return a_inv, y, arithmetic.matmul(b, y), m_inv_bt, arithmetic.matmul(b, m_inv_bt)
+        return a_inv, y, arithmetic.matmul(b, y), m_inv_bt, arithmetic.matmul(b, m_inv_bt), m, bcb
 
     def start(self, r0_m: np.ndarray, slope0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates and velocities at the start: every wheel on the profile (``r0_m``,

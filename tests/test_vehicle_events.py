@@ -1,0 +1,200 @@
+"""The vehicle kernel's switches and contact losses, located inside the step.
+
+1. Convergence through stick and slip: a_eff of the bogie and the wagon at halving steps
+   falls at second order (each switch located inside its step, the rest of the step taken
+   in the new state), and the switches are the same at every step.
+2. ``run.dt_s = auto`` for the bogie and the wagon: within ``run.accuracy`` of a run at a
+   quarter of its step.
+3. A vehicle's contact losses (frictionride.metrics.contact_losses): against a naive
+   reference that samples every wheel's gap finely between the kernel's samples; Hertz on a
+   wagon never pulls; on a bogie, the vehicle's time between the longest wheel's and the
+   wheels' sum; on the paper's eighth, the lanes kernel's located time.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from frictionride import metrics, simulate, simulation, spec as spec_mod, sweep, vehicle
+from frictionride.parameters import resolve
+
+# --------------------------------------------------------------------------------------------
+# 1. convergence through stick and slip
+
+#: halving steps from twice the paper's
+LADDER_S = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
+FRICTION_KN = (1.0, 1.5, 2.5)
+
+
+def _ladder(preset, kmh):
+    """a_eff and slip events at every step of LADDER_S, one lane per friction level; no
+    lead-in, so that the evaluated section starts at t = 0 at every step (a lead-in rounded
+    up to whole steps moves the section's start by up to a step: first order)."""
+    out = {}
+    for dt in LADDER_S:
+        fixed = {
+            "run.speed_kmh": kmh,
+            "run.distance_m": 40.0,
+            "run.lead_in_m": 0.0,
+            "run.dt_s": dt,
+            "irregularity.seed": 2,
+        }
+        axes = {"static_friction_kn": list(FRICTION_KN)}
+        (task,) = sweep.plan(spec_mod.SweepSpec("ladder", preset, fixed, axes))
+        out[dt] = sweep.prepare_group(task).run(slice(0, len(FRICTION_KN)))
+    return out
+
+
+@pytest.mark.parametrize("kmh", [80.0, 120.0])
+@pytest.mark.parametrize("preset", ["bogie", "wagon"])
+def test_stick_slip_converges_at_second_order(preset, kmh):
+    """The differences of a_eff between successive halvings fall fourfold (second order);
+    switches at the ends of steps fall twofold. Measured orders in the closing table of
+    docs/theory/vehicles.md; the test asks the median of each ladder's two observed orders
+    over the friction levels to be above 1.6, and no run's differences to grow."""
+    runs = _ladder(preset, kmh)
+    orders = []
+    for k in range(len(FRICTION_KN)):
+        a = np.array([runs[dt][k]["a_eff_ms2"] for dt in LADDER_S])
+        events = {runs[dt][k]["slip_events"] for dt in LADDER_S}
+        assert len(events) == 1 and events.pop() > 2, (k, events)
+        assert 0.0 < runs[LADDER_S[-1]][k]["stick_fraction"] < 1.0
+        d = np.abs(np.diff(a))
+        assert d[-1] < d[0], (k, d)
+        orders.extend(np.log2(d[:-1] / d[1:]))
+    assert np.median(orders) > 1.6, orders
+    assert all(r["switch_order"] == 2 for r in runs[LADDER_S[0]])
+
+
+# --------------------------------------------------------------------------------------------
+# 2. the automatic step
+
+
+@pytest.mark.parametrize("preset", ["bogie", "wagon"])
+def test_the_automatic_step_meets_its_accuracy_on_the_vehicles(preset):
+    """run.dt_s = auto (which was refused for the bogie and the wagon while their switches
+    fell at the ends of steps): a_eff within run.accuracy (1e-3) of the same run at a
+    quarter of the step, in stick-slip at 120 km/h."""
+    ov = {"run.speed_kmh": 120.0, "static_friction_kn": 1.5, "run.distance_m": 60.0}
+    auto = resolve(preset, {**ov, "run.dt_s": "auto"})
+    summary, _ = simulation.simulate_vehicle(auto, series=False)
+    fine = resolve(preset, {**ov, "run.dt_s": auto.dt_s / 4})
+    reference, _ = simulation.simulate_vehicle(fine, series=False)
+    assert 0.0 < summary["stick_fraction"] < 1.0 and summary["slip_events"] > 5
+    error = abs(summary["a_eff_ms2"] / reference["a_eff_ms2"] - 1.0)
+    assert error < auto["run.accuracy"], error
+    assert summary["dt_accuracy"] == auto["run.accuracy"]
+
+
+# --------------------------------------------------------------------------------------------
+# 3. contact losses
+
+
+def _naive_losses(gaps, fine=4000):
+    """Every wheel's gap sampled ``fine`` times per step (midpoints, linear between the
+    samples): the time in steps any wheel is out, and the number of intervals it is."""
+    n_c, n = gaps.shape
+    u = (np.arange(fine) + 0.5) / fine
+    dense = gaps[:, :-1, None] + (gaps[:, 1:, None] - gaps[:, :-1, None]) * u
+    out = (dense <= 0.0).any(axis=0).ravel()
+    time = out.sum() / fine
+    starts = np.count_nonzero(out[1:] & ~out[:-1]) + int(out[0])
+    return time, starts
+
+
+def test_contact_losses_against_fine_sampling():
+    """Three wheels' gaps that cross zero often, alone and together, some losses
+    overlapping, some one wheel's ending where another's begins inside a step: the time
+    any wheel is out to the fine sampling's resolution (a crossing's share at most half a
+    sample of 1/4000 step), the number of intervals exactly, and each wheel's own time."""
+    rng = np.random.default_rng(7)
+    n = 300
+    t = np.arange(n)
+    gaps = np.array(
+        [np.sin(0.11 * t + p) + 0.6 + 0.4 * rng.standard_normal(n) for p in (0.0, 1.9, 4.1)]
+    )
+    gaps[:, 0] = 1.0  # in contact at the first sample, as the reference's count assumes
+    wheels, (steps, time, events) = metrics.contact_losses(gaps)
+    want_time, want_events = _naive_losses(gaps)
+    crossings = np.count_nonzero(np.diff(np.sign(gaps), axis=1))
+    assert events == want_events and events > 10
+    assert abs(time - want_time) <= crossings / 4000.0, (time, want_time)
+    assert steps == int(np.count_nonzero((gaps <= 0.0).any(axis=0)))
+    for i, (w_time, w_events) in enumerate(wheels):
+        one_time, one_events = _naive_losses(gaps[i : i + 1])
+        assert w_events == one_events
+        assert abs(w_time - one_time) <= crossings / 4000.0
+    assert max(w for w, _ in wheels) <= time <= sum(w for w, _ in wheels)
+
+
+#: A rough track at 160 km/h under Hertzian contact: wheels leave the rail.
+ROUGH_HERTZ = {
+    "run.speed_kmh": 160.0,
+    "static_friction_kn": 2.0,
+    "run.distance_m": 60.0,
+    "irregularity.rms_mm": 10.0,
+    "irregularity.wavelength_min_m": 1.0,
+    "contact.law": "hertz",
+}
+
+
+def test_hertz_on_a_wagon_never_pulls():
+    """Under Hertzian contact a wheel's force Q0 + dQ is never negative: at every sample of
+    every wheel of a wagon on a rough track at 160 km/h, dQ >= -Q0 (exactly -Q0 in flight),
+    and each wheel's dq_min_n_i says the same. The run must lose contact somewhere, so that
+    the bound is met by flight and not only by a light track."""
+    ov = ROUGH_HERTZ
+    params = resolve("wagon", ov)
+    summary, frame = simulation.simulate_vehicle(params, series=True)
+    model = vehicle.build(params)
+    flights = 0
+    for i, contact in enumerate(model.contacts):
+        q0 = contact.static_load_n
+        dq = frame[f"dq_n_{i + 1}"].to_numpy()
+        assert q0 > 0 and np.min(dq) >= -q0, (i, np.min(dq), q0)
+        assert summary[f"dq_min_n_{i + 1}"] >= -q0
+        flights += int(np.count_nonzero(dq == -q0))
+        if summary[f"contact_loss_time_s_{i + 1}"] > 0:
+            assert np.min(dq) == -q0, i  # in flight the wheel carries nothing
+    assert summary["contact_loss"] and flights > 0
+
+
+def test_a_vehicles_contact_loss_is_the_time_any_wheel_is_out():
+    """A bogie on a rough track at 160 km/h under Hertzian contact loses contact at both
+    wheels: the vehicle's time without contact lies between the longest wheel's and their
+    sum (the wheels are out together some of the time), and the vehicle's intervals are no
+    more than the wheels' together."""
+    ov = ROUGH_HERTZ
+    summary, _ = simulation.simulate_vehicle(resolve("bogie", ov), series=False)
+    times = [summary[f"contact_loss_time_s_{i}"] for i in (1, 2)]
+    assert all(t > 0 for t in times) and summary["contact_loss"]
+    assert max(times) < summary["contact_loss_time_s"] < sum(times)
+    assert 0 < summary["contact_loss_events"]
+    assert summary["contact_loss_steps"] * simulation.time_grid(
+        resolve("bogie", ov)
+    ).dt_s == pytest.approx(summary["contact_loss_time_s"], rel=0.2)
+    assert math.isfinite(summary["a_eff_ms2"])
+
+
+def test_the_vehicle_kernel_locates_the_eighths_losses_as_the_lanes_kernel_does():
+    """The paper's eighth through the vehicle kernel, without friction, under Hertzian
+    contact on a rough track at 160 km/h: its wheel leaves the rail three times, and the
+    time without contact is the lanes kernel's, which locates each loss and re-contact on
+    the compression between samples (measured 1.8e-12 apart; the force Q0 + dQ, which
+    stays at 0 in flight, would lose up to a step at each end of every flight: 1e-3)."""
+    ov = {
+        "run.speed_kmh": 160.0,
+        "vehicle.friction": False,
+        "run.distance_m": 60.0,
+        "irregularity.rms_mm": 10.0,
+        "irregularity.wavelength_min_m": 1.0,
+        "contact.law": "hertz",
+    }
+    fast = simulate("paper", ov).summary
+    general, _ = simulation.simulate_vehicle(resolve("paper", ov), series=False)
+    assert fast["contact_loss_events"] >= 2
+    for key in ("contact_loss_events", "contact_loss_steps"):
+        assert general[key] == fast[key], key
+    assert general["contact_loss_time_s_1"] == general["contact_loss_time_s"]
+    assert abs(general["contact_loss_time_s"] / fast["contact_loss_time_s"] - 1.0) < 1e-9
