@@ -446,13 +446,18 @@ def test_far_apart_contacts_linear(track):
 
 @pytest.mark.parametrize("track", ["rigid", "beam"])
 def test_far_apart_contacts_stick_slip(track):
-    """a_eff of each car body against the eighth alone: measured 1e-14 against the general
-    kernel (the same switches), 5e-6 to 1.1e-5 against the fast one."""
+    """a_eff of each car body against the eighth alone, both kernels locating every switch
+    inside its step: measured 1.1e-6 and 3.6e-7 (rigid; 220 slip events) and 1.5e-11 and
+    2.4e-10 (beam) against the general kernel, 1.1e-6, 3.3e-7, 3.1e-9 and 2.7e-9 against
+    the fast one. A switch of one eighth splits the step of both (the rest of the step
+    taken again from the switch), which moves the other's last bits, and stick-slip makes
+    that 1e-6 over 200 m on the undamped rigid track (when the switches fell at the ends of
+    steps: 1e-14 against the general kernel, 5e-6 to 1.1e-5 against the fast one)."""
     summary, diffs, a_eff_diffs = _check_independent(track, {"static_friction_kn": 1.5})
     assert 0.0 < summary["stick_fraction"] < 1.0
     for name, (general, fast) in a_eff_diffs.items():
-        assert general < 1e-3, (name, general)
-        assert fast < 1e-3, (name, fast)
+        assert general < 2e-5, (name, general)
+        assert fast < 2e-5, (name, fast)
 
 
 # --------------------------------------------------------------------------------------------
