@@ -437,6 +437,26 @@ def test_workers_do_not_outlive_a_killed_sweep(tmp_path, delay_s):
     assert not left, f"workers {left} outlived the killed sweep by 10 s"
 
 
+def test_a_folder_of_something_else_is_refused_and_one_being_made_is_joined(tmp_path, capsys):
+    """--out naming a folder that holds anything but a sweep is refused (exit 2, untouched);
+    one that holds only what a sweep makes before its spec is in place (an empty runs/ and
+    the spec's temporary file: another sweep of the same folder starting a moment earlier,
+    the race two concurrent sweeps ran into) is joined, and the sweep completes."""
+    spec = _spec(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    line = _refused(capsys, "sweep", spec, "--out", other, "--quiet", key="--out")
+    assert "is not a sweep folder" in line
+    assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
+    making = tmp_path / "making"
+    (making / folder.RUNS).mkdir(parents=True)
+    (making / f".{folder.SPEC_FILE}.abc123.tmp").write_text("")
+    code, out, err = _main(capsys, "sweep", spec, "--out", making, "--quiet")
+    assert code == 0, err
+    assert (making / folder.SPEC_FILE).exists() and any((making / folder.RUNS).iterdir())
+
+
 def test_two_sweeps_of_one_folder_never_compute_a_group_twice(tmp_path):
     spec = _spec(tmp_path, SLOW)
     out = tmp_path / "o"

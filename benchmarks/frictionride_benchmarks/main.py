@@ -15,7 +15,7 @@ import frictionride
 from .accuracy import accuracy
 from .cold_warm import cold_warm
 from .common import HERE
-from .convergence import convergence
+from .convergence import convergence, vehicle_convergence
 from .fastmath import fastmath
 from .growth import growth
 from .laws import laws
@@ -36,6 +36,7 @@ SECTIONS = {
     "growth": growth,
     "accuracy": accuracy,
     "convergence": convergence,
+    "vehicle_convergence": vehicle_convergence,
     "throughput": throughput,
     "pace": pace,
     "vehicles": vehicles,
@@ -92,7 +93,8 @@ def main(argv=None):
         metavar="SECTION",
         help="run one section and print its JSON "
         "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-        "throughput, pace, vehicles, tracks, roofline); nothing is written",
+        "vehicle_convergence, throughput, pace, vehicles, tracks, roofline); nothing is "
+        "written",
     )
     args = ap.parse_args(argv)
     if args.only:

@@ -128,6 +128,26 @@ def markdown(res):
                 f"{row['exponential_terms']} | {row['fit_error']:.1e} | "
                 f"{row['a_eff_ms2']:.9f} | {orders} |"
             )
+    vc = res.get("vehicle_convergence")
+    if vc:
+        steps = ", ".join(f"{dt:g}" for dt in vc["steps_s"])
+        lines += [
+            "",
+            f"Vehicles through stick–slip, a_eff at dt = {steps} s (40 m from t = 0, seed 2):",
+            "",
+            "| vehicle | speed [km/h] | Fs [kN] | a_eff [m/s²] | differences [m/s²] | "
+            "observed orders | slip events |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for row in vc["rows"]:
+            diffs = ", ".join(f"{d:.1e}" for d in row["differences_ms2"])
+            orders = ", ".join(f"{p:.2f}" for p in row["orders"])
+            events = sorted(set(row["slip_events"]))
+            lines.append(
+                f"| {row['vehicle']} | {row['speed_kmh']:g} | {row['static_friction_kn']:g} | "
+                f"{row['a_eff_ms2']:.9f} | {diffs} | {orders} | "
+                f"{', '.join(map(str, events))} |"
+            )
     if res.get("fastmath"):
         lines += [
             "",

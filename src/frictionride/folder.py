@@ -325,13 +325,28 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
                     "pass --overwrite to replace them",
                 )
             return True
-    elif directory.exists() and any(directory.iterdir()) and not overwrite:
+    elif directory.exists() and not _being_made(directory) and not overwrite:
         raise SweepDirectoryError(
             "--out",
             str(directory),
             "exists and is not a sweep folder; choose another folder or pass --overwrite",
         )
     return False
+
+
+def _being_made(directory: Path) -> bool:
+    """Whether ``directory`` holds nothing, or only what :func:`prepare_directory` makes
+    before the spec is in place (an empty ``runs/``, the spec's and its checksum's temporary
+    files, the checksum): another sweep of it is making it now, and this one may join it."""
+    spec_file = directory / SPEC_FILE
+    ours = (f".{SPEC_FILE}.", f".{storage.checksum_path(spec_file).name}.")
+    for entry in directory.iterdir():
+        if entry.name == RUNS and entry.is_dir() and not any(entry.iterdir()):
+            continue
+        if entry.name == storage.checksum_path(spec_file).name or entry.name.startswith(ours):
+            continue
+        return False
+    return True
 
 
 def _spec_file_damaged(spec_file: Path) -> str | None:
