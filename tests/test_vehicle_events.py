@@ -9,6 +9,8 @@
    reference that samples every wheel's gap finely between the kernel's samples; Hertz on a
    wagon never pulls; on a bogie, the vehicle's time between the longest wheel's and the
    wheels' sum; on the paper's eighth, the lanes kernel's located time.
+4. The bogie in stick-slip against tests/naive_stick_slip.py, an event-driven reference
+   integrated by scipy: second-order convergence of the motion, the same switches.
 """
 
 import math
@@ -198,3 +200,68 @@ def test_the_vehicle_kernel_locates_the_eighths_losses_as_the_lanes_kernel_does(
         assert general[key] == fast[key], key
     assert general["contact_loss_time_s_1"] == general["contact_loss_time_s"]
     assert abs(general["contact_loss_time_s"] / fast["contact_loss_time_s"] - 1.0) < 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# 4. an independent stick-slip reference
+
+
+def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
+    """The bogie on a rigid track, both friction elements in stick-slip (Fs 2 kN) over a
+    ramped sine profile for 2 s, against tests/naive_stick_slip.py: the same model written
+    again in the naive vehicle's own coordinates and integrated by scipy's DOP853 between
+    the switches scipy locates (131 of them; the reference itself agrees with its run at a
+    hundred times looser tolerance to 8e-9 of the frame's largest bounce). The kernel's frame
+    bounce follows it at second order: measured 1.7e-3, 3.1e-4 and 7.5e-5 of the largest
+    bounce at dt = 1e-4, 5e-5 and 2.5e-5 s (the contact spring's (omega dt)^2 / 12 on the
+    rigid track), the same 66 break-aways at every step. (At higher friction the motion is
+    chaotic: Fs 3 kN moves the reference's own switches between tolerances.)"""
+    import naive_stick_slip as nss
+    import naive_vehicle as nv
+    from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M, _sine_run
+
+    errors, events = [], set()
+    for dt in (1e-4, 5e-5, 2.5e-5):
+        ov = {
+            "track.model": "rigid",
+            "static_friction_kn": 2.0,
+            "run.speed_kmh": 80.0,
+            "run.dt_s": dt,
+        }
+        params, t, series, summary, x, _ = _sine_run("bogie", ov, WAVELENGTHS_M, duration_s=2.0)
+        if dt == 1e-4:
+            shift = x - x.min()
+
+            def profile(tt):
+                ramp = nv.smooth_ramp(tt, 1.0)
+                return np.array(
+                    [
+                        ramp
+                        * sum(
+                            AMPLITUDE_M * np.sin(2 * np.pi * (params.speed_ms * tt + s) / lam)
+                            for lam in WAVELENGTHS_M
+                        )
+                        for s in shift
+                    ]
+                )
+
+            reference = nss.StickSlipVehicle(
+                nv.naive_bogie(params),
+                params["vehicle.contact_stiffness_n_per_m"],
+                params.static_friction_n,
+                params.kinetic_friction_n,
+                profile,
+            )
+            t_ref = t
+            q_ref, _, switches = reference.run(t_ref)
+            scale = np.max(np.abs(q_ref[0]))
+        every = int(round(1e-4 / dt))
+        frame_z = series["coordinates"][0, ::every]
+        assert frame_z.size == t_ref.size
+        errors.append(np.max(np.abs(frame_z - q_ref[0])) / scale)
+        events.add(summary["slip_events"])
+    assert len(events) == 1, events  # the same switches at every step
+    (n_events,) = events
+    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
