@@ -122,10 +122,10 @@ MUTANTS = [
     Mutant(
         "vehicle_contact_inverse_transposed",
         KERNEL,
-        "                lin_inv[lane, i, jc] = rhs_c[i]",
-        "                lin_inv[lane, jc, i] = rhs_c[i]",
+        "            out[x, j] = b[x]",
+        "            out[j, x] = b[x]",
         ("tests/test_vehicles.py",),
-        why="the coupled linear contacts solved by the transposed inverse",
+        why="the coupled linear contacts (and a step's rest) solved by the transposed inverse",
     ),
     Mutant(
         "layered_pad_damping_sign",

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from frictionride import metrics, simulate, simulation, spec as spec_mod, sweep, vehicle
+from frictionride import convergence, metrics, simulate, simulation, vehicle
 from frictionride.parameters import resolve
 
 # --------------------------------------------------------------------------------------------
@@ -29,25 +29,6 @@ LADDER_S = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
 FRICTION_KN = (1.0, 1.5, 2.5)
 
 
-def _ladder(preset, kmh):
-    """a_eff and slip events at every step of LADDER_S, one lane per friction level; no
-    lead-in, so that the evaluated section starts at t = 0 at every step (a lead-in rounded
-    up to whole steps moves the section's start by up to a step: first order)."""
-    out = {}
-    for dt in LADDER_S:
-        fixed = {
-            "run.speed_kmh": kmh,
-            "run.distance_m": 40.0,
-            "run.lead_in_m": 0.0,
-            "run.dt_s": dt,
-            "irregularity.seed": 2,
-        }
-        axes = {"static_friction_kn": list(FRICTION_KN)}
-        (task,) = sweep.plan(spec_mod.SweepSpec("ladder", preset, fixed, axes))
-        out[dt] = sweep.prepare_group(task).run(slice(0, len(FRICTION_KN)))
-    return out
-
-
 @pytest.mark.parametrize("kmh", [80.0, 120.0])
 @pytest.mark.parametrize("preset", ["bogie", "wagon"])
 def test_stick_slip_converges_at_second_order(preset, kmh):
@@ -55,7 +36,7 @@ def test_stick_slip_converges_at_second_order(preset, kmh):
     switches at the ends of steps fall twofold. Measured orders in the closing table of
     docs/theory/vehicles.md; the test asks the median of each ladder's two observed orders
     over the friction levels to be above 1.6, and no run's differences to grow."""
-    runs = _ladder(preset, kmh)
+    runs = convergence.vehicle_ladder(preset, kmh, FRICTION_KN, LADDER_S)
     orders = []
     for k in range(len(FRICTION_KN)):
         a = np.array([runs[dt][k]["a_eff_ms2"] for dt in LADDER_S])

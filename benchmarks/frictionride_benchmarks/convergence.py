@@ -34,24 +34,13 @@ def vehicle_convergence(quick):
     of a case side by side, one sweep group per step): the successive differences, the
     observed orders log2(d_i / d_{i+1}) and the slip events at every step, per vehicle,
     speed and Fs. tests/test_vehicle_events.py asserts the orders on the first four steps."""
-    from frictionride import spec as spec_mod, sweep
+    from frictionride.convergence import vehicle_ladder
 
     steps = VEHICLE_STEPS_S[:3] if quick else VEHICLE_STEPS_S
     rows = []
     for preset in ("bogie", "wagon"):
         for kmh in (80.0, 120.0):
-            runs = {}
-            for dt in steps:
-                fixed = {
-                    "run.speed_kmh": kmh,
-                    "run.distance_m": 40.0,
-                    "run.lead_in_m": 0.0,
-                    "run.dt_s": dt,
-                    "irregularity.seed": 2,
-                }
-                axes = {"static_friction_kn": list(VEHICLE_FRICTION_KN)}
-                (task,) = sweep.plan(spec_mod.SweepSpec("orders", preset, fixed, axes))
-                runs[dt] = sweep.prepare_group(task).run(slice(0, len(VEHICLE_FRICTION_KN)))
+            runs = vehicle_ladder(preset, kmh, VEHICLE_FRICTION_KN, steps)
             for k, fs in enumerate(VEHICLE_FRICTION_KN):
                 a = [runs[dt][k]["a_eff_ms2"] for dt in steps]
                 d = [abs(x - y) for x, y in zip(a, a[1:])]

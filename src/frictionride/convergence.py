@@ -95,3 +95,35 @@ def study(
             d0, d1 = rows[i - 1][diff], rows[i][diff]
             rows[i][order] = math.log2(d0 / d1) if d0 > 0 and d1 > 0 else math.nan
     return pd.DataFrame(rows)
+
+
+def vehicle_ladder(
+    preset: str,
+    speed_kmh: float,
+    friction_kn,
+    steps_s,
+    distance_m: float = 40.0,
+    seed: int = 2,
+) -> dict[float, list[dict]]:
+    """A vehicle of several wheels (or any preset) at every step of ``steps_s``: for each
+    step, the summaries of its runs at the friction levels ``friction_kn`` (kN), run side by
+    side as one sweep group. No lead-in, so that the evaluated section starts at t = 0 at
+    every step (a lead-in rounded up to whole steps would move its start by up to a step,
+    a first-order difference)."""
+    from .execution import prepare_group
+    from .planning import plan
+    from .spec import SweepSpec
+
+    axes = {"static_friction_kn": [float(f) for f in friction_kn]}
+    out = {}
+    for dt in steps_s:
+        fixed = {
+            "run.speed_kmh": speed_kmh,
+            "run.distance_m": distance_m,
+            "run.lead_in_m": 0.0,
+            "run.dt_s": dt,
+            "irregularity.seed": seed,
+        }
+        (task,) = plan(SweepSpec("ladder", preset, fixed, axes))
+        out[dt] = prepare_group(task).run(slice(0, len(axes["static_friction_kn"])))
+    return out

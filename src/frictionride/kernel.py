@@ -1338,37 +1338,31 @@ EVENTS_CAP = 16
 
 
 @kernel
-def _substep_matrices(mass, damp, brows, h, a_inv, ymat, wmat, aug):
+def _invert(mat, out, a, b):
+    """out = mat^-1 (n x n), column by column by :func:`_solve_small` (a, n x n, and b, n:
+    its scratch)."""
+    n = mat.shape[0]
+    for j in range(n):
+        for x in range(n):
+            for y in range(n):
+                a[x, y] = mat[x, y]
+            b[x] = 1.0 if x == j else 0.0
+        _solve_small(a, b, n)
+        for x in range(n):
+            out[x, j] = b[x]
+
+
+@kernel
+def _substep_matrices(mass, damp, brows, h, a_inv, ymat, wmat, amat, sa, sb):
     """The step's matrices (:meth:`frictionride.vehicle.Vehicle.step_matrices`) for a step
-    of h: A^-1 with A = M + h/2 B^T C B (``damp``), Y = A^-1 B^T and W = B Y, into a_inv,
-    ymat and wmat, by Gauss-Jordan elimination with partial pivoting (``aug``, n x 2n, its
-    scratch). For the rest of a step after a switch inside it."""
+    of h: A^-1 with A = M + h/2 B^T C B (``damp``; :func:`_invert`, amat, sa, sb its
+    scratch), Y = A^-1 B^T and W = B Y, into a_inv, ymat and wmat. For the rest of a step
+    after a switch inside it."""
     n = mass.shape[0]
     for x in range(n):
         for y in range(n):
-            aug[x, y] = mass[x, y] + 0.5 * h * damp[x, y]
-            aug[x, n + y] = 1.0 if x == y else 0.0
-    for col in range(n):
-        piv = col
-        for row in range(col + 1, n):
-            if abs(aug[row, col]) > abs(aug[piv, col]):
-                piv = row
-        if piv != col:
-            for cc in range(2 * n):
-                tmp = aug[col, cc]
-                aug[col, cc] = aug[piv, cc]
-                aug[piv, cc] = tmp
-        inv_p = 1.0 / aug[col, col]
-        for cc in range(2 * n):
-            aug[col, cc] *= inv_p
-        for row in range(n):
-            if row != col and aug[row, col] != 0.0:
-                f = aug[row, col]
-                for cc in range(2 * n):
-                    aug[row, cc] -= f * aug[col, cc]
-    for x in range(n):
-        for y in range(n):
-            a_inv[x, y] = aug[x, n + y]
+            amat[x, y] = mass[x, y] + 0.5 * h * damp[x, y]
+    _invert(amat, a_inv, sa, sb)
     for x in range(n):
         for e in range(brows.shape[0]):
             acc = 0.0
@@ -1656,6 +1650,7 @@ def run_vehicle_lanes(
     # directly: (I + K_H C0)^-1, made once (uncoupled wheels keep each one's own quotient)
     direct = np.zeros(n_lanes, dtype=np.bool_)
     lin_inv = np.zeros((n_lanes, n_c, n_c))
+    lin = np.empty((n_c, n_c))
     col = np.empty((n_c, n_c))
     rhs_c = np.empty(n_c)
     for lane in range(n_lanes):
@@ -1666,14 +1661,10 @@ def run_vehicle_lanes(
         direct[lane] = coupled and linear
         if not direct[lane]:
             continue
-        for jc in range(n_c):
-            for i in range(n_c):
-                for j in range(n_c):
-                    col[i, j] = (1.0 if i == j else 0.0) + contacts[lane, i, CKH] * c0mat[i, j]
-                rhs_c[i] = 1.0 if i == jc else 0.0
-            _solve_small(col, rhs_c, n_c)
-            for i in range(n_c):
-                lin_inv[lane, i, jc] = rhs_c[i]
+        for i in range(n_c):
+            for j in range(n_c):
+                lin[i, j] = (1.0 if i == j else 0.0) + contacts[lane, i, CKH] * c0mat[i, j]
+        _invert(lin, lin_inv[lane], col, rhs_c)
     # the step's matrices, with a last slot for the rest of a step after a switch
     mats_a = np.empty((n_lanes + 1, n, n))
     mats_y = np.empty((n_lanes + 1, n, n_el))
@@ -1682,7 +1673,9 @@ def run_vehicle_lanes(
     mats_y[:n_lanes] = ymat
     mats_w[:n_lanes] = wmat
     rest = n_lanes
-    aug = np.empty((n, 2 * n))
+    amat = np.empty((n, n))
+    sa = np.empty((n, n))
+    sb = np.empty(n)
     # the friction forces' passes: one where no kinetic force depends on its rate
     passes = np.ones(n_lanes, dtype=np.int64)
     for lane in range(n_lanes):
@@ -1971,7 +1964,9 @@ def run_vehicle_lanes(
                         mats_a[rest],
                         mats_y[rest],
                         mats_w[rest],
-                        aug,
+                        amat,
+                        sa,
+                        sb,
                     )
                     mi = rest
             if not at_end:
@@ -1986,11 +1981,15 @@ def run_vehicle_lanes(
                         for x in range(n):
                             v[lane, x] -= mbt[lane, x, e] * rate
                     fresh[lane, e] = 0.0
+            for o in range(n_o):
+                acc = 0.0
+                for x in range(n):
+                    acc += orows[o, x] * a[lane, x]
+                acc_out[lane, o, step] = acc
             if n_ev > 0 and step > n_lead:
+                # the split trapezoid's last piece, to the step's end
                 for o in range(n_o):
-                    acc = 0.0
-                    for x in range(n):
-                        acc += orows[o, x] * a[lane, x]
+                    acc = acc_out[lane, o, step]
                     a2s[o] += 0.5 * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
                     a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)
             for i in range(n_c):
@@ -1999,11 +1998,6 @@ def run_vehicle_lanes(
                 dq_out[lane, i, step] = dq[lane, i]
                 if keep_gaps:
                     gap_out[lane, i, step] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
-            for o in range(n_o):
-                acc = 0.0
-                for x in range(n):
-                    acc += orows[o, x] * a[lane, x]
-                acc_out[lane, o, step] = acc
             for e in range(n_el):
                 stick_out[lane, e, step] = 1 if s[lane, e] == 0.0 else 0
             if record and lane == 0:
