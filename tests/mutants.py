@@ -53,6 +53,7 @@ class Mutant:
 
 
 VEHICLE_EVENTS = "tests/test_vehicle_events.py"
+SOLVES = "tests/test_solves.py"
 
 MUTANTS = [
     Mutant(
@@ -326,6 +327,47 @@ MUTANTS = [
         ),
         must_kill=True,
         why="the first sample's stick flag not counted",
+    ),
+    Mutant(
+        "coupled_contacts_flight_carries",
+        KERNEL,
+        "                else -contacts[i, CQ0]",
+        "                else 0.0",
+        (SOLVES,),
+        why="a coupled Hertzian wheel in flight given its static load",
+    ),
+    Mutant(
+        "coupled_contacts_nan_settles",
+        KERNEL,
+        "            if not abs(res[i]) <= 1e-15 * (coef[i, 2] + abs(d[i])):  # (NaN: not settled)",
+        "            if abs(res[i]) > 1e-15 * (coef[i, 2] + abs(d[i])):",
+        (SOLVES,),
+        why="a coupled contact solve that is not a number taken as settled",
+    ),
+    Mutant(
+        "contact_newton_never_misses",
+        KERNEL,
+        "    miss = 1.0",
+        "    miss = 0.0",
+        (SOLVES,),
+        anchor="def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):",
+        why="the eighth's Hertzian contact Newton solve never says it did not settle",
+    ),
+    Mutant(
+        "eighth_contact_misses_not_counted",
+        KERNEL,
+        "                        _count_unsettled(counts_out, w, 1, n)",
+        "                        pass",
+        (SOLVES,),
+        why="the eighth's unsettled contact solves not counted: its runs never refused",
+    ),
+    Mutant(
+        "stribeck_pass_coupling_dropped",
+        KERNEL,
+        "            small[e, f] *= 0.5 * h * slope",
+        "            small[e, f] *= 0.0",
+        (SOLVES, "tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip"),
+        why="a vehicle's Stribeck Newton pass blind to the forces' effect on the rates",
     ),
 ]
 

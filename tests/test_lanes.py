@@ -40,7 +40,11 @@ def _run(case_, vehicle, conv=None, n_lead=0):
         np.empty(m),
         np.empty((m, 3)),
     ]
-    filtered = [np.empty((m, -(-r.size // down))), np.empty((m, kernel.N_STATS))]
+    filtered = [
+        np.empty((m, -(-r.size // down))),
+        np.empty((m, kernel.N_STATS)),
+        np.empty((m, kernel.N_COUNTS)),
+    ]
     kernel.run_lanes(
         conv.head,
         conv.c0,

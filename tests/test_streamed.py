@@ -145,6 +145,7 @@ def test_the_kernels_filter_is_scipys_resample_poly(both):
         down,
         dec,
         stats,
+        np.zeros((1, kernel.N_COUNTS)),
     )
     ac = out[kernel.AC]
     if down == 1:
@@ -193,6 +194,7 @@ def test_the_section_sums_are_the_series_sums(both):
         down,
         np.empty((1, 0)),
         stats,
+        np.zeros((1, kernel.N_COUNTS)),
     )
     got = metrics.Section.of_kernel(stats[0], grid.n_steps + 1 - lead)
     for field in (
@@ -250,6 +252,7 @@ def test_short_sections_sum_their_last_samples_in_order(n_section):
         1,
         np.empty((1, 0)),
         stats,
+        np.zeros((1, kernel.N_COUNTS)),
     )
     got = metrics.Section.of_kernel(stats[0], n_section)
     want = metrics.Section.of_series(
@@ -291,6 +294,7 @@ def test_a_run_that_blows_up_has_nan_metrics():
         1,
         np.empty((1, 0)),
         stats,
+        np.zeros((1, kernel.N_COUNTS)),
     )
     section = metrics.Section.of_kernel(stats[0], grid.n_steps + 1 - grid.n_lead)
     assert not section.finite

@@ -567,36 +567,47 @@ def test_dt_convergence_through_stick_slip():
     assert max(slips) - min(slips) <= 3, slips
 
 
+@pytest.mark.parametrize(
+    "preset, entry",
+    [("bogie", "run_vehicle_lanes"), ("paper", "run_lanes")],
+    ids=["bogie", "eighth"],
+)
 @pytest.mark.parametrize("field", [0, 1], ids=["unsettled states", "unconverged contacts"])
-def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field):
+def test_a_step_whose_solve_did_not_converge_refuses_the_run(monkeypatch, field, preset, entry):
     """An iterative solve that does not converge refuses the run (no summary of an
     unconverged answer), naming the run, the first such step (its time and place) and what
-    to change. The kernel's count and first step are forced
-    here: its passes converge on every run the suite makes."""
+    to change; on every layout, the eighth's Newton solves as the vehicles' passes. The
+    kernel's count and first step are forced here: its passes converge on every run the
+    suite makes (tests/test_solves.py makes them miss for real)."""
     from frictionride import kernel as kernel_mod
 
-    real = kernel_mod.run_vehicle_lanes
+    real = getattr(kernel_mod, entry)
 
     def unconverged(*args):
         real(*args)
         args[-1][0, field] = 3  # the counts of the first lane
         args[-1][0, len(kernel_mod.COUNT_FIELDS) + field] = 17  # its first such step
 
-    monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", unconverged)
+    monkeypatch.setattr(kernel_mod, entry, unconverged)
     overrides = {"run.speed_kmh": 80.0, "static_friction_kn": 1.5, "run.distance_m": 20.0}
     with pytest.raises(ParameterError) as info:
-        simulate("bogie", overrides)
+        simulate(preset, overrides)
     text = str(info.value)
     assert (
         info.value.key == "run.dt_s"
         and "3 " + kernel_mod.COUNT_FIELDS[field].replace("_", " ") in text
     )
-    dt = simulation.time_grid(resolve("bogie", overrides)).dt_s
+    params = resolve(preset, overrides)
+    dt = simulation.time_grid(params).dt_s
     assert f"the first at step 17 (t = {17 * dt:.6g} s, x = {17 * dt * 80 / 3.6:.6g} m)" in text
-    assert "bogie run at run.speed_kmh = 80" in text and "static_friction_kn = 1.5" in text
-    monkeypatch.setattr(kernel_mod, "run_vehicle_lanes", real)
-    summary = simulate("bogie", overrides).summary  # converged: the counts say so
-    assert summary["unsettled_steps"] == 0 and summary["unconverged_contact_steps"] == 0
+    layout = params["vehicle.layout"]
+    assert f"{layout} run at run.speed_kmh = 80" in text and "static_friction_kn = 1.5" in text
+    monkeypatch.setattr(kernel_mod, entry, real)
+    if preset == "bogie":
+        summary = simulate(preset, overrides).summary  # converged: the counts say so
+        assert summary["unsettled_steps"] == 0 and summary["unconverged_contact_steps"] == 0
+    else:
+        assert simulate(preset, overrides).summary["a_eff_ms2"] > 0  # converged: no refusal
 
 
 def test_the_car_body_measures_run_once_per_output_not_once_per_wheel(monkeypatch):

@@ -253,7 +253,8 @@ def _slip_velocity(
     Returns (v, F(|v|)). With a friction force that does not depend on the speed this is one
     linear solve (``whole``: over a whole step, by ``inv_damp``; else from a switch, v0 = 0);
     under the Stribeck law it is solved by Newton on the friction linearised at the last
-    iterate, started from v0."""
+    iterate, started from v0. Returns (v, F(|v|), miss): ``miss`` 1.0 where Newton did not
+    settle within NEWTON_PASSES passes (the caller refuses the run), else 0.0."""
     if law != STRIBECK:
         if whole:
             v = (
@@ -267,8 +268,9 @@ def _slip_velocity(
                 * (a0 + _relative_acceleration(ko, zr_n, co, 0.0, s * fk_z, p1, inv_mu))
                 / (1.0 + 0.5 * h * co * inv_mu)
             )
-        return v, fk_z
+        return v, fk_z, 0.0
     v = v0
+    miss = 1.0
     for _ in range(NEWTON_PASSES):
         force, slope = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
         # F(|v_n|) ~ F + slope (s v_n - s v): -s F(|v_n|) = -s (F - s slope v) - slope v_n
@@ -284,9 +286,10 @@ def _slip_velocity(
         done = abs(v_new - v) <= 1e-15 * abs(v_new)
         v = v_new
         if done:
+            miss = 0.0
             break
     force, _ = _kinetic(fs_z, fk_z, max(s * v, 0.0), law, vs, dex)
-    return v, force
+    return v, force, miss
 
 
 @kernel(inline=True)
@@ -295,16 +298,18 @@ def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):
     (m): linear, dQ = kH (e - c0 dQ); Hertz, Q0 + dQ = C_H (d0 + d)^(3/2) for d0 + d > 0 and
     0 otherwise, d = e - c0 dQ the dynamic compression, solved by Newton on d (the residual
     is increasing and convex in d, so Newton from either side converges, from the right
-    monotonically). Returns (dQ, d0 + d): the force and the total compression (negative: the
-    gap in free flight)."""
+    monotonically). Returns (dQ, d0 + d, miss): the force, the total compression (negative:
+    the gap in free flight), and 1.0 where Newton did not settle within NEWTON_PASSES passes
+    (the caller refuses the run), else 0.0."""
     if hertz == 0.0:
-        return _linear_contact(e, kh, inv_denom), 0.0
+        return _linear_contact(e, kh, inv_denom), 0.0, 0.0
     free = e + c0 * q0  # the compression with no force at all
     if free + d0 <= 0.0:
-        return -q0, d0 + free
+        return -q0, d0 + free, 0.0
     d = e * inv_denom  # the linearised solution
     if d + d0 <= 0.0:
         d = free
+    miss = 1.0
     for _ in range(NEWTON_PASSES):
         root = np.sqrt(d0 + d)
         residual = d - e + c0 * (ch * root * (d0 + d) - q0)
@@ -314,14 +319,16 @@ def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):
         done = abs(d_new - d) <= 1e-15 * (d0 + abs(d))
         d = d_new
         if done:
+            miss = 0.0
             break
-    return ch * np.sqrt(d0 + d) * (d0 + d) - q0, d0 + d
+    return ch * np.sqrt(d0 + d) * (d0 + d) - q0, d0 + d, miss
 
 
 @kernel(inline=True)
 def _predict_general(x, w, rn, dt, c0):
     """:func:`_predict` for any friction and contact law, lane ``w`` of the work array ``x``
-    (scalar); also returns the total compression (:func:`_contact`)."""
+    (scalar); also returns the total compression (:func:`_contact`) and whether the
+    Newton solves of the contact and of the slip velocity missed (1.0) or settled."""
     zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
     hist, ko, co, fs, fk, kh = x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w]
     cw, inv_mtot, inv_mu = x[CW, w], x[IMT, w], x[IMU, w]
@@ -331,7 +338,7 @@ def _predict_general(x, w, rn, dt, c0):
     slip = s * s
     zg_n = _verlet_position(zg, vg, ag, dt)
     zr_n = _verlet_position(zr, vr, ar, dt)
-    q, gap = _contact(
+    q, gap, miss_c = _contact(
         _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
     )
     p1 = cw * q
@@ -339,8 +346,9 @@ def _predict_general(x, w, rn, dt, c0):
     vr_s = 0.0
     ar_s = 0.0
     f_kin = fk_z
+    miss_v = 0.0
     if slip != 0.0:
-        vr_s, f_kin = _slip_velocity(
+        vr_s, f_kin, miss_v = _slip_velocity(
             vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, True
         )
         ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * f_kin, p1, inv_mu)
@@ -356,7 +364,7 @@ def _predict_general(x, w, rn, dt, c0):
     ff = (1.0 - slip) * f_req - s * f_kin
     ag_n = -q * inv_mtot
     vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
-    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap, miss_v, miss_c
 
 
 @kernel(inline=True)
@@ -378,7 +386,8 @@ def _advance(x, w, rn, dt, c0):
     friction force Ff_n, ``a2`` (m^2/s^4): what the step adds to the trapezoid sum of the car
     body's squared acceleration, in units of dt, when the trapezoid is split at the switch
     (the acceleration jumps there), less the plain trapezoid over the step (0 where nothing
-    switches), and the contact's total compression (m; Hertz only, else 0).
+    switches), the contact's total compression (m; Hertz only, else 0), and whether a Newton
+    solve of the slip velocity, or of the contact, missed in the step (1.0) or settled.
     """
     zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
     q_prev, hist, ko, co, fs, fk = x[QP, w], x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w]
@@ -387,10 +396,12 @@ def _advance(x, w, rn, dt, c0):
     ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
     hertz, ch, d0, q0, general = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w], x[GEN, w]
     if general != 0.0:
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap = _predict_general(
-            x, w, rn, dt, c0
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap, miss_v, miss_c = (
+            _predict_general(x, w, rn, dt, c0)
         )
     else:
+        miss_v = 0.0
+        miss_c = 0.0
         zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
             zg,
             vg,
@@ -418,7 +429,7 @@ def _advance(x, w, rn, dt, c0):
         )
         gap = 0.0
     if event == 0.0:
-        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0, gap
+        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0, gap, miss_v, miss_c
     ar_in = ar
     p0 = cw * q_prev
     p1 = cw * q
@@ -464,9 +475,10 @@ def _advance(x, w, rn, dt, c0):
             zr_n = zr_t + 0.5 * a_start * h * h
 
     # the wheel moved within the step: solve the contact equation again
-    q, gap = _contact(
+    q, gap, miss = _contact(
         _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
     )
+    miss_c = max(miss_c, miss)
     p1 = cw * q
     fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
     if s == 0.0:
@@ -481,9 +493,10 @@ def _advance(x, w, rn, dt, c0):
             ff = -s * f_start
     else:
         # every switch restarts the slip from v_rel = 0
-        vr_n, f_kin = _slip_velocity(
+        vr_n, f_kin, miss = _slip_velocity(
             0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, False
         )
+        miss_v = max(miss_v, miss)
         if s * vr_n < 0.0:
             vr_n = 0.0
             f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
@@ -504,7 +517,7 @@ def _advance(x, w, rn, dt, c0):
         + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
         - (a_prev * a_prev + a_end * a_end)
     )
-    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2, gap
+    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2, gap, miss_v, miss_c
 
 
 #: Columns of the vehicle array, one row per lane: masses (kg), suspension stiffness (N/m)
@@ -722,6 +735,26 @@ N_STATS = len(STATS_FIELDS)
 # fmt: on
 
 
+#: Columns of a run's counts, per lane (every layout): the steps whose friction solve did not
+#: settle within NEWTON_PASSES passes (the eighth's Newton solve of a Stribeck slip velocity;
+#: a vehicle's stick and slip states and friction forces), and the steps whose contact
+#: solve did not converge (a Hertzian contact's Newton solve; a vehicle's coupled contact
+#: equations); after them, the first such step of each (0: none). A run with any is refused
+#: (:func:`frictionride.simulation.refuse_unsettled`).
+COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
+N_COUNTS = 2 * len(COUNT_FIELDS)
+
+
+@kernel(inline=True)
+def _count_unsettled(counts_out, lane, field, step):
+    """Count a step of lane ``lane`` whose solve ``field`` (:data:`COUNT_FIELDS`) did not
+    settle, and keep the first such step after the counts."""
+    counts_out[lane, field] += 1.0
+    first = len(COUNT_FIELDS) + field
+    if counts_out[lane, first] == 0.0:
+        counts_out[lane, first] = step
+
+
 @kernel(inline=True)
 def _section_step(acc, lin, x, n_w, j, n_full):
     """Sample j of the section (j >= 0) into every lane's running sums, from the work
@@ -857,6 +890,7 @@ def _run_chunk(
     down,
     dec_out,
     stats_out,
+    counts_out,
 ):
     """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
     n_lanes = vehicle.shape[0]
@@ -1019,9 +1053,13 @@ def _run_chunk(
         if events > 0.0:
             for w in range(n_lanes):
                 if x[EV, w] != 0.0:
-                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap = _advance(
-                        x, w, rn, dt, c0
+                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap, miss_v, miss_c = (
+                        _advance(x, w, rn, dt, c0)
                     )
+                    if miss_v != 0.0:
+                        _count_unsettled(counts_out, w, 0, n)
+                    if miss_c != 0.0:
+                        _count_unsettled(counts_out, w, 1, n)
                     _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
                     if n > n_lead:
                         # a stick -> slip transition between two samples of the section
@@ -1113,6 +1151,7 @@ def run_lanes(
     down,
     dec_out,
     stats_out,
+    counts_out,
 ):
     """Run vehicles over one track and profile: the lanes of a sweep group's work item, or
     one run.
@@ -1142,6 +1181,8 @@ def run_lanes(
     dec_out[lane, k] = Sum_m fir[m] a[k down - half + m], half = len(fir) // 2, with a = 0
     outside the run, for k < dec_out.shape[1] (0 wide for none); the metrics take a run's
     comfort indices and spectrum from that (:func:`frictionride.comfort.streamed_filter`).
+    counts_out[lane] (:data:`COUNT_FIELDS`, zeroed here) counts the steps whose Newton
+    solves (a Stribeck slip velocity, a Hertzian contact) did not settle, and the first.
 
     Lanes are integrated LANE_WIDTH at a time (a chunk): the convolution and the oscillator
     step are vectorised loops over the lanes, with the lanes that switch redone one by one,
@@ -1158,6 +1199,7 @@ def run_lanes(
         raise ValueError("run_lanes takes at most TERMS_CAP exponential terms")
     n_lanes = vehicle.shape[0]
     n_chunks = (n_lanes + LANE_WIDTH - 1) // LANE_WIDTH
+    counts_out[:] = 0.0
     for c in range(n_chunks):
         lo = c * LANE_WIDTH
         hi = min(lo + LANE_WIDTH, n_lanes)
@@ -1182,6 +1224,7 @@ def run_lanes(
             down,
             dec_out[lo:hi],
             stats_out[lo:hi],
+            counts_out[lo:hi],
         )
 
 
@@ -1209,16 +1252,12 @@ EK, EC, EFRIC, EFS, EFK, ELAW, ELS, ELK, EVS, EDEX = range(len(ELEMENT_FIELDS))
 #: Hertz law at the static load), Hertzian contact (1.0) or linear, static load (N).
 CONTACT_FIELDS = ("kh", "hertz", "q0")
 CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
-#: Columns of a vehicle run's counts: steps whose stick/slip states did not settle within
-#: NEWTON_PASSES passes, and steps whose coupled contact equations did not converge; the
-#: counts array holds after them the first such step of each (0: none).
-COUNT_FIELDS = ("unsettled_steps", "unconverged_contact_steps")
-N_COUNTS = 2 * len(COUNT_FIELDS)
 #: The order of the vehicle kernel's history sums (:func:`_vehicle_history`) and the form of
 #: its step (``events-1``: the switches located inside the step, the contact losses any
-#: wheel's); bump it when either changes, so that a sweep folder never mixes groups of two
-#: (part of :func:`frictionride.simulation.arithmetic_record`).
-VEHICLE_SUMS_VERSION = "lanes-8-events-1"
+#: wheel's; ``-2``: the coupled Hertzian contacts and the Stribeck forces by Newton); bump it
+#: when either changes, so that a sweep folder never mixes groups of two (part of
+#: :func:`frictionride.simulation.arithmetic_record`).
+VEHICLE_SUMS_VERSION = "lanes-8-events-2"
 
 
 @kernel
@@ -1250,16 +1289,6 @@ def _solve_small(a, b, n):
         for cc in range(col + 1, n):
             acc -= a[col, cc] * b[cc]
         b[col] = acc / a[col, col]
-
-
-@kernel(inline=True)
-def _count_unsettled(counts_out, lane, field, step):
-    """Count a step of lane ``lane`` whose solve ``field`` (:data:`COUNT_FIELDS`) did not
-    settle, and keep the first such step after the counts."""
-    counts_out[lane, field] += 1.0
-    first = len(COUNT_FIELDS) + field
-    if counts_out[lane, first] == 0.0:
-        counts_out[lane, first] = step
 
 
 @kernel(inline=True)
@@ -1338,6 +1367,74 @@ EVENTS_CAP = 16
 
 
 @kernel
+def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
+    """The contact equations of wheels coupled through the beam at the current step, any of
+    them Hertzian, solved together by Newton on the vector of dynamic compressions d:
+    d_i = e0_i - Sum_j c0mat[i, j] dQ_j(d_j), with dQ_j = kH_j d_j (linear contact) or
+    C_H (d0 + d_j)^(3/2) - Q0 for d0 + d_j > 0 and -Q0 in flight (Hertz; C^1 across the
+    contact's edge, so Newton needs no safeguard there), the Jacobian I + c0mat diag(dQ')
+    solved at every pass (:func:`_solve_small`). Started from each wheel's own linearised
+    solution with the others' forces of the last step (``dq``, overwritten with the
+    result), or the flight's where that has no compression. contacts, coef: the lane's
+    :data:`CONTACT_FIELDS` and (1/(1 + kH c0_ii), C_H, d0) per wheel. gaps receives every
+    wheel's total compression (Hertz; 0 for linear contacts). Returns 1.0 where the passes
+    did not settle within NEWTON_PASSES (every wheel's change at most 1e-15 of its
+    d0 + |d|), else 0.0."""
+    n_c = e0.shape[0]
+    d = gaps  # the iterate, d0 + d left in gaps at the end
+    for i in range(n_c):
+        ei = e0[i]
+        for j in range(n_c):
+            if j != i:
+                ei -= c0mat[i, j] * dq[j]
+        d[i] = ei * coef[i, 0]
+        if contacts[i, CHZ] != 0.0 and d[i] + coef[i, 2] <= 0.0:
+            d[i] = ei + c0mat[i, i] * contacts[i, CQ0]
+    miss = 1.0
+    for _ in range(NEWTON_PASSES):
+        for j in range(n_c):
+            if contacts[j, CHZ] == 0.0:
+                dq[j] = contacts[j, CKH] * d[j]
+                slope = contacts[j, CKH]
+            elif d[j] + coef[j, 2] > 0.0:
+                root = np.sqrt(coef[j, 2] + d[j])
+                dq[j] = coef[j, 1] * root * (coef[j, 2] + d[j]) - contacts[j, CQ0]
+                slope = 1.5 * coef[j, 1] * root
+            else:
+                dq[j] = -contacts[j, CQ0]
+                slope = 0.0
+            for i in range(n_c):
+                jac[i, j] = (1.0 if i == j else 0.0) + c0mat[i, j] * slope
+        for i in range(n_c):
+            acc = d[i] - e0[i]
+            for j in range(n_c):
+                acc += c0mat[i, j] * dq[j]
+            res[i] = acc
+        _solve_small(jac, res, n_c)
+        done = True
+        for i in range(n_c):
+            d[i] -= res[i]
+            if not abs(res[i]) <= 1e-15 * (coef[i, 2] + abs(d[i])):  # (NaN: not settled)
+                done = False
+        if done:
+            miss = 0.0
+            break
+    for i in range(n_c):
+        if contacts[i, CHZ] == 0.0:
+            dq[i] = contacts[i, CKH] * d[i]
+            gaps[i] = 0.0
+        else:
+            total = coef[i, 2] + d[i]
+            dq[i] = (
+                coef[i, 1] * np.sqrt(total) * total - contacts[i, CQ0]
+                if total > 0.0
+                else -contacts[i, CQ0]
+            )
+            gaps[i] = total
+    return miss
+
+
+@kernel
 def _invert(mat, out, a, b):
     """out = mat^-1 (n x n), column by column by :func:`_solve_small` (a, n x n, and b, n:
     its scratch)."""
@@ -1401,6 +1498,39 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b):
         for row in range(n_s):
             phi[stuck[row]] = small_b[row]
     return n_s
+
+
+@kernel
+def _stribeck_pass(g, work, h, s, phi, el, small, small_b):
+    """One Newton pass of the friction forces (N, into phi) where a kinetic force depends on
+    its rate (the Stribeck law): every slipping element's F(|r|) linearised at its end rate
+    r of the last pass (``work`` row 5), F + F' (|r_new| - |r|) (F' = 0 where that rate is
+    not in the slip's direction: the force there is F(0)), solved together with the stuck
+    elements' holds. With r_new = work[1] + h/2 (work[4] - g phi) (g = W of the step; rows
+    1, 4 the rate's known half and the free rate acceleration, 2-3 the limits), the rows:
+    slipping e, phi_e + h/2 F'_e (g phi)_e = s_e (F_e - F'_e |r_e|) + F'_e (work[1, e]
+    + h/2 work[4, e]); stuck e, (g phi)_e = work[4, e].  Solved by :func:`_solve_small`."""
+    n_el = s.shape[0]
+    for e in range(n_el):
+        for f in range(n_el):
+            small[e, f] = g[e, f]
+        if s[e] == 0.0:
+            small_b[e] = work[4, e]
+            continue
+        speed = s[e] * work[5, e]
+        force, slope = _kinetic(
+            work[2, e], work[3, e], max(speed, 0.0), el[e, ELAW], el[e, EVS], el[e, EDEX]
+        )
+        if speed <= 0.0:
+            speed = 0.0
+            slope = 0.0
+        for f in range(n_el):
+            small[e, f] *= 0.5 * h * slope
+        small[e, e] += 1.0
+        small_b[e] = s[e] * (force - slope * speed) + slope * (work[1, e] + 0.5 * h * work[4, e])
+    _solve_small(small, small_b, n_el)
+    for e in range(n_el):
+        phi[e] = small_b[e]
 
 
 @kernel(inline=True)
@@ -1589,8 +1719,8 @@ def run_vehicle_lanes(
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
     (:func:`_contact`, the wheels' equations coupled through the beam's weights at the
-    current step and solved together: linear contacts directly, Hertzian ones by
-    Gauss-Seidel sweeps), the friction limits of :func:`_limits` and :func:`_kinetic`. A
+    current step and solved together: linear contacts directly, Hertzian ones by Newton on
+    the vector, :func:`_coupled_contacts`), the friction limits of :func:`_limits` and :func:`_kinetic`. A
     stuck element holds its deflection's acceleration at zero, its force found with the
     other stuck ones' (:func:`_hold_stuck`, with W = B A^-1 B^T). Stick and slip switch
     inside the step, as the lanes kernel's: the step is first taken in the states it starts
@@ -1710,6 +1840,8 @@ def run_vehicle_lanes(
     afr = np.empty(n)
     e0 = np.empty(n_c)
     gaps = np.zeros(n_c)
+    jac = np.empty((n_c, n_c))
+    res_c = np.empty(n_c)
     work = np.zeros((9, n_el))
     phi0 = np.empty(n_el)
     stuck = np.empty(n_el, dtype=np.int64)
@@ -1768,32 +1900,30 @@ def run_vehicle_lanes(
             n_ev = 0
             at_end = False
             while True:
-                # the contacts (:func:`_contact`), coupled through the beam: linear ones
-                # solved directly, (I + K_H C0) dQ = K_H e, by the lane's inverse; Hertzian
-                # ones by Gauss-Seidel sweeps of each wheel's Newton solve
+                # the contacts, coupled through the beam: linear ones solved directly,
+                # (I + K_H C0) dQ = K_H e, by the lane's inverse; with Hertzian ones by
+                # Newton on the vector (:func:`_coupled_contacts`); uncoupled ones each by
+                # its own (:func:`_contact`)
                 for x in range(n):
                     qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], h)
                     vs_[x] = v[lane, x] + 0.5 * h * a[lane, x]
                 for i in range(n_c):
                     e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
-                converged = direct[lane]
-                if converged:
+                miss = 0.0
+                if direct[lane]:
                     for i in range(n_c):
                         acc = 0.0
                         for j in range(n_c):
                             acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
                         dq[lane, i] = acc
-                sweeps = 0 if converged else NEWTON_PASSES  # none where solved directly
-                for _ in range(sweeps):
-                    change = 0.0
-                    scale = 0.0
+                elif coupled:
+                    miss = _coupled_contacts(
+                        e0, c0mat, contacts[lane], coef[lane], dq[lane], gaps, jac, res_c
+                    )
+                else:
                     for i in range(n_c):
-                        ei = e0[i]
-                        for j in range(n_c):
-                            if j != i:
-                                ei -= c0mat[i, j] * dq[lane, j]
-                        qi, gaps[i] = _contact(
-                            ei,
+                        dq[lane, i], gaps[i], missed = _contact(
+                            e0[i],
                             contacts[lane, i, CKH],
                             coef[lane, i, 0],
                             contacts[lane, i, CHZ],
@@ -1802,13 +1932,8 @@ def run_vehicle_lanes(
                             contacts[lane, i, CQ0],
                             c0mat[i, i],
                         )
-                        change = max(change, abs(qi - dq[lane, i]))
-                        scale = max(scale, abs(qi))
-                        dq[lane, i] = qi
-                    if not coupled or change <= 1e-14 * scale:
-                        converged = True
-                        break
-                if not converged:
+                        miss = max(miss, missed)
+                if miss != 0.0:
                     _count_unsettled(counts_out, lane, 1, step)
                 # the forces known before the friction: springs at q_n, dampers at the
                 # trapezoid's known half, contacts (``work`` rows 0-5, per element)
@@ -1840,8 +1965,9 @@ def run_vehicle_lanes(
                     work[4, e] = _dot_row(brows, e, afree)
                     work[5, e] = work[1, e] + 0.5 * h * work[4, e]
                 # the friction forces in the states the step is taken in: the slipping
-                # ones kinetic at their end rates (passes: the Stribeck law's depend on
-                # them), the stuck ones holding (``work`` rows 6-8)
+                # ones kinetic at their end rates, the stuck ones holding (``work`` rows
+                # 6-8); where the Stribeck law makes a kinetic force depend on its rate, by
+                # Newton passes (:func:`_stribeck_pass`)
                 settled = False
                 for _ in range(passes[lane]):
                     n_s = 0
@@ -1849,7 +1975,7 @@ def run_vehicle_lanes(
                         work[6, e] = phi[lane, e]
                         if s[lane, e] == 0.0:
                             n_s += 1
-                        else:
+                        elif passes[lane] == 1:
                             force, _ = _kinetic(
                                 work[2, e],
                                 work[3, e],
@@ -1859,7 +1985,11 @@ def run_vehicle_lanes(
                                 elements[lane, e, EDEX],
                             )
                             phi[lane, e] = s[lane, e] * force
-                    if n_s > 0:
+                    if passes[lane] > 1:
+                        _stribeck_pass(
+                            mats_w[mi], work, h, s[lane], phi[lane], elements[lane], small, small_b
+                        )
+                    elif n_s > 0:
                         _hold_stuck(mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b)
                     moved = 0.0
                     size = 0.0
@@ -1872,7 +2002,7 @@ def run_vehicle_lanes(
                         if s[lane, e] != 0.0:
                             moved = max(moved, abs(phi[lane, e] - work[6, e]))
                             size = max(size, abs(phi[lane, e]))
-                    if passes[lane] == 1 or moved <= 1e-13 * size:
+                    if passes[lane] == 1 or moved <= 1e-13 * size:  # (NaN: not settled)
                         settled = True
                         break
                 if not settled:

@@ -237,7 +237,9 @@ class LaneOutputs:
     car body acceleration ``ac`` (m/s^2), ``stick`` flags and ``dq`` (N); the switch
     correction ``a2`` (m^2/s^4 in units of dt); the loss of contact ``loss`` (3 values);
     the filtered acceleration ``dec``; the section's sums ``stats``
-    (:data:`frictionride.kernel.STATS_FIELDS`). See :func:`frictionride.kernel.run_lanes`."""
+    (:data:`frictionride.kernel.STATS_FIELDS`); the steps whose Newton solves did not settle
+    ``counts`` (:data:`frictionride.kernel.COUNT_FIELDS`). See
+    :func:`frictionride.kernel.run_lanes`."""
 
     ac: np.ndarray
     stick: np.ndarray
@@ -246,6 +248,7 @@ class LaneOutputs:
     loss: np.ndarray
     dec: np.ndarray
     stats: np.ndarray
+    counts: np.ndarray
 
 
 def run_lanes(
@@ -297,6 +300,7 @@ def run_lanes(
         np.empty((n, 3)),
         np.empty((n, n_dec)),
         np.empty((n, kernel.N_STATS)),
+        np.empty((n, kernel.N_COUNTS)),
     )
     kernel.run_lanes(
         conv.head,
@@ -319,6 +323,7 @@ def run_lanes(
         int(down),
         out.dec,
         out.stats,
+        out.counts,
     )
     return out
 
@@ -353,6 +358,7 @@ def run_kernel(
     lanes = run_lanes(
         conv, [lane_vehicle(params)], r_m, v0_ms, params.dt_s, n_lead, zr0_m=zr0_m, series=out
     )
+    refuse_unsettled([params], lanes.counts)
     if a2_out is not None:
         a2_out[:] = lanes.a2
     if loss_out is not None:
@@ -409,6 +415,7 @@ def run_group(
         down=down,
         n_dec=-(-n_all // down),
     )
+    refuse_unsettled(lane_params, lanes.counts)
     dec, stats, a2, loss = lanes.dec, lanes.stats, lanes.a2, lanes.loss
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
@@ -862,7 +869,7 @@ def run_vehicle_group(
         ff,
         counts,
     )
-    _refuse_unsettled(lane_params, counts)
+    refuse_unsettled(lane_params, counts)
     if series is not None:
         series.update(
             coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0], stick=stick[0], model=m0
@@ -890,11 +897,14 @@ def run_vehicle_group(
     return out
 
 
-def _refuse_unsettled(lane_params: list[Parameters], counts: np.ndarray) -> None:
-    """Refuse the runs whose iterative solves did not converge at some step (the stick and
-    slip states, or the coupled contact equations, after :data:`kernel.NEWTON_PASSES`
-    passes): their numbers would be an unconverged answer, which is not given. The error
-    names the run and the first step of each failure, with its time and place."""
+def refuse_unsettled(lane_params: list[Parameters], counts: np.ndarray) -> None:
+    """Refuse the runs whose iterative solves did not converge at some step, in every layout
+    (the friction's: the eighth's Stribeck slip velocity, a vehicle's stick and slip states
+    and friction forces; the contact's: a Hertzian contact's Newton solve, a vehicle's
+    coupled contact equations; each within :data:`kernel.NEWTON_PASSES` passes): their
+    numbers would be an unconverged answer, which is not given. The error names the run and
+    the first step of each failure, with its time and place; a sweep stops on it, keeping
+    the groups already written."""
     n_fields = len(kernel.COUNT_FIELDS)
     for params, row in zip(lane_params, counts):
         failed = {
