@@ -1676,6 +1676,146 @@ def _vehicle_event(
 
 
 @kernel
+def _contact_setup(c0s, pair_i, pair_j, contacts):
+    """The contact equations' constants, made once: ``c0mat`` the wheels' coupling at the
+    current step (the track's: every lane's) and whether it couples any two wheels; per lane
+    and wheel ``coef`` = (1/(1 + kH c0_ii), C_H, d0), Hertz's constant and static
+    compression as the lanes kernel's; per lane whether it solves its contacts directly
+    (``direct``: coupled, and every contact linear) and then ``lin_inv`` = (I + K_H C0)^-1
+    (uncoupled wheels keep each one's own quotient)."""
+    n_lanes = contacts.shape[0]
+    n_c = contacts.shape[1]
+    c0mat = np.zeros((n_c, n_c))
+    for p in range(pair_i.shape[0]):
+        c0mat[pair_i[p], pair_j[p]] += c0s[p]
+    coupled = False
+    for i in range(n_c):
+        for j in range(n_c):
+            if i != j and c0mat[i, j] != 0.0:
+                coupled = True
+    coef = np.empty((n_lanes, n_c, 3))
+    for lane in range(n_lanes):
+        for i in range(n_c):
+            d0 = 1.5 * contacts[lane, i, CQ0] / contacts[lane, i, CKH]
+            coef[lane, i, 0] = 1.0 / (1.0 + contacts[lane, i, CKH] * c0mat[i, i])
+            coef[lane, i, 1] = contacts[lane, i, CQ0] / (d0 * np.sqrt(d0))
+            coef[lane, i, 2] = d0
+    direct = np.zeros(n_lanes, dtype=np.bool_)
+    lin_inv = np.zeros((n_lanes, n_c, n_c))
+    lin = np.empty((n_c, n_c))
+    col = np.empty((n_c, n_c))
+    rhs_c = np.empty(n_c)
+    for lane in range(n_lanes):
+        linear = True
+        for i in range(n_c):
+            if contacts[lane, i, CHZ] != 0.0:
+                linear = False
+        direct[lane] = coupled and linear
+        if not direct[lane]:
+            continue
+        for i in range(n_c):
+            for j in range(n_c):
+                lin[i, j] = (1.0 if i == j else 0.0) + contacts[lane, i, CKH] * c0mat[i, j]
+        _invert(lin, lin_inv[lane], col, rhs_c)
+    return c0mat, coupled, coef, direct, lin_inv
+
+
+@kernel
+def _vehicle_start(q_start, v_start, elements, n_c):
+    """Every lane's state at the start: coordinates, rates, accelerations (0), stick (0) or
+    slip (+-1) of every element (stuck where it has friction with a static limit), its
+    friction force, the element broken away at the state's instant (``fresh``), every
+    contact's force; and each lane's friction passes (``passes``: NEWTON_PASSES where a
+    kinetic force depends on its rate, the Stribeck law; else one)."""
+    n_lanes = elements.shape[0]
+    n = q_start.shape[0]
+    n_el = elements.shape[1]
+    q = np.empty((n_lanes, n))
+    v = np.empty((n_lanes, n))
+    a = np.zeros((n_lanes, n))
+    s = np.empty((n_lanes, n_el))
+    phi = np.zeros((n_lanes, n_el))
+    fresh = np.zeros((n_lanes, n_el))
+    dq = np.zeros((n_lanes, n_c))
+    passes = np.ones(n_lanes, dtype=np.int64)
+    for lane in range(n_lanes):
+        el = elements[lane]
+        for x in range(n):
+            q[lane, x] = q_start[x]
+            v[lane, x] = v_start[x]
+        for e in range(n_el):
+            fs0, _ = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], 0.0)
+            s[lane, e] = 0.0 if (el[e, EFRIC] != 0.0 and fs0 > 0.0) else 1.0
+            if el[e, ELAW] == STRIBECK:
+                passes[lane] = NEWTON_PASSES
+    return q, v, a, s, phi, fresh, dq, passes
+
+
+@kernel
+def _vehicle_scratch(n, n_c, n_el, n_o):
+    """A step's scratch, reused lane after lane: per coordinate, wheel, element and output
+    (the names :func:`run_vehicle_lanes` unpacks them to)."""
+    return (
+        (
+            np.empty(n),  # qn
+            np.empty(n),  # vs_
+            np.empty(n),  # rhs
+            np.empty(n),  # afree
+            np.empty(n),  # afin
+            np.empty(n),  # afr
+            np.empty(n_c),  # e0
+            np.zeros(n_c),  # gaps
+            np.empty((n_c, n_c)),  # jac
+            np.empty(n_c),  # res_c
+        ),
+        (
+            np.zeros((9, n_el)),  # work
+            np.empty(n_el),  # phi0
+            np.empty(n_el, dtype=np.int64),  # stuck
+            np.empty((n_el, n_el)),  # small
+            np.empty(n_el),  # small_b
+            np.empty(n_o),  # out0
+            np.empty(n_o),  # out1
+            np.empty(n_o),  # a2s
+            np.empty((n, n)),  # amat
+            np.empty((n, n)),  # sa
+            np.empty(n),  # sb
+        ),
+    )
+
+
+@kernel(inline=True)
+def _first_outputs(st, coef, contacts, outs):
+    """The outputs at the start (step 0): at rest, every contact at its static load (its
+    total compression d0 under Hertz), the elements' stick flags; the coordinates of lane 0
+    where coords_out is not 0 wide."""
+    q, v, a, s, phi, fresh, dq, passes = st
+    acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out = outs
+    n_lanes = s.shape[0]
+    n = q.shape[1]
+    n_el = s.shape[1]
+    n_c = dq.shape[1]
+    n_o = acc_out.shape[1]
+    for lane in range(n_lanes):
+        for o in range(n_o):
+            acc_out[lane, o, 0] = 0.0
+            a2_out[lane, o] = 0.0
+        for i in range(n_c):
+            dq_out[lane, i, 0] = 0.0
+            if gap_out.shape[2] > 0:
+                gap_out[lane, i, 0] = coef[lane, i, 2] if contacts[lane, i, CHZ] != 0.0 else 0.0
+        for e in range(n_el):
+            stick_out[lane, e, 0] = 1 if s[lane, e] == 0.0 else 0
+    if coords_out.shape[1] > 0:
+        for x in range(n):
+            coords_out[x, 0] = q[0, x]
+        for i in range(n_c):
+            w_out[i, 0] = 0.0
+        for e in range(n_el):
+            ff_out[e, 0] = 0.0
+
+
+@kernel
 def run_vehicle_lanes(
     heads,
     head_len,
@@ -1714,14 +1854,20 @@ def run_vehicle_lanes(
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, the lanes (vehicles) side by side: every step takes the coupled
-    history of every lane at once (:func:`_vehicle_history`), then each lane's step.
+    history of every lane at once (:func:`_vehicle_history`), then each lane's step. The
+    constants and the start are made by :func:`_contact_setup`, :func:`_vehicle_start`,
+    :func:`_vehicle_scratch` and :func:`_first_outputs`; the step itself is written out in
+    this one loop, where a call that takes arrays costs their reference counts at every
+    step (split into inlined functions of up to 22 arrays each, the one-wheel vehicle's
+    step took 2-3 times as long).
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
     (:func:`_contact`, the wheels' equations coupled through the beam's weights at the
     current step and solved together: linear contacts directly, Hertzian ones by Newton on
-    the vector, :func:`_coupled_contacts`), the friction limits of :func:`_limits` and :func:`_kinetic`. A
-    stuck element holds its deflection's acceleration at zero, its force found with the
+    the vector, :func:`_coupled_contacts`), the friction limits of :func:`_limits` and
+    :func:`_kinetic` (Stribeck's forces by Newton, :func:`_stribeck_pass`). A stuck element
+    holds its deflection's acceleration at zero, its force found with the
     other stuck ones' (:func:`_hold_stuck`, with W = B A^-1 B^T). Stick and slip switch
     inside the step, as the lanes kernel's: the step is first taken in the states it starts
     in; where a stuck element's force (linear over the step) passes its static limit, or a
@@ -1758,43 +1904,7 @@ def run_vehicle_lanes(
     n_steps = r.shape[1] - 1
     record = coords_out.shape[1] > 0
     keep_gaps = gap_out.shape[2] > 0
-
-    # the contact equation's coupling at the current step (the track's: every lane's), and
-    # Hertz's static compression and constant (as the lanes kernel's) per lane
-    c0mat = np.zeros((n_c, n_c))
-    for p in range(n_pairs):
-        c0mat[pair_i[p], pair_j[p]] += c0s[p]
-    coupled = False
-    for i in range(n_c):
-        for j in range(n_c):
-            if i != j and c0mat[i, j] != 0.0:
-                coupled = True
-    coef = np.empty((n_lanes, n_c, 3))  # 1/(1 + kH c0), C_H, d0
-    for lane in range(n_lanes):
-        for i in range(n_c):
-            d0 = 1.5 * contacts[lane, i, CQ0] / contacts[lane, i, CKH]
-            coef[lane, i, 0] = 1.0 / (1.0 + contacts[lane, i, CKH] * c0mat[i, i])
-            coef[lane, i, 1] = contacts[lane, i, CQ0] / (d0 * np.sqrt(d0))
-            coef[lane, i, 2] = d0
-    # a lane whose wheels are coupled and all in linear contact solves the contact equations
-    # directly: (I + K_H C0)^-1, made once (uncoupled wheels keep each one's own quotient)
-    direct = np.zeros(n_lanes, dtype=np.bool_)
-    lin_inv = np.zeros((n_lanes, n_c, n_c))
-    lin = np.empty((n_c, n_c))
-    col = np.empty((n_c, n_c))
-    rhs_c = np.empty(n_c)
-    for lane in range(n_lanes):
-        linear = True
-        for i in range(n_c):
-            if contacts[lane, i, CHZ] != 0.0:
-                linear = False
-        direct[lane] = coupled and linear
-        if not direct[lane]:
-            continue
-        for i in range(n_c):
-            for j in range(n_c):
-                lin[i, j] = (1.0 if i == j else 0.0) + contacts[lane, i, CKH] * c0mat[i, j]
-        _invert(lin, lin_inv[lane], col, rhs_c)
+    c0mat, coupled, coef, direct, lin_inv = _contact_setup(c0s, pair_i, pair_j, contacts)
     # the step's matrices, with a last slot for the rest of a step after a switch
     mats_a = np.empty((n_lanes + 1, n, n))
     mats_y = np.empty((n_lanes + 1, n, n_el))
@@ -1803,76 +1913,20 @@ def run_vehicle_lanes(
     mats_y[:n_lanes] = ymat
     mats_w[:n_lanes] = wmat
     rest = n_lanes
-    amat = np.empty((n, n))
-    sa = np.empty((n, n))
-    sb = np.empty(n)
-    # the friction forces' passes: one where no kinetic force depends on its rate
-    passes = np.ones(n_lanes, dtype=np.int64)
-    for lane in range(n_lanes):
-        for e in range(n_el):
-            if elements[lane, e, ELAW] == STRIBECK:
-                passes[lane] = NEWTON_PASSES
-
-    # each lane's state: coordinates, rates, accelerations, stick (0) or slip (+-1) of every
-    # element, its friction force, every contact's force; an element that broke away at the
-    # instant its lane's state is at (``fresh``)
-    q = np.empty((n_lanes, n))
-    v = np.empty((n_lanes, n))
-    a = np.zeros((n_lanes, n))
-    s = np.empty((n_lanes, n_el))
-    phi = np.zeros((n_lanes, n_el))
-    fresh = np.zeros((n_lanes, n_el))
-    dq = np.zeros((n_lanes, n_c))
-    for lane in range(n_lanes):
-        el = elements[lane]
-        for x in range(n):
-            q[lane, x] = q_start[x]
-            v[lane, x] = v_start[x]
-        for e in range(n_el):
-            fs0, _ = _limits(el[e, EFS], el[e, EFK], el[e, ELS], el[e, ELK], 0.0)
-            s[lane, e] = 0.0 if (el[e, EFRIC] != 0.0 and fs0 > 0.0) else 1.0
+    st = _vehicle_start(q_start, v_start, elements, n_c)
+    q, v, a, s, phi, fresh, dq, passes = st
     # a step's scratch, reused lane after lane
-    qn = np.empty(n)
-    vs_ = np.empty(n)
-    rhs = np.empty(n)
-    afree = np.empty(n)
-    afin = np.empty(n)
-    afr = np.empty(n)
-    e0 = np.empty(n_c)
-    gaps = np.zeros(n_c)
-    jac = np.empty((n_c, n_c))
-    res_c = np.empty(n_c)
-    work = np.zeros((9, n_el))
-    phi0 = np.empty(n_el)
-    stuck = np.empty(n_el, dtype=np.int64)
-    small = np.empty((n_el, n_el))
-    small_b = np.empty(n_el)
-    out0 = np.empty(n_o)
-    out1 = np.empty(n_o)
-    a2s = np.empty(n_o)
+    sc = _vehicle_scratch(n, n_c, n_el, n_o)
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c = sc[0]
+    work, phi0, stuck, small, small_b, out0, out1, a2s, amat, sa, sb = sc[1]
     # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
     ring = np.zeros((n_c, 2 * n_ring, n_lanes))
     t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     t_im = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     hist = np.empty((n_c, n_lanes))
-
-    for lane in range(n_lanes):
-        for o in range(n_o):
-            acc_out[lane, o, 0] = 0.0
-            a2_out[lane, o] = 0.0
-        for i in range(n_c):
-            dq_out[lane, i, 0] = 0.0
-            if keep_gaps:
-                gap_out[lane, i, 0] = coef[lane, i, 2] if contacts[lane, i, CHZ] != 0.0 else 0.0
-        for e in range(n_el):
-            stick_out[lane, e, 0] = 1 if s[lane, e] == 0.0 else 0
-    if record:
-        for x in range(n):
-            coords_out[x, 0] = q[0, x]
-        for i in range(n_c):
-            w_out[i, 0] = 0.0
-        for e in range(n_el):
-            ff_out[e, 0] = 0.0
+    _first_outputs(
+        st, coef, contacts, (acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out)
+    )
 
     slot = 0
     for step in range(1, n_steps + 1):
