@@ -331,8 +331,8 @@ MUTANTS = [
     Mutant(
         "coupled_contacts_flight_carries",
         KERNEL,
-        "                else -contacts[i, CQ0]",
-        "                else 0.0",
+        "    return -q0, 0.0",
+        "    return 0.0, 0.0",
         (SOLVES,),
         why="a coupled Hertzian wheel in flight given its static load",
     ),

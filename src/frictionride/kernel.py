@@ -1366,6 +1366,19 @@ def _vehicle_history(
 EVENTS_CAP = 16
 
 
+@kernel(inline=True)
+def _wheel_load(d, hertz, kh, ch, d0, q0):
+    """A wheel's dynamic contact force dQ (N) at its dynamic compression d (m), and its
+    derivative in d (N/m): kH d for a linear contact; C_H (d0 + d)^(3/2) - Q0 under Hertz,
+    -Q0 in flight (d0 + d <= 0), where the derivative is 0."""
+    if hertz == 0.0:
+        return kh * d, kh
+    if d + d0 > 0.0:
+        root = np.sqrt(d0 + d)
+        return ch * root * (d0 + d) - q0, 1.5 * ch * root
+    return -q0, 0.0
+
+
 @kernel
 def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
     """The contact equations of wheels coupled through the beam at the current step, any of
@@ -1393,16 +1406,9 @@ def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
     miss = 1.0
     for _ in range(NEWTON_PASSES):
         for j in range(n_c):
-            if contacts[j, CHZ] == 0.0:
-                dq[j] = contacts[j, CKH] * d[j]
-                slope = contacts[j, CKH]
-            elif d[j] + coef[j, 2] > 0.0:
-                root = np.sqrt(coef[j, 2] + d[j])
-                dq[j] = coef[j, 1] * root * (coef[j, 2] + d[j]) - contacts[j, CQ0]
-                slope = 1.5 * coef[j, 1] * root
-            else:
-                dq[j] = -contacts[j, CQ0]
-                slope = 0.0
+            dq[j], slope = _wheel_load(
+                d[j], contacts[j, CHZ], contacts[j, CKH], coef[j, 1], coef[j, 2], contacts[j, CQ0]
+            )
             for i in range(n_c):
                 jac[i, j] = (1.0 if i == j else 0.0) + c0mat[i, j] * slope
         for i in range(n_c):
@@ -1420,17 +1426,10 @@ def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
             miss = 0.0
             break
     for i in range(n_c):
-        if contacts[i, CHZ] == 0.0:
-            dq[i] = contacts[i, CKH] * d[i]
-            gaps[i] = 0.0
-        else:
-            total = coef[i, 2] + d[i]
-            dq[i] = (
-                coef[i, 1] * np.sqrt(total) * total - contacts[i, CQ0]
-                if total > 0.0
-                else -contacts[i, CQ0]
-            )
-            gaps[i] = total
+        dq[i], _ = _wheel_load(
+            d[i], contacts[i, CHZ], contacts[i, CKH], coef[i, 1], coef[i, 2], contacts[i, CQ0]
+        )
+        gaps[i] = coef[i, 2] + d[i] if contacts[i, CHZ] != 0.0 else 0.0
     return miss
 
 
@@ -1666,15 +1665,6 @@ def _vehicle_event(
             v[lane, x] -= acc
 
 
-# Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
-# views of them, and is written out in the step's loop rather than in functions inlined
-# there: a view of a numba array, and every array passed to an inlined function, counts a
-# reference (atomically) when made and when dropped, which at every step of every lane cost
-# more than the step's arithmetic (measured: the bogie 1.5x slower in four inlined
-# functions, 1.9x as separate calls, than written out). The switches, a few steps in a
-# hundred, are separate calls (:func:`_vehicle_event`).
-
-
 @kernel
 def _contact_setup(c0s, pair_i, pair_j, contacts):
     """The contact equations' constants, made once: ``c0mat`` the wheels' coupling at the
@@ -1751,50 +1741,17 @@ def _vehicle_start(q_start, v_start, elements, n_c):
     return q, v, a, s, phi, fresh, dq, passes
 
 
-@kernel
-def _vehicle_scratch(n, n_c, n_el, n_o):
-    """A step's scratch, reused lane after lane: per coordinate, wheel, element and output
-    (the names :func:`run_vehicle_lanes` unpacks them to)."""
-    return (
-        (
-            np.empty(n),  # qn
-            np.empty(n),  # vs_
-            np.empty(n),  # rhs
-            np.empty(n),  # afree
-            np.empty(n),  # afin
-            np.empty(n),  # afr
-            np.empty(n_c),  # e0
-            np.zeros(n_c),  # gaps
-            np.empty((n_c, n_c)),  # jac
-            np.empty(n_c),  # res_c
-        ),
-        (
-            np.zeros((9, n_el)),  # work
-            np.empty(n_el),  # phi0
-            np.empty(n_el, dtype=np.int64),  # stuck
-            np.empty((n_el, n_el)),  # small
-            np.empty(n_el),  # small_b
-            np.empty(n_o),  # out0
-            np.empty(n_o),  # out1
-            np.empty(n_o),  # a2s
-            np.empty((n, n)),  # amat
-            np.empty((n, n)),  # sa
-            np.empty(n),  # sb
-        ),
-    )
-
-
 @kernel(inline=True)
-def _first_outputs(st, coef, contacts, outs):
+def _first_outputs(
+    q, s, coef, contacts, acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out
+):
     """The outputs at the start (step 0): at rest, every contact at its static load (its
     total compression d0 under Hertz), the elements' stick flags; the coordinates of lane 0
     where coords_out is not 0 wide."""
-    q, v, a, s, phi, fresh, dq, passes = st
-    acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out = outs
     n_lanes = s.shape[0]
     n = q.shape[1]
     n_el = s.shape[1]
-    n_c = dq.shape[1]
+    n_c = contacts.shape[1]
     n_o = acc_out.shape[1]
     for lane in range(n_lanes):
         for o in range(n_o):
@@ -1813,6 +1770,18 @@ def _first_outputs(st, coef, contacts, outs):
             w_out[i, 0] = 0.0
         for e in range(n_el):
             ff_out[e, 0] = 0.0
+
+
+# Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
+# views of them, and is written out in the step's loop rather than in functions inlined
+# there: a view of a numba array, and every array passed to an inlined function, counts a
+# reference (atomically) when made and when dropped, which at every step of every lane cost
+# more than the step's arithmetic (measured: the bogie 1.5x slower in four inlined
+# functions, 1.9x as separate calls, than written out; again 2026-12-24, the one-wheel
+# vehicle's step 2-3x as long in six inlined functions of up to 22 arrays each). The
+# switches, a few steps in a hundred, are separate calls (:func:`_vehicle_event`); the
+# set-up before the loop is (:func:`_contact_setup`, :func:`_vehicle_start`,
+# :func:`_first_outputs`).
 
 
 @kernel
@@ -1854,12 +1823,8 @@ def run_vehicle_lanes(
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, the lanes (vehicles) side by side: every step takes the coupled
-    history of every lane at once (:func:`_vehicle_history`), then each lane's step. The
-    constants and the start are made by :func:`_contact_setup`, :func:`_vehicle_start`,
-    :func:`_vehicle_scratch` and :func:`_first_outputs`; the step itself is written out in
-    this one loop, where a call that takes arrays costs their reference counts at every
-    step (split into inlined functions of up to 22 arrays each, the one-wheel vehicle's
-    step took 2-3 times as long).
+    history of every lane at once (:func:`_vehicle_history`), then each lane's step,
+    written out in the step's loop (the comment above says why).
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
@@ -1913,19 +1878,36 @@ def run_vehicle_lanes(
     mats_y[:n_lanes] = ymat
     mats_w[:n_lanes] = wmat
     rest = n_lanes
-    st = _vehicle_start(q_start, v_start, elements, n_c)
-    q, v, a, s, phi, fresh, dq, passes = st
+    amat = np.empty((n, n))
+    sa = np.empty((n, n))
+    sb = np.empty(n)
+    q, v, a, s, phi, fresh, dq, passes = _vehicle_start(q_start, v_start, elements, n_c)
     # a step's scratch, reused lane after lane
-    sc = _vehicle_scratch(n, n_c, n_el, n_o)
-    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c = sc[0]
-    work, phi0, stuck, small, small_b, out0, out1, a2s, amat, sa, sb = sc[1]
+    qn = np.empty(n)
+    vs_ = np.empty(n)
+    rhs = np.empty(n)
+    afree = np.empty(n)
+    afin = np.empty(n)
+    afr = np.empty(n)
+    e0 = np.empty(n_c)
+    gaps = np.zeros(n_c)
+    jac = np.empty((n_c, n_c))
+    res_c = np.empty(n_c)
+    work = np.zeros((9, n_el))
+    phi0 = np.empty(n_el)
+    stuck = np.empty(n_el, dtype=np.int64)
+    small = np.empty((n_el, n_el))
+    small_b = np.empty(n_el)
+    out0 = np.empty(n_o)
+    out1 = np.empty(n_o)
+    a2s = np.empty(n_o)
     # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
     ring = np.zeros((n_c, 2 * n_ring, n_lanes))
     t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     t_im = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     hist = np.empty((n_c, n_lanes))
     _first_outputs(
-        st, coef, contacts, (acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out)
+        q, s, coef, contacts, acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out
     )
 
     slot = 0
