@@ -54,6 +54,7 @@ class Mutant:
 
 VEHICLE_EVENTS = "tests/test_vehicle_events.py"
 SOLVES = "tests/test_solves.py"
+VEHICLE_STREAMED = "tests/test_vehicle_streamed.py"
 
 MUTANTS = [
     Mutant(
@@ -82,18 +83,18 @@ MUTANTS = [
     ),
     Mutant(
         "vehicle_losses_summed",
-        "src/frictionride/metrics.py",
-        "                end = max(end, g1 / (g1 - g0))",
-        "                end += g1 / (g1 - g0)",
-        (VEHICLE_EVENTS,),
+        KERNEL,
+        "            end = max(end, g1 / (g1 - g0))",
+        "            end += g1 / (g1 - g0)",
+        (VEHICLE_EVENTS, VEHICLE_STREAMED),
         why="the wheels' losses starting in one step added, not joined",
     ),
     Mutant(
         "vehicle_hertz_loss_unlocated",
-        "src/frictionride/simulation.py",
-        '            gap[i, section] if c.law == "hertz" else c.static_load_n + dq[i, section]',
-        "            c.static_load_n + dq[i, section]",
-        (VEHICLE_EVENTS,),
+        KERNEL,
+        "                if hertz and contacts[lane, i, CHZ] != 0.0:",
+        "                if False:",
+        (VEHICLE_EVENTS, VEHICLE_STREAMED),
         why="a Hertzian wheel's losses read from Q0 + dQ (0 in flight), not its compression",
     ),
     Mutant(
@@ -368,6 +369,47 @@ MUTANTS = [
         "            small[e, f] *= 0.0",
         (SOLVES, "tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip"),
         why="a vehicle's Stribeck Newton pass blind to the forces' effect on the rates",
+    ),
+    Mutant(
+        "vehicle_sink_block_forgets_stick",
+        KERNEL,
+        "    hertz = gap_blk.shape[2] > 0",
+        "    hertz = gap_blk.shape[2] > 0\n    esum[:, 2] = 0.0",
+        (VEHICLE_STREAMED,),
+        why="a vehicle's stick -> slip transition across two blocks of steps not counted",
+    ),
+    Mutant(
+        "vehicle_sink_rest_in_partials",
+        KERNEL,
+        "        sums[k, V_R0 + j - n_full] = value",
+        "        sums[k, V_T0] += value",
+        (VEHICLE_STREAMED,),
+        why="a vehicle section's last n % 4 samples lost from its sums of squares",
+    ),
+    Mutant(
+        "vehicle_filter_tail_dropped",
+        KERNEL,
+        "    while n < (n_dec - 1) * down + half:",
+        "    while n < 0:",
+        (VEHICLE_STREAMED,),
+        anchor="def _filter_tail(cur, pend, fstate, fir, dec_out, n_steps):",
+        why="a vehicle's filtered outputs near the run's end left incomplete",
+    ),
+    Mutant(
+        "stribeck_velocity_doubled",
+        KERNEL,
+        "    x = speed / vs",
+        "    x = speed / (2.0 * vs)",
+        (f"{VEHICLE_EVENTS}::test_stribeck_friction_on_the_bogie_converges_to_the_reference",),
+        why="Stribeck's law falling from Fs at twice its speed (the naive reference alone)",
+    ),
+    Mutant(
+        "vehicle_hertz_one_percent_stiff",
+        KERNEL,
+        "        return ch * root * (d0 + d) - q0, 1.5 * ch * root",
+        "        return 1.01 * (ch * root * (d0 + d) - q0), 1.5 * ch * root",
+        (f"{VEHICLE_EVENTS}::test_hertzian_contact_on_the_bogie_converges_to_the_reference",),
+        why="a vehicle's Hertzian wheel 1 % too stiff about its static load (the naive reference)",
     ),
 ]
 

@@ -14,6 +14,15 @@ Fs, in the direction of phi_e; a slipping one sticks where its rate reaches zero
 force that would hold it passes Fs (then it slips the other way). A join keeps the momentum:
 the rates of the stuck set are taken out by the M^-1-weighted projection. The model's
 physics, written again without the kernel's step.
+
+The other laws, each optional:
+- Lenoir: the limits grow with the element's deflection z_e = B_e q, Fs + ls z_e and
+  Fk + lk z_e, never below zero (the link's normal force follows the spring);
+- Stribeck: a slipping element's force falls from Fs at rest towards Fk as its speed u
+  grows, Fk + (Fs - Fk) exp(-(u / vs)^n);
+- Hertz: a wheel's total force is C_H delta^(3/2) of its total compression delta = delta0 +
+  P_i q - r_i (none in flight, delta <= 0), C_H delta0^(3/2) = Q0 its static load and
+  (3/2) C_H delta0^(1/2) = kH its stiffness there; dQ = C_H delta^(3/2) - Q0.
 """
 
 from __future__ import annotations
@@ -27,16 +36,44 @@ class StickSlipVehicle:
     friction limits ``fs``, ``fk`` (N) at every element and contact stiffness ``kh``
     (N/m), over the profile ``profile(t)`` (m, one value per wheel)."""
 
-    def __init__(self, lv, kh, fs, fk, profile):
+    def __init__(self, lv, kh, fs, fk, profile, lenoir=(0.0, 0.0), stribeck=None, hertz_q0=None):
         self.lv, self.kh, self.fs, self.fk, self.profile = lv, kh, fs, fk, profile
         self.m_inv = np.linalg.inv(lv.mass)
         self.n = lv.mass.shape[0]
+        self.lenoir, self.stribeck = lenoir, stribeck
+        self.q0 = None if hertz_q0 is None else np.asarray(hertz_q0, dtype=float)
+        if self.q0 is not None:
+            self.delta0 = 1.5 * self.q0 / kh
+            self.ch = self.q0 / self.delta0**1.5
+
+    def limits(self, q):
+        """Every element's static and kinetic limits at the coordinates q."""
+        z = self.lv.brows @ q
+        ls, lk = self.lenoir
+        return np.maximum(0.0, self.fs + ls * z), np.maximum(0.0, self.fk + lk * z)
+
+    def kinetic(self, q, v):
+        """Every element's kinetic force at its speed, were it slipping."""
+        fs, fk = self.limits(q)
+        if self.stribeck is None:
+            return fk
+        vs, n = self.stribeck
+        speed = np.abs(self.lv.brows @ v)
+        return fk + (fs - fk) * np.exp(-((speed / vs) ** n))
+
+    def contact(self, t, q):
+        """Every wheel's dQ."""
+        d = self.lv.prows @ q - self.profile(t)
+        if self.q0 is None:
+            return self.kh * d
+        delta = np.maximum(self.delta0 + d, 0.0)
+        return self.ch * delta**1.5 - self.q0
 
     def free_acceleration(self, t, q, v):
         """q'' without friction."""
         lv = self.lv
         d, dd = lv.brows @ q, lv.brows @ v
-        dq = self.kh * (lv.prows @ q - self.profile(t))
+        dq = self.contact(t, q)
         force = -lv.brows.T @ (lv.k * d + lv.c * dd) - lv.prows.T @ dq
         return self.m_inv @ force
 
@@ -44,7 +81,7 @@ class StickSlipVehicle:
         """Every element's friction force in the states s (0 stuck, +-1 slipping)."""
         b = self.lv.brows
         a0 = self.free_acceleration(t, q, v)
-        phi = np.where(s != 0, s * self.fk, 0.0)
+        phi = np.where(s != 0, s * self.kinetic(q, v), 0.0)
         stuck = np.flatnonzero(s == 0)
         if stuck.size:
             g = b @ self.m_inv @ b.T
@@ -79,7 +116,8 @@ class StickSlipVehicle:
                     for sign in (1.0, -1.0):
 
                         def breaks(t, y, e=e, sign=sign):
-                            return sign * self.forces(t, y[:n], y[n:], s)[e] - self.fs
+                            phi = self.forces(t, y[:n], y[n:], s)
+                            return sign * phi[e] - self.limits(y[:n])[0][e]
 
                         breaks.terminal, breaks.direction = True, 1.0
                         events.append(breaks)
@@ -119,7 +157,7 @@ class StickSlipVehicle:
             else:
                 s[e] = 0.0
                 phi = self.forces(t1, q, v, s)
-                if abs(phi[e]) > self.fs:
+                if abs(phi[e]) > self.limits(q)[0][e]:
                     s[e] = 1.0 if phi[e] > 0 else -1.0
                 else:
                     stuck = np.flatnonzero(s == 0)

@@ -10,7 +10,8 @@
    wagon never pulls; on a bogie, the vehicle's time between the longest wheel's and the
    wheels' sum; on the paper's eighth, the lanes kernel's located time.
 4. The bogie in stick-slip against tests/naive_stick_slip.py, an event-driven reference
-   integrated by scipy: second-order convergence of the motion, the same switches.
+   integrated by scipy: second-order convergence of the motion, the same switches; under
+   Hertzian contact, and under Stribeck's law (the motion; the counts within two).
 """
 
 import math
@@ -187,30 +188,26 @@ def test_the_vehicle_kernel_locates_the_eighths_losses_as_the_lanes_kernel_does(
 # 4. an independent stick-slip reference
 
 
-def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
-    """The bogie on a rigid track, both friction elements in stick-slip (Fs 2 kN) over a
-    ramped sine profile for 2 s, against tests/naive_stick_slip.py: the same model written
-    again in the naive vehicle's own coordinates and integrated by scipy's DOP853 between
-    the switches scipy locates (131 of them; the reference itself agrees with its run at a
-    hundred times looser tolerance to 8e-9 of the frame's largest bounce). The kernel's frame
-    bounce follows it at second order: measured 1.7e-3, 3.1e-4 and 7.5e-5 of the largest
-    bounce at dt = 1e-4, 5e-5 and 2.5e-5 s (the contact spring's (omega dt)^2 / 12 on the
-    rigid track), the same 66 break-aways at every step. (At higher friction the motion is
-    chaotic: Fs 3 kN moves the reference's own switches between tolerances.)"""
+def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5)):
+    """The bogie on a rigid track over a ramped sine profile for 2 s, with ``extra``
+    parameters, at each step of ``dts``, against tests/naive_stick_slip.py with the same
+    laws: the largest error of the frame's bounce, as a fraction of its largest value, at
+    each step; the kernel's slip events at each step; the reference's switches."""
     import naive_stick_slip as nss
     import naive_vehicle as nv
     from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M, _sine_run
 
-    errors, events = [], set()
-    for dt in (1e-4, 5e-5, 2.5e-5):
+    errors, events = [], []
+    for dt in dts:
         ov = {
             "track.model": "rigid",
-            "static_friction_kn": 2.0,
+            "static_friction_kn": fs_kn,
             "run.speed_kmh": 80.0,
             "run.dt_s": dt,
+            **extra,
         }
         params, t, series, summary, x, _ = _sine_run("bogie", ov, WAVELENGTHS_M, duration_s=2.0)
-        if dt == 1e-4:
+        if dt == dts[0]:
             shift = x - x.min()
 
             def profile(tt):
@@ -226,23 +223,85 @@ def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
                     ]
                 )
 
+            laws = {}
+            if params["vehicle.friction_law"] == "lenoir":
+                dn = (
+                    params["vehicle.lenoir_factor"] * params["vehicle.suspension_stiffness_n_per_m"]
+                )
+                laws["lenoir"] = (
+                    params["vehicle.mu_static"] * dn,
+                    params["vehicle.mu_kinetic"] * dn,
+                )
+            if params["vehicle.friction_law"] == "stribeck":
+                laws["stribeck"] = (
+                    params["vehicle.stribeck_velocity_ms"],
+                    params["vehicle.stribeck_exponent"],
+                )
+            if params["contact.law"] == "hertz":
+                # every wheel's static load: the vehicle's weight shared by its wheels
+                laws["hertz_q0"] = [params.static_load_n] * len(x)
             reference = nss.StickSlipVehicle(
                 nv.naive_bogie(params),
                 params["vehicle.contact_stiffness_n_per_m"],
                 params.static_friction_n,
                 params.kinetic_friction_n,
                 profile,
+                **laws,
             )
             t_ref = t
             q_ref, _, switches = reference.run(t_ref)
             scale = np.max(np.abs(q_ref[0]))
-        every = int(round(1e-4 / dt))
+        every = int(round(dts[0] / dt))
         frame_z = series["coordinates"][0, ::every]
         assert frame_z.size == t_ref.size
         errors.append(np.max(np.abs(frame_z - q_ref[0])) / scale)
-        events.add(summary["slip_events"])
-    assert len(events) == 1, events  # the same switches at every step
-    (n_events,) = events
+        events.append(summary["slip_events"])
+    return errors, events, switches
+
+
+def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
+    """The bogie on a rigid track, both friction elements in stick-slip (Fs 2 kN) over a
+    ramped sine profile for 2 s, against tests/naive_stick_slip.py: the same model written
+    again in the naive vehicle's own coordinates and integrated by scipy's DOP853 between
+    the switches scipy locates (131 of them; the reference itself agrees with its run at a
+    hundred times looser tolerance to 8e-9 of the frame's largest bounce). The kernel's frame
+    bounce follows it at second order: measured 1.7e-3, 3.1e-4 and 7.5e-5 of the largest
+    bounce at dt = 1e-4, 5e-5 and 2.5e-5 s (the contact spring's (omega dt)^2 / 12 on the
+    rigid track), the same 66 break-aways at every step. (At higher friction the motion is
+    chaotic: Fs 3 kN moves the reference's own switches between tolerances.)"""
+    errors, events, switches = _against_the_reference({})
+    assert len(set(events)) == 1, events  # the same switches at every step
+    n_events = events[0]
     assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
+
+
+def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
+    """As above under Hertzian contact (every wheel's force C_H delta^(3/2) of its total
+    compression, written again in the reference): measured 2.1e-3, 5.3e-4 and 1.3e-4 of the
+    frame's largest bounce, order 2.0, the same 64 break-aways at every step (127 switches
+    in the reference)."""
+    errors, events, switches = _against_the_reference({"contact.law": "hertz"})
+    assert len(set(events)) == 1, events
+    n_events = events[0]
+    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
+
+
+def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
+    """As above under Stribeck's law (a slipping element's force falling from Fs at rest
+    towards Fk as it speeds up, written again in the reference): measured 2.3e-3, 6.9e-4 and
+    1.8e-4 of the frame's largest bounce, orders 1.7 and 1.9. Under this law a stopping
+    element's holding force starts at its limit, so a stop can graze it: the kernel's count
+    moves by one a halving (131, 132, 133; the reference's 265 switches are 132 and a half
+    pairs) while the motion converges, a switch too short to move it. The comparison is
+    therefore of the motion, with the counts within two of the reference's."""
+    errors, events, switches = _against_the_reference({"vehicle.friction_law": "stribeck"})
+    assert min(events) > 30 and all(abs(switches - 2 * n) <= 4 for n in events), (
+        switches,
+        events,
+    )
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
     assert errors[-1] < 2e-4, errors

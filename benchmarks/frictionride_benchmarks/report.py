@@ -234,6 +234,19 @@ def markdown(res):
                 f"| {name} | {row['wheels']} | {row['ns_per_step_run']:.0f} | "
                 f"{row['coupled_pairs'] or '–'} | {row['dropped_pairs'] or '–'} |"
             )
+        memory = veh.get("memory")
+        if memory:
+            lines += [
+                "",
+                "| one wagon work item (8 lanes), distance [m] | steps | peak allocated "
+                "while it runs [MB] | of which its input profile [MB] |",
+                "| --- | --- | --- | --- |",
+            ]
+            for distance, row in memory.items():
+                lines.append(
+                    f"| {distance} | {row['steps']} | {row['peak_mb']:.1f} | "
+                    f"{row['profile_mb']:.1f} |"
+                )
     trk = res.get("tracks")
     if trk is not None:
         lines += [

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+import tracemalloc
 
 import numpy as np
 
@@ -65,4 +66,33 @@ def vehicles(quick):
             "coupled_pairs": group.numerics.get("coupled_pairs", ""),
             "dropped_pairs": group.numerics.get("dropped_pairs", ""),
         }
-    return {"distance_m": distance, "lanes": 8, "steps": paper.grid.n_steps, "cases": out}
+    return {
+        "distance_m": distance,
+        "lanes": 8,
+        "steps": paper.grid.n_steps,
+        "cases": out,
+        "memory": _wagon_memory(fixed, axes, (distance, 2 * distance)),
+    }
+
+
+def _wagon_memory(fixed, axes, distances):
+    """The peak of what Python allocates (tracemalloc: every numpy array, the kernel's
+    outputs among them) while one wagon work item of 8 lanes runs, at each distance, beside
+    its inputs (the profile under the wheels) and its filtered outputs: what grows with
+    the run's length."""
+    rows = {}
+    for distance in distances:
+        spec = spec_mod.SweepSpec("vehicles", "wagon", {**fixed, "run.distance_m": distance}, axes)
+        (task,) = sweep.plan(spec)
+        group = sweep.prepare_group(task)
+        group.run(slice(0, 8))  # compile or load, outside the trace
+        tracemalloc.start()
+        group.run(slice(0, 8))
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        rows[f"{distance:g}"] = {
+            "steps": group.grid.n_steps,
+            "peak_mb": peak / 1e6,
+            "profile_mb": group.r.nbytes / 1e6,
+        }
+    return rows

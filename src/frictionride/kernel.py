@@ -695,6 +695,45 @@ def count_loss(lost, w, gap0, gap1):
         lost[w, 0] += gap0 / (gap0 - gap1)
 
 
+@kernel(inline=True)
+def union_loss(union, row, g, j0, j1, first):
+    """A vehicle's loss of contact, any wheel's, at sample j1 of its wheels' gaps g[i, j1]
+    (> 0 in contact, linear between samples; m or N), into union[row]: (the time, in steps,
+    during which any wheel is out of contact, the number of such intervals, the samples with
+    some wheel out); the time and intervals over the step from sample j0 unless ``first``.
+    Within a step a wheel's gap changes sign at most once, so each wheel is out over a
+    step's start, its end, all of it or none of it, and the wheels are out together over the
+    longest start and the longest end, or all of the step."""
+    n_c = g.shape[0]
+    for i in range(n_c):
+        if g[i, j1] <= 0.0:
+            union[row, 2] += 1.0
+            break
+    if first:
+        return
+    whole = False
+    out0 = False
+    out1 = False
+    start = 0.0
+    end = 0.0
+    for i in range(n_c):
+        g0 = g[i, j0]
+        g1 = g[i, j1]
+        out0 |= g0 <= 0.0
+        out1 |= g1 <= 0.0
+        if g0 <= 0.0 and g1 <= 0.0:
+            whole = True
+        elif g0 <= 0.0:
+            start = max(start, g0 / (g0 - g1))
+        elif g1 <= 0.0:
+            end = max(end, g1 / (g1 - g0))
+    union[row, 0] += 1.0 if whole else min(1.0, start + end)
+    # an interval begins in the step: after a sample where no wheel is out, or after one
+    # wheel's contact returns before another's is lost
+    if out1 and (not out0 or (not whole and start + end < 1.0)):
+        union[row, 1] += 1.0
+
+
 #: What the kernel sums over a run's evaluated section (the samples from n_lead to the
 #: end), per lane, into ``stats_out[lane]`` (SI; counts as floats): the sum of the car body
 #: acceleration and of its square, each in the partial-sum order of
@@ -830,8 +869,8 @@ def _section_stats_out(acc, lin, n_rest, stats_out, n_lanes):
 
 
 @kernel(inline=True)
-def _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes):
-    """One sample of every lane's car body acceleration (row A_AC) into the anti-alias
+def _filter_sample(pend, acc, src, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes):
+    """One sample of every lane's car body acceleration (row ``src`` of ``acc``) into the anti-alias
     filter's outputs it reaches: for sample i, output k takes fir[i - k down + half] a_i
     into pend[k % rows], from k_hi = floor((i + half)/down) (tap ``phase`` = (i + half) %
     down, row ``row_hi``) down while the tap stays in the filter; the output that takes the
@@ -847,7 +886,7 @@ def _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_
         if k < n_dec:
             c = fir[tap]
             for w in range(n_w):
-                pend[row, w] += c * acc[A_AC, w]
+                pend[row, w] += c * acc[src, w]
             if tap == last:
                 for w in range(n_lanes):
                     dec_out[w, k] = pend[row, w]
@@ -996,17 +1035,15 @@ def _run_chunk(
     lin = np.zeros((LANE_WIDTH, 3))
     half = fir.shape[0] // 2
     n_dec = dec_out.shape[1]
-    n_pend = (2 * half) // down + 2 if n_dec > 0 else 1
+    n_pend, phase, k_hi, row_hi = _filter_start(half, down)
     pend = np.zeros((n_pend, LANE_WIDTH))
-    # sample 0's place in the filter: (0 + half) = k_hi down + phase, k_hi's row
-    k_hi = half // down
-    phase = half - k_hi * down
-    row_hi = k_hi % n_pend
     # sample 0: at rest, a = 0 and dQ = 0 (the work array's step rows are still zero)
     if n_lead == 0:
         _section_step(acc, lin, x, n_w, 0, n_full)
     if n_dec > 0:
-        _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
+        _filter_sample(
+            pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
+        )
     slot = 0  # n % n_ring
     for n in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
@@ -1098,7 +1135,9 @@ def _run_chunk(
                 acc[A_AC, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
         if n_dec > 0:
             phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
-            _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
+            _filter_sample(
+                pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
+            )
         if record:
             zg_n = x[ZG, 0]
             zr_n = x[ZR, 0]
@@ -1121,7 +1160,9 @@ def _run_chunk(
     while n_dec > 0 and n < (n_dec - 1) * down + half:
         n += 1
         phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
-        _filter_sample(pend, acc, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
+        _filter_sample(
+            pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
+        )
     _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
@@ -1254,10 +1295,11 @@ CONTACT_FIELDS = ("kh", "hertz", "q0")
 CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 #: The order of the vehicle kernel's history sums (:func:`_vehicle_history`) and the form of
 #: its step (``events-1``: the switches located inside the step, the contact losses any
-#: wheel's; ``-2``: the coupled Hertzian contacts and the Stribeck forces by Newton); bump it
-#: when either changes, so that a sweep folder never mixes groups of two (part of
+#: wheel's; ``-2``: the coupled Hertzian contacts and the Stribeck forces by Newton; ``-3``:
+#: the metrics streamed as the kernel steps, :func:`_vehicle_sink`); bump it when either
+#: changes, so that a sweep folder never mixes groups of two (part of
 #: :func:`frictionride.simulation.arithmetic_record`).
-VEHICLE_SUMS_VERSION = "lanes-8-events-2"
+VEHICLE_SUMS_VERSION = "lanes-8-events-3"
 
 
 @kernel
@@ -1772,6 +1814,179 @@ def _first_outputs(
             ff_out[e, 0] = 0.0
 
 
+#: A vehicle's streamed sums, per lane and car body output or wheel (:func:`_stream_sample`):
+#: the four partials of the sum and of the sum of squares (sample j of the section into
+#: partial j % 4), the last n % 4 samples, kept to be added after them (the order of
+#: :func:`frictionride.metrics._section_stats`, so that the sums have the bits of the same
+#: run's stored series), the first and the last sample, the extremes (which skip NaN).
+# fmt: off
+(V_T0, V_T1, V_T2, V_T3, V_S0, V_S1, V_S2, V_S3, V_R0, V_R1, V_R2, V_FIRST, V_LAST, V_MAX,
+ V_MIN) = range(15)
+# fmt: on
+N_VSUMS = 15
+#: The totals of a vehicle's streamed sums (:func:`_stream_totals`), per lane and car body
+#: output, then per lane and wheel: over the section, the sum and the sum of squares
+#: (m/s^2 and m^2/s^4, or N and N^2), the first and last sample, the largest and smallest.
+SUM_FIELDS = ("sum", "sum_sq", "first", "last", "max", "min")
+#: What a vehicle's streamed loss of contact counts over the section, per lane: a row per
+#: wheel (:func:`count_loss`, from the wheel's total compression under Hertzian contact, Q0
+#: + dQ under linear, linear between samples), then the vehicle's (:func:`union_loss`: any
+#: wheel out of contact).
+LOSS_FIELDS = ("time_steps", "events", "samples")
+
+
+@kernel(inline=True)
+def _stream_sample(sums, k, value, j, n_full):
+    """Sample j (>= 0) of a section into the streamed sums ``sums[k]`` (V_*): ``n_full``
+    samples go into the four partials, the rest (at most three) are kept."""
+    if j == 0:
+        sums[k, V_FIRST] = value
+        sums[k, V_MAX] = value
+        sums[k, V_MIN] = value
+    if j < n_full:
+        p = j & 3
+        sums[k, V_T0 + p] += value
+        sums[k, V_S0 + p] += value * value
+    else:
+        sums[k, V_R0 + j - n_full] = value
+    sums[k, V_LAST] = value
+    sums[k, V_MAX] = max(value, sums[k, V_MAX])
+    sums[k, V_MIN] = min(value, sums[k, V_MIN])
+
+
+@kernel(inline=True)
+def _stream_totals(sums, n_rest, out):
+    """The totals (:data:`SUM_FIELDS`) of the streamed sums, row lane * n_k + k of
+    ``sums`` into out[lane, k] (n_k = out.shape[1])."""
+    n_k = out.shape[1]
+    for row in range(sums.shape[0]):
+        lane = row // n_k
+        k = row - lane * n_k
+        total = (sums[row, V_T0] + sums[row, V_T1]) + (sums[row, V_T2] + sums[row, V_T3])
+        sum_sq = (sums[row, V_S0] + sums[row, V_S1]) + (sums[row, V_S2] + sums[row, V_S3])
+        for i in range(n_rest):
+            total += sums[row, V_R0 + i]
+            sum_sq += sums[row, V_R0 + i] * sums[row, V_R0 + i]
+        out[lane, k, 0] = total
+        out[lane, k, 1] = sum_sq
+        out[lane, k, 2] = sums[row, V_FIRST]
+        out[lane, k, 3] = sums[row, V_LAST]
+        out[lane, k, 4] = sums[row, V_MAX]
+        out[lane, k, 5] = sums[row, V_MIN]
+
+
+@kernel(inline=True)
+def _filter_start(half, down):
+    """Sample 0's place in the streamed filter (:func:`_filter_sample`): (0 + half) = k_hi
+    down + phase; the outputs under way (a row for each output a sample can reach, and one
+    to spare), and k_hi's row among them."""
+    n_pend = (2 * half) // down + 2
+    k_hi = half // down
+    return n_pend, half - k_hi * down, k_hi, k_hi % n_pend
+
+
+@kernel
+def _vehicle_sink(
+    acc_blk,
+    dq_blk,
+    gap_blk,
+    stick_blk,
+    contacts,
+    step0,
+    n_cols,
+    n_lead,
+    n_full,
+    sums,
+    lost,
+    esum,
+    gpair,
+    cur,
+    pend,
+    fstate,
+    fir,
+    dec_out,
+):
+    """Steps step0 .. step0 + n_cols - 1 of a vehicle run, as the kernel wrote them into its
+    block of outputs (the outputs' accelerations, the contacts' dQ and total compressions,
+    the elements' stick flags, each [lane, row, step - step0]), into the
+    run's streamed metrics: every output's acceleration through the anti-alias filter
+    (every sample of the run, :func:`_filter_sample`, the filter's place and its outputs
+    under way in ``fstate``: phase, k_hi, its row, the decimation; ``cur`` the sample
+    across the outputs, ``pend`` the outputs under way), and over the section (the samples from n_lead on, the first
+    ``n_full`` of them into the partials): the outputs' and wheels' sums (:func:`
+    _stream_sample`), each wheel's and the vehicle's loss of contact (:func:`count_loss`,
+    :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
+    under linear, the last two samples of each in ``gpair[lane]``), and every element's
+    samples that stick and stick -> slip transitions (``esum``: the two, and the last flag)."""
+    n_lanes = acc_blk.shape[0]
+    n_o = acc_blk.shape[1]
+    n_c = dq_blk.shape[1]
+    n_el = stick_blk.shape[1]
+    n_dec = dec_out.shape[1]
+    if n_dec > 0:
+        n_w = n_lanes * n_o
+        n_pend = pend.shape[0]
+        phase, k_hi, row_hi = fstate[0], fstate[1], fstate[2]
+        for col in range(n_cols):
+            for lane in range(n_lanes):
+                for o in range(n_o):
+                    cur[0, lane * n_o + o] = acc_blk[lane, o, col]
+            if step0 + col > 0:
+                phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, fstate[3], n_pend)
+            _filter_sample(
+                pend, cur, 0, fir, dec_out, phase, k_hi, row_hi, fstate[3], n_dec, n_w, n_w
+            )
+        fstate[0], fstate[1], fstate[2] = phase, k_hi, row_hi
+    hertz = gap_blk.shape[2] > 0
+    for lane in range(n_lanes):
+        g = gpair[lane]
+        for col in range(n_cols):
+            j = step0 + col - n_lead
+            if j < 0:
+                continue
+            for o in range(n_o):
+                _stream_sample(sums, lane * (n_o + n_c) + o, acc_blk[lane, o, col], j, n_full)
+            now = j & 1
+            for i in range(n_c):
+                d = dq_blk[lane, i, col]
+                _stream_sample(sums, lane * (n_o + n_c) + n_o + i, d, j, n_full)
+                if hertz and contacts[lane, i, CHZ] != 0.0:
+                    gi = gap_blk[lane, i, col]
+                else:
+                    gi = contacts[lane, i, CQ0] + d
+                if j > 0:
+                    count_loss(lost, lane * (n_c + 1) + i, g[i, 1 - now], gi)
+                g[i, now] = gi
+            union_loss(lost, lane * (n_c + 1) + n_c, g, 1 - now, now, j == 0)
+            for e in range(n_el):
+                flag = 1.0 if stick_blk[lane, e, col] != 0 else 0.0
+                row = lane * n_el + e
+                esum[row, 0] += flag
+                if j > 0 and esum[row, 2] != 0.0 and flag == 0.0:
+                    esum[row, 1] += 1.0
+                esum[row, 2] = flag
+
+
+@kernel
+def _filter_tail(cur, pend, fstate, fir, dec_out, n_steps):
+    """The streamed filter's last outputs (:func:`_vehicle_sink`), the samples after the
+    run's n_steps + 1 taken as zeros."""
+    n_dec = dec_out.shape[1]
+    if n_dec == 0:
+        return
+    n_w = cur.shape[1]
+    half = fir.shape[0] // 2
+    down = fstate[3]
+    for w in range(n_w):
+        cur[0, w] = 0.0
+    phase, k_hi, row_hi = fstate[0], fstate[1], fstate[2]
+    n = n_steps
+    while n < (n_dec - 1) * down + half:
+        n += 1
+        phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, pend.shape[0])
+        _filter_sample(pend, cur, 0, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_w)
+
+
 # Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
 # views of them, and is written out in the step's loop rather than in functions inlined
 # there: a view of a numba array, and every array passed to an inlined function, counts a
@@ -1819,6 +2034,12 @@ def run_vehicle_lanes(
     coords_out,
     w_out,
     ff_out,
+    fir,
+    down,
+    dec_out,
+    sums_out,
+    loss_out,
+    stick_sums_out,
     counts_out,
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
@@ -1853,12 +2074,21 @@ def run_vehicle_lanes(
     elements', contacts' and outputs' rows over the coordinates; elements[lane],
     contacts[lane] the tables of :data:`ELEMENT_FIELDS`, :data:`CONTACT_FIELDS`; a_inv,
     ymat, wmat, mbt, bmb[lane] the step's matrices (:meth:`frictionride.vehicle.Vehicle.
-    step_matrices`), mass and damp[lane] M and B^T C B. Out, per lane and step: the
-    outputs' accelerations (m/s^2), the contacts' dQ (N) and total compression (m, Hertz;
-    0 for linear contacts; where gap_out is not 0 wide), the elements' stick flags; counts_out[lane]
-    (:data:`COUNT_FIELDS`, then the first step of each); and for lane 0, where coords_out
-    is not 0 wide, the coordinates, the rail's deflection under every wheel (m) and the
-    friction forces (N)."""
+    step_matrices`), mass and damp[lane] M and B^T C B.
+
+    Out, per lane: the metrics' sums, streamed as the run steps through a block of its
+    steps at a time (acc_out, dq_out, gap_out, stick_out: [lane, row, step % width], the
+    outputs' accelerations (m/s^2), the contacts' dQ (N) and total compression (m, Hertz; 0
+    for linear contacts; where gap_out is not 0 wide), the elements' stick flags; a block as
+    wide as the run keeps the whole run), taken by :func:`_vehicle_sink` as each block
+    fills: dec_out[lane * n_o + o] every output's acceleration through the anti-alias
+    filter ``fir``, one sample in ``down`` (none where dec_out is 0 wide); over the
+    section, sums_out[lane] (:data:`SUM_FIELDS`) the outputs' then the wheels' sums,
+    loss_out[lane] (:data:`LOSS_FIELDS`) each wheel's then the vehicle's loss of contact,
+    stick_sums_out[lane, e] element e's samples that stick and its stick -> slip
+    transitions; counts_out[lane] (:data:`COUNT_FIELDS`, then the first step of each); and
+    for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection under
+    every wheel (m) and the friction forces (N) at every step."""
     n_lanes = elements.shape[0]
     n = q_start.shape[0]
     n_el = brows.shape[0]
@@ -1906,13 +2136,27 @@ def run_vehicle_lanes(
     t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     t_im = np.zeros((n_pairs, n_lanes, poles.shape[1]))
     hist = np.empty((n_c, n_lanes))
+    # the streamed metrics' state (:func:`_vehicle_sink`; n_steps >= 1, a block >= 2 steps)
+    n_blk = acc_out.shape[2]
+    n_section = n_steps + 1 - n_lead
+    n_full = (n_section // 4) * 4
+    sums = np.zeros((n_lanes * (n_o + n_c), N_VSUMS))
+    lost = np.zeros((n_lanes * (n_c + 1), 3))
+    esum = np.zeros((n_lanes * n_el, 3))
+    gpair = np.zeros((n_lanes, n_c, 2))
+    n_pend, phase0, k_hi0, row0 = _filter_start(fir.shape[0] // 2, down)
+    pend = np.zeros((n_pend, n_lanes * n_o))
+    cur = np.zeros((1, n_lanes * n_o))
+    fstate = np.array([phase0, k_hi0, row0, down])
     _first_outputs(
         q, s, coef, contacts, acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out
     )
 
     slot = 0
+    col = 0  # step % n_blk
     for step in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
+        col = col + 1 if col + 1 < n_blk else 0
         _vehicle_history(
             heads,
             head_len,
@@ -2151,21 +2395,21 @@ def run_vehicle_lanes(
                 acc = 0.0
                 for x in range(n):
                     acc += orows[o, x] * a[lane, x]
-                acc_out[lane, o, step] = acc
+                acc_out[lane, o, col] = acc
             if n_ev > 0 and step > n_lead:
                 # the split trapezoid's last piece, to the step's end
                 for o in range(n_o):
-                    acc = acc_out[lane, o, step]
+                    acc = acc_out[lane, o, col]
                     a2s[o] += 0.5 * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
                     a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)
             for i in range(n_c):
                 ring[i, slot, lane] = dq[lane, i]
                 ring[i, slot + n_ring, lane] = dq[lane, i]
-                dq_out[lane, i, step] = dq[lane, i]
+                dq_out[lane, i, col] = dq[lane, i]
                 if keep_gaps:
-                    gap_out[lane, i, step] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
+                    gap_out[lane, i, col] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
             for e in range(n_el):
-                stick_out[lane, e, step] = 1 if s[lane, e] == 0.0 else 0
+                stick_out[lane, e, col] = 1 if s[lane, e] == 0.0 else 0
             if record and lane == 0:
                 for x in range(n):
                     coords_out[x, step] = q[0, x]
@@ -2176,3 +2420,33 @@ def run_vehicle_lanes(
                     w_out[i, step] = acc
                 for e in range(n_el):
                     ff_out[e, step] = -phi[0, e]
+        if col == n_blk - 1 or step == n_steps:
+            _vehicle_sink(
+                acc_out,
+                dq_out,
+                gap_out,
+                stick_out,
+                contacts,
+                step - col,
+                col + 1,
+                n_lead,
+                n_full,
+                sums,
+                lost,
+                esum,
+                gpair,
+                cur,
+                pend,
+                fstate,
+                fir,
+                dec_out,
+            )
+    _filter_tail(cur, pend, fstate, fir, dec_out, n_steps)
+    _stream_totals(sums, n_section - n_full, sums_out)
+    for lane in range(n_lanes):
+        for i in range(n_c + 1):
+            for f in range(3):
+                loss_out[lane, i, f] = lost[lane * (n_c + 1) + i, f]
+        for e in range(n_el):
+            stick_sums_out[lane, e, 0] = esum[lane * n_el + e, 0]
+            stick_sums_out[lane, e, 1] = esum[lane * n_el + e, 1]

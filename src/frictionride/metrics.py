@@ -14,7 +14,7 @@ import scipy.fft
 
 from . import arithmetic, comfort
 from ._jit import kernel
-from .kernel import STATS_FIELDS, count_loss
+from .kernel import STATS_FIELDS, count_loss, union_loss
 
 
 @lru_cache(maxsize=8)
@@ -385,42 +385,14 @@ def _contact_fields(section: Section, dt_s: float, contact_loss=None) -> dict:
 def _losses(gaps, lost, union):
     """Contact losses over a section from every wheel's gap at its samples (``gaps[i]``,
     m or N: > 0 in contact, linear between samples). Per wheel, into ``lost[i]``, what
-    :func:`frictionride.kernel.count_loss` counts; for the vehicle, into ``union``: the time
-    (in steps) during which any wheel is out of contact, the number of such intervals and
-    the samples where some wheel is out. Within a step a wheel's gap changes sign at most once, so each wheel is
-    out over a step's start, its end, all of it or none of it, and the wheels are out
-    together over the longest start and the longest end, or all of the step."""
+    :func:`frictionride.kernel.count_loss` counts; for the vehicle, into ``union[0]``, what
+    :func:`frictionride.kernel.union_loss` counts (as the vehicle kernel does as it steps)."""
     n_c, n = gaps.shape
     for i in range(n_c):
         for j in range(1, n):
             count_loss(lost, i, gaps[i, j - 1], gaps[i, j])
     for j in range(n):
-        for i in range(n_c):
-            if gaps[i, j] <= 0.0:
-                union[2] += 1.0
-                break
-    for j in range(1, n):
-        whole = False
-        out0 = False
-        out1 = False
-        start = 0.0
-        end = 0.0
-        for i in range(n_c):
-            g0 = gaps[i, j - 1]
-            g1 = gaps[i, j]
-            out0 |= g0 <= 0.0
-            out1 |= g1 <= 0.0
-            if g0 <= 0.0 and g1 <= 0.0:
-                whole = True
-            elif g0 <= 0.0:
-                start = max(start, g0 / (g0 - g1))
-            elif g1 <= 0.0:
-                end = max(end, g1 / (g1 - g0))
-        union[0] += 1.0 if whole else min(1.0, start + end)
-        # an interval begins in the step: after a sample where no wheel is out, or after
-        # one wheel's contact returns before another's is lost
-        if out1 and (not out0 or (not whole and start + end < 1.0)):
-            union[1] += 1.0
+        union_loss(union, 0, gaps, j - 1, j, j == 0)
 
 
 def contact_losses(gaps: np.ndarray) -> tuple[list[tuple[float, int]], tuple[int, float, int]]:
@@ -431,9 +403,10 @@ def contact_losses(gaps: np.ndarray) -> tuple[list[tuple[float, int]], tuple[int
     time in steps during which any wheel is out, such intervals)."""
     g = np.ascontiguousarray(gaps, dtype=np.float64)
     lost = np.zeros((g.shape[0], 3))
-    union = np.zeros(3)
+    union = np.zeros((1, 3))
     _losses(g, lost, union)
-    return [(float(t), int(k)) for t, k, _ in lost], (int(union[2]), float(union[0]), int(union[1]))
+    (time, events, steps) = union[0]
+    return [(float(t), int(k)) for t, k, _ in lost], (int(steps), float(time), int(events))
 
 
 def summarize_contact(*, ac, stick, dq, dt_s, static_load_n, n_lead=0, contact_loss=None) -> dict:

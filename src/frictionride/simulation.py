@@ -419,14 +419,9 @@ def run_group(
     dec, stats, a2, loss = lanes.dec, lanes.stats, lanes.a2, lanes.loss
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
-    fs = 1.0 / grid.dt_s
     out = []
     for j, params in enumerate(lane_params):
         section = metrics.Section.of_kernel(stats[j], n_all - grid.n_lead)
-        if down > 1:
-            signal = {"resampled": comfort.finish_streamed(dec[j], fs, n_all, 0.0, section.ac_last)}
-        else:
-            signal = {"ac": dec[j]}
         out.append(
             summary_of(
                 params,
@@ -437,10 +432,22 @@ def run_group(
                 profile_stats,
                 float(a2[j]),
                 loss[j],
-                **signal,
+                **streamed_signal(dec[j], grid, down, section),
             )
         )
     return out
+
+
+def streamed_signal(dec: np.ndarray, grid: "TimeGrid", down: int, section: "metrics.Section"):
+    """The keyword of :func:`metrics.summarize_section` that gives it a run's car body
+    acceleration, from the kernel's streamed filter output ``dec`` (:func:`streamed_filter`,
+    one sample in ``down``; the run at rest at its start): at the working rate
+    (``resampled``), or the full-rate series itself where nothing was decimated (``ac``)."""
+    if down > 1:
+        fs = 1.0 / grid.dt_s
+        n_all = grid.n_steps + 1
+        return {"resampled": comfort.finish_streamed(dec, fs, n_all, 0.0, section.ac_last)}
+    return {"ac": dec}
 
 
 def _kn(force_n: float) -> float:
@@ -795,6 +802,10 @@ def _output_key(key: str, output: str) -> str:
 
 
 #: The metrics reported for each car body output besides the centre.
+#: Steps of a vehicle run's outputs the kernel holds at once (:func:`run_vehicle_group`):
+#: it streams its metrics from a block of them at a time, so that a run's memory does not
+#: grow with its length (a run's inputs, the profile under every wheel, do).
+VEHICLE_BLOCK_STEPS = 4096
 _OUTPUT_METRICS = ("a_eff_ms2", "a_max_ms2", "a_wb_rms_ms2", "sperling_wz")
 
 
@@ -809,13 +820,17 @@ def run_vehicle_group(
     profile_stats: dict | None = None,
     series: dict | None = None,
     models: list[vehicles.Vehicle] | None = None,
+    block_steps: int | None = None,
 ) -> list[dict]:
     """:func:`run_group` for vehicles with several wheels: run every lane's vehicle on the
     group's track and profile (``r_m``, one row per wheel, and ``slope_ms``) and return each
-    one's summary. ``series``, a dict, receives the first lane's full series. ``models``:
-    the lanes' vehicles, if not those of their parameters' layout (:func:`vehicle.build`;
-    any :class:`~frictionride.vehicle.Vehicle` with the same coordinates, rows and wheels
-    in every lane)."""
+    one's summary, from what the kernel summed and filtered as it stepped, holding
+    ``block_steps`` steps of its outputs at a time (default :data:`VEHICLE_BLOCK_STEPS`;
+    the results do not depend on it). ``series``, a dict, receives the first lane's full
+    series (the kernel then holds the whole run). ``models``: the lanes' vehicles, if not
+    those of their parameters' layout (:func:`vehicle.build`; any
+    :class:`~frictionride.vehicle.Vehicle` with the same coordinates, rows and wheels in
+    every lane)."""
     if models is None:
         models = [vehicles.build(p) for p in lane_params]
     for m in models:
@@ -828,13 +843,24 @@ def run_vehicle_group(
     a_inv, ymat, wmat, mbt, bmb, mass, damp = (
         np.ascontiguousarray([mt[k] for mt in mats]) for k in range(7)
     )
-    acc = np.empty((n_lanes, n_o, n_all))
-    dq = np.empty((n_lanes, n_c, n_all))
+    n_blk = n_all if series is not None else min(n_all, block_steps or VEHICLE_BLOCK_STEPS)
+    if n_all < 2 or not 2 <= n_blk <= n_all:
+        raise ValueError(
+            f"a vehicle run of at least one step and blocks of 2 steps or more, not {n_all} "
+            f"samples in blocks of {block_steps}"
+        )
+    acc = np.empty((n_lanes, n_o, n_blk))
+    dq = np.empty((n_lanes, n_c, n_blk))
     # the wheels' compressions, where some contact is Hertzian (the linear ones' gap is Q0 + dQ)
     hertz = any(c.law == "hertz" for m in models for c in m.contacts)
-    gap = np.empty((n_lanes, n_c, n_all if hertz else 0))
+    gap = np.empty((n_lanes, n_c, n_blk if hertz else 0))
     a2 = np.empty((n_lanes, n_o))
-    stick = np.empty((n_lanes, n_el, n_all), dtype=np.uint8)
+    stick = np.empty((n_lanes, n_el, n_blk), dtype=np.uint8)
+    fir, down = streamed_filter(lane_params[0], grid)
+    dec = np.empty((n_lanes * n_o, -(-n_all // down)))
+    sums = np.empty((n_lanes, n_o + n_c, len(kernel.SUM_FIELDS)))
+    losses = np.empty((n_lanes, n_c + 1, len(kernel.LOSS_FIELDS)))
+    sticks = np.empty((n_lanes, n_el, 2))
     width = n_all if series is not None else 0
     coords = np.empty((m0.n_coordinates, width))
     w = np.empty((n_c, width))
@@ -867,31 +893,42 @@ def run_vehicle_group(
         coords,
         w,
         ff,
+        fir,
+        down,
+        dec,
+        sums,
+        losses,
+        sticks,
         counts,
     )
     refuse_unsettled(lane_params, counts)
     if series is not None:
         series.update(
-            coordinates=coords, w=w, friction=ff, acc=acc[0], dq=dq[0], stick=stick[0], model=m0
+            coordinates=coords,
+            w=w,
+            friction=ff,
+            acc=acc[0],
+            dq=dq[0],
+            gap=gap[0],
+            stick=stick[0],
+            a2=a2[0],
+            model=m0,
         )
     if profile_stats is None:
         profile_stats = profile_summary(lane_params[0], profile)
     out = []
     for lane, (params, model) in enumerate(zip(lane_params, models)):
+        streams = dict(
+            sums=sums[lane],
+            losses=losses[lane],
+            sticks=sticks[lane],
+            a2=a2[lane],
+            dec=dec[lane * n_o : (lane + 1) * n_o],
+            down=down,
+        )
         out.append(
             _vehicle_summary(
-                params,
-                model,
-                grid,
-                acc[lane],
-                dq[lane],
-                gap[lane],
-                stick[lane],
-                a2[lane],
-                counts[lane],
-                profile,
-                numerics,
-                profile_stats,
+                params, model, grid, streams, counts[lane], profile, numerics, profile_stats
             )
         )
     return out
@@ -940,64 +977,60 @@ def _vehicle_summary(
     params: Parameters,
     model: vehicles.Vehicle,
     grid: TimeGrid,
-    acc: np.ndarray,
-    dq: np.ndarray,
-    gap: np.ndarray,
-    stick: np.ndarray,
-    a2: np.ndarray,
+    streams: dict,
     counts: np.ndarray,
     profile: irregularity.Profile,
     numerics: dict,
     profile_stats: dict,
 ) -> dict:
-    """One vehicle's summary: the metrics of the car body's centre (the summary's own keys),
-    of every other car body output (keys with its name; each a_eff with the kernel's split
-    trapezoid at the switches, ``a2``), every wheel's contact force and every friction
-    element's sticking, and the kernel's counts. Contact losses (:func:`metrics.
-    contact_losses`, from each wheel's total compression ``gap`` under Hertzian contact,
-    Q0 + dQ under linear): ``contact_loss_*`` the vehicle's, the time during which any wheel
-    is out of contact and the number of such intervals (one wheel's on a one-wheel
-    vehicle), ``contact_loss_time_s_i`` each wheel's."""
-    common = dict(
-        dt_s=grid.dt_s,
-        distance_m=params["run.distance_m"],
-        n_lead=grid.n_lead,
-        hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
-        wb_weighting=params["comfort.wb_weighting"],
-    )
-    section = slice(grid.n_lead, None)
-    gaps = np.array(
-        [
-            gap[i, section] if c.law == "hertz" else c.static_load_n + dq[i, section]
-            for i, c in enumerate(model.contacts)
-        ]
-    )
-    wheel_losses, (loss_steps, loss_time, loss_events) = metrics.contact_losses(gaps)
-    # every wheel's contact force; the car body's spectral measures once, with the first
-    per_contact = [
-        metrics.summarize_contact(
-            ac=acc[0],
-            stick=stick[0],
-            dq=dq[i],
-            dt_s=grid.dt_s,
-            static_load_n=c.static_load_n,
-            n_lead=grid.n_lead,
-            contact_loss=wheel_losses[i],
+    """One vehicle's summary from what the kernel streamed of it (``streams``, the lane's
+    rows of :func:`run_vehicle_group`'s arrays): the metrics of the car body's centre (the
+    summary's own keys), of every other car body output (keys with its name; each a_eff
+    with the kernel's split trapezoid at the switches), every wheel's contact force and
+    every friction element's sticking, and the kernel's counts. Contact losses, from each
+    wheel's total compression under Hertzian contact and Q0 + dQ under linear, linear
+    between samples: ``contact_loss_*`` the vehicle's, the time during which any wheel is
+    out of contact, the number of such intervals and the samples with some wheel out (one
+    wheel's on a one-wheel vehicle), ``contact_loss_time_s_i`` each wheel's."""
+    n_o, n_c = len(model.outputs), len(model.contacts)
+    n_all = grid.n_steps + 1
+    n = n_all - grid.n_lead
+    sums, losses, sticks = streams["sums"], streams["losses"], streams["sticks"]
+    loss_time, loss_events, loss_steps = losses[n_c]
+    wheel0 = sums[n_o]
+
+    def output_metrics(o: int, contact_loss=None) -> dict:
+        total, sum_sq, first, last, a_max, a_min = sums[o]
+        stats = dict(
+            sum_ac=total,
+            sum_sq=sum_sq,
+            stick_steps=sticks[0, 0],
+            slip_events=sticks[0, 1],
+            loss_steps=loss_steps,
+            loss_time_steps=loss_time,
+            loss_events=loss_events,
+            ac_first=first,
+            ac_last=last,
+            ac_max=a_max,
+            ac_min=a_min,
+            dq_min=wheel0[5],
+            dq_max=wheel0[4],
         )
-        if i
-        else None
-        for i, c in enumerate(model.contacts)
-    ]
-    main = metrics.summarize(
-        ac=acc[0],
-        stick=stick[0],
-        dq=dq[0],
-        static_load_n=model.contacts[0].static_load_n,
-        a2_correction=float(a2[0]),
-        contact_loss=wheel_losses[0],
-        **common,
-    )
-    per_contact[0] = main
+        section = metrics.Section.of_kernel([stats[k] for k in kernel.STATS_FIELDS], n)
+        return metrics.summarize_section(
+            section,
+            n_all=n_all,
+            n_lead=grid.n_lead,
+            dt_s=grid.dt_s,
+            distance_m=params["run.distance_m"],
+            hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
+            wb_weighting=params["comfort.wb_weighting"],
+            a2_correction=float(streams["a2"][o]),
+            contact_loss=contact_loss,
+            **streamed_signal(streams["dec"][o], grid, streams["down"], section),
+        )
+
+    main = output_metrics(0)
     summary = {
         "speed_kmh": params["run.speed_kmh"],
         "static_friction_kn": _kn(params.static_friction_n),
@@ -1012,35 +1045,37 @@ def _vehicle_summary(
         **main,
     }
     # the vehicle's sticking: every friction element's, and their mean and sum
-    stuck = stick[:, section].astype(bool)
-    fractions = stuck.mean(axis=1)
+    fractions = sticks[:, 0] / n
     summary["stick_fraction"] = float(fractions.mean())
     summary["stick_distance_m"] = summary["stick_fraction"] * params["run.distance_m"]
-    summary["slip_events"] = int(np.sum(stuck[:, :-1] & ~stuck[:, 1:]))
+    summary["slip_events"] = int(sticks[:, 1].sum())
     for e, fraction in enumerate(fractions):
         summary[f"stick_fraction_{e + 1}"] = float(fraction)
-    # the wheels: the extremes over all of them, and each one's
-    summary["dq_min_n"] = float(min(s["dq_min_n"] for s in per_contact))
-    summary["dq_max_n"] = float(max(s["dq_max_n"] for s in per_contact))
-    # the vehicle's contact losses: any wheel out (each wheel's time is contact_loss_time_s_i)
-    summary["contact_loss_steps"] = loss_steps
-    summary["contact_loss_time_s"] = loss_time * grid.dt_s
-    summary["contact_loss_events"] = loss_events
-    summary["contact_loss"] = bool(loss_steps > 0 or loss_events > 0)
-    for i, s in enumerate(per_contact):
-        summary[f"dq_min_n_{i + 1}"] = s["dq_min_n"]
-        summary[f"dq_max_n_{i + 1}"] = s["dq_max_n"]
-        summary[f"dq_rms_n_{i + 1}"] = float(np.sqrt(np.mean(dq[i, section] ** 2)))
-        summary[f"contact_loss_time_s_{i + 1}"] = s["contact_loss_time_s"]
-    for o, (name, _) in enumerate(model.outputs[1:], start=1):
-        other = metrics.summarize(
-            ac=acc[o],
-            stick=stick[0],
-            dq=dq[0],
-            static_load_n=model.contacts[0].static_load_n,
-            a2_correction=float(a2[o]),
-            **common,
+    # the wheels: each one's (NaN where its dQ is not finite), and the extremes over all
+    wheels = []
+    for i in range(n_c):
+        _, sum_sq, _, _, dq_max, dq_min = sums[n_o + i]
+        finite = bool(np.isfinite(sum_sq))
+        wheels.append(
+            {
+                "dq_min_n": float(dq_min) if finite else math.nan,
+                "dq_max_n": float(dq_max) if finite else math.nan,
+                "dq_rms_n": float(np.sqrt(sum_sq / n)),
+                "contact_loss_time_s": float(losses[i, 0]) * grid.dt_s,
+            }
         )
+    summary["dq_min_n"] = float(min(w["dq_min_n"] for w in wheels))
+    summary["dq_max_n"] = float(max(w["dq_max_n"] for w in wheels))
+    # the vehicle's contact losses: any wheel out (each wheel's time is contact_loss_time_s_i)
+    summary["contact_loss_steps"] = int(loss_steps)
+    summary["contact_loss_time_s"] = float(loss_time) * grid.dt_s
+    summary["contact_loss_events"] = int(loss_events)
+    summary["contact_loss"] = bool(loss_steps > 0 or loss_events > 0)
+    for i, w in enumerate(wheels):
+        for key, value in w.items():
+            summary[f"{key}_{i + 1}"] = value
+    for o, (name, _) in enumerate(model.outputs[1:], start=1):
+        other = output_metrics(o)
         for key in _OUTPUT_METRICS:
             summary[_output_key(key, name)] = other[key]
     for name, value in zip(kernel.COUNT_FIELDS, counts):
