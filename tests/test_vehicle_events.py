@@ -188,8 +188,8 @@ def test_the_vehicle_kernel_locates_the_eighths_losses_as_the_lanes_kernel_does(
 # 4. an independent stick-slip reference
 
 
-def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5)):
-    """The bogie on a rigid track over a ramped sine profile for 2 s, with ``extra``
+def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="bogie"):
+    """The bogie (or ``preset``) on a rigid track over a ramped sine profile for 2 s, with ``extra``
     parameters, at each step of ``dts``, against tests/naive_stick_slip.py with the same
     laws: the largest error of the frame's bounce, as a fraction of its largest value, at
     each step; the kernel's slip events at each step; the reference's switches."""
@@ -206,7 +206,7 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5)):
             "run.dt_s": dt,
             **extra,
         }
-        params, t, series, summary, x, _ = _sine_run("bogie", ov, WAVELENGTHS_M, duration_s=2.0)
+        params, t, series, summary, x, _ = _sine_run(preset, ov, WAVELENGTHS_M, duration_s=2.0)
         if dt == dts[0]:
             shift = x - x.min()
 
@@ -240,8 +240,9 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5)):
             if params["contact.law"] == "hertz":
                 # every wheel's static load: the vehicle's weight shared by its wheels
                 laws["hertz_q0"] = [params.static_load_n] * len(x)
+            naive = {"bogie": nv.naive_bogie, "wagon": nv.naive_wagon}[preset]
             reference = nss.StickSlipVehicle(
-                nv.naive_bogie(params),
+                naive(params),
                 params["vehicle.contact_stiffness_n_per_m"],
                 params.static_friction_n,
                 params.kinetic_friction_n,
@@ -303,5 +304,25 @@ def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
         switches,
         events,
     )
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
+
+
+def test_the_wagon_converges_to_the_reference_through_stick_slip():
+    """The wagon, its four friction elements in stick-slip (Fs 3 kN, where the reference
+    agrees with its own run at a hundred times looser tolerance to 2e-8 of the car body's
+    largest bounce, the same 278 switches), against the reference with the naive wagon:
+    measured 2.4e-3, 5.2e-4 (and at 1.25e-5 s below) of the largest bounce at dt = 5e-5
+    and 2.5e-5 s, the same 140 break-aways. At the paper's 1e-4 s the kernel takes another
+    sequence (135 break-aways, 1.3e-2 off): a stuck element's holding force peaks 22 N
+    below its 3 kN limit at t = 0.629 s in the reference, and the kernel's, 60 N high at
+    that step (the rigid track's contact oscillation, second order in dt), passes it. So
+    the ladder starts at half the paper's step."""
+    errors, events, switches = _against_the_reference(
+        {}, fs_kn=3.0, dts=(5e-5, 2.5e-5, 1.25e-5), preset="wagon"
+    )
+    assert len(set(events)) == 1, events
+    n_events = events[0]
+    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
     assert errors[-1] < 2e-4, errors
