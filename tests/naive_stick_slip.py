@@ -69,6 +69,10 @@ class StickSlipVehicle:
         delta = np.maximum(self.delta0 + d, 0.0)
         return self.ch * delta**1.5 - self.q0
 
+    def contact_series(self, t_grid, q_grid):
+        """Every wheel's dQ at the times ``t_grid`` from the coordinates there."""
+        return np.array([self.contact(t, q) for t, q in zip(t_grid, q_grid.T)]).T
+
     def free_acceleration(self, t, q, v):
         """q'' without friction."""
         lv = self.lv

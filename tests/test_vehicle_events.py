@@ -192,12 +192,13 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
     """The bogie (or ``preset``) on a rigid track over a ramped sine profile for 2 s, with ``extra``
     parameters, at each step of ``dts``, against tests/naive_stick_slip.py with the same
     laws: the largest error of the frame's bounce, as a fraction of its largest value, at
-    each step; the kernel's slip events at each step; the reference's switches."""
+    each step; the kernel's slip events at each step; the reference's switches; and the
+    largest error of the wheels' dQ, as a fraction of its largest value, at each step."""
     import naive_stick_slip as nss
     import naive_vehicle as nv
     from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M, _sine_run
 
-    errors, events = [], []
+    errors, events, dq_errors = [], [], []
     for dt in dts:
         ov = {
             "track.model": "rigid",
@@ -252,12 +253,15 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
             t_ref = t
             q_ref, _, switches = reference.run(t_ref)
             scale = np.max(np.abs(q_ref[0]))
+            dq_ref = reference.contact_series(t_ref, q_ref)
+            dq_scale = np.max(np.abs(dq_ref))
         every = int(round(dts[0] / dt))
         frame_z = series["coordinates"][0, ::every]
         assert frame_z.size == t_ref.size
         errors.append(np.max(np.abs(frame_z - q_ref[0])) / scale)
+        dq_errors.append(np.max(np.abs(series["dq"][:, ::every] - dq_ref)) / dq_scale)
         events.append(summary["slip_events"])
-    return errors, events, switches
+    return errors, events, switches, dq_errors
 
 
 def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
@@ -268,27 +272,33 @@ def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
     hundred times looser tolerance to 8e-9 of the frame's largest bounce). The kernel's frame
     bounce follows it at second order: measured 1.7e-3, 3.1e-4 and 7.5e-5 of the largest
     bounce at dt = 1e-4, 5e-5 and 2.5e-5 s (the contact spring's (omega dt)^2 / 12 on the
-    rigid track), the same 66 break-aways at every step. (At higher friction the motion is
-    chaotic: Fs 3 kN moves the reference's own switches between tolerances.)"""
-    errors, events, switches = _against_the_reference({})
+    rigid track), the same 66 break-aways at every step; the wheels' dQ at second order too,
+    1.0e-1, 2.7e-2, 6.8e-3 of its largest value (its high-frequency part on the rigid
+    track). (At higher friction the motion is chaotic: Fs 3 kN moves the reference's own
+    switches between tolerances.)"""
+    errors, events, switches, dq_errors = _against_the_reference({})
     assert len(set(events)) == 1, events  # the same switches at every step
     n_events = events[0]
     assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
     assert errors[-1] < 2e-4, errors
+    # the wheels' forces too, the contact's oscillation on the rigid track
+    assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
 
 
 def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
     """As above under Hertzian contact (every wheel's force C_H delta^(3/2) of its total
     compression, written again in the reference): measured 2.1e-3, 5.3e-4 and 1.3e-4 of the
     frame's largest bounce, order 2.0, the same 64 break-aways at every step (127 switches
-    in the reference)."""
-    errors, events, switches = _against_the_reference({"contact.law": "hertz"})
+    in the reference); the wheels' dQ 9.7e-2, 2.5e-2, 6.4e-3 of its largest value."""
+    errors, events, switches, dq_errors = _against_the_reference({"contact.law": "hertz"})
     assert len(set(events)) == 1, events
     n_events = events[0]
     assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
     assert errors[-1] < 2e-4, errors
+    # the wheels' forces too, the contact's oscillation on the rigid track
+    assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
 
 
 def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
@@ -299,7 +309,9 @@ def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
     moves by one a halving (131, 132, 133; the reference's 265 switches are 132 and a half
     pairs) while the motion converges, a switch too short to move it. The comparison is
     therefore of the motion, with the counts within two of the reference's."""
-    errors, events, switches = _against_the_reference({"vehicle.friction_law": "stribeck"})
+    errors, events, switches, dq_errors = _against_the_reference(
+        {"vehicle.friction_law": "stribeck"}
+    )
     assert min(events) > 30 and all(abs(switches - 2 * n) <= 4 for n in events), (
         switches,
         events,
@@ -318,7 +330,7 @@ def test_the_wagon_converges_to_the_reference_through_stick_slip():
     below its 3 kN limit at t = 0.629 s in the reference, and the kernel's, 60 N high at
     that step (the rigid track's contact oscillation, second order in dt), passes it. So
     the ladder starts at half the paper's step."""
-    errors, events, switches = _against_the_reference(
+    errors, events, switches, dq_errors = _against_the_reference(
         {}, fs_kn=3.0, dts=(5e-5, 2.5e-5, 1.25e-5), preset="wagon"
     )
     assert len(set(events)) == 1, events

@@ -9,9 +9,15 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 from . import arithmetic
+
+#: joblib's advice that writing a call's metadata into the cache took over half a second
+#: (a busy disk): its results are the same, so it is not passed on to the user
+JOBLIB_SLOW_STORE = "Persisting input arguments took"
+warnings.filterwarnings("ignore", message=JOBLIB_SLOW_STORE, category=UserWarning)
 
 
 def cache_dir() -> Path:
