@@ -404,12 +404,12 @@ MUTANTS = [
         why="Stribeck's law falling from Fs at twice its speed (the naive reference alone)",
     ),
     Mutant(
-        "vehicle_hertz_one_percent_stiff",
+        "hertz_one_percent_stiff",
         KERNEL,
-        "        return ch * root * (d0 + d) - q0, 1.5 * ch * root",
-        "        return 1.01 * (ch * root * (d0 + d) - q0), 1.5 * ch * root",
+        "    return ch * np.sqrt(d0 + d) * (d0 + d) - q0, d0 + d, miss",
+        "    return 1.01 * (ch * np.sqrt(d0 + d) * (d0 + d) - q0), d0 + d, miss",
         (f"{VEHICLE_EVENTS}::test_hertzian_contact_on_the_bogie_converges_to_the_reference",),
-        why="a vehicle's Hertzian wheel 1 % too stiff about its static load (the naive reference)",
+        why="an uncoupled Hertzian wheel's dynamic force 1 % large (the naive reference alone)",
     ),
 ]
 
