@@ -389,11 +389,10 @@ MUTANTS = [
     Mutant(
         "vehicle_filter_tail_dropped",
         KERNEL,
-        "    while n < (n_dec - 1) * down + half:",
+        "    while n_dec > 0 and n < (n_dec - 1) * down + half:",
         "    while n < 0:",
         (VEHICLE_STREAMED,),
-        anchor="def _filter_tail(cur, pend, fstate, fir, dec_out, n_steps):",
-        why="a vehicle's filtered outputs near the run's end left incomplete",
+        why="the filtered outputs near the run's end left incomplete (every layout)",
     ),
     Mutant(
         "stribeck_velocity_doubled",

@@ -264,6 +264,20 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
     return errors, events, switches, dq_errors
 
 
+def _assert_second_order(errors, events, switches, dq_errors=None):
+    """The kernel against the reference (:func:`_against_the_reference`): the same
+    break-aways at every step, each pair of the reference's switches one of them (within a
+    pair: the run may end inside one), the motion (and the wheels' forces, where given) at
+    second order, the finest step within 2e-4 of the bounce."""
+    assert len(set(events)) == 1, events  # the same switches at every step
+    n_events = events[0]
+    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
+    if dq_errors is not None:  # the contact's oscillation on the rigid track
+        assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
+
+
 def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
     """The bogie on a rigid track, both friction elements in stick-slip (Fs 2 kN) over a
     ramped sine profile for 2 s, against tests/naive_stick_slip.py: the same model written
@@ -277,13 +291,7 @@ def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
     track). (At higher friction the motion is chaotic: Fs 3 kN moves the reference's own
     switches between tolerances.)"""
     errors, events, switches, dq_errors = _against_the_reference({})
-    assert len(set(events)) == 1, events  # the same switches at every step
-    n_events = events[0]
-    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
-    assert errors[-1] < 2e-4, errors
-    # the wheels' forces too, the contact's oscillation on the rigid track
-    assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
+    _assert_second_order(errors, events, switches, dq_errors)
 
 
 def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
@@ -292,13 +300,7 @@ def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
     frame's largest bounce, order 2.0, the same 64 break-aways at every step (127 switches
     in the reference); the wheels' dQ 9.7e-2, 2.5e-2, 6.4e-3 of its largest value."""
     errors, events, switches, dq_errors = _against_the_reference({"contact.law": "hertz"})
-    assert len(set(events)) == 1, events
-    n_events = events[0]
-    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
-    assert errors[-1] < 2e-4, errors
-    # the wheels' forces too, the contact's oscillation on the rigid track
-    assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
+    _assert_second_order(errors, events, switches, dq_errors)
 
 
 def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
@@ -333,8 +335,4 @@ def test_the_wagon_converges_to_the_reference_through_stick_slip():
     errors, events, switches, dq_errors = _against_the_reference(
         {}, fs_kn=3.0, dts=(5e-5, 2.5e-5, 1.25e-5), preset="wagon"
     )
-    assert len(set(events)) == 1, events
-    n_events = events[0]
-    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
-    assert errors[-1] < 2e-4, errors
+    _assert_second_order(errors, events, switches)

@@ -907,6 +907,19 @@ def _filter_next(phase, k_hi, row_hi, down, n_pend):
     return phase, k_hi, row_hi
 
 
+@kernel(inline=True)
+def _filter_tail(pend, acc, src, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n):
+    """The filter's last outputs (:func:`_filter_sample`), after the run's last sample n:
+    the samples after the run taken as zeros (row ``src`` of ``acc`` cleared)."""
+    for w in range(n_w):
+        acc[src, w] = 0.0
+    half = fir.shape[0] // 2
+    while n_dec > 0 and n < (n_dec - 1) * down + half:
+        n += 1
+        phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, pend.shape[0])
+        _filter_sample(pend, acc, src, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
+
+
 @kernel
 def _run_chunk(
     head,
@@ -1153,16 +1166,9 @@ def _run_chunk(
             series[DQ, n] = x[NQ, 0]
             series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
             series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
-    # the filter's last outputs, the samples after the run taken as zeros
-    for w in range(n_w):
-        acc[A_AC, w] = 0.0
-    n = n_steps
-    while n_dec > 0 and n < (n_dec - 1) * down + half:
-        n += 1
-        phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
-        _filter_sample(
-            pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
-        )
+    _filter_tail(
+        pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n_steps
+    )
     _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
@@ -1908,13 +1914,12 @@ def _vehicle_sink(
 ):
     """Steps step0 .. step0 + n_cols - 1 of a vehicle run, as the kernel wrote them into its
     block of outputs (the outputs' accelerations, the contacts' dQ and total compressions,
-    the elements' stick flags, each [lane, row, step - step0]), into the
-    run's streamed metrics: every output's acceleration through the anti-alias filter
-    (every sample of the run, :func:`_filter_sample`, the filter's place and its outputs
-    under way in ``fstate``: phase, k_hi, its row, the decimation; ``cur`` the sample
-    across the outputs, ``pend`` the outputs under way), and over the section (the samples from n_lead on, the first
-    ``n_full`` of them into the partials): the outputs' and wheels' sums (:func:`
-    _stream_sample`), each wheel's and the vehicle's loss of contact (:func:`count_loss`,
+    the elements' stick flags, each [lane, row, step - step0]), into the run's streamed
+    metrics: every output's acceleration through the anti-alias filter (every sample of the
+    run, :func:`_filter_sample`, the filter's place in ``fstate``: phase, k_hi, its row, the
+    decimation; ``cur`` the sample across the outputs, ``pend`` the outputs under way), and
+    over the section (the samples from n_lead on, the first ``n_full`` of them into the
+    partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the vehicle's loss of contact (:func:`count_loss`,
     :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
     under linear, the last two samples of each in ``gpair[lane]``), and every element's
     samples that stick and stick -> slip transitions (``esum``: the two, and the last flag)."""
@@ -1965,26 +1970,6 @@ def _vehicle_sink(
                 if j > 0 and esum[row, 2] != 0.0 and flag == 0.0:
                     esum[row, 1] += 1.0
                 esum[row, 2] = flag
-
-
-@kernel
-def _filter_tail(cur, pend, fstate, fir, dec_out, n_steps):
-    """The streamed filter's last outputs (:func:`_vehicle_sink`), the samples after the
-    run's n_steps + 1 taken as zeros."""
-    n_dec = dec_out.shape[1]
-    if n_dec == 0:
-        return
-    n_w = cur.shape[1]
-    half = fir.shape[0] // 2
-    down = fstate[3]
-    for w in range(n_w):
-        cur[0, w] = 0.0
-    phase, k_hi, row_hi = fstate[0], fstate[1], fstate[2]
-    n = n_steps
-    while n < (n_dec - 1) * down + half:
-        n += 1
-        phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, pend.shape[0])
-        _filter_sample(pend, cur, 0, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_w)
 
 
 # Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
@@ -2441,7 +2426,22 @@ def run_vehicle_lanes(
                 fir,
                 dec_out,
             )
-    _filter_tail(cur, pend, fstate, fir, dec_out, n_steps)
+    n_w = n_lanes * n_o
+    _filter_tail(
+        pend,
+        cur,
+        0,
+        fir,
+        dec_out,
+        fstate[0],
+        fstate[1],
+        fstate[2],
+        down,
+        dec_out.shape[1],
+        n_w,
+        n_w,
+        n_steps,
+    )
     _stream_totals(sums, n_section - n_full, sums_out)
     for lane in range(n_lanes):
         for i in range(n_c + 1):

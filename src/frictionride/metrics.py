@@ -409,21 +409,6 @@ def contact_losses(gaps: np.ndarray) -> tuple[list[tuple[float, int]], tuple[int
     return [(float(t), int(k)) for t, k, _ in lost], (int(steps), float(time), int(events))
 
 
-def summarize_contact(*, ac, stick, dq, dt_s, static_load_n, n_lead=0, contact_loss=None) -> dict:
-    """The contact keys of :func:`summarize` (``dq_min_n``, ``dq_max_n``, ``contact_loss``,
-    ``contact_loss_steps``, ``contact_loss_time_s``, ``contact_loss_events``) of one wheel's
-    ``dq`` (N), with the same bits, without the car body's spectral measures: for every
-    wheel of a vehicle but the one whose keys the summary's own are. ``contact_loss`` as
-    for :func:`summarize`."""
-    ac_all = np.ascontiguousarray(ac, dtype=np.float64)
-    if np.size(stick) != ac_all.size or np.size(dq) != ac_all.size:
-        raise ValueError("ac, stick and dq of one length")
-    section = Section.of_series(
-        ac_all[n_lead:], np.asarray(stick)[n_lead:], np.asarray(dq)[n_lead:], static_load_n
-    )
-    return _contact_fields(section, dt_s, contact_loss)
-
-
 def summarize_section(
     section: Section,
     *,

@@ -801,11 +801,11 @@ def _output_key(key: str, output: str) -> str:
     return f"{key}_{output}"
 
 
-#: The metrics reported for each car body output besides the centre.
 #: Steps of a vehicle run's outputs the kernel holds at once (:func:`run_vehicle_group`):
 #: it streams its metrics from a block of them at a time, so that a run's memory does not
 #: grow with its length (a run's inputs, the profile under every wheel, do).
 VEHICLE_BLOCK_STEPS = 4096
+#: The metrics reported for each car body output besides the centre.
 _OUTPUT_METRICS = ("a_eff_ms2", "a_max_ms2", "a_wb_rms_ms2", "sperling_wz")
 
 
@@ -999,7 +999,7 @@ def _vehicle_summary(
     loss_time, loss_events, loss_steps = losses[n_c]
     wheel0 = sums[n_o]
 
-    def output_metrics(o: int, contact_loss=None) -> dict:
+    def output_metrics(o: int) -> dict:
         total, sum_sq, first, last, a_max, a_min = sums[o]
         stats = dict(
             sum_ac=total,
@@ -1026,7 +1026,6 @@ def _vehicle_summary(
             hf_cutoff_hz=params.speed_ms / params["irregularity.wavelength_min_m"],
             wb_weighting=params["comfort.wb_weighting"],
             a2_correction=float(streams["a2"][o]),
-            contact_loss=contact_loss,
             **streamed_signal(streams["dec"][o], grid, streams["down"], section),
         )
 
