@@ -102,7 +102,11 @@ MUTANTS = [
         KERNEL,
         "                        work[0, e],",
         "                        0.0,",
-        ("tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip",),
+        (
+            "tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip",
+            f"{VEHICLE_EVENTS}::test_lenoir_friction_on_the_bogie_converges_to_the_reference",
+            f"{VEHICLE_EVENTS}::test_lenoir_friction_on_the_wagon_converges_to_the_reference",
+        ),
         why="the vehicle kernel's Lenoir limits blind to the spring's deflection",
     ),
     Mutant(
@@ -399,7 +403,10 @@ MUTANTS = [
         KERNEL,
         "    x = speed / vs",
         "    x = speed / (2.0 * vs)",
-        (f"{VEHICLE_EVENTS}::test_stribeck_friction_on_the_bogie_converges_to_the_reference",),
+        (
+            f"{VEHICLE_EVENTS}::test_stribeck_friction_on_the_bogie_converges_to_the_reference",
+            f"{VEHICLE_EVENTS}::test_stribeck_friction_on_the_wagon_converges_to_the_reference",
+        ),
         why="Stribeck's law falling from Fs at twice its speed (the naive reference alone)",
     ),
     Mutant(
@@ -407,8 +414,22 @@ MUTANTS = [
         KERNEL,
         "    return ch * np.sqrt(d0 + d) * (d0 + d) - q0, d0 + d, miss",
         "    return 1.01 * (ch * np.sqrt(d0 + d) * (d0 + d) - q0), d0 + d, miss",
-        (f"{VEHICLE_EVENTS}::test_hertzian_contact_on_the_bogie_converges_to_the_reference",),
+        (
+            f"{VEHICLE_EVENTS}::test_hertzian_contact_on_the_bogie_converges_to_the_reference",
+            f"{VEHICLE_EVENTS}::test_hertzian_contact_on_the_wagon_converges_to_the_reference",
+        ),
         why="an uncoupled Hertzian wheel's dynamic force 1 % large (the naive reference alone)",
+    ),
+    Mutant(
+        "lenoir_kinetic_slope_dropped",
+        KERNEL,
+        "    return max(0.0, fs + ls * zr), max(0.0, fk + lk * zr)",
+        "    return max(0.0, fs + ls * zr), max(0.0, fk)",
+        (
+            f"{VEHICLE_EVENTS}::test_lenoir_friction_on_the_bogie_converges_to_the_reference",
+            f"{VEHICLE_EVENTS}::test_lenoir_friction_on_the_wagon_converges_to_the_reference",
+        ),
+        why="Lenoir's kinetic limit blind to the deflection (the naive reference alone)",
     ),
 ]
 

@@ -12,8 +12,19 @@ with phi_e = s_e Fk for a slipping element (s_e the sign of its rate B_e q') and
 stuck set S, the forces that hold B_S q'' = 0. A stuck element slips where |phi_e| reaches
 Fs, in the direction of phi_e; a slipping one sticks where its rate reaches zero, unless the
 force that would hold it passes Fs (then it slips the other way). A join keeps the momentum:
-the rates of the stuck set are taken out by the M^-1-weighted projection. The model's
-physics, written again without the kernel's step.
+the rates of the stuck set are taken out by the M^-1-weighted projection. A switch moves
+the holding forces of the other stuck elements (a join's hold replaces a kinetic force, a
+break-away's kinetic force a hold): any of them it leaves past its static limit breaks away
+at the same instant, the largest excess first, until every hold is within its limit (scipy's
+events see only a crossing, never a function already past zero where an integration
+starts). scipy sees an event only where its function has changed sign between the ends of
+one of its steps, so a holding force that passes its limit and falls back within a step, or
+a rate that passes zero and turns back, would go unseen: every integration between events
+is scanned on its dense output every ``scan_s`` and the earliest crossing is taken, located
+by brentq (at 10 us, an excursion the scan steps over peaks at most its curvature times
+scan_s^2 / 8 past zero: 7 mN for the holding force that passes its limit by 0.5 N for 50 us
+on the Lenoir bogie). The model's physics, written again without
+the kernel's step.
 
 The other laws, each optional:
 - Lenoir: the limits grow with the element's deflection z_e = B_e q, Fs + ls z_e and
@@ -29,22 +40,44 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 
 class StickSlipVehicle:
     """The equations of motion of ``lv`` (a :class:`naive_vehicle.LinearVehicle`) with
     friction limits ``fs``, ``fk`` (N) at every element and contact stiffness ``kh``
-    (N/m), over the profile ``profile(t)`` (m, one value per wheel)."""
+    (N/m), over the profile ``profile(t)`` (m, one value per wheel; t a time or an array of
+    them). Every state function takes one state (q, v of shape (n,)) or many side by side
+    (shape (n, m), with t of shape (m,))."""
 
-    def __init__(self, lv, kh, fs, fk, profile, lenoir=(0.0, 0.0), stribeck=None, hertz_q0=None):
+    def __init__(
+        self,
+        lv,
+        kh,
+        fs,
+        fk,
+        profile,
+        lenoir=(0.0, 0.0),
+        stribeck=None,
+        hertz_q0=None,
+        scan_s=1e-5,
+    ):
         self.lv, self.kh, self.fs, self.fk, self.profile = lv, kh, fs, fk, profile
         self.m_inv = np.linalg.inv(lv.mass)
         self.n = lv.mass.shape[0]
-        self.lenoir, self.stribeck = lenoir, stribeck
+        self.g = lv.brows @ self.m_inv @ lv.brows.T
+        self._set_cache = {}
+        self._last_switch = (None, None, None)
+        self.lenoir, self.stribeck, self.scan_s = lenoir, stribeck, scan_s
         self.q0 = None if hertz_q0 is None else np.asarray(hertz_q0, dtype=float)
         if self.q0 is not None:
             self.delta0 = 1.5 * self.q0 / kh
             self.ch = self.q0 / self.delta0**1.5
+
+    @staticmethod
+    def _rows(a, x):
+        """a (one value per row of x) times x, x of one state or many."""
+        return a[:, None] * x if x.ndim == 2 else a * x
 
     def limits(self, q):
         """Every element's static and kinetic limits at the coordinates q."""
@@ -66,36 +99,101 @@ class StickSlipVehicle:
         d = self.lv.prows @ q - self.profile(t)
         if self.q0 is None:
             return self.kh * d
-        delta = np.maximum(self.delta0 + d, 0.0)
-        return self.ch * delta**1.5 - self.q0
+        delta = np.maximum(self._rows(self.delta0, np.ones_like(d)) + d, 0.0)
+        return self._rows(self.ch, delta**1.5) - self._rows(self.q0, np.ones_like(d))
 
     def contact_series(self, t_grid, q_grid):
         """Every wheel's dQ at the times ``t_grid`` from the coordinates there."""
-        return np.array([self.contact(t, q) for t, q in zip(t_grid, q_grid.T)]).T
+        return self.contact(t_grid, q_grid)
 
     def free_acceleration(self, t, q, v):
         """q'' without friction."""
         lv = self.lv
         d, dd = lv.brows @ q, lv.brows @ v
         dq = self.contact(t, q)
-        force = -lv.brows.T @ (lv.k * d + lv.c * dd) - lv.prows.T @ dq
+        force = -lv.brows.T @ (self._rows(lv.k, d) + self._rows(lv.c, dd)) - lv.prows.T @ dq
         return self.m_inv @ force
 
-    def forces(self, t, q, v, s):
-        """Every element's friction force in the states s (0 stuck, +-1 slipping)."""
+    def forces(self, t, q, v, s, a0=None):
+        """Every element's friction force in the states s (0 stuck, +-1 slipping); a0 the
+        acceleration without friction, where known."""
         b = self.lv.brows
-        a0 = self.free_acceleration(t, q, v)
-        phi = np.where(s != 0, s * self.kinetic(q, v), 0.0)
-        stuck = np.flatnonzero(s == 0)
+        if a0 is None:
+            a0 = self.free_acceleration(t, q, v)
+        slipping, stuck, g_held, g_slip = self._sets(s)
+        phi = np.zeros_like(b @ q)
+        phi[slipping] = self._rows(s[slipping], self.kinetic(q, v)[slipping])
         if stuck.size:
-            g = b @ self.m_inv @ b.T
-            rhs = b[stuck] @ a0 - g[np.ix_(stuck, np.flatnonzero(s != 0))] @ phi[s != 0]
-            phi[stuck] = np.linalg.solve(g[np.ix_(stuck, stuck)], rhs)
+            rhs = b[stuck] @ a0 - g_slip @ phi[slipping]
+            phi[stuck] = np.linalg.solve(g_held, rhs)
         return phi
 
+    def _sets(self, s):
+        """The slipping and the stuck elements of the states s, and the blocks of B M^-1 B^T
+        that hold the stuck ones (kept for each set met)."""
+        key = s.tobytes()
+        if key not in self._set_cache:
+            slipping, stuck = np.flatnonzero(s != 0), np.flatnonzero(s == 0)
+            self._set_cache[key] = (
+                slipping,
+                stuck,
+                self.g[np.ix_(stuck, stuck)],
+                self.g[np.ix_(stuck, slipping)],
+            )
+        return self._set_cache[key]
+
     def acceleration(self, t, q, v, s):
+        a0 = self.free_acceleration(t, q, v)
+        return a0 - self.m_inv @ self.lv.brows.T @ self.forces(t, q, v, s, a0)
+
+    def switch_values(self, t, y, s):
+        """Every element's switch function in the states s at y = (q, v): a stuck
+        element's |phi| - Fs, a slipping one's rate against its slip, -s B v; each passes
+        zero upwards where its element switches."""
+        q, v = y[: self.n], y[self.n :]
         phi = self.forces(t, q, v, s)
-        return self.free_acceleration(t, q, v) - self.m_inv @ self.lv.brows.T @ phi
+        stuck = self._rows(s == 0, np.ones_like(phi)) != 0
+        return np.where(stuck, np.abs(phi) - self.limits(q)[0], -self._rows(s, self.lv.brows @ v))
+
+    def _switch_once(self, t, y, s):
+        """switch_values at (t, y), once for all the elements' event functions, which scipy
+        calls one after another at the same point."""
+        key = (t, y.tobytes(), s.tobytes())
+        if self._last_switch[0] != key:
+            self._last_switch = (key, self.switch_values(t, y, s), None)
+        return self._last_switch[1]
+
+    def _earliest(self, sol, t0, t1, s):
+        """The earliest switch in (t0, t1] that a scan of the dense output every scan_s
+        finds, located by brentq: (time, element), or None."""
+        ts = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / self.scan_s)) + 1))
+        values = self.switch_values(ts, sol(ts), s)
+        crossed = (values[:, 1:] > 0.0) & (values[:, :-1] <= 0.0)
+        if not crossed.any():
+            return None
+        k = int(np.argmax(crossed.any(axis=0)))
+        found = []
+        for e in np.flatnonzero(crossed[:, k]):
+
+            def value(tt, e=e):
+                return self.switch_values(tt, sol(tt), s)[e]
+
+            found.append((brentq(value, ts[k], ts[k + 1], xtol=1e-14, rtol=1e-15), int(e)))
+        return min(found)
+
+    def _cascade(self, t, y, s):
+        """After a switch at t: every stuck element whose hold the switch left past its
+        static limit breaks away (in s), the largest excess first; the number broken."""
+        broken = 0
+        while True:
+            q, v = y[: self.n], y[self.n :]
+            phi = self.forces(t, q, v, s)
+            excess = np.where(s == 0, np.abs(phi) - self.limits(q)[0], -np.inf)
+            e = int(np.argmax(excess))
+            if excess[e] <= 0.0:
+                return broken
+            s[e] = 1.0 if phi[e] > 0 else -1.0
+            broken += 1
 
     def run(self, t_grid, rtol=1e-11, atol=1e-14):
         """Integrate from rest, every element stuck, over ``t_grid``: the coordinates and
@@ -116,22 +214,12 @@ class StickSlipVehicle:
         while t0 < t_end:
             events = []
             for e in range(n_el):
-                if s[e] == 0:
-                    for sign in (1.0, -1.0):
 
-                        def breaks(t, y, e=e, sign=sign):
-                            phi = self.forces(t, y[:n], y[n:], s)
-                            return sign * phi[e] - self.limits(y[:n])[0][e]
+                def switch(t, y, e=e):
+                    return self._switch_once(t, y, s)[e]
 
-                        breaks.terminal, breaks.direction = True, 1.0
-                        events.append(breaks)
-                else:
-
-                    def stops(t, y, e=e):
-                        return b[e] @ y[n:]
-
-                    stops.terminal, stops.direction = True, -s[e]
-                    events.append(stops)
+                switch.terminal, switch.direction = True, 1.0
+                events.append(switch)
             sol = solve_ivp(
                 rhs,
                 (t0, t_end),
@@ -142,19 +230,21 @@ class StickSlipVehicle:
                 events=events,
                 dense_output=True,
             )
-            t1 = sol.t[-1]
+            t1, first = sol.t[-1], None
+            if sol.status == 1:
+                first = next(k for k, te in enumerate(sol.t_events) if te.size)
+            scanned = self._earliest(sol.sol, t0, t1, s)
+            if scanned is not None and (first is None or scanned[0] < t1):
+                t1, first = scanned
             inside = (t_grid >= t0) & (t_grid <= t1)
             if inside.any():
                 ys = sol.sol(t_grid[inside])
                 q_out[:, inside] = ys[:n]
                 stick_out[:, inside] = (s == 0)[:, None]
-            y = sol.y[:, -1].copy()
-            if sol.status != 1:
+            if first is None:
                 break
-            # the earliest event: which element switches
-            hit = [k for k, te in enumerate(sol.t_events) if te.size]
-            k = hit[0]
-            e = [ee for ee in range(n_el) for _ in ((0, 1) if s[ee] == 0 else (0,))][k]
+            y = sol.sol(t1)
+            e = first
             q, v = y[:n], y[n:]
             if s[e] == 0:
                 s[e] = 1.0 if self.forces(t1, q, v, s)[e] > 0 else -1.0
@@ -168,6 +258,6 @@ class StickSlipVehicle:
                     bs = b[stuck]
                     lam = np.linalg.solve(bs @ self.m_inv @ bs.T, bs @ v)
                     y[n:] = v - self.m_inv @ bs.T @ lam
-            switches += 1
+            switches += 1 + self._cascade(t1, y, s)
             t0 = t1
         return q_out, stick_out, switches

@@ -9,9 +9,11 @@
    reference that samples every wheel's gap finely between the kernel's samples; Hertz on a
    wagon never pulls; on a bogie, the vehicle's time between the longest wheel's and the
    wheels' sum; on the paper's eighth, the lanes kernel's located time.
-4. The bogie in stick-slip against tests/naive_stick_slip.py, an event-driven reference
-   integrated by scipy: second-order convergence of the motion, the same switches; under
-   Hertzian contact, and under Stribeck's law (the motion; the counts within two).
+4. The bogie and the wagon in stick-slip against tests/naive_stick_slip.py, an
+   event-driven reference integrated by scipy: second-order convergence of the motion, the
+   same switches element by element (under Stribeck's law, whose stops can graze, at the
+   finest step), under every friction law (Coulomb, Lenoir, Stribeck) and both contact laws
+   (linear, Hertzian), on both vehicles.
 """
 
 import math
@@ -188,17 +190,41 @@ def test_the_vehicle_kernel_locates_the_eighths_losses_as_the_lanes_kernel_does(
 # 4. an independent stick-slip reference
 
 
+def _switches(flags):
+    """Every element's switches in its stick flags (one row per element, one column per
+    sample): (the sample the new state starts at, 1 stuck or 0 slipping), in order."""
+    out = []
+    for row in flags.astype(int):
+        at = np.flatnonzero(np.diff(row)) + 1
+        out.append([(int(k), int(row[k])) for k in at])
+    return out
+
+
+def _switch_offset(kernel, reference):
+    """The largest offset, in samples, between each of the kernel's switches and the
+    reference's of the same element (:func:`_switches` of each, on the same samples), or
+    None where an element's switches are not the same sequence."""
+    worst = 0
+    for mine, theirs in zip(kernel, reference, strict=True):
+        if len(mine) != len(theirs) or any(a[1] != b[1] for a, b in zip(mine, theirs)):
+            return None
+        worst = max([worst] + [abs(a[0] - b[0]) for a, b in zip(mine, theirs)])
+    return worst
+
+
 def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="bogie"):
-    """The bogie (or ``preset``) on a rigid track over a ramped sine profile for 2 s, with ``extra``
-    parameters, at each step of ``dts``, against tests/naive_stick_slip.py with the same
-    laws: the largest error of the frame's bounce, as a fraction of its largest value, at
-    each step; the kernel's slip events at each step; the reference's switches; and the
-    largest error of the wheels' dQ, as a fraction of its largest value, at each step."""
+    """The bogie (or ``preset``) on a rigid track over a ramped sine profile for 2 s, with
+    ``extra`` parameters, at each step of ``dts`` (each a whole multiple of the last),
+    against tests/naive_stick_slip.py with the same laws, sampled at the last step. At each
+    step: the largest error of the frame's bounce and of the wheels' dQ, as fractions of
+    their largest values (on the first step's samples); the kernel's slip events; and the
+    largest offset (s) of the kernel's switches from the reference's sampled at that step
+    (:func:`_switch_offset`; None where they are not the same switches)."""
     import naive_stick_slip as nss
     import naive_vehicle as nv
     from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M, _sine_run
 
-    errors, events, dq_errors = [], [], []
+    errors, events, dq_errors, offsets = [], [], [], []
     for dt in dts:
         ov = {
             "track.model": "rigid",
@@ -210,19 +236,16 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
         params, t, series, summary, x, _ = _sine_run(preset, ov, WAVELENGTHS_M, duration_s=2.0)
         if dt == dts[0]:
             shift = x - x.min()
+            wavenumbers = 2 * np.pi / np.asarray(WAVELENGTHS_M)
 
             def profile(tt):
-                ramp = nv.smooth_ramp(tt, 1.0)
-                return np.array(
-                    [
-                        ramp
-                        * sum(
-                            AMPLITUDE_M * np.sin(2 * np.pi * (params.speed_ms * tt + s) / lam)
-                            for lam in WAVELENGTHS_M
-                        )
-                        for s in shift
-                    ]
-                )
+                """Every wheel's profile at t (a time, or an array of them): the run's
+                ramp(t) Sum A sin(2 pi (V t + x_i - x_rear) / lambda)."""
+                tt = np.asarray(tt, dtype=float)
+                ramp = 1.0 if (tt.ndim == 0 and tt >= 1.0) else nv.smooth_ramp(tt, 1.0)
+                place = shift.reshape(-1, *([1] * tt.ndim)) + params.speed_ms * tt
+                waves = np.sin(np.multiply.outer(place, wavenumbers)).sum(axis=-1)
+                return ramp * AMPLITUDE_M * waves
 
             laws = {}
             if params["vehicle.friction_law"] == "lenoir":
@@ -250,8 +273,11 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
                 profile,
                 **laws,
             )
-            t_ref = t
-            q_ref, _, switches = reference.run(t_ref)
+            fine = int(round(dt / dts[-1]))
+            t_fine = simulation.TimeGrid(dts[-1], (t.size - 1) * fine, 0).t_s
+            q_fine, stick_fine, _ = reference.run(t_fine)
+            t_ref, q_ref = t_fine[::fine], q_fine[:, ::fine]
+            assert np.allclose(t_ref, t, rtol=0.0, atol=1e-12)
             scale = np.max(np.abs(q_ref[0]))
             dq_ref = reference.contact_series(t_ref, q_ref)
             dq_scale = np.max(np.abs(dq_ref))
@@ -261,21 +287,47 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
         errors.append(np.max(np.abs(frame_z - q_ref[0])) / scale)
         dq_errors.append(np.max(np.abs(series["dq"][:, ::every] - dq_ref)) / dq_scale)
         events.append(summary["slip_events"])
-    return errors, events, switches, dq_errors
+        sampled = stick_fine[:, :: int(round(dt / dts[-1]))]
+        assert sampled.shape == series["stick"].shape
+        offset = _switch_offset(_switches(series["stick"]), _switches(sampled))
+        offsets.append(None if offset is None else offset * dt)
+    return errors, events, offsets, dq_errors
 
 
-def _assert_second_order(errors, events, switches, dq_errors=None):
-    """The kernel against the reference (:func:`_against_the_reference`): the same
-    break-aways at every step, each pair of the reference's switches one of them (within a
-    pair: the run may end inside one), the motion (and the wheels' forces, where given) at
-    second order, the finest step within 2e-4 of the bounce."""
-    assert len(set(events)) == 1, events  # the same switches at every step
-    n_events = events[0]
-    assert n_events > 30 and abs(switches - 2 * n_events) <= 2, (switches, n_events)
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
-    assert errors[-1] < 2e-4, errors
+#: the largest offset (s) of a switch from the reference's at the finest step of a ladder
+#: (measured at most 5e-5 s)
+SWITCH_OFFSET_S = 1e-4
+
+
+def _assert_second_order(errors, events, offsets, dq_errors=None):
+    """The kernel against the reference (:func:`_against_the_reference`): at every step
+    the reference's switches, element by element, in the same order, so the same
+    break-aways at every step; at the finest step each within SWITCH_OFFSET_S of the
+    reference's; the motion (and the wheels' forces, where given) at second order, the
+    finest step within 2e-4 of the bounce."""
+    assert all(o is not None for o in offsets), (offsets, events)
+    assert offsets[-1] <= SWITCH_OFFSET_S, offsets
+    assert len(set(events)) == 1 and events[0] > 30, events
+    _assert_the_motion(errors)
     if dq_errors is not None:  # the contact's oscillation on the rigid track
         assert dq_errors[0] / dq_errors[1] > 3.0 and dq_errors[1] / dq_errors[2] > 3.0, dq_errors
+
+
+def _assert_the_motion(errors):
+    """The motion's errors against the reference at second order, the finest step within
+    2e-4 of the largest bounce."""
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    assert errors[-1] < 2e-4, errors
+
+
+def _assert_grazing_stops(errors, events, offsets):
+    """Under Stribeck's law a stopping element's holding force starts at its limit, so a
+    stop can graze it: a switch too short to move the motion may come or go as the step
+    falls. The motion at second order; at the finest step the reference's switches, each
+    within SWITCH_OFFSET_S."""
+    assert offsets[-1] is not None and offsets[-1] <= SWITCH_OFFSET_S, (offsets, events)
+    assert min(events) > 30, events
+    _assert_the_motion(errors)
 
 
 def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
@@ -284,14 +336,16 @@ def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
     again in the naive vehicle's own coordinates and integrated by scipy's DOP853 between
     the switches scipy locates (131 of them; the reference itself agrees with its run at a
     hundred times looser tolerance to 8e-9 of the frame's largest bounce). The kernel's frame
-    bounce follows it at second order: measured 1.7e-3, 3.1e-4 and 7.5e-5 of the largest
-    bounce at dt = 1e-4, 5e-5 and 2.5e-5 s (the contact spring's (omega dt)^2 / 12 on the
-    rigid track), the same 66 break-aways at every step; the wheels' dQ at second order too,
-    1.0e-1, 2.7e-2, 6.8e-3 of its largest value (its high-frequency part on the rigid
-    track). (At higher friction the motion is chaotic: Fs 3 kN moves the reference's own
-    switches between tolerances.)"""
-    errors, events, switches, dq_errors = _against_the_reference({})
-    _assert_second_order(errors, events, switches, dq_errors)
+    bounce follows it at second order: measured 3.1e-4, 7.5e-5 and 1.9e-5 of the largest
+    bounce at dt = 5e-5, 2.5e-5 and 1.25e-5 s (the contact spring's (omega dt)^2 / 12 on the
+    rigid track), the reference's switches at every step, the last within 1.3e-5 s; the
+    wheels' dQ at second order too, 2.7e-2, 6.8e-3, 1.7e-3 of its largest value (its
+    high-frequency part on the rigid track). At the paper's 1e-4 s (1.7e-3 off) two near
+    misses go the other way, a slip of 1.7 ms missed and one of 1.5 ms added, the same 66
+    break-aways by chance. (At higher friction the motion is chaotic: Fs 3 kN moves the
+    reference's own switches between tolerances.)"""
+    errors, events, offsets, dq_errors = _against_the_reference({}, dts=(5e-5, 2.5e-5, 1.25e-5))
+    _assert_second_order(errors, events, offsets, dq_errors)
 
 
 def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
@@ -299,27 +353,37 @@ def test_hertzian_contact_on_the_bogie_converges_to_the_reference():
     compression, written again in the reference): measured 2.1e-3, 5.3e-4 and 1.3e-4 of the
     frame's largest bounce, order 2.0, the same 64 break-aways at every step (127 switches
     in the reference); the wheels' dQ 9.7e-2, 2.5e-2, 6.4e-3 of its largest value."""
-    errors, events, switches, dq_errors = _against_the_reference({"contact.law": "hertz"})
-    _assert_second_order(errors, events, switches, dq_errors)
+    errors, events, offsets, dq_errors = _against_the_reference({"contact.law": "hertz"})
+    _assert_second_order(errors, events, offsets, dq_errors)
 
 
 def test_stribeck_friction_on_the_bogie_converges_to_the_reference():
     """As above under Stribeck's law (a slipping element's force falling from Fs at rest
-    towards Fk as it speeds up, written again in the reference): measured 2.3e-3, 6.9e-4 and
-    1.8e-4 of the frame's largest bounce, orders 1.7 and 1.9. Under this law a stopping
-    element's holding force starts at its limit, so a stop can graze it: the kernel's count
-    moves by one a halving (131, 132, 133; the reference's 265 switches are 132 and a half
-    pairs) while the motion converges, a switch too short to move it. The comparison is
-    therefore of the motion, with the counts within two of the reference's."""
-    errors, events, switches, dq_errors = _against_the_reference(
-        {"vehicle.friction_law": "stribeck"}
+    towards Fk as it speeds up, written again in the reference): measured 6.9e-4, 1.8e-4 and
+    4.6e-5 of the frame's largest bounce at 5e-5, 2.5e-5 and 1.25e-5 s, orders 1.9 and 2.0
+    (2.3e-3 at 1e-4 s). Under this law a stopping element's holding force starts at its
+    limit, so a stop can graze it: the kernel's count moves by one a halving (131, 132, 133
+    from 1e-4 s) while the motion converges, a switch too short to move it. From 2.5e-5 s
+    the kernel's switches are the reference's 265, each within 1.5e-4 s and then 3.8e-5 s."""
+    errors, events, offsets, _ = _against_the_reference(
+        {"vehicle.friction_law": "stribeck"}, dts=(5e-5, 2.5e-5, 1.25e-5)
     )
-    assert min(events) > 30 and all(abs(switches - 2 * n) <= 4 for n in events), (
-        switches,
-        events,
+    _assert_grazing_stops(errors, events, offsets)
+
+
+def test_lenoir_friction_on_the_bogie_converges_to_the_reference():
+    """As above under Lenoir's law (each element's limits grow with its spring's
+    deflection, written again in the reference). Here a slipping element's rate falls to
+    1.5 um/s at t = 0.8669 s in the reference and turns back without stopping: at 2.5e-5 s
+    and above the kernel's rate, its error second order in the step, reaches zero there and
+    the element sticks for 0.6 ms, another sequence (71, 73, 72 break-aways at 1e-4, 5e-5,
+    2.5e-5 s). From 1.25e-5 s the reference's 139 switches at every step, the same 70
+    break-aways: measured 2.1e-5, 6.3e-6, 1.7e-6 of the frame's largest bounce at 1.25e-5,
+    6.25e-6, 3.125e-6 s; the wheels' dQ 2.7e-3, 8.0e-4, 2.2e-4."""
+    errors, events, offsets, dq_errors = _against_the_reference(
+        {"vehicle.friction_law": "lenoir"}, dts=(1.25e-5, 6.25e-6, 3.125e-6)
     )
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
-    assert errors[-1] < 2e-4, errors
+    _assert_second_order(errors, events, offsets, dq_errors)
 
 
 def test_the_wagon_converges_to_the_reference_through_stick_slip():
@@ -332,7 +396,47 @@ def test_the_wagon_converges_to_the_reference_through_stick_slip():
     below its 3 kN limit at t = 0.629 s in the reference, and the kernel's, 60 N high at
     that step (the rigid track's contact oscillation, second order in dt), passes it. So
     the ladder starts at half the paper's step."""
-    errors, events, switches, dq_errors = _against_the_reference(
+    errors, events, offsets, dq_errors = _against_the_reference(
         {}, fs_kn=3.0, dts=(5e-5, 2.5e-5, 1.25e-5), preset="wagon"
     )
-    _assert_second_order(errors, events, switches)
+    _assert_second_order(errors, events, offsets)
+
+
+#: halving steps for the wagon under the other laws, from a quarter of the paper's
+WAGON_FINE_S = (2.5e-5, 1.25e-5, 6.25e-6)
+
+
+def test_lenoir_friction_on_the_wagon_converges_to_the_reference():
+    """The wagon at Fs 3 kN under Lenoir's law against the reference: the same 143
+    break-aways at 2.5e-5, 1.25e-5 and 6.25e-6 s (284 switches in the reference; at 5e-5 s,
+    141), measured 3.4e-3, 6.2e-4, 1.3e-4 of the car body's largest bounce; the wheels' dQ
+    1.4e-1, 6.7e-3, 1.4e-3."""
+    errors, events, offsets, dq_errors = _against_the_reference(
+        {"vehicle.friction_law": "lenoir"}, fs_kn=3.0, dts=WAGON_FINE_S, preset="wagon"
+    )
+    _assert_second_order(errors, events, offsets, dq_errors)
+
+
+def test_hertzian_contact_on_the_wagon_converges_to_the_reference():
+    """The wagon at Fs 3 kN under Hertzian contact against the reference: the same 133
+    break-aways at every step (264 switches in the reference; 131 at 5e-5 s, 1.4e-2 off),
+    measured 6.0e-4, 1.6e-4, 4.2e-5 of the car body's largest bounce, order 1.9 and 2.0;
+    the wheels' dQ 1.3e-2, 3.6e-3, 9.3e-4."""
+    errors, events, offsets, dq_errors = _against_the_reference(
+        {"contact.law": "hertz"}, fs_kn=3.0, dts=WAGON_FINE_S, preset="wagon"
+    )
+    _assert_second_order(errors, events, offsets, dq_errors)
+
+
+def test_stribeck_friction_on_the_wagon_converges_to_the_reference():
+    """The wagon at Fs 3 kN under Stribeck's law against the reference: measured 1.5e-3,
+    4.2e-4, 1.1e-4 of the car body's largest bounce, orders 1.9 and 2.0; 269, 271, 271
+    break-aways (a grazing stop at 2.5e-5 s, as on the bogie). From 1.25e-5 s the kernel's
+    switches are the reference's 539, each within 1e-4 s and then 3.1e-5 s; among them
+    cascades (a join whose hold pushes another stuck element past its limit: it breaks away
+    at the same instant) and an element's slip of 26 us between two other elements'
+    switches."""
+    errors, events, offsets, _ = _against_the_reference(
+        {"vehicle.friction_law": "stribeck"}, fs_kn=3.0, dts=WAGON_FINE_S, preset="wagon"
+    )
+    _assert_grazing_stops(errors, events, offsets)
