@@ -342,8 +342,8 @@ def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
     wheels' dQ at second order too, 2.7e-2, 6.8e-3, 1.7e-3 of its largest value (its
     high-frequency part on the rigid track). At the paper's 1e-4 s (1.7e-3 off) two near
     misses go the other way, a slip of 1.7 ms missed and one of 1.5 ms added, the same 66
-    break-aways by chance. (At higher friction the motion is chaotic: Fs 3 kN moves the
-    reference's own switches between tolerances.)"""
+    break-aways by chance. (At Fs 3 kN the reference's switches from 2.5e-5 s: 1.8e-3,
+    8.9e-5 and 2.2e-5 of the bounce at 5e-5, 2.5e-5 and 1.25e-5 s.)"""
     errors, events, offsets, dq_errors = _against_the_reference({}, dts=(5e-5, 2.5e-5, 1.25e-5))
     _assert_second_order(errors, events, offsets, dq_errors)
 
