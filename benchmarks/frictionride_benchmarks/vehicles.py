@@ -17,7 +17,8 @@ def vehicles(quick):
     """The three vehicles in the Fig. 12 group shape (8 friction levels at 80 km/h, one
     thread): ns per step·run in the kernel, and the eighth through both kernels (the lanes
     kernel a sweep of the paper's vehicle runs, and the vehicle kernel of the bogie and the
-    wagon), measured side by side."""
+    wagon), measured side by side; the bogie and the wagon on a rigid track too (no
+    convolution at all: the step's own cost, the rest being the coupled history)."""
     distance = 60.0 if quick else 300.0
     fixed = {"irregularity.rms_mm": 2.19, "run.speed_kmh": 80.0, "run.distance_m": distance}
     axes = {"static_friction_kn": [0.5 * i for i in range(1, 9)]}
@@ -26,6 +27,10 @@ def vehicles(quick):
     for preset in ("paper", "bogie", "wagon"):
         (task,) = sweep.plan(spec_mod.SweepSpec("vehicles", preset, fixed, axes))
         groups[preset] = sweep.prepare_group(task)
+    for preset in ("bogie", "wagon"):
+        rigid = {**fixed, "track.model": "rigid"}
+        (task,) = sweep.plan(spec_mod.SweepSpec("vehicles", preset, rigid, axes))
+        groups[f"{preset}, rigid track"] = sweep.prepare_group(task)
     paper = groups["paper"]
     eighth_coupling = simulation.Coupling(((0, 0),), (paper.conv,), (1.0,), ())
 
@@ -46,6 +51,8 @@ def vehicles(quick):
         "paper (vehicle kernel)": eighth_general,
         "bogie": lambda: groups["bogie"].run(slice(0, 8)),
         "wagon": lambda: groups["wagon"].run(slice(0, 8)),
+        "bogie, rigid track": lambda: groups["bogie, rigid track"].run(slice(0, 8)),
+        "wagon, rigid track": lambda: groups["wagon, rigid track"].run(slice(0, 8)),
     }
     for name, run in cases.items():
         run()  # compile or load
