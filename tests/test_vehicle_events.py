@@ -295,7 +295,7 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
 
 
 #: the largest offset (s) of a switch from the reference's at the finest step of a ladder
-#: (measured at most 5e-5 s)
+#: (measured at most 3.8e-5 s)
 SWITCH_OFFSET_S = 1e-4
 
 
