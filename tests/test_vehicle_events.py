@@ -212,6 +212,49 @@ def _switch_offset(kernel, reference):
     return worst
 
 
+def _reference(preset, params, x):
+    """tests/naive_stick_slip.py's model of the vehicle ``preset`` with the parameters
+    ``params`` and the laws they name, its wheels at ``x`` (m) riding the profile of
+    test_vehicles._sine_run."""
+    import naive_stick_slip as nss
+    import naive_vehicle as nv
+    from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M
+
+    shift = x - x.min()
+    wavenumbers = 2 * np.pi / np.asarray(WAVELENGTHS_M)
+
+    def profile(tt):
+        """Every wheel's profile at t (a time, or an array of them): the run's
+        ramp(t) Sum A sin(2 pi (V t + x_i - x_rear) / lambda)."""
+        tt = np.asarray(tt, dtype=float)
+        ramp = 1.0 if (tt.ndim == 0 and tt >= 1.0) else nv.smooth_ramp(tt, 1.0)
+        place = shift.reshape(-1, *([1] * tt.ndim)) + params.speed_ms * tt
+        waves = np.sin(np.multiply.outer(place, wavenumbers)).sum(axis=-1)
+        return ramp * AMPLITUDE_M * waves
+
+    laws = {}
+    if params["vehicle.friction_law"] == "lenoir":
+        dn = params["vehicle.lenoir_factor"] * params["vehicle.suspension_stiffness_n_per_m"]
+        laws["lenoir"] = (params["vehicle.mu_static"] * dn, params["vehicle.mu_kinetic"] * dn)
+    if params["vehicle.friction_law"] == "stribeck":
+        laws["stribeck"] = (
+            params["vehicle.stribeck_velocity_ms"],
+            params["vehicle.stribeck_exponent"],
+        )
+    if params["contact.law"] == "hertz":
+        # every wheel's static load: the vehicle's weight shared by its wheels
+        laws["hertz_q0"] = [params.static_load_n] * len(x)
+    naive = {"bogie": nv.naive_bogie, "wagon": nv.naive_wagon}[preset]
+    return nss.StickSlipVehicle(
+        naive(params),
+        params["vehicle.contact_stiffness_n_per_m"],
+        params.static_friction_n,
+        params.kinetic_friction_n,
+        profile,
+        **laws,
+    )
+
+
 def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="bogie"):
     """The bogie (or ``preset``) on a rigid track over a ramped sine profile for 2 s, with
     ``extra`` parameters, at each step of ``dts`` (each a whole multiple of the last),
@@ -220,9 +263,7 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
     their largest values (on the first step's samples); the kernel's slip events; and the
     largest offset (s) of the kernel's switches from the reference's sampled at that step
     (:func:`_switch_offset`; None where they are not the same switches)."""
-    import naive_stick_slip as nss
-    import naive_vehicle as nv
-    from test_vehicles import AMPLITUDE_M, WAVELENGTHS_M, _sine_run
+    from test_vehicles import WAVELENGTHS_M, _sine_run
 
     errors, events, dq_errors, offsets = [], [], [], []
     for dt in dts:
@@ -235,44 +276,7 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
         }
         params, t, series, summary, x, _ = _sine_run(preset, ov, WAVELENGTHS_M, duration_s=2.0)
         if dt == dts[0]:
-            shift = x - x.min()
-            wavenumbers = 2 * np.pi / np.asarray(WAVELENGTHS_M)
-
-            def profile(tt):
-                """Every wheel's profile at t (a time, or an array of them): the run's
-                ramp(t) Sum A sin(2 pi (V t + x_i - x_rear) / lambda)."""
-                tt = np.asarray(tt, dtype=float)
-                ramp = 1.0 if (tt.ndim == 0 and tt >= 1.0) else nv.smooth_ramp(tt, 1.0)
-                place = shift.reshape(-1, *([1] * tt.ndim)) + params.speed_ms * tt
-                waves = np.sin(np.multiply.outer(place, wavenumbers)).sum(axis=-1)
-                return ramp * AMPLITUDE_M * waves
-
-            laws = {}
-            if params["vehicle.friction_law"] == "lenoir":
-                dn = (
-                    params["vehicle.lenoir_factor"] * params["vehicle.suspension_stiffness_n_per_m"]
-                )
-                laws["lenoir"] = (
-                    params["vehicle.mu_static"] * dn,
-                    params["vehicle.mu_kinetic"] * dn,
-                )
-            if params["vehicle.friction_law"] == "stribeck":
-                laws["stribeck"] = (
-                    params["vehicle.stribeck_velocity_ms"],
-                    params["vehicle.stribeck_exponent"],
-                )
-            if params["contact.law"] == "hertz":
-                # every wheel's static load: the vehicle's weight shared by its wheels
-                laws["hertz_q0"] = [params.static_load_n] * len(x)
-            naive = {"bogie": nv.naive_bogie, "wagon": nv.naive_wagon}[preset]
-            reference = nss.StickSlipVehicle(
-                naive(params),
-                params["vehicle.contact_stiffness_n_per_m"],
-                params.static_friction_n,
-                params.kinetic_friction_n,
-                profile,
-                **laws,
-            )
+            reference = _reference(preset, params, x)
             fine = int(round(dt / dts[-1]))
             t_fine = simulation.TimeGrid(dts[-1], (t.size - 1) * fine, 0).t_s
             q_fine, stick_fine, _ = reference.run(t_fine)
@@ -328,6 +332,26 @@ def _assert_grazing_stops(errors, events, offsets):
     assert offsets[-1] is not None and offsets[-1] <= SWITCH_OFFSET_S, (offsets, events)
     assert min(events) > 30, events
     _assert_the_motion(errors)
+
+
+def test_the_reference_agrees_with_itself():
+    """The reference at a hundred times looser tolerance takes the same switches and the same
+    motion, to 1e-7 of the frame's largest bounce: the bogie at Fs 3 kN, where the reference
+    once missed switches (cascades, and excursions past a limit within one of scipy's steps)
+    and its two runs took different ones (8e-3 apart on the wagon at 2 kN). Measured 8.6e-9,
+    135 switches in both."""
+    from test_vehicles import WAVELENGTHS_M, _sine_run
+
+    ov = {"track.model": "rigid", "static_friction_kn": 3.0, "run.speed_kmh": 80.0}
+    params, t, _, _, x, _ = _sine_run("bogie", {**ov, "run.dt_s": 1e-4}, WAVELENGTHS_M, 2.0)
+    runs = [
+        _reference("bogie", params, x).run(t, rtol=rtol, atol=1e-3 * rtol) for rtol in (1e-11, 1e-9)
+    ]
+    (q_tight, stick_tight, n_tight), (q_loose, stick_loose, n_loose) = runs
+    assert n_tight == n_loose > 100, (n_tight, n_loose)
+    assert _switch_offset(_switches(stick_tight), _switches(stick_loose)) == 0
+    apart = np.max(np.abs(q_tight[0] - q_loose[0])) / np.max(np.abs(q_tight[0]))
+    assert apart < 1e-7, apart
 
 
 def test_the_bogie_converges_to_an_event_driven_reference_through_stick_slip():
