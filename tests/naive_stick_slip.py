@@ -67,7 +67,7 @@ class StickSlipVehicle:
         self.n = lv.mass.shape[0]
         self.g = lv.brows @ self.m_inv @ lv.brows.T
         self._set_cache = {}
-        self._last_switch = (None, None, None)
+        self._last_switch = (None, None)
         self.lenoir, self.stribeck, self.scan_s = lenoir, stribeck, scan_s
         self.q0 = None if hertz_q0 is None else np.asarray(hertz_q0, dtype=float)
         if self.q0 is not None:
@@ -75,9 +75,10 @@ class StickSlipVehicle:
             self.ch = self.q0 / self.delta0**1.5
 
     @staticmethod
-    def _rows(a, x):
-        """a (one value per row of x) times x, x of one state or many."""
-        return a[:, None] * x if x.ndim == 2 else a * x
+    def _col(a, x):
+        """a (one value per row of x) as a column that broadcasts against x, x of one
+        state or many."""
+        return a[:, None] if x.ndim == 2 else a
 
     def limits(self, q):
         """Every element's static and kinetic limits at the coordinates q."""
@@ -99,19 +100,15 @@ class StickSlipVehicle:
         d = self.lv.prows @ q - self.profile(t)
         if self.q0 is None:
             return self.kh * d
-        delta = np.maximum(self._rows(self.delta0, np.ones_like(d)) + d, 0.0)
-        return self._rows(self.ch, delta**1.5) - self._rows(self.q0, np.ones_like(d))
-
-    def contact_series(self, t_grid, q_grid):
-        """Every wheel's dQ at the times ``t_grid`` from the coordinates there."""
-        return self.contact(t_grid, q_grid)
+        delta = np.maximum(self._col(self.delta0, d) + d, 0.0)
+        return self._col(self.ch, d) * delta**1.5 - self._col(self.q0, d)
 
     def free_acceleration(self, t, q, v):
         """q'' without friction."""
         lv = self.lv
         d, dd = lv.brows @ q, lv.brows @ v
         dq = self.contact(t, q)
-        force = -lv.brows.T @ (self._rows(lv.k, d) + self._rows(lv.c, dd)) - lv.prows.T @ dq
+        force = -lv.brows.T @ (self._col(lv.k, d) * d + self._col(lv.c, dd) * dd) - lv.prows.T @ dq
         return self.m_inv @ force
 
     def forces(self, t, q, v, s, a0=None):
@@ -122,7 +119,7 @@ class StickSlipVehicle:
             a0 = self.free_acceleration(t, q, v)
         slipping, stuck, g_held, g_slip = self._sets(s)
         phi = np.zeros_like(b @ q)
-        phi[slipping] = self._rows(s[slipping], self.kinetic(q, v)[slipping])
+        phi[slipping] = self._col(s[slipping], phi) * self.kinetic(q, v)[slipping]
         if stuck.size:
             rhs = b[stuck] @ a0 - g_slip @ phi[slipping]
             phi[stuck] = np.linalg.solve(g_held, rhs)
@@ -152,15 +149,17 @@ class StickSlipVehicle:
         zero upwards where its element switches."""
         q, v = y[: self.n], y[self.n :]
         phi = self.forces(t, q, v, s)
-        stuck = self._rows(s == 0, np.ones_like(phi)) != 0
-        return np.where(stuck, np.abs(phi) - self.limits(q)[0], -self._rows(s, self.lv.brows @ v))
+        held = self._col(s == 0, phi)
+        return np.where(
+            held, np.abs(phi) - self.limits(q)[0], -self._col(s, phi) * (self.lv.brows @ v)
+        )
 
     def _switch_once(self, t, y, s):
         """switch_values at (t, y), once for all the elements' event functions, which scipy
         calls one after another at the same point."""
         key = (t, y.tobytes(), s.tobytes())
         if self._last_switch[0] != key:
-            self._last_switch = (key, self.switch_values(t, y, s), None)
+            self._last_switch = (key, self.switch_values(t, y, s))
         return self._last_switch[1]
 
     def _earliest(self, sol, t0, t1, s):
@@ -186,13 +185,11 @@ class StickSlipVehicle:
         static limit breaks away (in s), the largest excess first; the number broken."""
         broken = 0
         while True:
-            q, v = y[: self.n], y[self.n :]
-            phi = self.forces(t, q, v, s)
-            excess = np.where(s == 0, np.abs(phi) - self.limits(q)[0], -np.inf)
+            excess = np.where(s == 0, self.switch_values(t, y, s), -np.inf)
             e = int(np.argmax(excess))
             if excess[e] <= 0.0:
                 return broken
-            s[e] = 1.0 if phi[e] > 0 else -1.0
+            s[e] = 1.0 if self.forces(t, y[: self.n], y[self.n :], s)[e] > 0 else -1.0
             broken += 1
 
     def run(self, t_grid, rtol=1e-11, atol=1e-14):
@@ -254,10 +251,9 @@ class StickSlipVehicle:
                 if abs(phi[e]) > self.limits(q)[0][e]:
                     s[e] = 1.0 if phi[e] > 0 else -1.0
                 else:
-                    stuck = np.flatnonzero(s == 0)
-                    bs = b[stuck]
-                    lam = np.linalg.solve(bs @ self.m_inv @ bs.T, bs @ v)
-                    y[n:] = v - self.m_inv @ bs.T @ lam
+                    _, stuck, g_held, _ = self._sets(s)
+                    lam = np.linalg.solve(g_held, b[stuck] @ v)
+                    y[n:] = v - self.m_inv @ b[stuck].T @ lam
             switches += 1 + self._cascade(t1, y, s)
             t0 = t1
         return q_out, stick_out, switches

@@ -275,15 +275,15 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
             **extra,
         }
         params, t, series, summary, x, _ = _sine_run(preset, ov, WAVELENGTHS_M, duration_s=2.0)
+        fine = int(round(dt / dts[-1]))  # this step in the reference's samples
         if dt == dts[0]:
             reference = _reference(preset, params, x)
-            fine = int(round(dt / dts[-1]))
             t_fine = simulation.TimeGrid(dts[-1], (t.size - 1) * fine, 0).t_s
             q_fine, stick_fine, _ = reference.run(t_fine)
             t_ref, q_ref = t_fine[::fine], q_fine[:, ::fine]
             assert np.allclose(t_ref, t, rtol=0.0, atol=1e-12)
             scale = np.max(np.abs(q_ref[0]))
-            dq_ref = reference.contact_series(t_ref, q_ref)
+            dq_ref = reference.contact(t_ref, q_ref)
             dq_scale = np.max(np.abs(dq_ref))
         every = int(round(dts[0] / dt))
         frame_z = series["coordinates"][0, ::every]
@@ -291,7 +291,7 @@ def _against_the_reference(extra, fs_kn=2.0, dts=(1e-4, 5e-5, 2.5e-5), preset="b
         errors.append(np.max(np.abs(frame_z - q_ref[0])) / scale)
         dq_errors.append(np.max(np.abs(series["dq"][:, ::every] - dq_ref)) / dq_scale)
         events.append(summary["slip_events"])
-        sampled = stick_fine[:, :: int(round(dt / dts[-1]))]
+        sampled = stick_fine[:, ::fine]
         assert sampled.shape == series["stick"].shape
         offset = _switch_offset(_switches(series["stick"]), _switches(sampled))
         offsets.append(None if offset is None else offset * dt)
