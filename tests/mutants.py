@@ -37,6 +37,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 
 KERNEL = "src/frictionride/kernel.py"
+VECTOR = "src/frictionride/_vector.py"
 KERNEL_TESTS = ("tests/test_friction_references.py", "tests/test_kernel.py")
 
 
@@ -124,6 +125,22 @@ MUTANTS = [
         "                    + 0.0 * rows[7, lane]",
         ("tests/test_vehicles.py",),
         why="every eighth weight of the coupled heads lost (the wagon's chirps, the wheels' own)",
+    ),
+    Mutant(
+        "vector_head_weight_repeated",
+        VECTOR,
+        "        p = [builder.fmul(_splat(builder, args[4 + k]), row_of(k)) for k in range(8)]",
+        "        p = [builder.fmul(_splat(builder, args[4 + min(k, 6)]), row_of(k)) for k in range(8)]",
+        ("tests/test_vector.py", "tests/test_vehicles.py"),
+        why="the vectors' heads take the seventh weight for the eighth (four lanes at a time)",
+    ),
+    Mutant(
+        "vector_tail_lanes_mixed",
+        VECTOR,
+        "        ent = builder.load(_at(builder, ent_ary.data, lane_v), align=8)",
+        "        ent = _splat(builder, builder.load(builder.gep(ent_ary.data, [lane_v])))",
+        ("tests/test_vector.py", "tests/test_vehicles.py"),
+        why="the vectors' tails fed the first of their four lanes' force: lanes not independent",
     ),
     Mutant(
         "vehicle_contact_inverse_transposed",

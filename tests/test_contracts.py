@@ -5,7 +5,8 @@
   pyarrow, matplotlib or dask (imports inside functions count, and so do chains through other
   frictionride modules);
 - the same for the kernel read from its source: every ``import`` in kernel.py, at the top or
-  inside a function, is of numpy, numba, ``__future__`` or frictionride._jit;
+  inside a function, is of numpy, numba, ``__future__``, frictionride._jit or
+  frictionride._vector;
 - ``ruff check`` and ``ruff format --check`` over src, tests and benchmarks (``[tool.ruff]``).
 
 The tools run on the working tree (``PYTHONPATH=src``), not on an installed copy of the
@@ -30,8 +31,9 @@ RUFF_PATHS = ("src", "tests", "benchmarks")
 
 #: what kernel.py may import: these packages (and their submodules) ...
 KERNEL_PACKAGES = ("numpy", "numba", "__future__")
-#: ... and this frictionride module, the one place owning numba's flags
-KERNEL_MODULES = ("frictionride._jit",)
+#: ... and these frictionride modules: the one place owning numba's flags, and the kernels'
+#: vector intrinsics
+KERNEL_MODULES = ("frictionride._jit", "frictionride._vector")
 
 #: ``python -m importlinter.cli`` runs nothing and exits 0; call the console script's function
 LINT_IMPORTS = (
@@ -131,8 +133,8 @@ def test_kernel_imports_numpy_and_numba_only():
         f"kernel.py:{line}: {module}" for line, module in found if not _allowed_in_kernel(module)
     ]
     assert not bad, (
-        "frictionride.kernel may import only numpy, numba, __future__ and frictionride._jit:\n"
-        + "\n".join(bad)
+        "frictionride.kernel may import only numpy, numba, __future__, frictionride._jit and "
+        "frictionride._vector:\n" + "\n".join(bad)
     )
 
 
@@ -146,6 +148,8 @@ def test_kernel_imports_numpy_and_numba_only():
         ("from ._jit import FASTMATH_MODE, kernel", True),
         ("from . import _jit", True),
         ("from frictionride._jit import kernel", True),
+        ("from ._vector import WIDTH as VECTOR_WIDTH, head_block4", True),
+        ("from ._vectors import head_block4", False),
         ("import scipy.signal", False),
         ("def f():\n    import pandas as pd", False),
         ("class C:\n    def f(self):\n        if True:\n            from math import pi", False),

@@ -219,6 +219,17 @@ def _group_child() -> dict:
 
     numeric = table.select_dtypes(include=[np.number, bool])
     asm = "".join(kernel._run_chunk.inspect_asm().values())
+    # the vehicle kernel too: a bogie group of six lanes (four in explicit vectors, two
+    # alone), stick-slip on the beam track
+    (bogie,) = sweep.plan(
+        spec.SweepSpec(
+            "determinism-bogie",
+            "bogie",
+            {"run.speed_kmh": 120.0, "run.distance_m": 3.0, "run.lead_in_m": 1.0},
+            {"static_friction_kn": [0.5, 1.0, 1.5, 2.5, 4.0, 8.0]},
+        )
+    )
+    bogie_table = sweep.compute_group(bogie).select_dtypes(include=[np.number, bool])
     return {
         "cache_hits": sum(kernel.run_lanes.stats.cache_hits.values()),
         "cache_hits_frictionride": bool(green.cache_hit and fits_cached_before),
@@ -237,6 +248,9 @@ def _group_child() -> dict:
                 *[numeric[c].to_numpy(dtype=np.float64) for c in numeric.columns]
             ),
             "group_columns": hashlib.sha256(" ".join(numeric.columns).encode()).hexdigest(),
+            "bogie_group_table": _digest(
+                *[bogie_table[c].to_numpy(dtype=np.float64) for c in bogie_table.columns]
+            ),
         },
     }
 

@@ -706,15 +706,15 @@ def test_the_coupled_linear_contacts_meet_their_equations_at_every_step(preset):
 def test_a_vehicle_lane_gives_the_same_bits_alone_as_beside_others(preset):
     """The vehicle kernel steps a work item's lanes side by side (their coupled histories
     summed across the lanes): each lane's results are bit for bit those it gives alone, so
-    that no result depends on which runs share its work item. Stick-slip at eight friction
-    levels."""
+    that no result depends on which runs share its work item. Stick-slip at seven friction
+    levels: four lanes summed in vectors, three one by one, as a lane alone is."""
     fixed = {"run.speed_kmh": 80.0, "run.distance_m": 30.0}
-    axes = {"static_friction_kn": [0.25 * i for i in range(8)]}
+    axes = {"static_friction_kn": [0.25 * i for i in range(1, 8)]}
     (task,) = sweep.plan(spec_mod.SweepSpec("lanes", preset, fixed, axes))
     group = sweep.prepare_group(task)
-    together = group.run(slice(0, 8))
-    assert len(together) == 8 and sum(s["slip_events"] > 0 for s in together) >= 6
-    for lane in (0, 3, 7):
+    together = group.run(slice(0, 7))
+    assert len(together) == 7 and sum(s["slip_events"] > 0 for s in together) >= 6
+    for lane in (0, 3, 6):
         (alone,) = group.run(slice(lane, lane + 1))
         for key, value in together[lane].items():
             other = alone[key]
@@ -722,3 +722,33 @@ def test_a_vehicle_lane_gives_the_same_bits_alone_as_beside_others(preset):
                 isinstance(value, float) and math.isnan(value) and math.isnan(other)
             )
             assert same, (lane, key, value, other)
+
+
+def test_the_vehicle_kernel_is_compiled_once_per_vehicle_shape():
+    """The vehicle kernel's sizes (coordinates, elements, contacts, outputs) are constants of
+    its compiled code: each layout has its own compiled kernel (its shape token's type), and
+    a run of the same layout with other values reuses it."""
+    from frictionride import kernel as kernel_mod
+
+    def sizes():
+        return {tuple(len(t) for t in sig[0]) for sig in kernel_mod.run_vehicle_lanes.signatures}
+
+    overrides = {"run.speed_kmh": 80.0, "static_friction_kn": 1.5, "run.distance_m": 5.0}
+    for preset in ("bogie", "wagon"):
+        simulate(preset, overrides)
+    assert {(4, 2, 2, 1), (8, 4, 4, 3)} <= sizes()
+    before = set(kernel_mod.run_vehicle_lanes.signatures)
+    simulate("bogie", {**overrides, "static_friction_kn": 2.5, "contact.law": "hertz"})
+    assert set(kernel_mod.run_vehicle_lanes.signatures) == before
+
+
+def test_a_vehicle_shape_needs_rows_over_the_same_coordinates():
+    """The shape token refuses element, contact and output rows of different widths (the
+    compiled kernel would read past them)."""
+    from frictionride import kernel as kernel_mod
+
+    m = vehicle.build(resolve("bogie", {}))
+    token = kernel_mod.vehicle_shape(m.element_rows(), m.contact_rows(), m.output_rows())
+    assert [len(t) for t in token] == [4, 2, 2, 1]
+    with pytest.raises(ValueError, match="same coordinates"):
+        kernel_mod.vehicle_shape(m.element_rows(), m.contact_rows()[:, :3], m.output_rows())

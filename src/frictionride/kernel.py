@@ -57,6 +57,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import FASTMATH_MODE, kernel
+from ._vector import WIDTH as VECTOR_WIDTH, head_block4, tail_block4
 
 #: Rows of the kernel's output array, one per series.
 SERIES = (
@@ -696,15 +697,14 @@ def count_loss(lost, w, gap0, gap1):
 
 
 @kernel(inline=True)
-def union_loss(union, row, g, j0, j1, first):
+def union_loss(union, row, g, j0, j1, first, n_c):
     """A vehicle's loss of contact, any wheel's, at sample j1 of its wheels' gaps g[i, j1]
     (> 0 in contact, linear between samples; m or N), into union[row]: (the time, in steps,
     during which any wheel is out of contact, the number of such intervals, the samples with
     some wheel out); the time and intervals over the step from sample j0 unless ``first``.
     Within a step a wheel's gap changes sign at most once, so each wheel is out over a
     step's start, its end, all of it or none of it, and the wheels are out together over the
-    longest start and the longest end, or all of the step."""
-    n_c = g.shape[0]
+    longest start and the longest end, or all of the step (n_c wheels)."""
     for i in range(n_c):
         if g[i, j1] <= 0.0:
             union[row, 2] += 1.0
@@ -1340,11 +1340,26 @@ def _solve_small(a, b, n):
 
 
 @kernel(inline=True)
-def _dot_row(mat, row, vec):
+def _dot_row(mat, row, vec, n):
+    """Sum_x mat[row, x] vec[x] over the n coordinates, in order."""
     acc = 0.0
-    for x in range(vec.shape[0]):
+    for x in range(n):
         acc += mat[row, x] * vec[x]
     return acc
+
+
+def vehicle_shape(brows, prows, orows):
+    """The shape token of :func:`run_vehicle_lanes` for a vehicle of these element, contact
+    and output rows (each over the coordinates): a tuple of four tuples as long as the
+    coordinates, elements, contacts and outputs are many. numba types a tuple by its
+    length, so the kernel is compiled (and cached) once per vehicle shape with its sizes as
+    constants, and its small loops over them run as straight-line code."""
+    if not (brows.shape[1] == prows.shape[1] == orows.shape[1]):
+        raise ValueError(
+            f"the element, contact and output rows must span the same coordinates: "
+            f"{brows.shape}, {prows.shape}, {orows.shape}"
+        )
+    return tuple((0,) * k for k in (brows.shape[1], brows.shape[0], prows.shape[0], orows.shape[0]))
 
 
 @kernel(inline=True)
@@ -1358,8 +1373,10 @@ def _vehicle_history(
     head, dQ_{n-H}..dQ_{n-1} of its own H against
     heads[p, :H], eight weights at a time from the oldest, each eight summed in a fixed
     order (nothing is reassociated: the same bits on any CPU, and each lane's the same as
-    were it alone)."""
+    were it alone), four lanes at a time in explicit vectors (:func:`frictionride._vector.
+    head_block4`, the same order in every lane), the lanes left over one by one."""
     n_lanes = hist.shape[1]
+    n_vec = n_lanes - n_lanes % VECTOR_WIDTH  # the lanes the vectors take, four at a time
     n_ring = ring.shape[1] // 2
     hist[:, :] = 0.0
     for p in range(pair_i.shape[0]):
@@ -1370,20 +1387,22 @@ def _vehicle_history(
         window = ring[j]
         h = hist[pair_i[p]]
         entry = window[first - 1 if first > 0 else n_ring - 1]
-        # the tail's terms lane by lane, each lane's terms contiguous (measured no slower
-        # than loops across the lanes, which are as short as the lanes are few)
-        for lane in range(n_lanes):
+        # the tail's terms, four lanes at a time in explicit vectors (the terms [pair,
+        # term, lane], so that a term's four lanes are contiguous), the rest one by one
+        for lane in range(0, n_vec, VECTOR_WIDTH):
+            tail_block4(h, lane, t_re, t_im, p, poles, residues, n_terms, entry)
+        for lane in range(n_vec, n_lanes):
             hv = h[lane]
             ent = entry[lane]
             for k in range(n_terms):
                 z = poles[p, k]
                 res = residues[p, k]
-                a_re = t_re[p, lane, k]
-                a_im = t_im[p, lane, k]
+                a_re = t_re[p, k, lane]
+                a_im = t_im[p, k, lane]
                 tr = (z.real * a_re + ent) - z.imag * a_im
                 ti = z.real * a_im + z.imag * a_re
-                t_re[p, lane, k] = tr
-                t_im[p, lane, k] = ti
+                t_re[p, k, lane] = tr
+                t_im[p, k, lane] = ti
                 hv += res.real * tr - res.imag * ti
             h[lane] = hv
         n_blocks = n_own // 8
@@ -1392,8 +1411,10 @@ def _vehicle_history(
             m = 8 * ib
             w0, w1, w2, w3 = wts[m], wts[m + 1], wts[m + 2], wts[m + 3]
             w4, w5, w6, w7 = wts[m + 4], wts[m + 5], wts[m + 6], wts[m + 7]
+            for lane in range(0, n_vec, VECTOR_WIDTH):
+                head_block4(h, lane, window, first + m, w0, w1, w2, w3, w4, w5, w6, w7)
             rows = window[first + m : first + m + 8]
-            for lane in range(n_lanes):
+            for lane in range(n_vec, n_lanes):
                 h[lane] += (
                     ((w0 * rows[0, lane] + w1 * rows[1, lane]) + w2 * rows[2, lane])
                     + w3 * rows[3, lane]
@@ -1515,17 +1536,17 @@ def _substep_matrices(mass, damp, brows, h, a_inv, ymat, wmat, amat, sa, sb):
             ymat[x, e] = acc
     for e in range(brows.shape[0]):
         for f in range(brows.shape[0]):
-            wmat[e, f] = _dot_row(brows, e, ymat[:, f])
+            wmat[e, f] = _dot_row(brows, e, ymat[:, f], n)
 
 
 @kernel(inline=True)
-def _hold_stuck(g, base, s, phi, stuck, small, small_b):
+def _hold_stuck(g, base, s, phi, stuck, small, small_b, n_el):
     """The stuck elements' forces (N), into phi: those that hold each stuck element's
     relative acceleration at zero, Sum_f g[e, f] phi_f = base[e] for every stuck e, with
     base the elements' relative accelerations under no friction and the slipping elements'
-    phi given (g = W of the step, or B M^-1 B^T at an instant). Returns how many stick;
-    stuck[:n_s] lists them."""
-    n_el = s.shape[0]
+    phi given (g = W of the step, or B M^-1 B^T at an instant; n_el elements). Returns how
+    many stick; stuck[:n_s] lists them. One stuck element's force is taken directly, as
+    the quotient :func:`_solve_small` gives for one unknown."""
     n_s = 0
     for e in range(n_el):
         if s[e] == 0.0:
@@ -1540,7 +1561,9 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b):
         small_b[row] = acc
         for cc in range(n_s):
             small[row, cc] = g[e, stuck[cc]]
-    if n_s > 0:
+    if n_s == 1:
+        phi[stuck[0]] = small_b[0] / small[0, 0]
+    elif n_s > 1:
         _solve_small(small, small_b, n_s)
         for row in range(n_s):
             phi[stuck[row]] = small_b[row]
@@ -1665,7 +1688,7 @@ def _vehicle_event(
         fresh[lane, first] = 1.0
     for _ in range(2):
         for e in range(n_el):
-            d = _dot_row(brows, e, q[lane])
+            d = _dot_row(brows, e, q[lane], n)
             work[2, e], work[3, e] = _limits(
                 elements[lane, e, EFS],
                 elements[lane, e, EFK],
@@ -1673,9 +1696,9 @@ def _vehicle_event(
                 elements[lane, e, ELK],
                 d,
             )
-            work[4, e] = _dot_row(brows, e, a[lane])
+            work[4, e] = _dot_row(brows, e, a[lane], n)
             if s[lane, e] != 0.0:
-                rate = 0.0 if fresh[lane, e] != 0.0 else s[lane, e] * _dot_row(brows, e, v[lane])
+                rate = 0.0 if fresh[lane, e] != 0.0 else s[lane, e] * _dot_row(brows, e, v[lane], n)
                 force, _ = _kinetic(
                     work[2, e],
                     work[3, e],
@@ -1685,7 +1708,7 @@ def _vehicle_event(
                     elements[lane, e, EDEX],
                 )
                 phi[lane, e] = s[lane, e] * force
-        n_s = _hold_stuck(bmb[lane], work[4], s[lane], phi[lane], stuck, small, small_b)
+        n_s = _hold_stuck(bmb[lane], work[4], s[lane], phi[lane], stuck, small, small_b, n_el)
         if not (joined and _exceeds(phi[lane, first], work[2, first])):
             break
         # it cannot hold: a reversal, slipping from rest the way its force pulls
@@ -1702,7 +1725,7 @@ def _vehicle_event(
     if joined:
         # the join's impulse: every stuck element's rate exactly zero, momentum kept
         for row in range(n_s):
-            small_b[row] = _dot_row(brows, stuck[row], v[lane])
+            small_b[row] = _dot_row(brows, stuck[row], v[lane], n)
             for cc in range(n_s):
                 small[row, cc] = bmb[lane, stuck[row], stuck[cc]]
         _solve_small(small, small_b, n_s)
@@ -1893,6 +1916,7 @@ def _filter_start(half, down):
 
 @kernel
 def _vehicle_sink(
+    shape,
     acc_blk,
     dq_blk,
     gap_blk,
@@ -1922,11 +1946,11 @@ def _vehicle_sink(
     partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the vehicle's loss of contact (:func:`count_loss`,
     :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
     under linear, the last two samples of each in ``gpair[lane]``), and every element's
-    samples that stick and stick -> slip transitions (``esum``: the two, and the last flag)."""
+    samples that stick and stick -> slip transitions (``esum``: the two, and the last flag).
+    ``shape``: the vehicle's (:func:`vehicle_shape`), its sizes constants of the compiled
+    code."""
     n_lanes = acc_blk.shape[0]
-    n_o = acc_blk.shape[1]
-    n_c = dq_blk.shape[1]
-    n_el = stick_blk.shape[1]
+    n_el, n_c, n_o = len(shape[1]), len(shape[2]), len(shape[3])
     n_dec = dec_out.shape[1]
     if n_dec > 0:
         n_w = n_lanes * n_o
@@ -1962,7 +1986,7 @@ def _vehicle_sink(
                 if j > 0:
                     count_loss(lost, lane * (n_c + 1) + i, g[i, 1 - now], gi)
                 g[i, now] = gi
-            union_loss(lost, lane * (n_c + 1) + n_c, g, 1 - now, now, j == 0)
+            union_loss(lost, lane * (n_c + 1) + n_c, g, 1 - now, now, j == 0, n_c)
             for e in range(n_el):
                 flag = 1.0 if stick_blk[lane, e, col] != 0 else 0.0
                 row = lane * n_el + e
@@ -1986,6 +2010,7 @@ def _vehicle_sink(
 
 @kernel
 def run_vehicle_lanes(
+    shape,
     heads,
     head_len,
     term_len,
@@ -2050,6 +2075,10 @@ def run_vehicle_lanes(
     steps after n_lead) what the splits add to the plain trapezoid (m^2/s^4, in units of
     dt), as the lanes kernel's a2 does.
 
+    ``shape`` (:func:`vehicle_shape`) makes the numbers of coordinates, elements, contacts
+    and outputs constants of the compiled code: the kernel is compiled once per vehicle
+    shape (the one-wheel vehicle, the bogie, the wagon), its loops over them unrolled.
+
     Convolution: pair p adds to the history of wheel pair_i[p] the beam's response to
     wheel pair_j[p]'s force: heads[p, :head_len[p]] its exact weights c_H..c_1 (reversed,
     H = head_len[p], each pair its own), c0s[p] the weight of the current force, poles[p],
@@ -2075,10 +2104,8 @@ def run_vehicle_lanes(
     for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection under
     every wheel (m) and the friction forces (N) at every step."""
     n_lanes = elements.shape[0]
-    n = q_start.shape[0]
-    n_el = brows.shape[0]
-    n_c = prows.shape[0]
-    n_o = orows.shape[0]
+    # the sizes, constants of the compiled kernel (:func:`vehicle_shape`)
+    n, n_el, n_c, n_o = len(shape[0]), len(shape[1]), len(shape[2]), len(shape[3])
     n_pairs = pair_i.shape[0]
     n_ring = heads.shape[1] + 1
     n_steps = r.shape[1] - 1
@@ -2118,8 +2145,8 @@ def run_vehicle_lanes(
     a2s = np.empty(n_o)
     # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
     ring = np.zeros((n_c, 2 * n_ring, n_lanes))
-    t_re = np.zeros((n_pairs, n_lanes, poles.shape[1]))
-    t_im = np.zeros((n_pairs, n_lanes, poles.shape[1]))
+    t_re = np.zeros((n_pairs, poles.shape[1], n_lanes))
+    t_im = np.zeros((n_pairs, poles.shape[1], n_lanes))
     hist = np.empty((n_c, n_lanes))
     # the streamed metrics' state (:func:`_vehicle_sink`; n_steps >= 1, a block >= 2 steps)
     n_blk = acc_out.shape[2]
@@ -2173,7 +2200,7 @@ def run_vehicle_lanes(
                     qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], h)
                     vs_[x] = v[lane, x] + 0.5 * h * a[lane, x]
                 for i in range(n_c):
-                    e0[i] = _dot_row(prows, i, qn) - hist[i, lane] - r[i, step]
+                    e0[i] = _dot_row(prows, i, qn, n) - hist[i, lane] - r[i, step]
                 miss = 0.0
                 if direct[lane]:
                     for i in range(n_c):
@@ -2203,8 +2230,8 @@ def run_vehicle_lanes(
                 # the forces known before the friction: springs at q_n, dampers at the
                 # trapezoid's known half, contacts (``work`` rows 0-5, per element)
                 for e in range(n_el):
-                    work[0, e] = _dot_row(brows, e, qn)
-                    work[1, e] = _dot_row(brows, e, vs_)
+                    work[0, e] = _dot_row(brows, e, qn, n)
+                    work[1, e] = _dot_row(brows, e, vs_, n)
                     work[2, e], work[3, e] = _limits(
                         elements[lane, e, EFS],
                         elements[lane, e, EFK],
@@ -2227,7 +2254,7 @@ def run_vehicle_lanes(
                         acc += mats_a[mi, x, y] * rhs[y]
                     afree[x] = acc
                 for e in range(n_el):
-                    work[4, e] = _dot_row(brows, e, afree)
+                    work[4, e] = _dot_row(brows, e, afree, n)
                     work[5, e] = work[1, e] + 0.5 * h * work[4, e]
                 # the friction forces in the states the step is taken in: the slipping
                 # ones kinetic at their end rates, the stuck ones holding (``work`` rows
@@ -2255,7 +2282,9 @@ def run_vehicle_lanes(
                             mats_w[mi], work, h, s[lane], phi[lane], elements[lane], small, small_b
                         )
                     elif n_s > 0:
-                        _hold_stuck(mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b)
+                        _hold_stuck(
+                            mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b, n_el
+                        )
                     moved = 0.0
                     size = 0.0
                     for e in range(n_el):
@@ -2372,7 +2401,7 @@ def run_vehicle_lanes(
                 for e in range(n_el):
                     if fresh[lane, e] != 0.0 and s[lane, e] * work[5, e] < 0.0:
                         # it broke away and was held at rest (:func:`_join_fraction`)
-                        rate = _dot_row(brows, e, v[lane]) / bmb[lane, e, e]
+                        rate = _dot_row(brows, e, v[lane], n) / bmb[lane, e, e]
                         for x in range(n):
                             v[lane, x] -= mbt[lane, x, e] * rate
                     fresh[lane, e] = 0.0
@@ -2407,6 +2436,7 @@ def run_vehicle_lanes(
                     ff_out[e, step] = -phi[0, e]
         if col == n_blk - 1 or step == n_steps:
             _vehicle_sink(
+                shape,
                 acc_out,
                 dq_out,
                 gap_out,

@@ -392,7 +392,7 @@ def _losses(gaps, lost, union):
         for j in range(1, n):
             count_loss(lost, i, gaps[i, j - 1], gaps[i, j])
     for j in range(n):
-        union_loss(union, 0, gaps, j - 1, j, j == 0)
+        union_loss(union, 0, gaps, j - 1, j, j == 0, gaps.shape[0])
 
 
 def contact_losses(gaps: np.ndarray) -> tuple[list[tuple[float, int]], tuple[int, float, int]]:

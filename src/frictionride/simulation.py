@@ -867,6 +867,7 @@ def run_vehicle_group(
     ff = np.empty((n_el, width))
     counts = np.zeros((n_lanes, kernel.N_COUNTS))
     kernel.run_vehicle_lanes(
+        kernel.vehicle_shape(m0.element_rows(), m0.contact_rows(), m0.output_rows()),
         *coupling.kernel_arguments(),
         r_m,
         q_start,
