@@ -29,10 +29,6 @@ def _c_array(ty, ndim, name, dtype=types.float64):
         raise TypingError(f"{name}: a C-contiguous {ndim}-d {dtype} array, not {ty}")
 
 
-def _c_float64(ty, ndim, name):
-    _c_array(ty, ndim, name)
-
-
 def _vector_type():
     return ir.VectorType(ir.DoubleType(), WIDTH)
 
@@ -59,8 +55,8 @@ def head_block4(typingctx, h, lane, window, row, w0, w1, w2, w3, w4, w5, w6, w7)
     + w7 r7), with rk = window[row + k, lane : lane + 4]: eight weights of a convolution's
     head against eight rows of its history, four lanes at once, each lane's sum in exactly
     this order (h: 1-d, window: 2-d [row, lane], both C-contiguous float64)."""
-    _c_float64(h, 1, "h")
-    _c_float64(window, 2, "window")
+    _c_array(h, 1, "h")
+    _c_array(window, 2, "window")
     for w in (w0, w1, w2, w3, w4, w5, w6, w7):
         if not isinstance(w, types.Float):
             raise TypingError(f"the weights are floats, not {w}")
@@ -99,10 +95,10 @@ def tail_block4(typingctx, h, lane, t_re, t_im, p, poles, residues, n_terms, ent
     stored back and h[lane : lane + 4] += Re c tr - Im c ti, in this order in every lane.
     h, entry: 1-d; t_re, t_im: 3-d [pair, term, lane]; all C-contiguous float64; poles,
     residues: 2-d C-contiguous complex128 [pair, term]."""
-    _c_float64(h, 1, "h")
-    _c_float64(entry, 1, "entry")
-    _c_float64(t_re, 3, "t_re")
-    _c_float64(t_im, 3, "t_im")
+    _c_array(h, 1, "h")
+    _c_array(entry, 1, "entry")
+    _c_array(t_re, 3, "t_re")
+    _c_array(t_im, 3, "t_im")
     _c_array(poles, 2, "poles", types.complex128)
     _c_array(residues, 2, "residues", types.complex128)
     for name, ty in (("lane", lane), ("p", p), ("n_terms", n_terms)):

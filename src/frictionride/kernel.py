@@ -1413,6 +1413,8 @@ def _vehicle_history(
             w4, w5, w6, w7 = wts[m + 4], wts[m + 5], wts[m + 6], wts[m + 7]
             for lane in range(0, n_vec, VECTOR_WIDTH):
                 head_block4(h, lane, window, first + m, w0, w1, w2, w3, w4, w5, w6, w7)
+            if n_vec == n_lanes:
+                continue
             rows = window[first + m : first + m + 8]
             for lane in range(n_vec, n_lanes):
                 h[lane] += (
@@ -1545,8 +1547,7 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b, n_el):
     relative acceleration at zero, Sum_f g[e, f] phi_f = base[e] for every stuck e, with
     base the elements' relative accelerations under no friction and the slipping elements'
     phi given (g = W of the step, or B M^-1 B^T at an instant; n_el elements). Returns how
-    many stick; stuck[:n_s] lists them. One stuck element's force is taken directly, as
-    the quotient :func:`_solve_small` gives for one unknown."""
+    many stick; stuck[:n_s] lists them."""
     n_s = 0
     for e in range(n_el):
         if s[e] == 0.0:
@@ -1561,9 +1562,7 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b, n_el):
         small_b[row] = acc
         for cc in range(n_s):
             small[row, cc] = g[e, stuck[cc]]
-    if n_s == 1:
-        phi[stuck[0]] = small_b[0] / small[0, 0]
-    elif n_s > 1:
+    if n_s > 0:
         _solve_small(small, small_b, n_s)
         for row in range(n_s):
             phi[stuck[row]] = small_b[row]

@@ -866,15 +866,14 @@ def run_vehicle_group(
     w = np.empty((n_c, width))
     ff = np.empty((n_el, width))
     counts = np.zeros((n_lanes, kernel.N_COUNTS))
+    rows = (m0.element_rows(), m0.contact_rows(), m0.output_rows())
     kernel.run_vehicle_lanes(
-        kernel.vehicle_shape(m0.element_rows(), m0.contact_rows(), m0.output_rows()),
+        kernel.vehicle_shape(*rows),
         *coupling.kernel_arguments(),
         r_m,
         q_start,
         v_start,
-        m0.element_rows(),
-        m0.contact_rows(),
-        m0.output_rows(),
+        *rows,
         np.ascontiguousarray([m.element_table() for m in models]),
         np.ascontiguousarray([m.contact_table() for m in models]),
         a_inv,
