@@ -143,6 +143,14 @@ MUTANTS = [
         why="the vectors' tails fed the first of their four lanes' force: lanes not independent",
     ),
     Mutant(
+        "small_solve_rhs_unswapped",
+        KERNEL,
+        "            b[col] = b[piv]",
+        "            b[col] = b[col]",
+        (SOLVES,),
+        why="the small solver's right-hand side not swapped with its pivot rows",
+    ),
+    Mutant(
         "vehicle_contact_inverse_transposed",
         KERNEL,
         "            out[x, j] = b[x]",

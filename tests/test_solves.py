@@ -273,3 +273,44 @@ def test_a_vehicles_stribeck_forces_by_newton_meet_scipys_root(stuck):
     np.testing.assert_allclose(phi, sol.x, rtol=0, atol=1e-9 * fs)
     assert passes <= 6, passes
     assert np.all(s[slipping] * work[5][slipping] > 0)  # they slip on: the law's slope counts
+
+
+def _eliminate(a, b):
+    """Gaussian elimination with partial pivoting in plain Python (IEEE doubles): at each
+    column the largest pivot below (the first of equals), the swap, every lower row's
+    multiple of the pivot row taken off a and b; then back substitution. The order of
+    operations the kernel's small solver documents."""
+    a = [[float(x) for x in row] for row in a]
+    b = [float(x) for x in b]
+    n = len(b)
+    for col in range(n):
+        piv = max(range(col, n), key=lambda row: (abs(a[row][col]), -row))
+        a[col], a[piv] = a[piv], a[col]
+        b[col], b[piv] = b[piv], b[col]
+        for row in range(col + 1, n):
+            f = a[row][col] / a[col][col]
+            for cc in range(col, n):
+                a[row][cc] -= f * a[col][cc]
+            b[row] -= f * b[col]
+    for col in range(n - 1, -1, -1):
+        acc = b[col]
+        for cc in range(col + 1, n):
+            acc -= a[col][cc] * b[cc]
+        b[col] = acc / a[col][col]
+    return np.array(b)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_the_small_solver_is_the_elimination_bit_for_bit(n):
+    """kernel._solve_small, which holds the vehicles' stuck friction elements and solves the
+    coupled contacts' Newton steps, against the elimination written out in plain Python, bit
+    for bit, on matrices over five binades that need pivots; and against numpy's solve, to
+    the accuracy the matrix's condition allows."""
+    rng = np.random.default_rng(40 + n)
+    for _ in range(30):
+        a = rng.standard_normal((n, n)) * 10.0 ** rng.integers(-2, 3, (n, n))
+        b = rng.standard_normal(n)
+        got = b.copy()
+        kernel._solve_small(a.copy(), got, n)
+        assert got.tobytes() == _eliminate(a, b).tobytes()
+        np.testing.assert_allclose(got, np.linalg.solve(a, b), rtol=1e-8 * np.linalg.cond(a))
