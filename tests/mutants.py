@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 KERNEL = "src/frictionride/kernel.py"
 VECTOR = "src/frictionride/_vector.py"
+JIT = "src/frictionride/_jit.py"
 KERNEL_TESTS = ("tests/test_friction_references.py", "tests/test_kernel.py")
 
 
@@ -59,6 +60,14 @@ VEHICLE_STREAMED = "tests/test_vehicle_streamed.py"
 
 MUTANTS = [
     Mutant(
+        "jit_reference_counts_kept",
+        JIT,
+        '            options["_nrt"] = False',
+        "            pass",
+        ("tests/test_jit.py",),
+        why="nrt=False ignored: the vehicle kernel's steps compiled with reference counts",
+    ),
+    Mutant(
         "vehicle_breakaway_at_step_end",
         KERNEL,
         "    return min(max(th, 0.0), 1.0)",
@@ -77,8 +86,8 @@ MUTANTS = [
     Mutant(
         "vehicle_split_trapezoid_dropped",
         KERNEL,
-        "                    a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)",
-        "                    a2_out[lane, o] += 0.0 * a2s[o]",
+        "            a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)",
+        "            a2_out[lane, o] += 0.0 * a2s[o]",
         (VEHICLE_EVENTS,),
         why="a vehicle's a_eff taken by the plain trapezoid across the switches' jumps",
     ),
@@ -101,8 +110,8 @@ MUTANTS = [
     Mutant(
         "vehicle_lenoir_blind",
         KERNEL,
-        "                        work[0, e],",
-        "                        0.0,",
+        "            work[0, e],",
+        "            0.0,",
         (
             "tests/test_vehicles.py::test_general_kernel_on_the_eighth_stick_slip",
             f"{VEHICLE_EVENTS}::test_lenoir_friction_on_the_bogie_converges_to_the_reference",

@@ -35,6 +35,15 @@ afresh instead of loading code compiled under the other contract.
 ``inline=True`` inlines a function into its callers in numba's own IR, before LLVM sees it:
 LLVM's inliner gives up on callees called from large functions, and a call left in a loop
 keeps the loop from vectorising.
+
+``nrt=False`` compiles a function without numba's runtime (NRT), whose reference counts
+keep an array alive while code holds it: every view taken of an array, and every array
+passed to a function inlined there, counts a reference when made and when dropped, with an
+atomic instruction each time, and LLVM removes only some of them. In a loop run at every step
+of every lane they cost more than the arithmetic (the vehicle kernel's step, measured
+2026-12-24). A function compiled so cannot make an array (numba refuses at compilation,
+so the rule is checked, not trusted): the arrays are made by its caller, which holds
+them for the call. The key of its disk cache carries the flag.
 """
 
 from __future__ import annotations
@@ -84,19 +93,25 @@ class _FlagKeyedCache(FunctionCache):
         repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in _FLAGS.items())),
     )
 
+    def __init__(self, py_func, nrt=True):
+        super().__init__(py_func)
+        self._nrt_key = ("nrt", bool(nrt))
+
     def _index_key(self, sig, codegen):
-        return super()._index_key(sig, codegen) + (self._flags_key,)
+        return super()._index_key(sig, codegen) + (self._flags_key, self._nrt_key)
 
 
-def kernel(fn=None, *, parallel: bool = False, inline: bool = False):
+def kernel(fn=None, *, parallel: bool = False, inline: bool = False, nrt: bool = True):
     """``numba.njit`` with the project's flags; ``parallel=True`` enables ``prange``,
-    ``inline=True`` inlines the function where it is called."""
+    ``inline=True`` inlines the function where it is called; ``nrt=False`` compiles it
+    without numba's reference counting (below)."""
 
     def wrap(f):
-        dispatcher = numba.njit(
-            parallel=parallel, inline="always" if inline else "never", **_FLAGS
-        )(f)
-        dispatcher._cache = _FlagKeyedCache(dispatcher.py_func)
+        options = dict(parallel=parallel, inline="always" if inline else "never", **_FLAGS)
+        if not nrt:
+            options["_nrt"] = False
+        dispatcher = numba.njit(**options)(f)
+        dispatcher._cache = _FlagKeyedCache(dispatcher.py_func, nrt)
         return dispatcher
 
     return wrap if fn is None else wrap(fn)

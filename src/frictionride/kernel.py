@@ -1308,7 +1308,7 @@ CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 VEHICLE_SUMS_VERSION = "lanes-8-events-3"
 
 
-@kernel
+@kernel(nrt=False)
 def _solve_small(a, b, n):
     """Solve a[:n, :n] x = b[:n] by Gaussian elimination with partial pivoting, in place:
     x is left in b[:n] (a is overwritten). For the few stuck friction elements of a step."""
@@ -1450,7 +1450,7 @@ def _wheel_load(d, hertz, kh, ch, d0, q0):
     return -q0, 0.0
 
 
-@kernel
+@kernel(nrt=False)
 def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
     """The contact equations of wheels coupled through the beam at the current step, any of
     them Hertzian, solved together by Newton on the vector of dynamic compressions d:
@@ -1504,7 +1504,7 @@ def _coupled_contacts(e0, c0mat, contacts, coef, dq, gaps, jac, res):
     return miss
 
 
-@kernel
+@kernel(nrt=False)
 def _invert(mat, out, a, b):
     """out = mat^-1 (n x n), column by column by :func:`_solve_small` (a, n x n, and b, n:
     its scratch)."""
@@ -1519,7 +1519,7 @@ def _invert(mat, out, a, b):
             out[x, j] = b[x]
 
 
-@kernel
+@kernel(nrt=False)
 def _substep_matrices(mass, damp, brows, h, a_inv, ymat, wmat, amat, sa, sb):
     """The step's matrices (:meth:`frictionride.vehicle.Vehicle.step_matrices`) for a step
     of h: A^-1 with A = M + h/2 B^T C B (``damp``; :func:`_invert`, amat, sa, sb its
@@ -1569,7 +1569,7 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b, n_el):
     return n_s
 
 
-@kernel
+@kernel(nrt=False)
 def _stribeck_pass(g, work, h, s, phi, el, small, small_b):
     """One Newton pass of the friction forces (N, into phi) where a kinetic force depends on
     its rate (the Stribeck law): every slipping element's F(|r|) linearised at its end rate
@@ -1627,30 +1627,8 @@ def _join_fraction(r0, ra0, ra1, h, s, fresh):
     return 2.0
 
 
-@kernel
-def _vehicle_event(
-    lane,
-    first,
-    th,
-    h,
-    q,
-    v,
-    a,
-    s,
-    phi,
-    phi0,
-    afin,
-    fresh,
-    elements,
-    brows,
-    mbt,
-    bmb,
-    work,
-    stuck,
-    small,
-    small_b,
-    afr,
-):
+@kernel(nrt=False)
+def _vehicle_event(lane, first, th, h, model, state, scratch, small_b):
     """The switch of element ``first`` of lane ``lane`` at th h into a step of h: the state
     there from the step's prediction (positions cubic, velocities quadratic, accelerations
     and friction forces linear, from q, v, a, phi0 at its start to afin and phi at its end),
@@ -1659,7 +1637,10 @@ def _vehicle_event(
     ones kinetic at their rates, the stuck ones holding, :func:`_hold_stuck` with B M^-1 B^T),
     so that the acceleration jumps by -M^-1 B^T (the forces' change), and a join's
     momentum-keeping impulse. q, v, a, s, phi, phi0 of the lane are left at the switch,
-    after it; afr the acceleration just before it."""
+    after it; afr the acceleration just before it (the tuples of :func:`_vehicle_steps`)."""
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
     n = q.shape[1]
     n_el = s.shape[1]
     tau = th * h
@@ -1913,7 +1894,7 @@ def _filter_start(half, down):
     return n_pend, half - k_hi * down, k_hi, k_hi % n_pend
 
 
-@kernel
+@kernel(nrt=False)
 def _vehicle_sink(
     shape,
     acc_blk,
@@ -1995,16 +1976,19 @@ def _vehicle_sink(
                 esum[row, 2] = flag
 
 
-# Each lane's step (in run_vehicle_lanes) indexes the lanes' arrays with its lane, taking no
-# views of them, and is written out in the step's loop rather than in functions inlined
-# there: a view of a numba array, and every array passed to an inlined function, counts a
-# reference (atomically) when made and when dropped, which at every step of every lane cost
-# more than the step's arithmetic (measured: the bogie 1.5x slower in four inlined
-# functions, 1.9x as separate calls, than written out; again 2026-12-24, the one-wheel
-# vehicle's step 2-3x as long in six inlined functions of up to 22 arrays each). The
-# switches, a few steps in a hundred, are separate calls (:func:`_vehicle_event`); the
-# set-up before the loop is (:func:`_contact_setup`, :func:`_vehicle_start`,
-# :func:`_first_outputs`).
+# run_vehicle_lanes makes the run's arrays (:func:`_contact_setup`, :func:`_vehicle_start`,
+# :func:`_first_outputs`) and hands them, in tuples, to :func:`_vehicle_steps`, which is
+# compiled without numba's reference counting (``nrt=False``, :mod:`frictionride._jit`) and
+# so is every function the step calls out of line. That is what lets each lane's step be
+# written as functions of one job each, inlined (:func:`_lane_step` and the ``_lane_*``
+# functions it calls): with reference counting, every view of a numba array, and every
+# array passed to an inlined function, counted a reference atomically when made and when
+# dropped, and at every step of every lane that cost more than the step's arithmetic
+# (measured: the bogie 1.5x slower in four inlined functions, the one-wheel vehicle's step
+# 2-3x as long in six), so the step had been one loop of some 300 lines. Without it, the
+# same step in functions takes the same bits and 2-10 % less time than that loop did
+# (2026-12-24, alternated). The switches, a few steps in a hundred, are separate calls
+# (:func:`_vehicle_event`).
 
 
 @kernel
@@ -2053,8 +2037,9 @@ def run_vehicle_lanes(
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, the lanes (vehicles) side by side: every step takes the coupled
-    history of every lane at once (:func:`_vehicle_history`), then each lane's step,
-    written out in the step's loop (the comment above says why).
+    history of every lane at once (:func:`_vehicle_history`), then each lane's step
+    (:func:`_lane_step`; the steps are :func:`_vehicle_steps`', the comment above says
+    why).
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
@@ -2108,8 +2093,6 @@ def run_vehicle_lanes(
     n_pairs = pair_i.shape[0]
     n_ring = heads.shape[1] + 1
     n_steps = r.shape[1] - 1
-    record = coords_out.shape[1] > 0
-    keep_gaps = gap_out.shape[2] > 0
     c0mat, coupled, coef, direct, lin_inv = _contact_setup(c0s, pair_i, pair_j, contacts)
     # the step's matrices, with a last slot for the rest of a step after a switch
     mats_a = np.empty((n_lanes + 1, n, n))
@@ -2148,7 +2131,6 @@ def run_vehicle_lanes(
     t_im = np.zeros((n_pairs, poles.shape[1], n_lanes))
     hist = np.empty((n_c, n_lanes))
     # the streamed metrics' state (:func:`_vehicle_sink`; n_steps >= 1, a block >= 2 steps)
-    n_blk = acc_out.shape[2]
     n_section = n_steps + 1 - n_lead
     n_full = (n_section // 4) * 4
     sums = np.zeros((n_lanes * (n_o + n_c), N_VSUMS))
@@ -2163,6 +2145,378 @@ def run_vehicle_lanes(
         q, s, coef, contacts, acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out
     )
 
+    _vehicle_steps(
+        shape,
+        (heads, head_len, term_len, poles, residues, pair_i, pair_j, r),
+        (brows, prows, orows, elements, contacts, mbt, bmb, mass, damp),
+        (c0mat, coupled, coef, direct, lin_inv),
+        (mats_a, mats_y, mats_w, rest, amat, sa, sb),
+        (q, v, a, s, phi, fresh, dq, passes),
+        (qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small),
+        (small_b, out0, out1, a2s),
+        (ring, t_re, t_im, hist),
+        (sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section),
+        dt,
+        n_lead,
+        (acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out),
+        (fir, down, dec_out, sums_out, loss_out, stick_sums_out, counts_out),
+    )
+
+
+@kernel(inline=True)
+def _lane_contacts(lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out):
+    """Lane ``lane``'s wheels at the end of a step of length h: the positions (qn) and the
+    dampers' known half (vs_) of velocity Verlet, then the contact forces dq[lane], coupled
+    through the beam: linear contacts solved directly, (I + K_H C0) dQ = K_H e, by the
+    lane's inverse; with Hertzian ones by Newton on the vector (:func:`_coupled_contacts`);
+    uncoupled ones each by its own (:func:`_contact`)."""
+    n, n_c = len(shape[0]), len(shape[2])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    c0mat, coupled, coef, direct, lin_inv = setup
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    for x in range(n):
+        qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], h)
+        vs_[x] = v[lane, x] + 0.5 * h * a[lane, x]
+    for i in range(n_c):
+        e0[i] = _dot_row(prows, i, qn, n) - hist[i, lane] - r[i, step]
+    miss = 0.0
+    if direct[lane]:
+        for i in range(n_c):
+            acc = 0.0
+            for j in range(n_c):
+                acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
+            dq[lane, i] = acc
+    elif coupled:
+        miss = _coupled_contacts(e0, c0mat, contacts[lane], coef[lane], dq[lane], gaps, jac, res_c)
+    else:
+        for i in range(n_c):
+            dq[lane, i], gaps[i], missed = _contact(
+                e0[i],
+                contacts[lane, i, CKH],
+                coef[lane, i, 0],
+                contacts[lane, i, CHZ],
+                coef[lane, i, 1],
+                coef[lane, i, 2],
+                contacts[lane, i, CQ0],
+                c0mat[i, i],
+            )
+            miss = max(miss, missed)
+    if miss != 0.0:
+        _count_unsettled(counts_out, lane, 1, step)
+
+
+@kernel(inline=True)
+def _lane_free(lane, h, mi, shape, model, mats, state, scratch):
+    """The accelerations before the friction (afree): springs at q_n, dampers at the
+    trapezoid's known half, contacts; and per element (``work`` rows 0-5) the deflection,
+    its known rate, the static and kinetic limits, the free deflection's acceleration and
+    the rate at the step's end it gives."""
+    n, n_el, n_c = len(shape[0]), len(shape[1]), len(shape[2])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    mats_a, mats_y, mats_w, rest, amat, sa, sb = mats
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    for e in range(n_el):
+        work[0, e] = _dot_row(brows, e, qn, n)
+        work[1, e] = _dot_row(brows, e, vs_, n)
+        work[2, e], work[3, e] = _limits(
+            elements[lane, e, EFS],
+            elements[lane, e, EFK],
+            elements[lane, e, ELS],
+            elements[lane, e, ELK],
+            work[0, e],
+        )
+    for x in range(n):
+        acc = 0.0
+        for e in range(n_el):
+            acc -= brows[e, x] * (
+                elements[lane, e, EK] * work[0, e] + elements[lane, e, EC] * work[1, e]
+            )
+        for i in range(n_c):
+            acc -= prows[i, x] * dq[lane, i]
+        rhs[x] = acc
+    for x in range(n):
+        acc = 0.0
+        for y in range(n):
+            acc += mats_a[mi, x, y] * rhs[y]
+        afree[x] = acc
+    for e in range(n_el):
+        work[4, e] = _dot_row(brows, e, afree, n)
+        work[5, e] = work[1, e] + 0.5 * h * work[4, e]
+
+
+@kernel(inline=True)
+def _lane_friction(lane, step, h, mi, shape, model, mats, state, scratch, small_b, counts_out):
+    """The friction forces phi[lane] in the states the step is taken in, the slipping ones
+    kinetic at their end rates, the stuck ones holding (``work`` rows 6-8); where the
+    Stribeck law makes a kinetic force depend on its rate, by Newton passes
+    (:func:`_stribeck_pass`); then the accelerations at the step's end (afin)."""
+    n, n_el = len(shape[0]), len(shape[1])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    mats_a, mats_y, mats_w, rest, amat, sa, sb = mats
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    settled = False
+    for _ in range(passes[lane]):
+        n_s = 0
+        for e in range(n_el):
+            work[6, e] = phi[lane, e]
+            if s[lane, e] == 0.0:
+                n_s += 1
+            elif passes[lane] == 1:
+                force, _ = _kinetic(
+                    work[2, e],
+                    work[3, e],
+                    max(s[lane, e] * work[5, e], 0.0),
+                    elements[lane, e, ELAW],
+                    elements[lane, e, EVS],
+                    elements[lane, e, EDEX],
+                )
+                phi[lane, e] = s[lane, e] * force
+        if passes[lane] > 1:
+            _stribeck_pass(mats_w[mi], work, h, s[lane], phi[lane], elements[lane], small, small_b)
+        elif n_s > 0:
+            _hold_stuck(mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b, n_el)
+        moved = 0.0
+        size = 0.0
+        for e in range(n_el):
+            acc = work[4, e]
+            for f in range(n_el):
+                acc -= mats_w[mi, e, f] * phi[lane, f]
+            work[8, e] = acc
+            work[5, e] = work[1, e] + 0.5 * h * work[8, e]
+            if s[lane, e] != 0.0:
+                moved = max(moved, abs(phi[lane, e] - work[6, e]))
+                size = max(size, abs(phi[lane, e]))
+        if passes[lane] == 1 or moved <= 1e-13 * size:  # (NaN: not settled)
+            settled = True
+            break
+    if not settled:
+        _count_unsettled(counts_out, lane, 0, step)
+    for x in range(n):
+        acc = afree[x]
+        for e in range(n_el):
+            acc -= mats_y[mi, x, e] * phi[lane, e]
+        afin[x] = acc
+
+
+@kernel(inline=True)
+def _lane_first_switch(lane, h, shape, model, state, scratch):
+    """The earliest switch in the step: a stuck element's force past its static limit, a
+    slipping element's rate at rest. Returns its element (-1: none) and its fraction of
+    the step."""
+    n, n_el = len(shape[0]), len(shape[1])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    first = -1
+    th = 2.0
+    for e in range(n_el):
+        if elements[lane, e, EFRIC] == 0.0:
+            continue
+        the = 2.0
+        if s[lane, e] == 0.0:
+            if _exceeds(phi[lane, e], work[2, e]):
+                the = _breakaway_fraction(phi0[e], phi[lane, e], work[2, e])
+        elif s[lane, e] * work[5, e] <= 0.0:
+            r0 = 0.0
+            ra0 = 0.0
+            for x in range(n):
+                r0 += brows[e, x] * v[lane, x]
+                ra0 += brows[e, x] * a[lane, x]
+            the = _join_fraction(r0, ra0, work[8, e], h, s[lane, e], fresh[lane, e])
+        if the < th:
+            th = the
+            first = e
+    return first, th
+
+
+@kernel(inline=True)
+def _lane_switch(
+    lane, first, th, h, mi, done, n_ev, dt, shape, model, mats, state, scratch, scratch2
+):
+    """Take the step up to its earliest switch (:func:`_vehicle_event`), add the car body
+    outputs' split trapezoid its piece to the switch (the first switch of the step
+    keeps the outputs' accelerations at its start), and make the matrices of the step's
+    rest. Returns the fraction of the step behind, the rest's length and matrices' slot,
+    and whether the switch fell at the step's end."""
+    n, n_o = len(shape[0]), len(shape[3])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    mats_a, mats_y, mats_w, rest, amat, sa, sb = mats
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    small_b, out0, out1, a2s = scratch2
+    if n_ev == 0:
+        for o in range(n_o):
+            acc = 0.0
+            for x in range(n):
+                acc += orows[o, x] * a[lane, x]
+            out0[o] = acc
+            out1[o] = acc
+            a2s[o] = 0.0
+    _vehicle_event(lane, first, th, h, model, state, scratch, small_b)
+    for o in range(n_o):
+        acc = 0.0
+        for x in range(n):
+            acc += orows[o, x] * afr[x]
+        a2s[o] += 0.5 * th * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
+        acc = 0.0
+        for x in range(n):
+            acc += orows[o, x] * a[lane, x]
+        out1[o] = acc
+    done += th * (1.0 - done)
+    if th >= 1.0 or 1.0 - done <= 1e-12:
+        return done, h, lane, True  # switched at the step's end: nothing of it is left
+    if th > 0.0:
+        h = dt * (1.0 - done)
+        _substep_matrices(
+            mass[lane], damp[lane], brows, h, mats_a[rest], mats_y[rest], mats_w[rest], amat, sa, sb
+        )
+        mi = rest
+    return done, h, mi, False
+
+
+@kernel(inline=True)
+def _lane_finish(lane, h, at_end, shape, model, state, scratch):
+    """The step's end where no switch fell there: the trapezoid's velocities, the
+    accelerations and positions; an element that broke away in the step and was held at
+    rest (:func:`_join_fraction`) has its rate taken out."""
+    n, n_el = len(shape[0]), len(shape[1])
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    if at_end:
+        return
+    for x in range(n):
+        v[lane, x] = _trapezoid_velocity(v[lane, x], a[lane, x], afin[x], h)
+        a[lane, x] = afin[x]
+        q[lane, x] = qn[x]
+    for e in range(n_el):
+        if fresh[lane, e] != 0.0 and s[lane, e] * work[5, e] < 0.0:
+            rate = _dot_row(brows, e, v[lane], n) / bmb[lane, e, e]
+            for x in range(n):
+                v[lane, x] -= mbt[lane, x, e] * rate
+        fresh[lane, e] = 0.0
+
+
+@kernel(inline=True)
+def _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run):
+    """Lane ``lane``'s step into the outputs: the outputs' accelerations, the split
+    trapezoid's last piece (to the step's end, in a2_out), the contact forces into the
+    history's ring and the block, the compressions and stick flags; and lane 0's
+    coordinates, rail deflections and friction forces where they are recorded."""
+    shape, model, setup, mats, state, scratch, scratch2, history, blocks = run
+    ring, hist = history[0], history[3]
+    n, n_el, n_c, n_o = len(shape[0]), len(shape[1]), len(shape[2]), len(shape[3])
+    c0mat, coupled, coef, direct, lin_inv = setup
+    brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    small_b, out0, out1, a2s = scratch2
+    acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out = blocks
+    n_ring = ring.shape[1] // 2
+    for o in range(n_o):
+        acc = 0.0
+        for x in range(n):
+            acc += orows[o, x] * a[lane, x]
+        acc_out[lane, o, col] = acc
+    if n_ev > 0 and step > n_lead:
+        for o in range(n_o):
+            acc = acc_out[lane, o, col]
+            a2s[o] += 0.5 * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
+            a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)
+    for i in range(n_c):
+        ring[i, slot, lane] = dq[lane, i]
+        ring[i, slot + n_ring, lane] = dq[lane, i]
+        dq_out[lane, i, col] = dq[lane, i]
+        if gap_out.shape[2] > 0:
+            gap_out[lane, i, col] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
+    for e in range(n_el):
+        stick_out[lane, e, col] = 1 if s[lane, e] == 0.0 else 0
+    if coords_out.shape[1] > 0 and lane == 0:
+        for x in range(n):
+            coords_out[x, step] = q[0, x]
+        for i in range(n_c):
+            acc = hist[i, 0]
+            for j in range(n_c):
+                acc += c0mat[i, j] * dq[0, j]
+            w_out[i, step] = acc
+        for e in range(n_el):
+            ff_out[e, step] = -phi[0, e]
+
+
+@kernel(inline=True)
+def _lane_step(lane, step, col, slot, dt, n_lead, r, run, counts_out):
+    """One step of lane ``lane``, the states it starts in first; where a switch falls in it
+    (:func:`_lane_first_switch`), the step is taken to there and its rest again from it in
+    the new states, until a rest switches nothing (or EVENTS_CAP switches, counted). ``run``:
+    the tuples of :func:`_vehicle_steps`."""
+    shape, model, setup, mats, state, scratch, scratch2, history, blocks = run
+    n_el = len(shape[1])
+    q, v, a, s, phi, fresh, dq, passes = state
+    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
+    ring, t_re, t_im, hist = history
+    for e in range(n_el):
+        phi0[e] = phi[lane, e]
+    mi = lane  # the matrices of the step (or of its rest)
+    h = dt
+    done = 0.0  # the fraction of the step behind
+    n_ev = 0
+    at_end = False
+    while True:
+        _lane_contacts(lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out)
+        _lane_free(lane, h, mi, shape, model, mats, state, scratch)
+        _lane_friction(
+            lane, step, h, mi, shape, model, mats, state, scratch, scratch2[0], counts_out
+        )
+        first, th = _lane_first_switch(lane, h, shape, model, state, scratch)
+        if first < 0:
+            break
+        if n_ev == EVENTS_CAP:
+            _count_unsettled(counts_out, lane, 0, step)
+            break
+        done, h, mi, at_end = _lane_switch(
+            lane, first, th, h, mi, done, n_ev, dt, shape, model, mats, state, scratch, scratch2
+        )
+        n_ev += 1
+        if at_end:
+            break
+    _lane_finish(lane, h, at_end, shape, model, state, scratch)
+    _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
+
+
+@kernel(nrt=False)
+def _vehicle_steps(
+    shape,
+    track,
+    model,
+    setup,
+    mats,
+    state,
+    scratch,
+    scratch2,
+    history,
+    stream,
+    dt,
+    n_lead,
+    blocks,
+    outs,
+):
+    """The steps of :func:`run_vehicle_lanes`, after its set-up, and the run's totals: the
+    arrays it made, passed in tuples. Compiled without numba's reference counting (it makes
+    no array), so the views and the arrays passed to functions here cost nothing."""
+    heads, head_len, term_len, poles, residues, pair_i, pair_j, r = track
+    contacts = model[4]
+    ring, t_re, t_im, hist = history
+    sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section = stream
+    acc_out, dq_out, gap_out, stick_out = blocks[0], blocks[1], blocks[2], blocks[3]
+    fir, dec_out, counts_out = outs[0], outs[2], outs[6]
+    n_lanes = model[3].shape[0]
+    n_ring = heads.shape[1] + 1
+    n_steps = r.shape[1] - 1
+    n_blk = acc_out.shape[2]
+    run = (shape, model, setup, mats, state, scratch, scratch2, history, blocks)
     slot = 0
     col = 0  # step % n_blk
     for step in range(1, n_steps + 1):
@@ -2183,256 +2537,7 @@ def run_vehicle_lanes(
             hist,
         )
         for lane in range(n_lanes):
-            for e in range(n_el):
-                phi0[e] = phi[lane, e]
-            mi = lane  # the matrices of the step (or of its rest)
-            h = dt
-            done = 0.0  # the fraction of the step behind
-            n_ev = 0
-            at_end = False
-            while True:
-                # the contacts, coupled through the beam: linear ones solved directly,
-                # (I + K_H C0) dQ = K_H e, by the lane's inverse; with Hertzian ones by
-                # Newton on the vector (:func:`_coupled_contacts`); uncoupled ones each by
-                # its own (:func:`_contact`)
-                for x in range(n):
-                    qn[x] = _verlet_position(q[lane, x], v[lane, x], a[lane, x], h)
-                    vs_[x] = v[lane, x] + 0.5 * h * a[lane, x]
-                for i in range(n_c):
-                    e0[i] = _dot_row(prows, i, qn, n) - hist[i, lane] - r[i, step]
-                miss = 0.0
-                if direct[lane]:
-                    for i in range(n_c):
-                        acc = 0.0
-                        for j in range(n_c):
-                            acc += lin_inv[lane, i, j] * (contacts[lane, j, CKH] * e0[j])
-                        dq[lane, i] = acc
-                elif coupled:
-                    miss = _coupled_contacts(
-                        e0, c0mat, contacts[lane], coef[lane], dq[lane], gaps, jac, res_c
-                    )
-                else:
-                    for i in range(n_c):
-                        dq[lane, i], gaps[i], missed = _contact(
-                            e0[i],
-                            contacts[lane, i, CKH],
-                            coef[lane, i, 0],
-                            contacts[lane, i, CHZ],
-                            coef[lane, i, 1],
-                            coef[lane, i, 2],
-                            contacts[lane, i, CQ0],
-                            c0mat[i, i],
-                        )
-                        miss = max(miss, missed)
-                if miss != 0.0:
-                    _count_unsettled(counts_out, lane, 1, step)
-                # the forces known before the friction: springs at q_n, dampers at the
-                # trapezoid's known half, contacts (``work`` rows 0-5, per element)
-                for e in range(n_el):
-                    work[0, e] = _dot_row(brows, e, qn, n)
-                    work[1, e] = _dot_row(brows, e, vs_, n)
-                    work[2, e], work[3, e] = _limits(
-                        elements[lane, e, EFS],
-                        elements[lane, e, EFK],
-                        elements[lane, e, ELS],
-                        elements[lane, e, ELK],
-                        work[0, e],
-                    )
-                for x in range(n):
-                    acc = 0.0
-                    for e in range(n_el):
-                        acc -= brows[e, x] * (
-                            elements[lane, e, EK] * work[0, e] + elements[lane, e, EC] * work[1, e]
-                        )
-                    for i in range(n_c):
-                        acc -= prows[i, x] * dq[lane, i]
-                    rhs[x] = acc
-                for x in range(n):
-                    acc = 0.0
-                    for y in range(n):
-                        acc += mats_a[mi, x, y] * rhs[y]
-                    afree[x] = acc
-                for e in range(n_el):
-                    work[4, e] = _dot_row(brows, e, afree, n)
-                    work[5, e] = work[1, e] + 0.5 * h * work[4, e]
-                # the friction forces in the states the step is taken in: the slipping
-                # ones kinetic at their end rates, the stuck ones holding (``work`` rows
-                # 6-8); where the Stribeck law makes a kinetic force depend on its rate, by
-                # Newton passes (:func:`_stribeck_pass`)
-                settled = False
-                for _ in range(passes[lane]):
-                    n_s = 0
-                    for e in range(n_el):
-                        work[6, e] = phi[lane, e]
-                        if s[lane, e] == 0.0:
-                            n_s += 1
-                        elif passes[lane] == 1:
-                            force, _ = _kinetic(
-                                work[2, e],
-                                work[3, e],
-                                max(s[lane, e] * work[5, e], 0.0),
-                                elements[lane, e, ELAW],
-                                elements[lane, e, EVS],
-                                elements[lane, e, EDEX],
-                            )
-                            phi[lane, e] = s[lane, e] * force
-                    if passes[lane] > 1:
-                        _stribeck_pass(
-                            mats_w[mi], work, h, s[lane], phi[lane], elements[lane], small, small_b
-                        )
-                    elif n_s > 0:
-                        _hold_stuck(
-                            mats_w[mi], work[4], s[lane], phi[lane], stuck, small, small_b, n_el
-                        )
-                    moved = 0.0
-                    size = 0.0
-                    for e in range(n_el):
-                        acc = work[4, e]
-                        for f in range(n_el):
-                            acc -= mats_w[mi, e, f] * phi[lane, f]
-                        work[8, e] = acc
-                        work[5, e] = work[1, e] + 0.5 * h * work[8, e]
-                        if s[lane, e] != 0.0:
-                            moved = max(moved, abs(phi[lane, e] - work[6, e]))
-                            size = max(size, abs(phi[lane, e]))
-                    if passes[lane] == 1 or moved <= 1e-13 * size:  # (NaN: not settled)
-                        settled = True
-                        break
-                if not settled:
-                    _count_unsettled(counts_out, lane, 0, step)
-                for x in range(n):
-                    acc = afree[x]
-                    for e in range(n_el):
-                        acc -= mats_y[mi, x, e] * phi[lane, e]
-                    afin[x] = acc
-                # the earliest switch: a stuck element's force past its static limit, a
-                # slipping element's rate at rest
-                first = -1
-                th = 2.0
-                for e in range(n_el):
-                    if elements[lane, e, EFRIC] == 0.0:
-                        continue
-                    the = 2.0
-                    if s[lane, e] == 0.0:
-                        if _exceeds(phi[lane, e], work[2, e]):
-                            the = _breakaway_fraction(phi0[e], phi[lane, e], work[2, e])
-                    elif s[lane, e] * work[5, e] <= 0.0:
-                        r0 = 0.0
-                        ra0 = 0.0
-                        for x in range(n):
-                            r0 += brows[e, x] * v[lane, x]
-                            ra0 += brows[e, x] * a[lane, x]
-                        the = _join_fraction(r0, ra0, work[8, e], h, s[lane, e], fresh[lane, e])
-                    if the < th:
-                        th = the
-                        first = e
-                if first < 0:
-                    break
-                if n_ev == EVENTS_CAP:
-                    _count_unsettled(counts_out, lane, 0, step)
-                    break
-                if n_ev == 0:
-                    for o in range(n_o):
-                        acc = 0.0
-                        for x in range(n):
-                            acc += orows[o, x] * a[lane, x]
-                        out0[o] = acc
-                        out1[o] = acc
-                        a2s[o] = 0.0
-                n_ev += 1
-                _vehicle_event(
-                    lane,
-                    first,
-                    th,
-                    h,
-                    q,
-                    v,
-                    a,
-                    s,
-                    phi,
-                    phi0,
-                    afin,
-                    fresh,
-                    elements,
-                    brows,
-                    mbt,
-                    bmb,
-                    work,
-                    stuck,
-                    small,
-                    small_b,
-                    afr,
-                )
-                # the split trapezoid's piece up to the switch, and the next one's start
-                for o in range(n_o):
-                    acc = 0.0
-                    for x in range(n):
-                        acc += orows[o, x] * afr[x]
-                    a2s[o] += 0.5 * th * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
-                    acc = 0.0
-                    for x in range(n):
-                        acc += orows[o, x] * a[lane, x]
-                    out1[o] = acc
-                done += th * (1.0 - done)
-                if th >= 1.0 or 1.0 - done <= 1e-12:
-                    at_end = True  # switched at the step's end: nothing of it is left
-                    break
-                if th > 0.0:
-                    h = dt * (1.0 - done)
-                    _substep_matrices(
-                        mass[lane],
-                        damp[lane],
-                        brows,
-                        h,
-                        mats_a[rest],
-                        mats_y[rest],
-                        mats_w[rest],
-                        amat,
-                        sa,
-                        sb,
-                    )
-                    mi = rest
-            if not at_end:
-                for x in range(n):
-                    v[lane, x] = _trapezoid_velocity(v[lane, x], a[lane, x], afin[x], h)
-                    a[lane, x] = afin[x]
-                    q[lane, x] = qn[x]
-                for e in range(n_el):
-                    if fresh[lane, e] != 0.0 and s[lane, e] * work[5, e] < 0.0:
-                        # it broke away and was held at rest (:func:`_join_fraction`)
-                        rate = _dot_row(brows, e, v[lane], n) / bmb[lane, e, e]
-                        for x in range(n):
-                            v[lane, x] -= mbt[lane, x, e] * rate
-                    fresh[lane, e] = 0.0
-            for o in range(n_o):
-                acc = 0.0
-                for x in range(n):
-                    acc += orows[o, x] * a[lane, x]
-                acc_out[lane, o, col] = acc
-            if n_ev > 0 and step > n_lead:
-                # the split trapezoid's last piece, to the step's end
-                for o in range(n_o):
-                    acc = acc_out[lane, o, col]
-                    a2s[o] += 0.5 * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
-                    a2_out[lane, o] += a2s[o] - 0.5 * (out0[o] * out0[o] + acc * acc)
-            for i in range(n_c):
-                ring[i, slot, lane] = dq[lane, i]
-                ring[i, slot + n_ring, lane] = dq[lane, i]
-                dq_out[lane, i, col] = dq[lane, i]
-                if keep_gaps:
-                    gap_out[lane, i, col] = gaps[i] if contacts[lane, i, CHZ] != 0.0 else 0.0
-            for e in range(n_el):
-                stick_out[lane, e, col] = 1 if s[lane, e] == 0.0 else 0
-            if record and lane == 0:
-                for x in range(n):
-                    coords_out[x, step] = q[0, x]
-                for i in range(n_c):
-                    acc = hist[i, 0]
-                    for j in range(n_c):
-                        acc += c0mat[i, j] * dq[0, j]
-                    w_out[i, step] = acc
-                for e in range(n_el):
-                    ff_out[e, step] = -phi[0, e]
+            _lane_step(lane, step, col, slot, dt, n_lead, r, run, counts_out)
         if col == n_blk - 1 or step == n_steps:
             _vehicle_sink(
                 shape,
@@ -2455,6 +2560,16 @@ def run_vehicle_lanes(
                 fir,
                 dec_out,
             )
+    _vehicle_totals(shape, n_lanes, n_steps, stream, outs)
+
+
+@kernel(inline=True)
+def _vehicle_totals(shape, n_lanes, n_steps, stream, outs):
+    """The run's end: the filter's outputs still under way, the section's sums, losses of
+    contact and stick counts into the outputs (:func:`run_vehicle_lanes`)."""
+    n_el, n_c, n_o = len(shape[1]), len(shape[2]), len(shape[3])
+    sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section = stream
+    fir, down, dec_out, sums_out, loss_out, stick_sums_out, counts_out = outs
     n_w = n_lanes * n_o
     _filter_tail(
         pend,
