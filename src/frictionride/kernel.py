@@ -1986,8 +1986,9 @@ def _vehicle_sink(
 # dropped, and at every step of every lane that cost more than the step's arithmetic
 # (measured: the bogie 1.5x slower in four inlined functions, the one-wheel vehicle's step
 # 2-3x as long in six), so the step had been one loop of some 300 lines. Without it, the
-# same step in functions takes the same bits and 2-10 % less time than that loop did
-# (2026-12-24, alternated). The switches, a few steps in a hundred, are separate calls
+# same step in functions takes the same bits and no more time than that loop did (the wagon
+# 5-10 % less, the bogie within the machine's noise; 2026-12-24, alternated).
+# The price is compilation, about twice as long per vehicle shape (docs/changelog.md). The switches, a few steps in a hundred, are separate calls
 # (:func:`_vehicle_event`).
 
 
@@ -2038,8 +2039,8 @@ def run_vehicle_lanes(
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, the lanes (vehicles) side by side: every step takes the coupled
     history of every lane at once (:func:`_vehicle_history`), then each lane's step
-    (:func:`_lane_step`; the steps are :func:`_vehicle_steps`', the comment above says
-    why).
+    (:func:`_lane_step`). It makes the run's arrays; the steps themselves are
+    :func:`_vehicle_steps` (the comment above says why).
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
@@ -2320,11 +2321,8 @@ def _lane_first_switch(lane, h, shape, model, state, scratch):
             if _exceeds(phi[lane, e], work[2, e]):
                 the = _breakaway_fraction(phi0[e], phi[lane, e], work[2, e])
         elif s[lane, e] * work[5, e] <= 0.0:
-            r0 = 0.0
-            ra0 = 0.0
-            for x in range(n):
-                r0 += brows[e, x] * v[lane, x]
-                ra0 += brows[e, x] * a[lane, x]
+            r0 = _dot_row(brows, e, v[lane], n)
+            ra0 = _dot_row(brows, e, a[lane], n)
             the = _join_fraction(r0, ra0, work[8, e], h, s[lane, e], fresh[lane, e])
         if the < th:
             th = the
@@ -2349,25 +2347,17 @@ def _lane_switch(
     small_b, out0, out1, a2s = scratch2
     if n_ev == 0:
         for o in range(n_o):
-            acc = 0.0
-            for x in range(n):
-                acc += orows[o, x] * a[lane, x]
-            out0[o] = acc
-            out1[o] = acc
+            out0[o] = _dot_row(orows, o, a[lane], n)
+            out1[o] = out0[o]
             a2s[o] = 0.0
     _vehicle_event(lane, first, th, h, model, state, scratch, small_b)
     for o in range(n_o):
-        acc = 0.0
-        for x in range(n):
-            acc += orows[o, x] * afr[x]
-        a2s[o] += 0.5 * th * (1.0 - done) * (out1[o] * out1[o] + acc * acc)
-        acc = 0.0
-        for x in range(n):
-            acc += orows[o, x] * a[lane, x]
-        out1[o] = acc
+        before = _dot_row(orows, o, afr, n)
+        a2s[o] += 0.5 * th * (1.0 - done) * (out1[o] * out1[o] + before * before)
+        out1[o] = _dot_row(orows, o, a[lane], n)
     done += th * (1.0 - done)
     if th >= 1.0 or 1.0 - done <= 1e-12:
-        return done, h, lane, True  # switched at the step's end: nothing of it is left
+        return done, h, mi, True  # switched at the step's end: nothing of it is left
     if th > 0.0:
         h = dt * (1.0 - done)
         _substep_matrices(
@@ -2417,10 +2407,7 @@ def _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run):
     acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out = blocks
     n_ring = ring.shape[1] // 2
     for o in range(n_o):
-        acc = 0.0
-        for x in range(n):
-            acc += orows[o, x] * a[lane, x]
-        acc_out[lane, o, col] = acc
+        acc_out[lane, o, col] = _dot_row(orows, o, a[lane], n)
     if n_ev > 0 and step > n_lead:
         for o in range(n_o):
             acc = acc_out[lane, o, col]
