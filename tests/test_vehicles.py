@@ -268,11 +268,12 @@ SEPARATION_M = {"rigid": 300.0, "beam": 50.0}
 BEAM_COUPLING_TOLERANCE = 1e-2
 
 
-def _two_eighths(eighth, separation_m):
+def _two_eighths(eighth, separation_m, output):
     """A vehicle of two of ``eighth`` (a built eighth: car body over a wheel, its spring,
     damper and friction element, its contact), the front one ``separation_m`` ahead of the
     rear one, nothing between them. Coordinates: front car body, front wheel, rear car body,
-    rear wheel; outputs: the front car body ("centre") and the rear one ("rear")."""
+    rear wheel; its one output ("centre"): the ``output`` ("front" or "rear") car body. (One
+    output gives it the bogie's shape, whose compiled kernel the suite has already.)"""
     n = 4
     carbody, wheel = eighth.bodies
     (element,) = eighth.elements
@@ -310,7 +311,8 @@ def _two_eighths(eighth, separation_m):
                 contact.law,
             )
         )
-        outputs.append(("centre" if k == 0 else "rear", embed(eighth.outputs[0][1])))
+        if name == output:
+            outputs.append(("centre", embed(eighth.outputs[0][1])))
     coordinates = ("carbody_front_z_m", "wheel_front_z_m", "carbody_rear_z_m", "wheel_rear_z_m")
     return vehicle.Vehicle(
         "two_eighths", coordinates, tuple(bodies), tuple(elements), tuple(contacts), tuple(outputs)
@@ -342,22 +344,31 @@ def _independent_runs(overrides, separation_m):
         "rear": v * float(profile.slope(0.0)),
     }
 
-    two = _two_eighths(vehicle.build(params), separation_m)
-    coupling = simulation.coupling_for(params, grid.n_steps, two.contact_positions_m, green, conv)
-    numerics = simulation.vehicle_numerics(params, grid, green, conv, coupling)
-    both = {}
-    (summary_both,) = simulation.run_vehicle_group(
-        [params],
-        grid,
-        coupling,
-        np.ascontiguousarray([rows["front"], rows["rear"]]),
-        np.array([slopes["front"], slopes["rear"]]),
-        None,
-        numerics,
-        profile_stats={},
-        series=both,
-        models=[two],
-    )
+    runs = {}
+    for output in ("front", "rear"):  # the same run, its output each car body in turn
+        two = _two_eighths(vehicle.build(params), separation_m, output)
+        coupling = simulation.coupling_for(
+            params, grid.n_steps, two.contact_positions_m, green, conv
+        )
+        numerics = simulation.vehicle_numerics(params, grid, green, conv, coupling)
+        series = {}
+        (summary,) = simulation.run_vehicle_group(
+            [params],
+            grid,
+            coupling,
+            np.ascontiguousarray([rows["front"], rows["rear"]]),
+            np.array([slopes["front"], slopes["rear"]]),
+            None,
+            numerics,
+            profile_stats={},
+            series=series,
+            models=[two],
+        )
+        runs[output] = summary, series
+    # an output does not act on the run
+    np.testing.assert_array_equal(runs["front"][1]["dq"], runs["rear"][1]["dq"])
+    summary_both = {**runs["front"][0], "a_eff_rear_ms2": runs["rear"][0]["a_eff_ms2"]}
+    both = {"dq": runs["front"][1]["dq"], "acc": [runs[k][1]["acc"][0] for k in ("front", "rear")]}
     alone, alone_summary, fast, fast_summary = {}, {}, {}, {}
     own = simulation.coupling_for(params, grid.n_steps, np.zeros(1), green, conv)
     for name in ("front", "rear"):
@@ -731,15 +742,15 @@ def test_the_vehicle_kernel_is_compiled_once_per_vehicle_shape():
     from frictionride import kernel as kernel_mod
 
     def sizes():
-        return {tuple(len(t) for t in sig[0]) for sig in kernel_mod.run_vehicle_lanes.signatures}
+        return {tuple(len(t) for t in sig[0]) for sig in kernel_mod._vehicle_steps.signatures}
 
     overrides = {"run.speed_kmh": 80.0, "static_friction_kn": 1.5, "run.distance_m": 5.0}
     for preset in ("bogie", "wagon"):
         simulate(preset, overrides)
     assert {(4, 2, 2, 1), (8, 4, 4, 3)} <= sizes()
-    before = set(kernel_mod.run_vehicle_lanes.signatures)
+    before = set(kernel_mod._vehicle_steps.signatures)
     simulate("bogie", {**overrides, "static_friction_kn": 2.5, "contact.law": "hertz"})
-    assert set(kernel_mod.run_vehicle_lanes.signatures) == before
+    assert set(kernel_mod._vehicle_steps.signatures) == before
 
 
 def test_a_vehicle_shape_needs_rows_over_the_same_coordinates():

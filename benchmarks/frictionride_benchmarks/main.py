@@ -13,7 +13,7 @@ from pathlib import Path
 import frictionride
 
 from .accuracy import accuracy
-from .cold_warm import cold_warm
+from .cold_warm import cold_warm, vehicle_compile
 from .common import HERE
 from .convergence import convergence, vehicle_convergence
 from .fastmath import fastmath
@@ -42,6 +42,7 @@ SECTIONS = {
     "vehicles": vehicles,
     "tracks": tracks,
     "roofline": roofline,
+    "vehicle_compile": vehicle_compile,
 }
 
 
@@ -93,8 +94,8 @@ def main(argv=None):
         metavar="SECTION",
         help="run one section and print its JSON "
         "(per_step, sweep_kernel, fastmath, laws, growth, accuracy, convergence, "
-        "vehicle_convergence, throughput, pace, vehicles, tracks, roofline); nothing is "
-        "written",
+        "vehicle_convergence, throughput, pace, vehicles, tracks, roofline, vehicle_compile); "
+        "nothing is written",
     )
     args = ap.parse_args(argv)
     if args.only:

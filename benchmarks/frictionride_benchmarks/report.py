@@ -283,6 +283,15 @@ def markdown(res):
             f"{vec['zmm_packed']} packed 512-bit, {vec['xmm_packed']} packed 128-bit and "
             f"{vec['scalar']} scalar double-precision arithmetic instructions.",
         ]
+    vc = res.get("vehicle_compile")
+    if vc is not None:
+        lines += [
+            "",
+            f"The vehicle kernel's compilation (`frictionride simulate`, 5 m, an empty numba "
+            f"cache shared by the two): the bogie {vc['bogie_cold_s']:.1f} s, then the wagon "
+            f"{vc['wagon_cold_s']:.1f} s; loaded from the cache {vc['bogie_warm_s']:.1f} s "
+            f"and {vc['wagon_warm_s']:.1f} s.",
+        ]
     cw = res.get("cold_warm")
     if cw is None:
         return "\n".join(lines) + "\n"

@@ -1363,10 +1363,9 @@ def vehicle_shape(brows, prows, orows):
 
 
 @kernel(inline=True)
-def _vehicle_history(
-    heads, head_len, term_len, poles, residues, pair_i, pair_j, ring, t_re, t_im, slot, hist
-):
-    """hist[i, lane]: the part of wheel i's convolution known before this step, every lane
+def _vehicle_history(track, history, slot):
+    """hist[i, lane] (``history``: the contacts' force ring, the tails' terms, hist; ``track``:
+    :func:`_vehicle_steps`'): the part of wheel i's convolution known before this step, every lane
     at once (the lanes share the track, so each weight is loaded once for all of them and
     every loop runs across the lanes). Pair p adds the beam's response to wheel pair_j[p]'s
     force: its tail's own term_len[p] terms (no padding to the longest pair's), then its
@@ -1375,6 +1374,8 @@ def _vehicle_history(
     order (nothing is reassociated: the same bits on any CPU, and each lane's the same as
     were it alone), four lanes at a time in explicit vectors (:func:`frictionride._vector.
     head_block4`, the same order in every lane), the lanes left over one by one."""
+    heads, head_len, term_len, poles, residues, pair_i, pair_j = track[:7]
+    ring, t_re, t_im, hist = history
     n_lanes = hist.shape[1]
     n_vec = n_lanes - n_lanes % VECTOR_WIDTH  # the lanes the vectors take, four at a time
     n_ring = ring.shape[1] // 2
@@ -1548,7 +1549,7 @@ def _hold_stuck(g, base, s, phi, stuck, small, small_b, n_el):
     base the elements' relative accelerations under no friction and the slipping elements'
     phi given (g = W of the step, or B M^-1 B^T at an instant; n_el elements). Returns how
     many stick; stuck[:n_s] lists them."""
-    n_s = 0
+    n_s = np.int64(0)  # typed int64 from the start: no second compilation of the solve
     for e in range(n_el):
         if s[e] == 0.0:
             stuck[n_s] = e
@@ -1980,19 +1981,21 @@ def _vehicle_sink(
 # :func:`_first_outputs`) and hands them, in tuples, to :func:`_vehicle_steps`, which is
 # compiled without numba's reference counting (``nrt=False``, :mod:`frictionride._jit`) and
 # so is every function the step calls out of line. That is what lets each lane's step be
-# written as functions of one job each, inlined (:func:`_lane_step` and the ``_lane_*``
-# functions it calls): with reference counting, every view of a numba array, and every
+# written as functions of one job each, inlined (the ``_lane_*`` functions
+# :func:`_vehicle_steps` calls): with reference counting, every view of a numba array, and every
 # array passed to an inlined function, counted a reference atomically when made and when
 # dropped, and at every step of every lane that cost more than the step's arithmetic
 # (measured: the bogie 1.5x slower in four inlined functions, the one-wheel vehicle's step
 # 2-3x as long in six), so the step had been one loop of some 300 lines. Without it, the
 # same step in functions takes the same bits and no more time than that loop did (the wagon
 # 5-10 % less, the bogie within the machine's noise; 2026-12-24, alternated).
-# The price is compilation, about twice as long per vehicle shape (docs/changelog.md). The switches, a few steps in a hundred, are separate calls
+# The price was compilation, about twice as long per vehicle shape (docs/changelog.md),
+# since taken back: run_vehicle_lanes is plain Python (compiled, it had cost a second LLVM
+# pass over the whole step, linked into it) and the step's loop over switches is written in
+# _vehicle_steps itself. The switches, a few steps in a hundred, are separate calls
 # (:func:`_vehicle_event`).
 
 
-@kernel
 def run_vehicle_lanes(
     shape,
     heads,
@@ -2038,9 +2041,9 @@ def run_vehicle_lanes(
 ):
     """Run vehicles of several bodies and wheels (:mod:`frictionride.vehicle`) over one
     track and profile, the lanes (vehicles) side by side: every step takes the coupled
-    history of every lane at once (:func:`_vehicle_history`), then each lane's step
-    (:func:`_lane_step`). It makes the run's arrays; the steps themselves are
-    :func:`_vehicle_steps` (the comment above says why).
+    history of every lane at once (:func:`_vehicle_history`), then each lane's step. It
+    makes the run's arrays; the steps themselves are :func:`_vehicle_steps` (the comment
+    above says why).
 
     The step is the lanes kernel's, in matrices: velocity Verlet with the positions
     explicit, the dampers trapezoidal, each wheel's contact equation implicit in its force
@@ -2087,7 +2090,11 @@ def run_vehicle_lanes(
     stick_sums_out[lane, e] element e's samples that stick and its stick -> slip
     transitions; counts_out[lane] (:data:`COUNT_FIELDS`, then the first step of each); and
     for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection under
-    every wheel (m) and the friction forces (N) at every step."""
+    every wheel (m) and the friction forces (N) at every step.
+
+    This function is plain Python: it makes the run's arrays once, and the compiled
+    :func:`_vehicle_steps` takes every step. (Compiled, it had cost a second LLVM pass over
+    the whole step's code, linked into it, for nothing at run time.)"""
     n_lanes = elements.shape[0]
     # the sizes, constants of the compiled kernel (:func:`vehicle_shape`)
     n, n_el, n_c, n_o = len(shape[0]), len(shape[1]), len(shape[2]), len(shape[3])
@@ -2311,7 +2318,7 @@ def _lane_first_switch(lane, h, shape, model, state, scratch):
     brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
     q, v, a, s, phi, fresh, dq, passes = state
     qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
-    first = -1
+    first = np.int64(-1)  # typed int64 from the start: no second compilation of the event
     th = 2.0
     for e in range(n_el):
         if elements[lane, e, EFRIC] == 0.0:
@@ -2331,14 +2338,13 @@ def _lane_first_switch(lane, h, shape, model, state, scratch):
 
 
 @kernel(inline=True)
-def _lane_switch(
-    lane, first, th, h, mi, done, n_ev, dt, shape, model, mats, state, scratch, scratch2
-):
+def _lane_switch(lane, first, th, h, mi, done, n_ev, dt, run):
     """Take the step up to its earliest switch (:func:`_vehicle_event`), add the car body
     outputs' split trapezoid its piece to the switch (the first switch of the step
     keeps the outputs' accelerations at its start), and make the matrices of the step's
     rest. Returns the fraction of the step behind, the rest's length and matrices' slot,
-    and whether the switch fell at the step's end."""
+    and whether the switch fell at the step's end. ``run``: :func:`_vehicle_steps`' tuples."""
+    shape, model, setup, mats, state, scratch, scratch2, history, blocks = run
     n, n_o = len(shape[0]), len(shape[3])
     brows, prows, orows, elements, contacts, mbt, bmb, mass, damp = model
     mats_a, mats_y, mats_w, rest, amat, sa, sb = mats
@@ -2433,46 +2439,6 @@ def _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run):
             ff_out[e, step] = -phi[0, e]
 
 
-@kernel(inline=True)
-def _lane_step(lane, step, col, slot, dt, n_lead, r, run, counts_out):
-    """One step of lane ``lane``, the states it starts in first; where a switch falls in it
-    (:func:`_lane_first_switch`), the step is taken to there and its rest again from it in
-    the new states, until a rest switches nothing (or EVENTS_CAP switches, counted). ``run``:
-    the tuples of :func:`_vehicle_steps`."""
-    shape, model, setup, mats, state, scratch, scratch2, history, blocks = run
-    n_el = len(shape[1])
-    q, v, a, s, phi, fresh, dq, passes = state
-    qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small = scratch
-    ring, t_re, t_im, hist = history
-    for e in range(n_el):
-        phi0[e] = phi[lane, e]
-    mi = lane  # the matrices of the step (or of its rest)
-    h = dt
-    done = 0.0  # the fraction of the step behind
-    n_ev = 0
-    at_end = False
-    while True:
-        _lane_contacts(lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out)
-        _lane_free(lane, h, mi, shape, model, mats, state, scratch)
-        _lane_friction(
-            lane, step, h, mi, shape, model, mats, state, scratch, scratch2[0], counts_out
-        )
-        first, th = _lane_first_switch(lane, h, shape, model, state, scratch)
-        if first < 0:
-            break
-        if n_ev == EVENTS_CAP:
-            _count_unsettled(counts_out, lane, 0, step)
-            break
-        done, h, mi, at_end = _lane_switch(
-            lane, first, th, h, mi, done, n_ev, dt, shape, model, mats, state, scratch, scratch2
-        )
-        n_ev += 1
-        if at_end:
-            break
-    _lane_finish(lane, h, at_end, shape, model, state, scratch)
-    _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
-
-
 @kernel(nrt=False)
 def _vehicle_steps(
     shape,
@@ -2492,62 +2458,90 @@ def _vehicle_steps(
 ):
     """The steps of :func:`run_vehicle_lanes`, after its set-up, and the run's totals: the
     arrays it made, passed in tuples. Compiled without numba's reference counting (it makes
-    no array), so the views and the arrays passed to functions here cost nothing."""
-    heads, head_len, term_len, poles, residues, pair_i, pair_j, r = track
-    contacts = model[4]
-    ring, t_re, t_im, hist = history
-    sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section = stream
-    acc_out, dq_out, gap_out, stick_out = blocks[0], blocks[1], blocks[2], blocks[3]
-    fir, dec_out, counts_out = outs[0], outs[2], outs[6]
+    no array), so the views and the arrays passed to functions here cost nothing.
+
+    Each lane's step is taken in the states it starts in first; where a switch falls in it
+    (:func:`_lane_first_switch`), the step is taken to there (:func:`_lane_switch`) and its
+    rest again from it in the new states, until a rest switches nothing (or EVENTS_CAP
+    switches, counted). That loop is written here rather than in a function of its own:
+    numba copies an inlined function's code once per call at a cost that grows as its
+    blocks times its variables, and the loop's copy alone took 4 s of a bogie's 23 s
+    compilation."""
+    r = track[7]
+    n_el = len(shape[1])
+    phi, phi0, hist, counts_out = state[4], scratch[11], history[3], outs[6]
     n_lanes = model[3].shape[0]
-    n_ring = heads.shape[1] + 1
+    n_ring = track[0].shape[1] + 1
     n_steps = r.shape[1] - 1
-    n_blk = acc_out.shape[2]
+    n_blk = blocks[0].shape[2]
     run = (shape, model, setup, mats, state, scratch, scratch2, history, blocks)
     slot = 0
     col = 0  # step % n_blk
     for step in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
         col = col + 1 if col + 1 < n_blk else 0
-        _vehicle_history(
-            heads,
-            head_len,
-            term_len,
-            poles,
-            residues,
-            pair_i,
-            pair_j,
-            ring,
-            t_re,
-            t_im,
-            slot,
-            hist,
-        )
+        _vehicle_history(track, history, slot)
         for lane in range(n_lanes):
-            _lane_step(lane, step, col, slot, dt, n_lead, r, run, counts_out)
+            for e in range(n_el):
+                phi0[e] = phi[lane, e]
+            mi = lane  # the matrices of the step (or of its rest)
+            h = dt
+            done = 0.0  # the fraction of the step behind
+            n_ev = 0
+            at_end = False
+            while True:
+                _lane_contacts(
+                    lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out
+                )
+                _lane_free(lane, h, mi, shape, model, mats, state, scratch)
+                _lane_friction(
+                    lane, step, h, mi, shape, model, mats, state, scratch, scratch2[0], counts_out
+                )
+                first, th = _lane_first_switch(lane, h, shape, model, state, scratch)
+                if first < 0:
+                    break
+                if n_ev == EVENTS_CAP:
+                    _count_unsettled(counts_out, lane, 0, step)
+                    break
+                done, h, mi, at_end = _lane_switch(lane, first, th, h, mi, done, n_ev, dt, run)
+                n_ev += 1
+                if at_end:
+                    break
+            _lane_finish(lane, h, at_end, shape, model, state, scratch)
+            _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
         if col == n_blk - 1 or step == n_steps:
-            _vehicle_sink(
-                shape,
-                acc_out,
-                dq_out,
-                gap_out,
-                stick_out,
-                contacts,
-                step - col,
-                col + 1,
-                n_lead,
-                n_full,
-                sums,
-                lost,
-                esum,
-                gpair,
-                cur,
-                pend,
-                fstate,
-                fir,
-                dec_out,
-            )
+            _sink_block(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
     _vehicle_totals(shape, n_lanes, n_steps, stream, outs)
+
+
+@kernel(inline=True)
+def _sink_block(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
+    """The block of steps step0 .. step0 + n_cols - 1 into the streamed metrics
+    (:func:`_vehicle_sink`, from :func:`_vehicle_steps`' tuples)."""
+    acc_out, dq_out, gap_out, stick_out = blocks[0], blocks[1], blocks[2], blocks[3]
+    sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section = stream
+    fir, dec_out = outs[0], outs[2]
+    _vehicle_sink(
+        shape,
+        acc_out,
+        dq_out,
+        gap_out,
+        stick_out,
+        contacts,
+        step0,
+        n_cols,
+        n_lead,
+        n_full,
+        sums,
+        lost,
+        esum,
+        gpair,
+        cur,
+        pend,
+        fstate,
+        fir,
+        dec_out,
+    )
 
 
 @kernel(inline=True)
