@@ -1896,40 +1896,23 @@ def _filter_start(half, down):
 
 
 @kernel(nrt=False)
-def _vehicle_sink(
-    shape,
-    acc_blk,
-    dq_blk,
-    gap_blk,
-    stick_blk,
-    contacts,
-    step0,
-    n_cols,
-    n_lead,
-    n_full,
-    sums,
-    lost,
-    esum,
-    gpair,
-    cur,
-    pend,
-    fstate,
-    fir,
-    dec_out,
-):
+def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
     """Steps step0 .. step0 + n_cols - 1 of a vehicle run, as the kernel wrote them into its
     block of outputs (the outputs' accelerations, the contacts' dQ and total compressions,
     the elements' stick flags, each [lane, row, step - step0]), into the run's streamed
-    metrics: every output's acceleration through the anti-alias filter (every sample of the
+    metrics (``blocks``, ``stream`` and ``outs``: :func:`_vehicle_steps`' tuples): every output's acceleration through the anti-alias filter (every sample of the
     run, :func:`_filter_sample`, the filter's place in ``fstate``: phase, k_hi, its row, the
     decimation; ``cur`` the sample across the outputs, ``pend`` the outputs under way), and
     over the section (the samples from n_lead on, the first ``n_full`` of them into the
-    partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the vehicle's loss of contact (:func:`count_loss`,
-    :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
+    partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the
+    vehicle's loss of contact (:func:`count_loss`, :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
     under linear, the last two samples of each in ``gpair[lane]``), and every element's
     samples that stick and stick -> slip transitions (``esum``: the two, and the last flag).
     ``shape``: the vehicle's (:func:`vehicle_shape`), its sizes constants of the compiled
     code."""
+    acc_blk, dq_blk, gap_blk, stick_blk = blocks[0], blocks[1], blocks[2], blocks[3]
+    sums, lost, esum, gpair, pend, cur, fstate, n_full = stream[:8]
+    fir, dec_out = outs[0], outs[2]
     n_lanes = acc_blk.shape[0]
     n_el, n_c, n_o = len(shape[1]), len(shape[2]), len(shape[3])
     n_dec = dec_out.shape[1]
@@ -2510,38 +2493,8 @@ def _vehicle_steps(
             _lane_finish(lane, h, at_end, shape, model, state, scratch)
             _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
         if col == n_blk - 1 or step == n_steps:
-            _sink_block(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
+            _vehicle_sink(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
     _vehicle_totals(shape, n_lanes, n_steps, stream, outs)
-
-
-@kernel(inline=True)
-def _sink_block(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
-    """The block of steps step0 .. step0 + n_cols - 1 into the streamed metrics
-    (:func:`_vehicle_sink`, from :func:`_vehicle_steps`' tuples)."""
-    acc_out, dq_out, gap_out, stick_out = blocks[0], blocks[1], blocks[2], blocks[3]
-    sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section = stream
-    fir, dec_out = outs[0], outs[2]
-    _vehicle_sink(
-        shape,
-        acc_out,
-        dq_out,
-        gap_out,
-        stick_out,
-        contacts,
-        step0,
-        n_cols,
-        n_lead,
-        n_full,
-        sums,
-        lost,
-        esum,
-        gpair,
-        cur,
-        pend,
-        fstate,
-        fir,
-        dec_out,
-    )
 
 
 @kernel(inline=True)
