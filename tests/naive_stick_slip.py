@@ -66,7 +66,7 @@ class StickSlipVehicle:
         self.m_inv = np.linalg.inv(lv.mass)
         self.n = lv.mass.shape[0]
         self.g = lv.brows @ self.m_inv @ lv.brows.T
-        self._set_cache = {}
+        self._set_cache, self._held_inverse = {}, {}
         self._last_switch = (None, None)
         self.lenoir, self.stribeck, self.scan_s = lenoir, stribeck, scan_s
         self.q0 = None if hertz_q0 is None else np.asarray(hertz_q0, dtype=float)
@@ -82,8 +82,13 @@ class StickSlipVehicle:
 
     def limits(self, q):
         """Every element's static and kinetic limits at the coordinates q."""
-        z = self.lv.brows @ q
         ls, lk = self.lenoir
+        if ls == 0.0 and lk == 0.0:  # Coulomb's constant limits (fs, fk > 0)
+            shape = q.shape[1:]
+            return np.full((self.lv.brows.shape[0], *shape), self.fs), np.full(
+                (self.lv.brows.shape[0], *shape), self.fk
+            )
+        z = self.lv.brows @ q
         return np.maximum(0.0, self.fs + ls * z), np.maximum(0.0, self.fk + lk * z)
 
     def kinetic(self, q, v):
@@ -117,26 +122,24 @@ class StickSlipVehicle:
         b = self.lv.brows
         if a0 is None:
             a0 = self.free_acceleration(t, q, v)
-        slipping, stuck, g_held, g_slip = self._sets(s)
+        slipping, stuck, _, g_slip = self._sets(s)
         phi = np.zeros_like(b @ q)
         phi[slipping] = self._col(s[slipping], phi) * self.kinetic(q, v)[slipping]
         if stuck.size:
             rhs = b[stuck] @ a0 - g_slip @ phi[slipping]
-            phi[stuck] = np.linalg.solve(g_held, rhs)
+            phi[stuck] = self._held_inverse[s.tobytes()] @ rhs
         return phi
 
     def _sets(self, s):
         """The slipping and the stuck elements of the states s, and the blocks of B M^-1 B^T
-        that hold the stuck ones (kept for each set met)."""
+        that hold the stuck ones (kept for each set met, with the held block's inverse in
+        ``_held_inverse``)."""
         key = s.tobytes()
         if key not in self._set_cache:
             slipping, stuck = np.flatnonzero(s != 0), np.flatnonzero(s == 0)
-            self._set_cache[key] = (
-                slipping,
-                stuck,
-                self.g[np.ix_(stuck, stuck)],
-                self.g[np.ix_(stuck, slipping)],
-            )
+            held = self.g[np.ix_(stuck, stuck)]
+            self._set_cache[key] = (slipping, stuck, held, self.g[np.ix_(stuck, slipping)])
+            self._held_inverse[key] = np.linalg.inv(held) if stuck.size else held
         return self._set_cache[key]
 
     def acceleration(self, t, q, v, s):

@@ -22,6 +22,8 @@ moving with the vehicle (:func:`beam_receptance`); alpha = 0 on a rigid track.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # --------------------------------------------------------------------------------------------
@@ -283,6 +285,11 @@ def harmonic_fit(t, y, omegas):
 def smooth_ramp(t, t_ramp):
     """0 at t <= 0, 1 at t >= t_ramp, infinitely smooth between (h(u) / (h(u) + h(1 - u)),
     h(u) = exp(-1/u)): a start that leaves next to no free vibration."""
+    if np.ndim(t) == 0:  # one time (the reference's integrator asks at every stage)
+        u = min(max(float(t) / t_ramp, 0.0), 1.0)
+        h0 = math.exp(-1.0 / u) if u > 0.0 else 0.0
+        h1 = math.exp(-1.0 / (1.0 - u)) if u < 1.0 else 0.0
+        return h0 / (h0 + h1)
     u = np.clip(np.asarray(t, dtype=float) / t_ramp, 0.0, 1.0)
     with np.errstate(divide="ignore", over="ignore"):
         h0 = np.where(u > 0, np.exp(-1.0 / np.where(u > 0, u, 1.0)), 0.0)

@@ -551,6 +551,38 @@ def test_the_warm_up_compiles_the_signature_a_sweep_uses(tmp_path):
     assert set(kernel.run_lanes.signatures) == before
 
 
+_WARM_VEHICLE_CHILD = """
+import json
+from frictionride import execution, kernel, spec, sweep
+
+execution.warm_kernel({"bogie"})
+warmed = set(kernel._vehicle_steps.signatures)
+# a group on the beam track, under other laws than the warm-up's rigid Coulomb run
+(task,) = sweep.plan(spec.SweepSpec("v", "bogie", {
+    "run.distance_m": 2.0, "run.lead_in_m": 0.0, "contact.law": "hertz",
+    "vehicle.friction_law": "lenoir"}, {"static_friction_kn": [1.0, 2.0]}))
+sweep.compute_group(task)
+print(json.dumps({"warmed": len(warmed), "new": len(set(kernel._vehicle_steps.signatures) - warmed),
+                  "lanes": len(kernel.run_lanes.signatures)}))
+"""
+
+
+def test_a_vehicle_sweeps_warm_up_compiles_its_vehicle_kernel_and_not_the_eighths(tmp_path):
+    """In a fresh process (nothing loaded): the warm-up of a bogie sweep loads the vehicle
+    kernel's signature that its groups use, on another track under other laws, and not the
+    eighth's lanes kernel, which no group of it runs."""
+    env = {**os.environ, "FRICTIONRIDE_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run(
+        [sys.executable, "-c", _WARM_VEHICLE_CHILD],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert json.loads(out.stdout.splitlines()[-1]) == {"warmed": 1, "new": 0, "lanes": 0}
+
+
 def test_negative_zero_on_an_axis_is_zero(tmp_path):
     s = spec_mod.parse({"axes": {"static_friction_kn": [-0.0, 1.0]}})
     assert str(s.axes["static_friction_kn"][0]) == "0.0"

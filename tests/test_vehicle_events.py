@@ -222,13 +222,14 @@ def _reference(preset, params, x):
 
     shift = x - x.min()
     wavenumbers = 2 * np.pi / np.asarray(WAVELENGTHS_M)
+    speed_ms = params.speed_ms
 
     def profile(tt):
         """Every wheel's profile at t (a time, or an array of them): the run's
         ramp(t) Sum A sin(2 pi (V t + x_i - x_rear) / lambda)."""
         tt = np.asarray(tt, dtype=float)
         ramp = 1.0 if (tt.ndim == 0 and tt >= 1.0) else nv.smooth_ramp(tt, 1.0)
-        place = shift.reshape(-1, *([1] * tt.ndim)) + params.speed_ms * tt
+        place = shift.reshape(-1, *([1] * tt.ndim)) + speed_ms * tt
         waves = np.sin(np.multiply.outer(place, wavenumbers)).sum(axis=-1)
         return ramp * AMPLITUDE_M * waves
 

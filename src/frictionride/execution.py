@@ -19,7 +19,7 @@ import numpy as np
 from . import kernel
 from ._watch import watch_parent
 from .convolution import rigid
-from .parameters import Parameters
+from .parameters import Parameters, resolve
 from .planning import GroupTask, group_id, refuse_split_auto_step, run_id
 from .simulation import (
     Coupling,
@@ -34,6 +34,7 @@ from .simulation import (
     run_group,
     run_lanes,
     run_vehicle_group,
+    simulate_vehicle,
     time_grid,
     vehicle_numerics,
     wheel_profiles,
@@ -310,11 +311,23 @@ def executor(backend: str, jobs: int, scheduler: str | None):
 SCHEDULER_TIMEOUT_S = 10
 
 
-def warm_kernel() -> float:
-    """Load the compiled kernel (compiling it on the first run after an install); seconds."""
+#: the vehicle kernel's warm-up run: a few steps of the layout's preset on the rigid track
+#: (the kernel is compiled per vehicle shape, whatever the track, the laws and the values)
+_WARM_VEHICLE = {"track.model": "rigid", "run.distance_m": 0.5, "run.lead_in_m": 0.0}
+
+
+def warm_kernel(layouts=("eighth",)) -> float:
+    """Load the compiled kernels the vehicle layouts ``layouts`` run on (compiling them on
+    the first run after an install): the lanes kernel for the eighth, the vehicle kernel of
+    each other layout's shape; seconds."""
     started = time.perf_counter()
-    # through the wrapper a sweep's groups use, so that its argument types are theirs
-    run_lanes(rigid(), np.zeros((1, len(kernel.LANE_FIELDS))), np.zeros(2), 0.0, 1e-4, n_dec=2)
+    for layout in sorted(set(layouts)):
+        if layout == "eighth":
+            # through the wrapper a sweep's groups use, so that its argument types are theirs
+            lanes = np.zeros((1, len(kernel.LANE_FIELDS)))
+            run_lanes(rigid(), lanes, np.zeros(2), 0.0, 1e-4, n_dec=2)
+        else:  # each vehicle layout is its preset's
+            simulate_vehicle(resolve(layout, _WARM_VEHICLE), series=False)
     return time.perf_counter() - started
 
 

@@ -142,7 +142,8 @@ def run_sweep(
                 "loading the compiled kernel (compiling it the first time, which takes a "
                 "minute or so) ..."
             )
-            say(f"kernel ready in {execution.warm_kernel():.1f} s")
+            layouts = {resolve_point(t.preset, t.point(0))["vehicle.layout"] for t in pending}
+            say(f"kernel ready in {execution.warm_kernel(layouts):.1f} s")
         skipped = len(tasks) - len(pending)
         if skipped:
             say(f"resuming: {skipped} of {len(tasks)} groups already written")
