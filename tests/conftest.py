@@ -150,14 +150,17 @@ def pytest_configure(config):
     - compile the kernels into numba's disk cache once (tests/warm_kernels.py, its parts
       side by side) while the workers start and collect, and let them run tests only then
       (:func:`pytest_runtestloop`), so that they load the kernels instead of compiling
-      each its own copy at the same time. ``FRICTIONRIDE_TEST_WARM_UP=0`` leaves the
-      warm-up out (tests/mutants.py, whose runs each need a few of the kernels)."""
+      each its own copy at the same time; for the whole suite only (``pytest`` given no
+      paths). ``FRICTIONRIDE_TEST_WARM_UP=0`` leaves the warm-up out."""
     workers = getattr(config.option, "numprocesses", 0) or 0
     if hasattr(config, "workerinput") or not isinstance(workers, int) or workers < 2:
         return
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
     if os.environ.get("FRICTIONRIDE_TEST_WARM_UP", "1") == "0":
+        return
+    # the whole suite only (no paths given): a run of a few files compiles what they need
+    if getattr(config, "args_source", None) != pytest.Config.ArgsSource.TESTPATHS:
         return
     import subprocess
     import tempfile
