@@ -537,8 +537,6 @@ def _env(copy: Path) -> dict:
     env["NUMBA_CACHE_DIR"] = str(copy / ".numba_cache")
     env["FRICTIONRIDE_CACHE_DIR"] = str(copy / ".frictionride_cache")
     env.pop("NUMBA_DISABLE_JIT", None)
-    # a mutant's few test files need a few of the kernels, not conftest.py's warm-up of all
-    env["FRICTIONRIDE_TEST_WARM_UP"] = "0"
     return env
 
 

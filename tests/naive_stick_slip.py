@@ -66,7 +66,7 @@ class StickSlipVehicle:
         self.m_inv = np.linalg.inv(lv.mass)
         self.n = lv.mass.shape[0]
         self.g = lv.brows @ self.m_inv @ lv.brows.T
-        self._set_cache, self._held_inverse = {}, {}
+        self._set_cache = {}
         self._last_switch = (None, None)
         self.lenoir, self.stribeck, self.scan_s = lenoir, stribeck, scan_s
         self.q0 = None if hertz_q0 is None else np.asarray(hertz_q0, dtype=float)
@@ -84,10 +84,8 @@ class StickSlipVehicle:
         """Every element's static and kinetic limits at the coordinates q."""
         ls, lk = self.lenoir
         if ls == 0.0 and lk == 0.0:  # Coulomb's constant limits (fs, fk > 0)
-            shape = q.shape[1:]
-            return np.full((self.lv.brows.shape[0], *shape), self.fs), np.full(
-                (self.lv.brows.shape[0], *shape), self.fk
-            )
+            shape = (self.lv.brows.shape[0], *q.shape[1:])
+            return np.full(shape, self.fs), np.full(shape, self.fk)
         z = self.lv.brows @ q
         return np.maximum(0.0, self.fs + ls * z), np.maximum(0.0, self.fk + lk * z)
 
@@ -122,24 +120,23 @@ class StickSlipVehicle:
         b = self.lv.brows
         if a0 is None:
             a0 = self.free_acceleration(t, q, v)
-        slipping, stuck, _, g_slip = self._sets(s)
+        slipping, stuck, _, g_slip, held_inverse = self._sets(s)
         phi = np.zeros_like(b @ q)
         phi[slipping] = self._col(s[slipping], phi) * self.kinetic(q, v)[slipping]
         if stuck.size:
             rhs = b[stuck] @ a0 - g_slip @ phi[slipping]
-            phi[stuck] = self._held_inverse[s.tobytes()] @ rhs
+            phi[stuck] = held_inverse @ rhs
         return phi
 
     def _sets(self, s):
         """The slipping and the stuck elements of the states s, and the blocks of B M^-1 B^T
-        that hold the stuck ones (kept for each set met, with the held block's inverse in
-        ``_held_inverse``)."""
+        that hold the stuck ones, and the held block's inverse (kept for each set met)."""
         key = s.tobytes()
         if key not in self._set_cache:
             slipping, stuck = np.flatnonzero(s != 0), np.flatnonzero(s == 0)
             held = self.g[np.ix_(stuck, stuck)]
-            self._set_cache[key] = (slipping, stuck, held, self.g[np.ix_(stuck, slipping)])
-            self._held_inverse[key] = np.linalg.inv(held) if stuck.size else held
+            inverse = np.linalg.inv(held) if stuck.size else held
+            self._set_cache[key] = (slipping, stuck, held, self.g[np.ix_(stuck, slipping)], inverse)
         return self._set_cache[key]
 
     def acceleration(self, t, q, v, s):
@@ -254,7 +251,7 @@ class StickSlipVehicle:
                 if abs(phi[e]) > self.limits(q)[0][e]:
                     s[e] = 1.0 if phi[e] > 0 else -1.0
                 else:
-                    _, stuck, g_held, _ = self._sets(s)
+                    _, stuck, g_held, _, _ = self._sets(s)
                     lam = np.linalg.solve(g_held, b[stuck] @ v)
                     y[n:] = v - self.m_inv @ b[stuck].T @ lam
             switches += 1 + self._cascade(t1, y, s)

@@ -1364,10 +1364,10 @@ def vehicle_shape(brows, prows, orows):
 
 @kernel(inline=True)
 def _vehicle_history(track, history, slot):
-    """hist[i, lane] (``history``: the contacts' force ring, the tails' terms, hist; ``track``:
-    :func:`_vehicle_steps`'): the part of wheel i's convolution known before this step, every lane
-    at once (the lanes share the track, so each weight is loaded once for all of them and
-    every loop runs across the lanes). Pair p adds the beam's response to wheel pair_j[p]'s
+    """hist[i, lane] (``history``: the contacts' force ring, the tails' terms, hist;
+    ``track``: :func:`_vehicle_steps`'): the part of wheel i's convolution known before this
+    step, every lane at once (the lanes share the track, so each weight is loaded once for
+    all of them and every loop runs across the lanes). Pair p adds the beam's response to wheel pair_j[p]'s
     force: its tail's own term_len[p] terms (no padding to the longest pair's), then its
     head, dQ_{n-H}..dQ_{n-1} of its own H against
     heads[p, :H], eight weights at a time from the oldest, each eight summed in a fixed
@@ -1900,13 +1900,14 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
     """Steps step0 .. step0 + n_cols - 1 of a vehicle run, as the kernel wrote them into its
     block of outputs (the outputs' accelerations, the contacts' dQ and total compressions,
     the elements' stick flags, each [lane, row, step - step0]), into the run's streamed
-    metrics (``blocks``, ``stream`` and ``outs``: :func:`_vehicle_steps`' tuples): every output's acceleration through the anti-alias filter (every sample of the
-    run, :func:`_filter_sample`, the filter's place in ``fstate``: phase, k_hi, its row, the
+    metrics (``blocks``, ``stream`` and ``outs``: :func:`_vehicle_steps`' tuples): every
+    output's acceleration through the anti-alias filter (every sample of the run,
+    :func:`_filter_sample`, the filter's place in ``fstate``: phase, k_hi, its row, the
     decimation; ``cur`` the sample across the outputs, ``pend`` the outputs under way), and
     over the section (the samples from n_lead on, the first ``n_full`` of them into the
     partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the
-    vehicle's loss of contact (:func:`count_loss`, :func:`union_loss`, from a wheel's total compression under Hertzian contact and Q0 + dQ
-    under linear, the last two samples of each in ``gpair[lane]``), and every element's
+    vehicle's loss of contact (:func:`count_loss`, :func:`union_loss`, from a wheel's total
+    compression under Hertzian contact and Q0 + dQ under linear, the last two samples of each in ``gpair[lane]``), and every element's
     samples that stick and stick -> slip transitions (``esum``: the two, and the last flag).
     ``shape``: the vehicle's (:func:`vehicle_shape`), its sizes constants of the compiled
     code."""
@@ -1965,8 +1966,8 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
 # compiled without numba's reference counting (``nrt=False``, :mod:`frictionride._jit`) and
 # so is every function the step calls out of line. That is what lets each lane's step be
 # written as functions of one job each, inlined (the ``_lane_*`` functions
-# :func:`_vehicle_steps` calls): with reference counting, every view of a numba array, and every
-# array passed to an inlined function, counted a reference atomically when made and when
+# :func:`_vehicle_steps` calls): with reference counting, every view of a numba array, and
+# every array passed to an inlined function, counted a reference atomically when made and when
 # dropped, and at every step of every lane that cost more than the step's arithmetic
 # (measured: the bogie 1.5x slower in four inlined functions, the one-wheel vehicle's step
 # 2-3x as long in six), so the step had been one loop of some 300 lines. Without it, the
@@ -2073,11 +2074,7 @@ def run_vehicle_lanes(
     stick_sums_out[lane, e] element e's samples that stick and its stick -> slip
     transitions; counts_out[lane] (:data:`COUNT_FIELDS`, then the first step of each); and
     for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection under
-    every wheel (m) and the friction forces (N) at every step.
-
-    This function is plain Python: it makes the run's arrays once, and the compiled
-    :func:`_vehicle_steps` takes every step. (Compiled, it had cost a second LLVM pass over
-    the whole step's code, linked into it, for nothing at run time.)"""
+    every wheel (m) and the friction forces (N) at every step."""
     n_lanes = elements.shape[0]
     # the sizes, constants of the compiled kernel (:func:`vehicle_shape`)
     n, n_el, n_c, n_o = len(shape[0]), len(shape[1]), len(shape[2]), len(shape[3])
