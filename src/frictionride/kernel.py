@@ -920,38 +920,12 @@ def _filter_tail(pend, acc, src, fir, dec_out, phase, k_hi, row_hi, down, n_dec,
         _filter_sample(pend, acc, src, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes)
 
 
-@kernel
-def _run_chunk(
-    head,
-    c0,
-    poles,
-    residues,
-    r,
-    v0,
-    zr0,
-    vehicle,
-    dt,
-    n_lead,
-    ac_out,
-    stick_out,
-    dq_out,
-    a2_out,
-    loss_out,
-    series,
-    fir,
-    down,
-    dec_out,
-    stats_out,
-    counts_out,
-):
-    """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
+@kernel(inline=True)
+def _chunk_lanes(vehicle, r0, v0, zr0, dt, c0):
+    """A chunk's work array (:data:`N_ROWS` x LANE_WIDTH): each lane's constants from its
+    row of ``vehicle`` (:data:`LANE_FIELDS`; the padding lanes repeat the first) and its
+    state at the start of the run."""
     n_lanes = vehicle.shape[0]
-    n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
-    n_steps = r.shape[0] - 1
-    n_head = head.shape[0]
-    n_poles = poles.shape[0]
-    record = series.shape[1] > 0
-
     x = np.zeros((N_ROWS, LANE_WIDTH))
     for w in range(LANE_WIDTH):
         src = w if w < n_lanes else 0
@@ -985,25 +959,32 @@ def _run_chunk(
         x[IMU, w] = m_tot / (mc * mw)
         x[IDEN, w] = 1.0 / (1.0 + x[KH, w] * c0)
         x[IDAMP, w] = 1.0 / (1.0 + 0.5 * dt * x[CO, w] * x[IMU, w])
-        # start in equilibrium on the profile ("Start of a run" in docs/theory/irregularity.md), or with
-        # the car body released at zr0 above the wheel, the wheel on the profile unloaded
-        x[ZG, w] = r[0] + x[CW, w] * zr0
+        # start in equilibrium on the profile ("Start of a run" in docs/theory/irregularity.md),
+        # or with the car body released at zr0 above the wheel, the wheel on the profile unloaded
+        x[ZG, w] = r0 + x[CW, w] * zr0
         x[VG, w] = v0
         x[ZR, w] = zr0
         fs_start, _ = _limits(x[FS, w], x[FK, w], x[LS, w], x[LK, w], zr0)
         x[SS, w] = 0.0 if (fr and fs_start > 0.0) else 1.0
+    return x
 
-    # The convolution. Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring (slot j % R and
-    # j % R + R hold dQ_j, R = H + 1), so that the head's window is H consecutive slots; the
-    # slot about to take dQ_n holds dQ_{n-H-1}, the tail's entry. Tail: each term's state
-    # T_k per lane, beside the poles z_k and residues a_k; padded with zero terms to a
-    # multiple of TERM_PAD. By default the lanes sit side by side (columns, as in the work
-    # array): the ring has a row per slot, the terms' states a column per lane, and the
-    # poles and residues are one row for all lanes; the padding lanes' ring stays zero, and
-    # so does their history. The per-lane form (PER_LANE_SUMS) keeps a ring row per lane and
-    # each lane's terms' states (rows 0, 1) beside copies of the coefficients (rows 2-5), a
-    # constant stride apart so that its loop over terms needs no alias checks.
+
+@kernel(inline=True)
+def _chunk_history(poles, residues, n_lanes, n_head):
+    """A chunk's convolution state: (ring, terms, coef, tail, n_terms).
+
+    Head: dQ_{n-R}..dQ_{n-1} kept twice over in a ring (slot j % R and j % R + R hold dQ_j,
+    R = H + 1), so that the head's window is H consecutive slots; the slot about to take
+    dQ_n holds dQ_{n-H-1}, the tail's entry. Tail: each term's state T_k per lane, beside the
+    poles z_k and residues a_k; padded with zero terms to a multiple of TERM_PAD. By default
+    the lanes sit side by side (columns, as in the work array): the ring has a row per slot,
+    the terms' states a column per lane, and the poles and residues are one row for all
+    lanes; the padding lanes' ring stays zero, and so does their history. The per-lane form
+    (PER_LANE_SUMS) keeps a ring row per lane and each lane's terms' states (rows 0, 1)
+    beside copies of the coefficients (rows 2-5), a constant stride apart so that its loop
+    over terms needs no alias checks."""
     n_ring = n_head + 1
+    n_poles = poles.shape[0]
     n_terms = ((n_poles + TERM_PAD - 1) // TERM_PAD) * TERM_PAD
     if PER_LANE_SUMS:
         ring = np.zeros((n_lanes, 2 * n_ring))
@@ -1021,7 +1002,74 @@ def _run_chunk(
         for k in range(n_poles):
             for row in range(4):
                 tail[w, 2 + row, k] = coef[row, k]
+    return ring, terms, coef, tail, n_terms
 
+
+@kernel(inline=True)
+def _record_start(series, x, r0, v0, zr0):
+    """Lane 0's start, at rest, into every series (:data:`SERIES`)."""
+    for i in range(N_SERIES):
+        series[i, 0] = 0.0
+    series[ZC, 0] = r0 + zr0
+    series[ZW, 0] = r0
+    series[VC, 0] = v0
+    series[VW, 0] = v0
+    series[STICK, 0] = 1.0 if x[SS, 0] == 0.0 else 0.0
+
+
+@kernel(inline=True)
+def _record(series, x, n, c0):
+    """Lane 0's step n into every series (:data:`SERIES`)."""
+    zg_n = x[ZG, 0]
+    zr_n = x[ZR, 0]
+    vr_n = x[VR, 0]
+    series[ZC, n] = zg_n + x[CC, 0] * zr_n
+    series[ZW, n] = zg_n - x[CW, 0] * zr_n
+    series[VC, n] = x[VG, 0] + x[CC, 0] * vr_n
+    series[VW, n] = x[VG, 0] - x[CW, 0] * vr_n
+    series[AC, n] = _carbody_acceleration(x[AG, 0], x[CC, 0], x[AR, 0])
+    series[AW, n] = x[AG, 0] - x[CW, 0] * x[AR, 0]
+    series[FF, n] = x[NFF, 0]
+    series[FE, n] = -x[KO, 0] * zr_n - x[CO, 0] * vr_n
+    series[DQ, n] = x[NQ, 0]
+    series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
+    series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
+
+
+@kernel
+def _run_chunk(
+    head,
+    c0,
+    poles,
+    residues,
+    r,
+    v0,
+    zr0,
+    vehicle,
+    dt,
+    n_lead,
+    ac_out,
+    stick_out,
+    dq_out,
+    a2_out,
+    loss_out,
+    series,
+    fir,
+    down,
+    dec_out,
+    stats_out,
+    counts_out,
+):
+    """Up to LANE_WIDTH lanes over the whole run (arguments as for :func:`run_lanes`)."""
+    n_lanes = vehicle.shape[0]
+    n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
+    n_steps = r.shape[0] - 1
+    n_head = head.shape[0]
+    record = series.shape[1] > 0
+
+    x = _chunk_lanes(vehicle, r[0], v0, zr0, dt, c0)
+    ring, terms, coef, tail, n_terms = _chunk_history(poles, residues, n_lanes, n_head)
+    n_ring = n_head + 1
     first = n_steps + 1 - ac_out.shape[1]  # the first step the outputs hold
     if first == 0:
         for w in range(n_lanes):
@@ -1029,14 +1077,7 @@ def _run_chunk(
             stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
             dq_out[w, 0] = 0.0
     if record:
-        for i in range(N_SERIES):
-            series[i, 0] = 0.0
-        series[ZC, 0] = r[0] + zr0
-        series[ZW, 0] = r[0]
-        series[VC, 0] = v0
-        series[VW, 0] = v0
-        series[STICK, 0] = 1.0 if x[SS, 0] == 0.0 else 0.0
-
+        _record_start(series, x, r[0], v0, zr0)
     a2_sum = np.zeros(n_lanes)
     lost = np.zeros((n_lanes, 3))
     # the section's running sums (STATS_FIELDS) and the anti-alias filter's outputs under
@@ -1152,20 +1193,7 @@ def _run_chunk(
                 pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
             )
         if record:
-            zg_n = x[ZG, 0]
-            zr_n = x[ZR, 0]
-            vr_n = x[VR, 0]
-            series[ZC, n] = zg_n + x[CC, 0] * zr_n
-            series[ZW, n] = zg_n - x[CW, 0] * zr_n
-            series[VC, n] = x[VG, 0] + x[CC, 0] * vr_n
-            series[VW, n] = x[VG, 0] - x[CW, 0] * vr_n
-            series[AC, n] = _carbody_acceleration(x[AG, 0], x[CC, 0], x[AR, 0])
-            series[AW, n] = x[AG, 0] - x[CW, 0] * x[AR, 0]
-            series[FF, n] = x[NFF, 0]
-            series[FE, n] = -x[KO, 0] * zr_n - x[CO, 0] * vr_n
-            series[DQ, n] = x[NQ, 0]
-            series[W, n] = c0 * x[NQ, 0] + x[HIST, 0]
-            series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
+            _record(series, x, n, c0)
     _filter_tail(
         pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n_steps
     )
