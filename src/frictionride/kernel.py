@@ -48,8 +48,9 @@ A step is :func:`_predict`, the step of the constant and Lenoir laws with linear
 as if nothing switched (branch-free, so that LLVM vectorises it across lanes), and, only for
 the lanes where it reports a switch or that take the Stribeck law or Hertzian contact,
 :func:`_advance`: the prediction for the lane's laws (:func:`_predict`, or
-:func:`_predict_general` with the law functions above), then the switch. These functions
-are the only statement of the model's equations in the package.
+:func:`_predict_general` with the law functions above), then the switch (:func:`_switch_point`,
+:func:`_after_switch`, :func:`_split_trapezoid`). These functions are the only statement of
+the model's equations in the package.
 """
 
 from __future__ import annotations
@@ -369,6 +370,101 @@ def _predict_general(x, w, rn, dt, c0):
 
 
 @kernel(inline=True)
+def _switch_point(x, w, ar_s, q, dt):
+    """Where lane ``w``'s predicted step switches, and the state just after: stick -> slip
+    where F_req (linear over the step) reaches +-Fs, slip -> stick where v_rel crosses zero
+    (on the step's quadratic velocity; a slip again from rest where the joined bodies
+    cannot hold). Returns (u, the switch's place in the step as a fraction; ar just before
+    it; h, the rest of the step (s); ar just after it; zr at the step's end, as far as the
+    switch decides it; s after the switch)."""
+    zr, vr, ar, s = x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
+    ko, co, fs, fk, ls, lk = x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[LS, w], x[LK, w]
+    cw, inv_mu, law, vs, dex = x[CW, w], x[IMU, w], x[LAWC, w], x[VS, w], x[DEX, w]
+    p0 = cw * x[QP, w]
+    p1 = cw * q
+    if s == 0.0:
+        # the limit is the one at zr, which stands still in stick (so under Lenoir too)
+        fs_z, fk_z = _limits(fs, fk, ls, lk, zr)
+        f1 = _required_friction(ko, zr, p1)
+        f0 = _required_friction(ko, zr, p0)
+        s_new = -1.0 if f1 > 0.0 else 1.0
+        lim = fs_z if f1 > 0.0 else -fs_z
+        # already past the limit at the step's start (a release from zr0): slip from its start
+        th = 0.0 if _exceeds(f0, fs_z) else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
+        th = min(max(th, 0.0), 1.0)
+        p_th = p0 + th * (p1 - p0)
+        h = dt * (1.0 - th)
+        f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+        a_start = _relative_acceleration(ko, zr, co, 0.0, s_new * f_start, p_th, inv_mu)
+        u, ar_before, zr_n, s = th, 0.0, zr + 0.5 * a_start * h * h, s_new
+    else:
+        tau = _zero_crossing(vr, ar, ar_s, dt)
+        u = tau / dt
+        ar_before = ar + (ar_s - ar) * u
+        zr_t = zr + vr * tau + 0.5 * ar * tau * tau + (ar_s - ar) * tau * tau * tau / (6.0 * dt)
+        p_t = p0 + (tau / dt) * (p1 - p0)
+        f_t = _required_friction(ko, zr_t, p_t)
+        fs_z, fk_z = _limits(fs, fk, ls, lk, zr_t)
+        h, a_start, zr_n, s = dt, 0.0, zr_t, 0.0
+        if _exceeds(f_t, fs_z):
+            s = -1.0 if f_t > 0.0 else 1.0
+            h = dt - tau
+            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+            a_start = _relative_acceleration(ko, zr_t, co, 0.0, s * f_start, p_t, inv_mu)
+            zr_n = zr_t + 0.5 * a_start * h * h
+    return u, ar_before, h, a_start, zr_n, s
+
+
+@kernel(inline=True)
+def _after_switch(x, w, zr_n, q, s, h, a_start):
+    """The relative motion at the end of a step that switched (:func:`_switch_point`), with
+    the contact force q solved again for it: (vr_n, ar_n, Ff_n, s at the step's end, 1.0
+    where the Newton solve of the slip velocity missed, else 0.0). A join that cannot hold
+    to the step's end slips from rest; every slip restarts from v_rel = 0."""
+    ko, co, fs, fk, ls, lk = x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[LS, w], x[LK, w]
+    inv_mu, inv_damp, law, vs, dex = x[IMU, w], x[IDAMP, w], x[LAWC, w], x[VS, w], x[DEX, w]
+    p1 = x[CW, w] * q
+    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
+    vr_n, ar_n, miss = 0.0, 0.0, 0.0
+    if s == 0.0:
+        ff = _required_friction(ko, zr_n, p1)
+        if _exceeds(ff, fs_z):
+            # a join inside this step that cannot hold to its end: slip from rest
+            s = -1.0 if ff > 0.0 else 1.0
+            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+            ar_n = _relative_acceleration(ko, zr_n, co, 0.0, s * f_start, p1, inv_mu)
+            ff = -s * f_start
+    else:
+        vr_n, f_kin, miss = _slip_velocity(
+            0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, False
+        )
+        if s * vr_n < 0.0:
+            vr_n = 0.0
+            f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
+        ar_n = _relative_acceleration(ko, zr_n, co, vr_n, s * f_kin, p1, inv_mu)
+        ff = -s * f_kin
+    return vr_n, ar_n, ff, s, miss
+
+
+@kernel(inline=True)
+def _split_trapezoid(ag, ag_n, cc, u, ar_in, ar_before, ar_after, ar_n):
+    """What a step adds to the trapezoid sum of the car body's squared acceleration, in
+    units of dt, with the trapezoid split at the switch u dt into the step, less the plain
+    trapezoid over the step (m^2/s^4): the car body's acceleration ag + (Mw/M) ar jumps with
+    ar there, and the split trapezoid stays second order across the jump."""
+    ag_u = ag + u * (ag_n - ag)
+    a_prev = _carbody_acceleration(ag, cc, ar_in)
+    a_minus = _carbody_acceleration(ag_u, cc, ar_before)
+    a_plus = _carbody_acceleration(ag_u, cc, ar_after)
+    a_end = _carbody_acceleration(ag_n, cc, ar_n)
+    return 0.5 * (
+        u * (a_prev * a_prev + a_minus * a_minus)
+        + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
+        - (a_prev * a_prev + a_end * a_end)
+    )
+
+
+@kernel(inline=True)
 def _advance(x, w, rn, dt, c0):
     """One time step of lane ``w`` of the work array ``x``, switches included: the model's
     equations (module docstring).
@@ -383,141 +479,57 @@ def _advance(x, w, rn, dt, c0):
     :data:`LENOIR`, :data:`STRIBECK`), Stribeck velocity vs (m/s) and exponent dex,
     ``hertz`` 1.0 for Hertzian contact with C_H (N/m^1.5), static compression d0 (m) and
     static load q0 (N). ``rn`` the profile at step n (m), c0 the convolution's weight of
-    dQ_n (m/N). Returns the state at step n, dQ_n, the
-    friction force Ff_n, ``a2`` (m^2/s^4): what the step adds to the trapezoid sum of the car
-    body's squared acceleration, in units of dt, when the trapezoid is split at the switch
-    (the acceleration jumps there), less the plain trapezoid over the step (0 where nothing
-    switches), the contact's total compression (m; Hertz only, else 0), and whether a Newton
-    solve of the slip velocity, or of the contact, missed in the step (1.0) or settled.
+    dQ_n (m/N). Returns the state at step n, dQ_n, the friction force Ff_n, ``a2``
+    (m^2/s^4, :func:`_split_trapezoid`; 0 where nothing switches), the contact's total
+    compression (m; Hertz only, else 0), and whether a Newton solve of the slip velocity,
+    or of the contact, missed in the step (1.0) or settled.
     """
-    zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
-    q_prev, hist, ko, co, fs, fk = x[QP, w], x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w]
-    kh, cw, inv_mtot, inv_mu = x[KH, w], x[CW, w], x[IMT, w], x[IMU, w]
-    inv_denom, inv_damp, friction = x[IDEN, w], x[IDAMP, w], x[FRIC, w]
-    ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
-    hertz, ch, d0, q0, general = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w], x[GEN, w]
-    if general != 0.0:
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap, miss_v, miss_c = (
+    if x[GEN, w] != 0.0:
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s, gap, miss_v, miss_c = (
             _predict_general(x, w, rn, dt, c0)
         )
     else:
         miss_v = 0.0
         miss_c = 0.0
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s = _predict(
-            zg,
-            vg,
-            ag,
-            zr,
-            vr,
-            ar,
-            s,
-            hist,
-            rn,
-            ko,
-            co,
-            fs,
-            fk,
-            kh,
-            dt,
-            cw,
-            inv_mtot,
-            inv_mu,
-            inv_denom,
-            inv_damp,
-            friction,
-            ls,
-            lk,
-        )
         gap = 0.0
-    if event == 0.0:
-        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, 0.0, gap, miss_v, miss_c
-    ar_in = ar
-    p0 = cw * q_prev
-    p1 = cw * q
-    h = dt
-    a_start = 0.0
-    if s == 0.0:
-        # stick -> slip where F_req (linear over the step) reaches +-Fs; the limit is the
-        # one at zr, which stands still in stick (so under Lenoir too)
-        fs_z, fk_z = _limits(fs, fk, ls, lk, zr)
-        f1 = _required_friction(ko, zr, p1)
-        f0 = _required_friction(ko, zr, p0)
-        s_new = -1.0 if f1 > 0.0 else 1.0
-        lim = fs_z if f1 > 0.0 else -fs_z
-        # already past the limit at the step's start (a release from zr0): slip from its start
-        th = 0.0 if _exceeds(f0, fs_z) else ((lim - f0) / (f1 - f0) if f1 != f0 else 0.0)
-        th = min(max(th, 0.0), 1.0)
-        u = th
-        ar_before = 0.0
-        p_th = p0 + th * (p1 - p0)
-        h = dt * (1.0 - th)
-        f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-        a_start = _relative_acceleration(ko, zr, co, 0.0, s_new * f_start, p_th, inv_mu)
-        zr_n = zr + 0.5 * a_start * h * h
-        s = s_new
-    else:
-        # slip -> stick where v_rel crosses zero inside the step
-        tau = _zero_crossing(vr, ar, ar_s, dt)
-        u = tau / dt
-        ar_before = ar + (ar_s - ar) * u
-        zr_t = zr + vr * tau + 0.5 * ar * tau * tau + (ar_s - ar) * tau * tau * tau / (6.0 * dt)
-        p_t = p0 + (tau / dt) * (p1 - p0)
-        f_t = _required_friction(ko, zr_t, p_t)
-        fs_z, fk_z = _limits(fs, fk, ls, lk, zr_t)
-        if not _exceeds(f_t, fs_z):
-            s = 0.0
-            zr_n = zr_t
-            a_start = 0.0
-        else:
-            s = -1.0 if f_t > 0.0 else 1.0
-            h = dt - tau
-            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-            a_start = _relative_acceleration(ko, zr_t, co, 0.0, s * f_start, p_t, inv_mu)
-            zr_n = zr_t + 0.5 * a_start * h * h
-
-    # the wheel moved within the step: solve the contact equation again
-    q, gap, miss = _contact(
-        _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
-    )
-    miss_c = max(miss_c, miss)
-    p1 = cw * q
-    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
-    if s == 0.0:
-        vr_n = 0.0
-        ar_n = 0.0
-        ff = _required_friction(ko, zr_n, p1)
-        if _exceeds(ff, fs_z):
-            # a join inside this step that cannot hold to its end: slip from rest
-            s = -1.0 if ff > 0.0 else 1.0
-            f_start, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-            ar_n = _relative_acceleration(ko, zr_n, co, 0.0, s * f_start, p1, inv_mu)
-            ff = -s * f_start
-    else:
-        # every switch restarts the slip from v_rel = 0
-        vr_n, f_kin, miss = _slip_velocity(
-            0.0, a_start, h, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, False
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s = _predict(
+            x[ZG, w],
+            x[VG, w],
+            x[AG, w],
+            x[ZR, w],
+            x[VR, w],
+            x[AR, w],
+            x[SS, w],
+            x[HIST, w],
+            rn,
+            x[KO, w],
+            x[CO, w],
+            x[FS, w],
+            x[FK, w],
+            x[KH, w],
+            dt,
+            x[CW, w],
+            x[IMT, w],
+            x[IMU, w],
+            x[IDEN, w],
+            x[IDAMP, w],
+            x[FRIC, w],
+            x[LS, w],
+            x[LK, w],
         )
-        miss_v = max(miss_v, miss)
-        if s * vr_n < 0.0:
-            vr_n = 0.0
-            f_kin, _ = _kinetic(fs_z, fk_z, 0.0, law, vs, dex)
-        ar_n = _relative_acceleration(ko, zr_n, co, vr_n, s * f_kin, p1, inv_mu)
-        ff = -s * f_kin
-    ag_n = -q * inv_mtot
-    vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
-    # the car body's acceleration ag + (Mw/M) ar jumps with ar at the switch, u dt into the
-    # step: the trapezoid of its square split there stays second order across the jump
-    cc = 1.0 - cw
-    ag_u = ag + u * (ag_n - ag)
-    a_prev = _carbody_acceleration(ag, cc, ar_in)
-    a_minus = _carbody_acceleration(ag_u, cc, ar_before)
-    a_plus = _carbody_acceleration(ag_u, cc, a_start)
-    a_end = _carbody_acceleration(ag_n, cc, ar_n)
-    a2 = 0.5 * (
-        u * (a_prev * a_prev + a_minus * a_minus)
-        + (1.0 - u) * (a_plus * a_plus + a_end * a_end)
-        - (a_prev * a_prev + a_end * a_end)
-    )
+    if event == 0.0:
+        return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, x[SS, w], q, ff, 0.0, gap, miss_v, miss_c
+    u, ar_before, h, a_start, zr_n, s = _switch_point(x, w, ar_s, q, dt)
+    # the wheel moved within the step: solve the contact equation again
+    cw = x[CW, w]
+    e = _contact_excess(zg_n, cw, zr_n, x[HIST, w], rn)
+    q, gap, miss = _contact(e, x[KH, w], x[IDEN, w], x[HZ, w], x[CH, w], x[D0, w], x[Q0, w], c0)
+    miss_c = max(miss_c, miss)
+    vr_n, ar_n, ff, s, miss = _after_switch(x, w, zr_n, q, s, h, a_start)
+    miss_v = max(miss_v, miss)
+    ag, ag_n = x[AG, w], -q * x[IMT, w]
+    vg_n = _trapezoid_velocity(x[VG, w], ag, ag_n, dt)
+    a2 = _split_trapezoid(ag, ag_n, 1.0 - cw, u, x[AR, w], ar_before, a_start, ar_n)
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s, q, ff, a2, gap, miss_v, miss_c
 
 
