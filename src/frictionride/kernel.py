@@ -2020,6 +2020,54 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
 # (:func:`_vehicle_event`).
 
 
+def _vehicle_matrices(a_inv, ymat, wmat):
+    """The step's matrices of every lane (:func:`run_vehicle_lanes`), with a last slot for
+    the rest of a step after a switch (:func:`_substep_matrices`), and that step's scratch:
+    (A^-1, Y, W, the last slot's index, and the scratch A, S_a, s_b)."""
+    n_lanes, n, n_el = ymat.shape
+    mats_a = np.empty((n_lanes + 1, n, n))
+    mats_y = np.empty((n_lanes + 1, n, n_el))
+    mats_w = np.empty((n_lanes + 1, n_el, n_el))
+    mats_a[:n_lanes] = a_inv
+    mats_y[:n_lanes] = ymat
+    mats_w[:n_lanes] = wmat
+    return mats_a, mats_y, mats_w, n_lanes, np.empty((n, n)), np.empty((n, n)), np.empty(n)
+
+
+def _vehicle_scratch(n, n_el, n_c, n_o):
+    """A step's scratch, reused lane after lane (:func:`_vehicle_steps`), for n coordinates,
+    n_el elements, n_c contacts and n_o outputs: the coordinates' vectors, the contacts'
+    system, the friction's work rows, stuck set and small system; then the outputs'."""
+    vectors = tuple(np.empty(n) for _ in range(6))  # qn, vs, rhs, afree, afin, afr
+    contacts = (np.empty(n_c), np.zeros(n_c), np.empty((n_c, n_c)), np.empty(n_c))
+    friction = (
+        np.zeros((9, n_el)),
+        np.empty(n_el),
+        np.empty(n_el, dtype=np.int64),
+        np.empty((n_el, n_el)),
+    )
+    outputs = (np.empty(n_el), np.empty(n_o), np.empty(n_o), np.empty(n_o))
+    return vectors + contacts + friction, outputs
+
+
+def _vehicle_streams(n_lanes, n_el, n_c, n_o, n_section, fir, down):
+    """The streamed metrics' state (:func:`_vehicle_sink`; a section of n_section >= 1
+    samples): the outputs' and wheels' sums, the losses of contact, the elements' stick
+    counts, the wheels' last gaps, the filter's outputs under way and its place."""
+    n_pend, phase0, k_hi0, row0 = _filter_start(fir.shape[0] // 2, down)
+    return (
+        np.zeros((n_lanes * (n_o + n_c), N_VSUMS)),
+        np.zeros((n_lanes * (n_c + 1), 3)),
+        np.zeros((n_lanes * n_el, 3)),
+        np.zeros((n_lanes, n_c, 2)),
+        np.zeros((n_pend, n_lanes * n_o)),
+        np.zeros((1, n_lanes * n_o)),
+        np.array([phase0, k_hi0, row0, down]),
+        (n_section // 4) * 4,
+        n_section,
+    )
+
+
 def run_vehicle_lanes(
     shape,
     heads,
@@ -2122,68 +2170,28 @@ def run_vehicle_lanes(
     n_ring = heads.shape[1] + 1
     n_steps = r.shape[1] - 1
     c0mat, coupled, coef, direct, lin_inv = _contact_setup(c0s, pair_i, pair_j, contacts)
-    # the step's matrices, with a last slot for the rest of a step after a switch
-    mats_a = np.empty((n_lanes + 1, n, n))
-    mats_y = np.empty((n_lanes + 1, n, n_el))
-    mats_w = np.empty((n_lanes + 1, n_el, n_el))
-    mats_a[:n_lanes] = a_inv
-    mats_y[:n_lanes] = ymat
-    mats_w[:n_lanes] = wmat
-    rest = n_lanes
-    amat = np.empty((n, n))
-    sa = np.empty((n, n))
-    sb = np.empty(n)
     q, v, a, s, phi, fresh, dq, passes = _vehicle_start(q_start, v_start, elements, n_c)
-    # a step's scratch, reused lane after lane
-    qn = np.empty(n)
-    vs_ = np.empty(n)
-    rhs = np.empty(n)
-    afree = np.empty(n)
-    afin = np.empty(n)
-    afr = np.empty(n)
-    e0 = np.empty(n_c)
-    gaps = np.zeros(n_c)
-    jac = np.empty((n_c, n_c))
-    res_c = np.empty(n_c)
-    work = np.zeros((9, n_el))
-    phi0 = np.empty(n_el)
-    stuck = np.empty(n_el, dtype=np.int64)
-    small = np.empty((n_el, n_el))
-    small_b = np.empty(n_el)
-    out0 = np.empty(n_o)
-    out1 = np.empty(n_o)
-    a2s = np.empty(n_o)
-    # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
-    ring = np.zeros((n_c, 2 * n_ring, n_lanes))
-    t_re = np.zeros((n_pairs, poles.shape[1], n_lanes))
-    t_im = np.zeros((n_pairs, poles.shape[1], n_lanes))
-    hist = np.empty((n_c, n_lanes))
-    # the streamed metrics' state (:func:`_vehicle_sink`; n_steps >= 1, a block >= 2 steps)
-    n_section = n_steps + 1 - n_lead
-    n_full = (n_section // 4) * 4
-    sums = np.zeros((n_lanes * (n_o + n_c), N_VSUMS))
-    lost = np.zeros((n_lanes * (n_c + 1), 3))
-    esum = np.zeros((n_lanes * n_el, 3))
-    gpair = np.zeros((n_lanes, n_c, 2))
-    n_pend, phase0, k_hi0, row0 = _filter_start(fir.shape[0] // 2, down)
-    pend = np.zeros((n_pend, n_lanes * n_o))
-    cur = np.zeros((1, n_lanes * n_o))
-    fstate = np.array([phase0, k_hi0, row0, down])
     _first_outputs(
         q, s, coef, contacts, acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out
     )
-
+    # the history: every contact's forces (a doubled ring, lanes last), the tails' terms
+    n_terms = poles.shape[1]
+    history = (
+        np.zeros((n_c, 2 * n_ring, n_lanes)),
+        np.zeros((n_pairs, n_terms, n_lanes)),
+        np.zeros((n_pairs, n_terms, n_lanes)),
+        np.empty((n_c, n_lanes)),
+    )
     _vehicle_steps(
         shape,
         (heads, head_len, term_len, poles, residues, pair_i, pair_j, r),
         (brows, prows, orows, elements, contacts, mbt, bmb, mass, damp),
         (c0mat, coupled, coef, direct, lin_inv),
-        (mats_a, mats_y, mats_w, rest, amat, sa, sb),
+        _vehicle_matrices(a_inv, ymat, wmat),
         (q, v, a, s, phi, fresh, dq, passes),
-        (qn, vs_, rhs, afree, afin, afr, e0, gaps, jac, res_c, work, phi0, stuck, small),
-        (small_b, out0, out1, a2s),
-        (ring, t_re, t_im, hist),
-        (sums, lost, esum, gpair, pend, cur, fstate, n_full, n_section),
+        *_vehicle_scratch(n, n_el, n_c, n_o),
+        history,
+        _vehicle_streams(n_lanes, n_el, n_c, n_o, n_steps + 1 - n_lead, fir, down),
         dt,
         n_lead,
         (acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out),
