@@ -184,6 +184,14 @@ MUTANTS = [
         why="the upper half plane's residues behind the load too",
     ),
     Mutant(
+        "layered_roots_accepted_unchecked",
+        "src/frictionride/layered.py",
+        "        done[i] = 1 if settled else 0",
+        "        done[i] = 1",
+        ("tests/test_layered.py",),
+        why="a frequency's continued roots kept whether the iteration found them or not",
+    ),
+    Mutant(
         "layered_error_estimate",
         "src/frictionride/layered.py",
         "    inner = slice(folds - folds // 2, folds + folds // 2 + 1)  # half as many aliases",

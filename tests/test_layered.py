@@ -411,3 +411,64 @@ def test_far_cross_functions_keep_their_recursive_tail():
     assert ratio > 1e-3
     assert conv.method == "recursive"
     assert 0 < conv.n_terms and conv.head.size < 0.5 * conv.history_steps
+
+
+# --------------------------------------------------------------------------------------------
+# the receptance polynomials' roots
+
+
+def _matched(got, want):
+    """The largest distance from a root of ``want`` to the nearest of ``got``, relative to
+    that root, each row's roots matched one to one (n = 6 or 8: every pairing is cheap to
+    search greedily, the roots being far apart relative to their errors)."""
+    worst = 0.0
+    for g, w in zip(got, want):
+        free = list(g)
+        for root in w:
+            k = int(np.argmin([abs(root - f) for f in free]))
+            worst = max(worst, abs(root - free.pop(k)) / abs(root))
+    return worst
+
+
+@pytest.mark.parametrize("timoshenko", [False, True])
+def test_the_roots_continued_along_frequency_are_the_polynomials_roots(timoshenko):
+    """The layered track's receptance denominators on a Green's function's frequency grid
+    (its band and two aliases on each side): the roots that :func:`layered._roots` continues
+    from row to row are each row's roots as numpy.roots finds them (eigenvalues of another
+    companion matrix, taken row by row), and most rows are continued, not solved."""
+    kga = (2.0e8, 0.24) if timoshenko else ()
+    t = layered.LayeredTrack(*VALUES, *kga)
+    dt = 1e-4
+    base = 2.0 * math.pi * np.fft.fftfreq(512, d=dt)
+    omega = (base[None, :] + 2.0 * math.pi / dt * np.arange(-2, 3)[:, None]).ravel()
+    _, den = layered._receptance_polynomials(t, omega, 30.0, True)
+    got = layered._roots(den)
+    want = [np.roots(row[::-1]) for row in den]
+    assert _matched(got, want) <= 1e-10
+    done = np.zeros(den.shape[0], dtype=np.int64)
+    roots = np.empty((den.shape[0], den.shape[1] - 1), dtype=np.complex128)
+    anchors = np.arange(0, den.shape[0], layered.ANCHOR_EVERY)
+    roots[anchors] = layered._eigen_roots(den[anchors])
+    done[anchors] = 1
+    layered._continued_roots(den, roots, done)
+    continued = int(done.sum()) - anchors.size
+    assert continued >= 0.9 * (den.shape[0] - anchors.size)
+
+
+def test_rows_that_cannot_be_continued_take_the_eigenvalues():
+    """Unrelated polynomials row after row, each's roots far from the row before's, some
+    with roots close together: every row's roots are still its own (numpy.roots), whether
+    Aberth's iteration reached them from the row before or the row was left to the
+    eigenvalues."""
+    rng = np.random.default_rng(7)
+    rows = []
+    for i in range(200):
+        roots = (rng.normal(size=6) + 1j * rng.normal(size=6)) * 10.0 ** rng.uniform(-3, 3)
+        if i % 5 == 0:
+            roots[1] = roots[0] * (1.0 + 1e-6)  # two roots nearly one
+        rows.append(np.polynomial.polynomial.polyfromroots(roots))
+    coef = np.array(rows, dtype=np.complex128)
+    got = layered._roots(coef)
+    want = [np.roots(row[::-1]) for row in coef]
+    assert _matched(got, want) <= 1e-6  # the nearly double roots: sqrt(eps)-conditioned
+    assert _matched(got[1::5], want[1::5]) <= 1e-10

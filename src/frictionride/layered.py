@@ -41,6 +41,7 @@ import numpy as np
 import scipy.fft
 
 from . import arithmetic, parameters as _rules, track
+from ._jit import kernel
 from .cache import call_cached
 from .errors import ParameterError
 
@@ -52,7 +53,7 @@ __all__ = [
 ]
 
 #: Bump whenever the numbers :func:`green_weights` returns may change (the cache key).
-ALGORITHM_VERSION = "layered-fft-3"
+ALGORITHM_VERSION = "layered-fft-4"
 
 #: Aliases of the FFT's frequency band summed on each side. The weights' error is estimated
 #: as their change from the sum over half as many: the aliases' remainder falls about as
@@ -156,21 +157,105 @@ def _polyder(coef: np.ndarray) -> np.ndarray:
     return coef[:, 1:] * np.arange(1, coef.shape[1])
 
 
+#: The roots of every ANCHOR_EVERY-th row come from the companion matrix's eigenvalues; the rows
+#: between are continued from the row before (:func:`_continued_roots`), since the rows run
+#: along frequency and a row's roots lie near its neighbour's.
+ANCHOR_EVERY = 32
+#: Most Aberth passes a continued row takes, and the relative step its roots must reach; a row
+#: that does not, or whose roots do not come out distinct, is taken from the eigenvalues.
+ABERTH_PASSES = 12
+ABERTH_TOLERANCE = 1e-13
+
+
+@kernel(nrt=False)
+def _continued_roots(coef, roots, done):
+    """Each row's roots from the row before's, by Aberth's simultaneous iteration, in
+    ``roots`` (rows x degree): rows with done[i] = 1 (the anchors) are given, every other
+    row starts from the one before. A row whose iteration does not settle within
+    ABERTH_PASSES passes, or whose roots are not distinct or do not sum to the polynomial's
+    -c_{n-1}/c_n, is left for the eigenvalues (done[i] = 0), and so are the rows after it up
+    to the next anchor; the rest get done[i] = 1."""
+    rows, m = coef.shape
+    n = m - 1
+    carry = False  # the row before holds roots to start from
+    for i in range(rows):
+        if done[i] != 0:
+            carry = True
+            continue
+        if not carry:
+            continue
+        for k in range(n):
+            roots[i, k] = roots[i - 1, k]
+        settled = False
+        for _ in range(ABERTH_PASSES):
+            largest = 0.0
+            for k in range(n):
+                z = roots[i, k]
+                p = coef[i, n] + 0j
+                dp = 0j
+                for j in range(n - 1, -1, -1):
+                    dp = dp * z + p
+                    p = p * z + coef[i, j]
+                if dp == 0j:
+                    largest = np.inf
+                    break
+                w = p / dp
+                s = 0j
+                for j in range(n):
+                    if j != k:
+                        s += 1.0 / (z - roots[i, j])
+                step = w / (1.0 - w * s)
+                roots[i, k] = z - step
+                largest = max(largest, abs(step) / max(abs(z), 1e-300))
+            if largest <= ABERTH_TOLERANCE:
+                settled = True
+                break
+        total = 0j
+        scale = 0.0
+        for k in range(n):
+            total += roots[i, k]
+            scale += abs(roots[i, k])
+            for j in range(k):
+                if abs(roots[i, k] - roots[i, j]) <= 1e-8 * max(abs(roots[i, k]), abs(roots[i, j])):
+                    settled = False
+        if abs(total + coef[i, n - 1] / coef[i, n]) > 1e-10 * scale:
+            settled = False
+        done[i] = 1 if settled else 0
+        carry = settled
+
+
 def _roots(coef: np.ndarray) -> np.ndarray:
-    """The roots of each row's polynomial (ascending coefficients, a non-zero leading one):
-    the eigenvalues of its companion matrix, polished by two Newton steps."""
+    """The roots of each row's polynomial (ascending coefficients, a non-zero leading one),
+    polished by two Newton steps: every ANCHOR_EVERY-th row's the eigenvalues of its
+    companion matrix, the rows between continued from their neighbours
+    (:func:`_continued_roots`), and the rows it leaves the eigenvalues' too."""
+    coef = np.ascontiguousarray(coef, dtype=np.complex128)
+    rows, n = coef.shape[0], coef.shape[1] - 1
+    roots = np.empty((rows, n), dtype=np.complex128)
+    done = np.zeros(rows, dtype=np.int64)
+    anchors = np.arange(0, rows, ANCHOR_EVERY)
+    roots[anchors] = _eigen_roots(coef[anchors])
+    done[anchors] = 1
+    _continued_roots(coef, roots, done)
+    rest = np.flatnonzero(done == 0)
+    if rest.size:
+        roots[rest] = _eigen_roots(coef[rest])
+    der = _polyder(coef)
+    for _ in range(2):
+        dp = _polyval(der, roots)
+        step = np.where(dp != 0, _polyval(coef, roots) / np.where(dp != 0, dp, 1.0), 0.0)
+        roots = roots - step
+    return roots
+
+
+def _eigen_roots(coef: np.ndarray) -> np.ndarray:
+    """The roots of each row's polynomial: the eigenvalues of its companion matrix."""
     n = coef.shape[1] - 1
     lead = coef[:, -1:]
     comp = np.zeros((coef.shape[0], n, n), dtype=np.complex128)
     comp[:, 0, :] = -coef[:, -2::-1] / lead
     comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-    r = arithmetic.eigvals(comp)
-    der = _polyder(coef)
-    for _ in range(2):
-        dp = _polyval(der, r)
-        step = np.where(dp != 0, _polyval(coef, r) / np.where(dp != 0, dp, 1.0), 0.0)
-        r = r - step
-    return r
+    return arithmetic.eigvals(comp)
 
 
 def _receptance_polynomials(t: LayeredTrack, omega: np.ndarray, speed: float, layered):
