@@ -54,6 +54,7 @@ def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
     out = np.empty((kernel.N_SERIES, n)) if series else _NO_SERIES
     fir, down = simulation.streamed_filter(params, grid)
     stats = np.empty((m, kernel.N_STATS))
+    counts = np.empty((m, kernel.N_COUNTS))
 
     def call(rr, rows):
         dec = np.empty((m, -(-rr.size // down)))
@@ -76,6 +77,7 @@ def _kernel_case(overrides, method, vehicle_of, series=False, module=kernel):
             down,
             dec,
             stats,
+            counts,
         )
 
     return call, r, m, grid.n_steps, conv, out, bufs
