@@ -226,6 +226,36 @@ def _predict(
 
 
 @kernel(inline=True)
+def _predict_lane(x, w, rn, dt):
+    """:func:`_predict` of lane ``w`` of the work array ``x``, its arguments read from it."""
+    return _predict(
+        x[ZG, w],
+        x[VG, w],
+        x[AG, w],
+        x[ZR, w],
+        x[VR, w],
+        x[AR, w],
+        x[SS, w],
+        x[HIST, w],
+        rn,
+        x[KO, w],
+        x[CO, w],
+        x[FS, w],
+        x[FK, w],
+        x[KH, w],
+        dt,
+        x[CW, w],
+        x[IMT, w],
+        x[IMU, w],
+        x[IDEN, w],
+        x[IDAMP, w],
+        x[FRIC, w],
+        x[LS, w],
+        x[LK, w],
+    )
+
+
+@kernel(inline=True)
 def _kinetic(fs_z, fk_z, speed, law, vs, dex):
     """Kinetic friction force (N) at sliding speed ``speed`` = |v_rel| >= 0 (m/s) and its
     derivative in the speed (N s/m). Stribeck: Fk + (Fs - Fk) e, e = exp(-(speed/vs)^dex),
@@ -492,31 +522,7 @@ def _advance(x, w, rn, dt, c0):
         miss_v = 0.0
         miss_c = 0.0
         gap = 0.0
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s = _predict(
-            x[ZG, w],
-            x[VG, w],
-            x[AG, w],
-            x[ZR, w],
-            x[VR, w],
-            x[AR, w],
-            x[SS, w],
-            x[HIST, w],
-            rn,
-            x[KO, w],
-            x[CO, w],
-            x[FS, w],
-            x[FK, w],
-            x[KH, w],
-            dt,
-            x[CW, w],
-            x[IMT, w],
-            x[IMU, w],
-            x[IDEN, w],
-            x[IDAMP, w],
-            x[FRIC, w],
-            x[LS, w],
-            x[LK, w],
-        )
+        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s = _predict_lane(x, w, rn, dt)
     if event == 0.0:
         return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, x[SS, w], q, ff, 0.0, gap, miss_v, miss_c
     u, ar_before, h, a_start, zr_n, s = _switch_point(x, w, ar_s, q, dt)
@@ -1123,31 +1129,7 @@ def _run_chunk(
         rn = r[n]
         for w in range(n_w):
             x[QP, w] = x[NQ, w]
-            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict(
-                x[ZG, w],
-                x[VG, w],
-                x[AG, w],
-                x[ZR, w],
-                x[VR, w],
-                x[AR, w],
-                x[SS, w],
-                x[HIST, w],
-                rn,
-                x[KO, w],
-                x[CO, w],
-                x[FS, w],
-                x[FK, w],
-                x[KH, w],
-                dt,
-                x[CW, w],
-                x[IMT, w],
-                x[IMU, w],
-                x[IDEN, w],
-                x[IDAMP, w],
-                x[FRIC, w],
-                x[LS, w],
-                x[LK, w],
-            )
+            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict_lane(x, w, rn, dt)
             _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
             x[EV, w] = event + x[GEN, w]  # the other laws take the scalar step every time
         events = 0.0
