@@ -29,6 +29,7 @@ import pandas as pd
 
 from . import folder, storage
 from .errors import FolderNote, ParameterError
+from .spec import OPTIMUM_MEASURES
 
 FRICTION_AXIS = "static_friction_kn"
 SEED_AXIS = "seed"
@@ -60,7 +61,7 @@ STATISTIC_METRICS = (
 )
 
 #: Ride measures whose optimum ``optimum.parquet`` holds side by side (where in the runs table).
-OPTIMUM_METRICS = ("a_eff_ms2", "a_wb_rms_ms2", "sperling_wz")
+OPTIMUM_METRICS = OPTIMUM_MEASURES
 
 #: Sperling's Wz is a constant times (the weighted spectrum's integral)^0.15
 #: (:func:`frictionride.comfort.sperling_wz`).
@@ -285,6 +286,23 @@ def parabolic_minimum(x, y) -> tuple[float, float, bool]:
     return float(x_min), float(y_min), False
 
 
+def full_block(group: pd.DataFrame) -> pd.DataFrame:
+    """The runs of one grid point that its optimum is taken from: those at the friction
+    levels run with the most seeds (all of them, on a rectangular grid).
+
+    An adaptive sweep (:mod:`frictionride.adaptive`) adds seeds near the optimum only, so a
+    point's levels far from it hold fewer seeds; their curve there is another ensemble's,
+    noisier, and a minimum or a bootstrap replicate's would compare unlike averages. They
+    stay in :func:`surface`, each with its own ``n_seeds``."""
+    if SEED_AXIS not in group.columns:
+        return group
+    counts = group.groupby(FRICTION_AXIS, sort=True)[SEED_AXIS].nunique()
+    if counts.nunique() <= 1:
+        return group
+    full = counts.index[counts == counts.max()]
+    return group[group[FRICTION_AXIS].isin(full)]
+
+
 def _seed_cube(group: pd.DataFrame, metric: str, by_seed: bool) -> tuple[np.ndarray, np.ndarray]:
     """``(friction_kn, values)`` of one grid point: the sorted frictions and ``metric`` as a
     (friction, seed) array over the sorted seeds, NaN where a run is missing or undefined."""
@@ -327,6 +345,7 @@ def optimum(
     average: str = DEFAULT_AVERAGE,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     bootstrap_seed: int = BOOTSTRAP_SEED,
+    confidence: float = CONFIDENCE,
 ) -> pd.DataFrame:
     """Static friction force that minimises the ensemble value of ``metric`` over seeds, at
     every point of the grid without the friction and seed axes (for Fig. 12: at every speed).
@@ -353,6 +372,9 @@ def optimum(
 
     Without a friction axis there is nothing to minimise over: the table is empty (with these
     columns). Without a seed axis ``n_seeds`` is 1 and the percentiles equal the optimum.
+    Where a point's friction levels hold unequal numbers of seeds (an adaptive sweep), all
+    of this is taken over :func:`full_block`, the levels with the most seeds, and
+    ``n_seeds`` counts those seeds.
     """
     axes = _checked_axes(runs, axes)
     if metric not in runs.columns:
@@ -370,6 +392,10 @@ def optimum(
         or bootstrap_seed < 0
     ):
         raise ParameterError("bootstrap_seed", bootstrap_seed, "an integer >= 0")
+    if isinstance(confidence, bool) or not isinstance(confidence, (int, float)):
+        raise ParameterError("confidence", confidence, "a number in (0, 1)")
+    if not 0.0 < confidence < 1.0:
+        raise ParameterError("confidence", confidence, "a number in (0, 1)")
     names = optimum_columns(metric)
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]
     if FRICTION_AXIS not in axes:
@@ -377,9 +403,10 @@ def optimum(
     by_seed = SEED_AXIS in axes
     data = runs.astype({metric: float, FRICTION_AXIS: float})
     grouped, group_keys = _grouped(data, keys)
-    tail = 50.0 * (1.0 - CONFIDENCE)
+    tail = 50.0 * (1.0 - confidence)
     rows = []
     for key, group in grouped:
+        group = full_block(group) if by_seed else group
         fs, values = _seed_cube(group, metric, by_seed)
         curve = ensemble_average(values, power)
         x_opt, y_opt, edge = _curve_minimum(fs, curve)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import warnings
@@ -240,6 +241,15 @@ def _cmd_sweep(args) -> int:
         out = Path(args.out) if args.out else Path("results") / spec.name
     jobs = _positive_int("--jobs", args.jobs)
     max_runs = _positive_int("--max-runs", args.max_runs)
+    budget = _positive_int("--budget-runs", args.budget_runs)
+    target = None
+    if args.target_ci_kn is not None:
+        try:
+            target = float(args.target_ci_kn)
+        except ValueError:
+            target = math.nan
+        if not (math.isfinite(target) and target > 0.0):
+            raise ParameterError("--target-ci-kn", args.target_ci_kn, "must be a number > 0 (kN)")
     if args.scheduler and args.backend != "dask":
         raise ParameterError("--scheduler", args.scheduler, "needs --backend dask")
     try:
@@ -251,6 +261,8 @@ def _cmd_sweep(args) -> int:
             scheduler=args.scheduler,
             overwrite=args.overwrite,
             progress=not args.quiet,
+            target_ci_kn=target,
+            budget_runs=budget,
             **({"max_runs": max_runs} if max_runs else {}),
         )
     except KeyboardInterrupt:
@@ -380,6 +392,20 @@ def build_parser() -> argparse.ArgumentParser:
         dest="max_runs",
         metavar="N",
         help="refuse a grid of more runs than N (default: 1000000)",
+    )
+    p.add_argument(
+        "--target-ci-kn",
+        dest="target_ci_kn",
+        metavar="W",
+        help="run adaptively, in rounds, until every speed's optimum has a confidence "
+        "half-width of at most W kN (the spec's [adaptive] table, its target set to W)",
+    )
+    p.add_argument(
+        "--budget-runs",
+        dest="budget_runs",
+        metavar="N",
+        help="an adaptive sweep takes at most N runs in all: it stops before a round that "
+        "would pass them (the [adaptive] table's budget_runs)",
     )
     p.add_argument(
         "--backend",

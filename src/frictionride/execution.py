@@ -112,9 +112,9 @@ def prepare_group(task: GroupTask) -> PreparedGroup:
     :func:`preflight`)."""
     params = task.lane_parameters()
     for p in params:
-        if group_id(p) != task.group_id:  # the plan's split of the keys is wrong
+        if group_id(p) != task.shared_id:  # the plan's split of the keys is wrong
             raise RuntimeError(
-                f"a run of group {task.group_id} resolves to group "
+                f"a run of group {task.shared_id} resolves to group "
                 f"{group_id(p)}: frictionride.spec.is_vehicle_key is "
                 "out of step with the parameters"
             )

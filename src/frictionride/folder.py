@@ -22,10 +22,12 @@ content checksum, and noted (:meth:`FolderState.notes`).
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import fcntl
 import os
 import shutil
+import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -316,7 +318,8 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
     if spec_file.exists():
         if _spec_file_damaged(spec_file):
             return False  # not trusted, so not compared: prepare_directory sets it aside
-        if spec_file.read_text() != spec.to_toml():
+        text = spec_file.read_text()
+        if text != spec.to_toml() and not _same_adaptive(text, spec):
             if not overwrite:
                 raise SweepDirectoryError(
                     "--out",
@@ -332,6 +335,51 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
             "exists and is not a sweep folder; choose another folder or pass --overwrite",
         )
     return False
+
+
+def _same_adaptive(text: str, spec: SweepSpec) -> bool:
+    """Whether ``text``, a folder's spec, is the adaptive ``spec`` with the rounds it added,
+    its budget (``budget_runs``, ``max_rounds``) aside: a budget only stops a sweep, so a
+    sweep resumed with another one goes on from the same rounds."""
+    from .spec import parse
+
+    if spec.adaptive is None:
+        return False
+    try:
+        recorded = parse(tomllib.loads(text))
+    except (ValueError, ParameterError):
+        return False
+    if recorded.adaptive is None:
+        return False
+
+    def unbudgeted(s: SweepSpec) -> str:
+        settings = dataclasses.replace(s.adaptive, budget_runs=None, max_rounds=1)
+        return dataclasses.replace(s, adaptive=settings, rounds=()).to_toml()
+
+    return unbudgeted(recorded) == unbudgeted(spec)
+
+
+def recorded_rounds(directory: Path, spec: SweepSpec) -> tuple:
+    """The rounds an adaptive sweep of ``spec`` recorded in ``directory``'s spec, if it holds
+    that sweep and its spec file is sound; else none."""
+    spec_file = Path(directory) / SPEC_FILE
+    if spec.adaptive is None or not spec_file.exists() or _spec_file_damaged(spec_file):
+        return ()
+    from .spec import parse
+
+    text = spec_file.read_text(encoding="utf-8")
+    if not _same_adaptive(text, spec):
+        return ()
+    return parse(tomllib.loads(text)).rounds
+
+
+def write_spec(directory: Path, spec: SweepSpec) -> None:
+    """Write ``spec`` as the folder's ``spec.toml``, atomically, with its checksum."""
+    storage.write_atomically(
+        Path(directory) / SPEC_FILE,
+        lambda tmp: Path(tmp).write_text(spec.to_toml(), encoding="utf-8"),
+        checksum=True,
+    )
 
 
 def _being_made(directory: Path) -> bool:
@@ -384,11 +432,7 @@ def prepare_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> list
         or spec_file.read_text(encoding="utf-8") != spec.to_toml()
         or not storage.checksum_path(spec_file).exists()
     ):
-        storage.write_atomically(
-            spec_file,
-            lambda tmp: Path(tmp).write_text(spec.to_toml(), encoding="utf-8"),
-            checksum=True,
-        )
+        write_spec(directory, spec)
     return done
 
 

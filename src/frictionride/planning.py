@@ -87,6 +87,14 @@ class GroupTask:
     overrides: Mapping[str, Any]
     lanes: tuple[Mapping[str, Any], ...]
     axis_keys: tuple[str, ...]  # the spec's axes, in order
+    # the id of what its runs share (:func:`group_id`), where the task's own id differs: an
+    # adaptive round's groups take some friction levels of a group whose others ran before
+    numerics_id: str | None = None
+
+    @property
+    def shared_id(self) -> str:
+        """:func:`group_id` of every run of the task."""
+        return self.numerics_id or self.group_id
 
     @property
     def n_runs(self) -> int:
@@ -111,6 +119,14 @@ class GroupTask:
 
     def subset(self, lanes: slice) -> "GroupTask":
         return replace(self, lanes=self.lanes[lanes])
+
+
+def part_of(task: GroupTask) -> GroupTask:
+    """``task`` as a part of its group: its id made of the group's and of its lanes, so
+    that the parts of one group (an adaptive sweep's rounds) are files of their own."""
+    return replace(
+        task, group_id=_digest([task.group_id, list(task.lanes)]), numerics_id=task.group_id
+    )
 
 
 def check_size(spec: SweepSpec, max_runs: int = MAX_RUNS) -> None:

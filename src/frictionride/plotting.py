@@ -156,9 +156,14 @@ def fig12_figure(
     average = "ensemble RMS" if mean_column != stat_column(metric, "mean") else "ensemble mean"
     if metric == "sperling_wz" and average != "ensemble mean":
         average = "ensemble Wz"
+    fewest = int(surface["n_seeds"].min())
+    seeds = (
+        f"{n_seeds} seed{'s' if n_seeds > 1 else ''}"
+        if fewest == n_seeds
+        else f"{fewest} to {n_seeds} seeds a level (an adaptive sweep: the most near the optimum)"
+    )
     ax.set_title(
-        f"{average} over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
-        + (", band p05–p95" if n_seeds > 1 else ""),
+        f"{average} over {seeds}" + (", band p05–p95" if n_seeds > 1 else ""),
         fontsize="medium",
     )
     handles, texts = ax.get_legend_handles_labels()

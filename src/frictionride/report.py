@@ -42,7 +42,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from . import aggregate, folder, storage
+from . import adaptive, aggregate, folder, storage
 from ._callable import make_callable
 from .aggregate import FRICTION_AXIS, SEED_AXIS, SPEED_AXIS, matching, optimum_columns, split_unit
 from .errors import ParameterError
@@ -470,7 +470,9 @@ def build_report(
         }
     n_seeds = int(runs[SEED_AXIS].nunique()) if SEED_AXIS in axes else 1
     tail = 50.0 * (1.0 - aggregate.CONFIDENCE)
+    spec = folder.load_spec(directory)
     return {
+        "adaptive": adaptive.summary(spec, runs) if spec.adaptive is not None else None,
         "kind": "ride_report",
         "directory": str(directory),
         "sweep_name": _sweep_name(directory),
@@ -703,6 +705,7 @@ def markdown_text(report: dict) -> str:
             "",
         ]
         lines += [f"- {row['note']}" for row in report["window_all_measures"]]
+    lines += _adaptive_lines(report.get("adaptive"))
     if report["omitted_measures"]:
         lines += [
             "",
@@ -711,6 +714,61 @@ def markdown_text(report: dict) -> str:
             + ".",
         ]
     return "\n".join(lines) + "\n"
+
+
+def _adaptive_lines(part: dict | None) -> list[str]:
+    """The adaptive sweep's section: its rounds, each point's half-width and its cost."""
+    if not part:
+        return []
+    s = part["settings"]
+    header = [
+        "point",
+        "runs",
+        "seeds",
+        "levels",
+        "optimum kN",
+        "half-width kN",
+        "bootstrap half-width kN",
+        "state",
+        "uniform grid runs",
+    ]
+    body = []
+    for p in part["points"]:
+        where = ", ".join(f"{k} {_key_text(k, v)}" for k, v in p["point"].items())
+        body.append(
+            [
+                where or "all runs",
+                str(p["runs"]),
+                str(p["n_seeds"]),
+                str(p["n_friction_levels"]),
+                _fmt(p["static_friction_opt_kn"], 3),
+                _fmt(p["half_width_kn"], 3),
+                _fmt(0.5 * (p["bootstrap_ci_hi_kn"] - p["bootstrap_ci_lo_kn"]), 3),
+                p["state"],
+                str(p["uniform_grid_runs"]),
+            ]
+        )
+    rounds = "; ".join(f"{r['round']}: {r['runs']} runs ({r['actions']})" for r in part["rounds"])
+    return [
+        "",
+        "## Adaptive sweep",
+        "",
+        f"Target: a {100 * s['confidence']:g} % half-width of {s['target_ci_kn']:g} kN on the "
+        f"optimum of `{s['measure']}` at every point"
+        + (f", within {s['budget_runs']} runs" if "budget_runs" in s else "")
+        + f". {part['runs_total']} runs; stopped: {part['stopped']}.",
+        "",
+        _pipe_table(header, body),
+        "",
+        f"- Rounds: {rounds}.",
+        f"- Half-width: of the sequential interval, the bootstrap interval of optimum.parquet "
+        f"widened by {part['sequential_widening']:g} about the optimum, since a bootstrap "
+        "interval stopped on when narrow enough covers less than it says. A point is met at "
+        f"{part['min_seeds']} seeds or more, with its half-width within "
+        f"{part['stop_share']:g} of the target and its first half of seeds agreeing. "
+        "Uniform grid runs: the same seeds at every level of the spec's friction range, at "
+        "the spacing the sweep reached about the optimum.",
+    ]
 
 
 def _key_line(report: dict, row: dict) -> str:

@@ -26,6 +26,21 @@ left out, and must be one of them where given)::
 
 It is a lane axis, like the vehicle keys: the presets must agree on every other key (after
 ``[set]`` and the other axes), which :func:`frictionride.sweep.plan` checks.
+
+An ``[adaptive]`` table makes the sweep adaptive (:mod:`frictionride.adaptive`): the axes are
+its first round, and rounds are added until every point's optimum is known to
+``target_ci_kn``::
+
+    [adaptive]
+    target_ci_kn = 0.1        # half-width of the optimum's interval, kN (required)
+    measure = "a_eff_ms2"     # a_eff_ms2, a_wb_rms_ms2 or sperling_wz
+    confidence = 0.9          # of the bootstrap interval
+    budget_runs = 2000        # runs in all, never passed (optional)
+    max_step_kn = 0.25        # friction spacing near the optimum (default 2.5 x target)
+    max_rounds = 30
+    max_seeds = 1024          # a point that would need more is too flat to resolve
+
+A sweep folder's ``spec.toml`` records each round it added, as ``[[adaptive.round]]`` tables.
 """
 
 from __future__ import annotations
@@ -34,7 +49,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
@@ -42,7 +57,11 @@ from . import parameters as _parameters
 from .errors import ParameterError
 from .parameters import DERIVED_KEYS, KEYS, suggest_key
 
-_TOP_LEVEL = ("name", "preset", "set", "axes")
+_TOP_LEVEL = ("name", "preset", "set", "axes", "adaptive")
+FRICTION_KEY = "static_friction_kn"
+SEED_KEY = "irregularity.seed"
+#: the ride measures whose optimum a sweep finds (frictionride.aggregate.OPTIMUM_METRICS)
+OPTIMUM_MEASURES = ("a_eff_ms2", "a_wb_rms_ms2", "sperling_wz")
 #: the axis over parameter presets (its column in the runs table has the same name)
 PRESET_AXIS = "preset"
 
@@ -227,13 +246,82 @@ def _check_key(where: str, key: str, value) -> None:
 
 
 @dataclass(frozen=True)
+class Adaptive:
+    """An adaptive sweep's settings (the spec's ``[adaptive]`` table)."""
+
+    target_ci_kn: float
+    measure: str = "a_eff_ms2"
+    confidence: float = 0.90
+    budget_runs: int | None = None
+    max_step_kn: float | None = None
+    max_rounds: int = 30
+    max_seeds: int = 1024
+
+    @property
+    def step_kn(self) -> float:
+        """The friction spacing the curve is resolved to near the optimum."""
+        return self.max_step_kn if self.max_step_kn is not None else 2.5 * self.target_ci_kn
+
+    def to_dict(self) -> dict:
+        out = {
+            "target_ci_kn": self.target_ci_kn,
+            "measure": self.measure,
+            "confidence": self.confidence,
+            "max_rounds": self.max_rounds,
+            "max_seeds": self.max_seeds,
+        }
+        if self.budget_runs is not None:
+            out["budget_runs"] = self.budget_runs
+        if self.max_step_kn is not None:
+            out["max_step_kn"] = self.max_step_kn
+        return out
+
+
+@dataclass(frozen=True)
+class Block:
+    """Runs of one round at one point: every friction level with every seed."""
+
+    point: tuple[tuple[str, Any], ...]  # (axis key, value) of the axes but friction and seed
+    friction_kn: tuple[float, ...]
+    seeds: tuple[int, ...]
+    action: str  # why: "seeds", "refine" or "widen"
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.friction_kn) * len(self.seeds)
+
+    def to_dict(self) -> dict:
+        return {
+            "point": dict(self.point),
+            FRICTION_KEY: list(self.friction_kn),
+            "seeds": list(self.seeds),
+            "action": self.action,
+        }
+
+
+@dataclass(frozen=True)
+class Round:
+    """One round an adaptive sweep added (round 0, the axes' grid, is not recorded)."""
+
+    number: int
+    blocks: tuple[Block, ...]
+
+    @property
+    def n_runs(self) -> int:
+        return sum(b.n_runs for b in self.blocks)
+
+
+@dataclass(frozen=True)
 class SweepSpec:
-    """A validated sweep: ``fixed`` overrides and ordered ``axes`` (key -> values)."""
+    """A validated sweep: ``fixed`` overrides and ordered ``axes`` (key -> values); an
+    adaptive one has its settings and the rounds it added so far."""
 
     name: str
     preset: str
     fixed: Mapping[str, Any]
     axes: Mapping[str, list]
+    adaptive: Adaptive | None = None
+    rounds: tuple[Round, ...] = ()
 
     @property
     def axis_columns(self) -> list[str]:
@@ -252,12 +340,20 @@ class SweepSpec:
             yield {**self.fixed, **dict(zip(keys, combo))}
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "name": self.name,
             "preset": self.preset,
             "set": dict(self.fixed),
             "axes": {k: list(v) for k, v in self.axes.items()},
         }
+        if self.adaptive is not None:
+            out["adaptive"] = self.adaptive.to_dict()
+            if self.rounds:
+                out["adaptive"]["round"] = [
+                    {"number": r.number, "blocks": [b.to_dict() for b in r.blocks]}
+                    for r in self.rounds
+                ]
+        return out
 
     def to_toml(self) -> str:
         """The resolved spec (every axis as its explicit list of values)."""
@@ -271,7 +367,17 @@ class SweepSpec:
         lines += [f"{fmt(k)} = {fmt(v)}" for k, v in self.fixed.items()]
         lines += ["", "[axes]"]
         lines += [f"{fmt(k)} = [{', '.join(fmt(x) for x in v)}]" for k, v in self.axes.items()]
+        if self.adaptive is not None:
+            lines += ["", "[adaptive]"]
+            lines += [f"{k} = {fmt(v)}" for k, v in self.adaptive.to_dict().items()]
+        for r in self.rounds:
+            lines += ["", "[[adaptive.round]]", f"number = {r.number}", "blocks = ["]
+            lines += [f"  {_inline(b.to_dict())}," for b in r.blocks]
+            lines += ["]"]
         return "\n".join(lines) + "\n"
+
+    def without_rounds(self) -> "SweepSpec":
+        return replace(self, rounds=())
 
 
 def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
@@ -325,7 +431,124 @@ def parse(doc: Mapping[str, Any], *, source: str = "spec") -> SweepSpec:
                 "",
                 "cannot be given together with vehicle.normal_force_n (it sets the normal force)",
             )
-    return SweepSpec(name.strip(), preset, dict(fixed), axes)
+    adaptive, rounds = None, ()
+    if "adaptive" in doc:
+        adaptive, rounds = _adaptive(doc["adaptive"], axes)
+    return SweepSpec(name.strip(), preset, dict(fixed), axes, adaptive, rounds)
+
+
+def _inline(value) -> str:
+    """``value`` as TOML: a dict as an inline table, a list as an array."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_inline(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_inline(v) for v in value) + "]"
+    return json.dumps(value)
+
+
+_ADAPTIVE_KEYS = (
+    "target_ci_kn",
+    "measure",
+    "confidence",
+    "budget_runs",
+    "max_step_kn",
+    "max_rounds",
+    "max_seeds",
+    "round",
+)
+
+
+def _positive(key: str, value, integer: bool = False):
+    kinds = (int,) if integer else (int, float)
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, kinds)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise SpecError(key, value, "must be an integer >= 1" if integer else "must be > 0")
+    return value
+
+
+def _adaptive(raw, axes: Mapping[str, list]) -> tuple[Adaptive, tuple[Round, ...]]:
+    """The ``[adaptive]`` table's settings and recorded rounds, with what they need of the
+    axes: a friction axis of three levels or more, two seeds or more, and no other lane
+    axis (the preset or a vehicle key: sweep those as separate adaptive sweeps)."""
+    if not isinstance(raw, dict):
+        raise SpecError("adaptive", raw, "must be a table of settings")
+    for key in raw:
+        if key not in _ADAPTIVE_KEYS:
+            raise SpecError(f"adaptive.{key}", raw[key], "allowed: " + ", ".join(_ADAPTIVE_KEYS))
+    if "target_ci_kn" not in raw:
+        raise SpecError("adaptive.target_ci_kn", "", "is needed: the half-width asked, in kN")
+    target = float(_positive("adaptive.target_ci_kn", raw["target_ci_kn"]))
+    measure = raw.get("measure", "a_eff_ms2")
+    if measure not in OPTIMUM_MEASURES:
+        raise SpecError(
+            "adaptive.measure", measure, f"must be one of {', '.join(OPTIMUM_MEASURES)}"
+        )
+    confidence = raw.get("confidence", 0.90)
+    if (
+        isinstance(confidence, bool)
+        or not isinstance(confidence, (int, float))
+        or not 0.5 <= confidence < 1.0
+    ):
+        raise SpecError("adaptive.confidence", confidence, "must be a number in [0.5, 1)")
+    budget = raw.get("budget_runs")
+    if budget is not None:
+        _positive("adaptive.budget_runs", budget, integer=True)
+    step = raw.get("max_step_kn")
+    if step is not None:
+        step = float(_positive("adaptive.max_step_kn", step))
+    max_rounds = _positive("adaptive.max_rounds", raw.get("max_rounds", 30), integer=True)
+    max_seeds = _positive("adaptive.max_seeds", raw.get("max_seeds", 1024), integer=True)
+    friction = axes.get(FRICTION_KEY)
+    if friction is None or len(friction) < 3:
+        raise SpecError(
+            f"axes.{FRICTION_KEY}",
+            friction,
+            "an adaptive sweep needs a friction axis of at least 3 levels (its range is the "
+            "search range)",
+        )
+    seeds = axes.get(SEED_KEY)
+    if seeds is None or len(seeds) < 2:
+        raise SpecError(
+            f"axes.{SEED_KEY}", seeds, "an adaptive sweep needs at least 2 seeds to start from"
+        )
+    for key in axes:
+        if key != FRICTION_KEY and is_lane_axis(key):
+            raise SpecError(
+                f"axes.{key}",
+                axes[key],
+                "an adaptive sweep takes one vehicle: static friction is its only lane axis "
+                "(sweep each vehicle in its own adaptive sweep)",
+            )
+    settings = Adaptive(target, measure, float(confidence), budget, step, max_rounds, max_seeds)
+    rounds = tuple(_round(i, r, axes) for i, r in enumerate(raw.get("round", []), start=1))
+    return settings, rounds
+
+
+def _round(number: int, raw, axes) -> Round:
+    where = f"adaptive.round[{number}]"
+    if not isinstance(raw, dict) or raw.get("number") != number or "blocks" not in raw:
+        raise SpecError(where, raw, f"must be a table with number = {number} and blocks")
+    point_keys = [k for k in axes if k not in (FRICTION_KEY, SEED_KEY)]
+    blocks = []
+    for b in raw["blocks"]:
+        try:
+            point = b["point"]
+            block = Block(
+                tuple((k, point[k]) for k in point_keys),
+                tuple(float(f) for f in b[FRICTION_KEY]),
+                tuple(int(s) for s in b["seeds"]),
+                str(b["action"]),
+            )
+        except (KeyError, TypeError, ValueError):
+            raise SpecError(
+                where, b, "a block of point, static_friction_kn, seeds and action"
+            ) from None
+        blocks.append(block)
+    return Round(number, tuple(blocks))
 
 
 def load(path: str | Path) -> SweepSpec:
