@@ -127,3 +127,33 @@ def test_stick_slip_effective_acceleration_matches_the_full_history():
         rel.append(a[0] / a[1] - 1)
     rel = np.abs(rel)
     assert rel.max() < 1e-3 and rel.mean() < 2e-4, rel
+
+
+def test_sqrt_weights_moments_are_kept_per_length(monkeypatch):
+    """A sweep's groups at one speed and step share their history length: the moments of
+    the sqrt quadrature are made once for it, the weights bit for bit those made afresh,
+    and a test's perturbation of the routed calls still reaches them."""
+    from frictionride import arithmetic, convolution as conv
+
+    calls = []
+    real = conv._sqrt_moments
+
+    def counted(j):
+        calls.append(j.size)
+        return real(j)
+
+    monkeypatch.setattr(conv, "_sqrt_moments", counted)
+    monkeypatch.setattr(conv, "_MOMENTS", {})
+    g = np.sin(np.linspace(0.0, 3.0, 700)) * np.exp(-np.linspace(0.0, 5.0, 700))
+    g[0] = 0.0
+    first = conv.weights(g, 1e-4, 600, "sqrt")
+    again = conv.weights(g * 2.0, 1e-4, 600, "sqrt")
+    assert calls == [601]
+    monkeypatch.setattr(conv, "_MOMENTS", {})
+    fresh = conv.weights(g, 1e-4, 600, "sqrt")
+    assert calls == [601, 601]
+    assert first[0] == fresh[0] and np.array_equal(first[1], fresh[1])
+    assert np.array_equal(again[1], 2.0 * first[1])
+    monkeypatch.setattr(arithmetic, "perturbation", lambda name, value: value)
+    conv.weights(g, 1e-4, 600, "sqrt")
+    assert calls == [601, 601, 601]

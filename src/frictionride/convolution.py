@@ -19,6 +19,7 @@ The weights are m/N (m per N s of g times the step in s).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,6 +47,33 @@ def _sqrt_moments(j: np.ndarray):
     return ll, lr, rr
 
 
+#: the moments of the last few history lengths (every group of a sweep at one speed and step
+#: has the same length, and a sweep of many small groups, an adaptive one, built them again
+#: for each: three routed matrix products, about 27 ms a group)
+_MOMENTS: dict[int, tuple] = {}
+_MOMENTS_KEEP = 8
+_MOMENTS_LOCK = threading.Lock()
+
+
+def _moments_of(n: int):
+    """:func:`_sqrt_moments` of the intervals 1..n, kept per n (read-only arrays). Not kept
+    while :data:`frictionride.arithmetic.perturbation` is set: a test's perturbation must
+    reach every routed call."""
+    if arithmetic.perturbation is not None:
+        return _sqrt_moments(np.arange(1, n + 1, dtype=np.float64))
+    with _MOMENTS_LOCK:
+        kept = _MOMENTS.get(n)
+    if kept is None:
+        kept = _sqrt_moments(np.arange(1, n + 1, dtype=np.float64))
+        for part in kept:
+            part.flags.writeable = False
+        with _MOMENTS_LOCK:
+            while len(_MOMENTS) >= _MOMENTS_KEEP:
+                _MOMENTS.pop(next(iter(_MOMENTS)))
+            _MOMENTS[n] = kept
+    return kept
+
+
 def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "trapezoid"):
     """``(c_0, krev)``: the weight of dQ_n and the history weights c_L..c_1 (reversed).
 
@@ -65,8 +93,7 @@ def weights(g: np.ndarray, dt_s: float, history_steps: int, quadrature: str = "t
         hs = np.empty(big_l + 2)
         hs[1:] = g[1 : big_l + 2] / np.sqrt(k)
         hs[0] = 2.0 * hs[1] - hs[2]
-        j = np.arange(1, big_l + 2)  # intervals 1..L+1
-        ll, lr, rr = _sqrt_moments(j.astype(np.float64))
+        ll, lr, rr = _moments_of(big_l + 1)  # intervals 1..L+1
         # interval j has h_{j-1} (left, s = (j-1) dt, dQ_{n-j+1}) and h_j (right, dQ_{n-j})
         # c_m collects interval m as its right end and interval m+1 as its left end
         m = np.arange(1, big_l + 1)
