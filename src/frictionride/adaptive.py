@@ -50,7 +50,16 @@ import pandas as pd
 from . import aggregate
 from .errors import ParameterError
 from .planning import MAX_RUNS, GroupTask, part_of, plan
-from .spec import FRICTION_KEY, SEED_KEY, Adaptive, Block, Round, SweepSpec, column_name
+from .spec import (
+    FRICTION_KEY,
+    SEED_KEY,
+    Adaptive,
+    Block,
+    Round,
+    SweepSpec,
+    clean_number,
+    column_name,
+)
 
 FRICTION = aggregate.FRICTION_AXIS
 SEED = aggregate.SEED_AXIS
@@ -169,10 +178,6 @@ def _runs_at(runs: pd.DataFrame, point) -> pd.DataFrame:
     return runs[mask]
 
 
-def _clean(x: float) -> float:
-    return float(f"{x:.12g}")
-
-
 def _status(sub: pd.DataFrame, point, settings: Adaptive) -> tuple[PointStatus, pd.DataFrame]:
     block = aggregate.full_block(sub)
     row = aggregate.optimum(
@@ -254,7 +259,7 @@ def _decide(sub: pd.DataFrame, point, settings: Adaptive, lo_kn: float, hi_kn: f
         return done("at range edge")
     if s > settings.step_kn * (1.0 + 1e-9):
         mids = [
-            _clean(0.5 * (a + b))
+            clean_number(0.5 * (a + b))
             for a, b in zip(levels[:-1], levels[1:])
             if b - a > settings.step_kn * (1.0 + 1e-9)
         ]
@@ -297,7 +302,7 @@ def _beyond(sub: pd.DataFrame, levels: np.ndarray, side: int, limit: float) -> l
         if old:
             f = old.pop(0)
         elif (f - limit) * side < -1e-9:  # short of the range's end: a step, or to the end
-            f = _clean(f + side * step)
+            f = clean_number(f + side * step)
             f = limit if (f - limit) * side > 0 else f
         else:
             break

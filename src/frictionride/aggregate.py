@@ -392,9 +392,11 @@ def optimum(
         or bootstrap_seed < 0
     ):
         raise ParameterError("bootstrap_seed", bootstrap_seed, "an integer >= 0")
-    if isinstance(confidence, bool) or not isinstance(confidence, (int, float)):
-        raise ParameterError("confidence", confidence, "a number in (0, 1)")
-    if not 0.0 < confidence < 1.0:
+    if (
+        isinstance(confidence, bool)
+        or not isinstance(confidence, (int, float))
+        or not 0.0 < confidence < 1.0
+    ):
         raise ParameterError("confidence", confidence, "a number in (0, 1)")
     names = optimum_columns(metric)
     keys = [a for a in axes if a not in (FRICTION_AXIS, SEED_AXIS)]

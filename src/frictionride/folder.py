@@ -319,7 +319,7 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
         if _spec_file_damaged(spec_file):
             return False  # not trusted, so not compared: prepare_directory sets it aside
         text = spec_file.read_text()
-        if text != spec.to_toml() and not _same_adaptive(text, spec):
+        if text != spec.to_toml() and _recorded_adaptive(text, spec) is None:
             if not overwrite:
                 raise SweepDirectoryError(
                     "--out",
@@ -337,26 +337,26 @@ def check_directory(spec: SweepSpec, directory: Path, overwrite: bool) -> bool:
     return False
 
 
-def _same_adaptive(text: str, spec: SweepSpec) -> bool:
-    """Whether ``text``, a folder's spec, is the adaptive ``spec`` with the rounds it added,
-    its budget (``budget_runs``, ``max_rounds``) aside: a budget only stops a sweep, so a
-    sweep resumed with another one goes on from the same rounds."""
+def _recorded_adaptive(text: str, spec: SweepSpec) -> SweepSpec | None:
+    """``text``, a folder's spec, parsed, if it is the adaptive ``spec`` with the rounds it
+    added, its budget (``budget_runs``, ``max_rounds``) aside: a budget only stops a sweep,
+    so a sweep resumed with another one goes on from the same rounds. Else None."""
     from .spec import parse
 
     if spec.adaptive is None:
-        return False
+        return None
     try:
         recorded = parse(tomllib.loads(text))
     except (ValueError, ParameterError):
-        return False
+        return None
     if recorded.adaptive is None:
-        return False
+        return None
 
     def unbudgeted(s: SweepSpec) -> str:
         settings = dataclasses.replace(s.adaptive, budget_runs=None, max_rounds=1)
         return dataclasses.replace(s, adaptive=settings, rounds=()).to_toml()
 
-    return unbudgeted(recorded) == unbudgeted(spec)
+    return recorded if unbudgeted(recorded) == unbudgeted(spec) else None
 
 
 def recorded_rounds(directory: Path, spec: SweepSpec) -> tuple:
@@ -365,12 +365,8 @@ def recorded_rounds(directory: Path, spec: SweepSpec) -> tuple:
     spec_file = Path(directory) / SPEC_FILE
     if spec.adaptive is None or not spec_file.exists() or _spec_file_damaged(spec_file):
         return ()
-    from .spec import parse
-
-    text = spec_file.read_text(encoding="utf-8")
-    if not _same_adaptive(text, spec):
-        return ()
-    return parse(tomllib.loads(text)).rounds
+    recorded = _recorded_adaptive(spec_file.read_text(encoding="utf-8"), spec)
+    return () if recorded is None else recorded.rounds
 
 
 def write_spec(directory: Path, spec: SweepSpec) -> None:

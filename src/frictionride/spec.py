@@ -107,7 +107,7 @@ def _preset_axis(raw: Any) -> list[str]:
     return _axis_values(PRESET_AXIS, raw)
 
 
-def _clean(x: float) -> float:
+def clean_number(x: float) -> float:
     # grid arithmetic leaves 0.30000000000000004; 12 significant digits is far below any
     # parameter's meaning and keeps the axis values as a user would type them
     return float(f"{x:.12g}")
@@ -156,7 +156,7 @@ def _axis_values(key: str, raw: Any) -> list:
             if step <= 0 or stop < start:
                 raise SpecError(f"axes.{key}", raw, "needs step > 0 and stop >= start")
             n = _capped(key, raw, int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1)
-            values = [_clean(start + i * step) for i in range(n)]
+            values = [clean_number(start + i * step) for i in range(n)]
             if all(isinstance(v, int) for v in (raw["start"], raw["step"])):
                 values = [int(v) for v in values]
         elif fields == {"start", "stop", "num"}:
@@ -167,9 +167,9 @@ def _axis_values(key: str, raw: Any) -> list:
                 raise SpecError(f"axes.{key}.num", num, "must be an integer >= 1")
             _capped(key, raw, num)
             if num == 1:
-                values = [_clean(start)]
+                values = [clean_number(start)]
             else:
-                values = [_clean(start + (stop - start) * i / (num - 1)) for i in range(num)]
+                values = [clean_number(start + (stop - start) * i / (num - 1)) for i in range(num)]
         else:
             raise SpecError(
                 f"axes.{key}",

@@ -292,7 +292,7 @@ def _run_adaptive(
     tasks0 = plan(spec, max_runs)
     replaced = folder.check_directory(spec, directory, overwrite)
     if not replaced:
-        spec = replace(spec, rounds=folder.recorded_rounds(directory, spec.without_rounds()))
+        spec = replace(spec, rounds=folder.recorded_rounds(directory, spec))
     known = list(tasks0)
     for r in spec.rounds:
         known += adaptive.round_tasks(spec, r, max_runs)
@@ -458,6 +458,9 @@ def sweep(
         preflight(tasks_, progress)
         for task, frame in run(tasks_):
             tables[task.group_id] = storage.arrow_table(frame, null_column_types(spec))
+
+    def evaluate(new_round):  # an adaptive round: every run so far, for its decisions
+        compute(tasks if new_round is None else adaptive.round_tasks(spec, new_round, max_runs))
         return runs_frame(tables)
 
     try:
@@ -467,10 +470,7 @@ def sweep(
         else:
             from . import adaptive
 
-            outcome = adaptive.run_rounds(
-                spec,
-                lambda r: compute(tasks if r is None else adaptive.round_tasks(spec, r, max_runs)),
-            )
+            outcome = adaptive.run_rounds(spec, evaluate)
     finally:
         close()
     frame = runs_frame(tables).sort_values(spec.axis_columns).reset_index(drop=True)
