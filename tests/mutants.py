@@ -144,6 +144,14 @@ MUTANTS = [
         why="the vectors' heads take the seventh weight for the eighth (four lanes at a time)",
     ),
     Mutant(
+        "vector_run_lanes_mixed",
+        VECTOR,
+        "                col = builder.add(lane_v, ir.Constant(intp, WIDTH * half))",
+        "                col = builder.add(lane_v, ir.Constant(intp, 0 * half))",
+        ("tests/test_vector.py", "tests/test_vehicles.py"),
+        why="the eight-lane heads read the first four lanes' rows for the second four",
+    ),
+    Mutant(
         "vector_tail_lanes_mixed",
         VECTOR,
         "        ent = builder.load(_at(builder, ent_ary.data, lane_v), align=8)",

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numba.core.errors import TypingError
 
-from frictionride._vector import WIDTH, head_block4, tail_block4
+from frictionride._vector import WIDTH, head_block4, head_run8, tail_block4
 
 
 @numba.njit(cache=False)
@@ -16,6 +16,11 @@ def _heads(h, window, rows, w):
     for row in range(rows):
         for lane in range(0, h.shape[0] - WIDTH + 1, WIDTH):
             head_block4(h, lane, window, row, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7])
+
+
+@numba.njit(cache=False)
+def _head_run(h, lane, window, first, wts, n_blocks):
+    head_run8(h, lane, window, first, wts, n_blocks)
 
 
 @numba.njit(cache=False)
@@ -45,6 +50,28 @@ def test_eight_weights_against_their_rows_lane_by_lane():
             second = ((w[4] * r[4] + w[5] * r[5]) + w[6] * r[6]) + w[7] * r[7]
             expected[lane] += first + second
     _heads(h, window, n_rows, np.array(w))
+    assert h.tobytes() == np.array(expected).tobytes()
+
+
+@pytest.mark.parametrize("lane, first, n_blocks", [(0, 0, 5), (3, 2, 1), (8, 7, 0)])
+def test_a_whole_head_eight_lanes_at_once_lane_by_lane(lane, first, n_blocks):
+    """A head's blocks of eight weights from any first row, into eight lanes from any first
+    lane (the other lanes untouched): each block summed as head_block4 sums it and added in
+    turn, as one lane alone takes them."""
+    rng = np.random.default_rng(10 + lane)
+    n_lanes = 17
+    window = _scaled(rng, (first + 8 * n_blocks + 3, n_lanes))
+    wts = _scaled(rng, 8 * n_blocks + 5)  # weights past the blocks: not this call's
+    h = _scaled(rng, n_lanes)
+    expected = [float(x) for x in h]
+    for ln in range(lane, lane + 8):
+        for b in range(n_blocks):
+            w = [float(x) for x in wts[8 * b : 8 * b + 8]]
+            r = [float(window[first + 8 * b + k, ln]) for k in range(8)]
+            one = ((w[0] * r[0] + w[1] * r[1]) + w[2] * r[2]) + w[3] * r[3]
+            two = ((w[4] * r[4] + w[5] * r[5]) + w[6] * r[6]) + w[7] * r[7]
+            expected[ln] += one + two
+    _head_run(h, lane, window, first, wts, n_blocks)
     assert h.tobytes() == np.array(expected).tobytes()
 
 

@@ -717,15 +717,16 @@ def test_the_coupled_linear_contacts_meet_their_equations_at_every_step(preset):
 def test_a_vehicle_lane_gives_the_same_bits_alone_as_beside_others(preset):
     """The vehicle kernel steps a work item's lanes side by side (their coupled histories
     summed across the lanes): each lane's results are bit for bit those it gives alone, so
-    that no result depends on which runs share its work item. Stick-slip at seven friction
-    levels: four lanes summed in vectors, three one by one, as a lane alone is."""
+    that no result depends on which runs share its work item. Stick-slip at thirteen friction
+    levels: eight lanes summed two vectors at a time, four in one vector, one alone, as a lane
+    alone is."""
     fixed = {"run.speed_kmh": 80.0, "run.distance_m": 30.0}
-    axes = {"static_friction_kn": [0.25 * i for i in range(1, 8)]}
+    axes = {"static_friction_kn": [0.25 * i for i in range(1, 14)]}
     (task,) = sweep.plan(spec_mod.SweepSpec("lanes", preset, fixed, axes))
     group = sweep.prepare_group(task)
-    together = group.run(slice(0, 7))
-    assert len(together) == 7 and sum(s["slip_events"] > 0 for s in together) >= 6
-    for lane in (0, 3, 6):
+    together = group.run(slice(0, 13))
+    assert len(together) == 13 and sum(s["slip_events"] > 0 for s in together) >= 10
+    for lane in (0, 7, 10, 12):
         (alone,) = group.run(slice(lane, lane + 1))
         for key, value in together[lane].items():
             other = alone[key]

@@ -87,6 +87,63 @@ def head_block4(typingctx, h, lane, window, row, w0, w1, w2, w3, w4, w5, w6, w7)
 
 
 @intrinsic
+def head_run8(typingctx, h, lane, window, first, wts, n_blocks):
+    """h[lane : lane + 8] += the head's first 8 n_blocks weights wts[:8 n_blocks] against the
+    rows window[first :, lane : lane + 8], eight weights at a time, each eight summed as
+    :func:`head_block4` sums them and added to h in turn: eight lanes (two vectors) at once,
+    each weight loaded and broadcast once for both, the sums kept in registers across the
+    blocks. Every lane gets the bits of :func:`head_block4` called block after block
+    (h, wts: 1-d; window: 2-d [row, lane]; all C-contiguous float64)."""
+    _c_array(h, 1, "h")
+    _c_array(wts, 1, "wts")
+    _c_array(window, 2, "window")
+    for name, ty in (("lane", lane), ("first", first), ("n_blocks", n_blocks)):
+        if not isinstance(ty, types.Integer):
+            raise TypingError(f"{name} is an integer, not {ty}")
+    sig = types.void(h, types.intp, window, types.intp, wts, types.intp)
+
+    def codegen(context, builder, sig, args):
+        h_ary = context.make_array(sig.args[0])(context, builder, args[0])
+        w_ary = context.make_array(sig.args[2])(context, builder, args[2])
+        wt_ary = context.make_array(sig.args[4])(context, builder, args[4])
+        lane_v, first_v, n_v = args[1], args[3], args[5]
+        intp = lane_v.type
+        n_lanes = builder.extract_value(w_ary.shape, 1)
+        four = ir.Constant(intp, WIDTH)
+        h_at = [
+            _at(builder, h_ary.data, lane_v),
+            _at(builder, h_ary.data, builder.add(lane_v, four)),
+        ]
+        acc = [cgutils.alloca_once_value(builder, builder.load(at, align=8)) for at in h_at]
+        with cgutils.for_range(builder, n_v, intp=intp) as loop:
+            m = builder.mul(loop.index, ir.Constant(intp, 8))
+            w = [
+                _splat(
+                    builder,
+                    builder.load(builder.gep(wt_ary.data, [builder.add(m, ir.Constant(intp, k))])),
+                )
+                for k in range(8)
+            ]
+            for half in range(2):
+                col = builder.add(lane_v, ir.Constant(intp, WIDTH * half))
+                p = []
+                for k in range(8):
+                    r = builder.add(builder.add(first_v, m), ir.Constant(intp, k))
+                    at = _at(builder, w_ary.data, builder.add(builder.mul(r, n_lanes), col))
+                    p.append(builder.fmul(w[k], builder.load(at, align=8)))
+                one = builder.fadd(builder.fadd(builder.fadd(p[0], p[1]), p[2]), p[3])
+                two = builder.fadd(builder.fadd(builder.fadd(p[4], p[5]), p[6]), p[7])
+                builder.store(
+                    builder.fadd(builder.load(acc[half]), builder.fadd(one, two)), acc[half]
+                )
+        for half in range(2):
+            builder.store(builder.load(acc[half]), h_at[half], align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
 def tail_block4(typingctx, h, lane, t_re, t_im, p, poles, residues, n_terms, entry):
     """The recursive tail of pair p's convolution, lanes lane .. lane + 3 at once: for k in
     0 .. n_terms - 1, with z = poles[p, k], c = residues[p, k] and the terms a = t_re + i
@@ -144,4 +201,4 @@ def tail_block4(typingctx, h, lane, t_re, t_im, p, poles, residues, n_terms, ent
     return sig, codegen
 
 
-__all__ = ["WIDTH", "head_block4", "tail_block4"]
+__all__ = ["WIDTH", "head_block4", "head_run8", "tail_block4"]
