@@ -146,8 +146,8 @@ MUTANTS = [
     Mutant(
         "vector_run_lanes_mixed",
         VECTOR,
-        "                col = builder.add(lane_v, ir.Constant(intp, WIDTH * half))",
-        "                col = builder.add(lane_v, ir.Constant(intp, 0 * half))",
+        "        cols = [builder.add(lane_v, ir.Constant(intp, WIDTH * half)) for half in range(2)]",
+        "        cols = [builder.add(lane_v, ir.Constant(intp, 0 * half)) for half in range(2)]",
         ("tests/test_vector.py", "tests/test_vehicles.py"),
         why="the eight-lane heads read the first four lanes' rows for the second four",
     ),

@@ -44,6 +44,14 @@ def _splat(builder, x):
     )
 
 
+def _eight_sum(builder, p):
+    """(((p0 + p1) + p2) + p3) + (((p4 + p5) + p6) + p7): the one order in which a block of
+    eight weights' products is summed (:func:`head_block4`, :func:`head_run8`)."""
+    first = builder.fadd(builder.fadd(builder.fadd(p[0], p[1]), p[2]), p[3])
+    second = builder.fadd(builder.fadd(builder.fadd(p[4], p[5]), p[6]), p[7])
+    return builder.fadd(first, second)
+
+
 def _at(builder, data, index):
     """A vector pointer to the four doubles from data[index]."""
     return builder.bitcast(builder.gep(data, [index]), _vector_type().as_pointer())
@@ -76,10 +84,8 @@ def head_block4(typingctx, h, lane, window, row, w0, w1, w2, w3, w4, w5, w6, w7)
             return builder.load(at, align=8)
 
         p = [builder.fmul(_splat(builder, args[4 + k]), row_of(k)) for k in range(8)]
-        first = builder.fadd(builder.fadd(builder.fadd(p[0], p[1]), p[2]), p[3])
-        second = builder.fadd(builder.fadd(builder.fadd(p[4], p[5]), p[6]), p[7])
         at = _at(builder, h_ary.data, lane_v)
-        total = builder.fadd(builder.load(at, align=8), builder.fadd(first, second))
+        total = builder.fadd(builder.load(at, align=8), _eight_sum(builder, p))
         builder.store(total, at, align=8)
         return context.get_dummy_value()
 
@@ -109,11 +115,8 @@ def head_run8(typingctx, h, lane, window, first, wts, n_blocks):
         lane_v, first_v, n_v = args[1], args[3], args[5]
         intp = lane_v.type
         n_lanes = builder.extract_value(w_ary.shape, 1)
-        four = ir.Constant(intp, WIDTH)
-        h_at = [
-            _at(builder, h_ary.data, lane_v),
-            _at(builder, h_ary.data, builder.add(lane_v, four)),
-        ]
+        cols = [builder.add(lane_v, ir.Constant(intp, WIDTH * half)) for half in range(2)]
+        h_at = [_at(builder, h_ary.data, col) for col in cols]
         acc = [cgutils.alloca_once_value(builder, builder.load(at, align=8)) for at in h_at]
         with cgutils.for_range(builder, n_v, intp=intp) as loop:
             m = builder.mul(loop.index, ir.Constant(intp, 8))
@@ -125,17 +128,13 @@ def head_run8(typingctx, h, lane, window, first, wts, n_blocks):
                 for k in range(8)
             ]
             for half in range(2):
-                col = builder.add(lane_v, ir.Constant(intp, WIDTH * half))
                 p = []
                 for k in range(8):
                     r = builder.add(builder.add(first_v, m), ir.Constant(intp, k))
-                    at = _at(builder, w_ary.data, builder.add(builder.mul(r, n_lanes), col))
+                    at = _at(builder, w_ary.data, builder.add(builder.mul(r, n_lanes), cols[half]))
                     p.append(builder.fmul(w[k], builder.load(at, align=8)))
-                one = builder.fadd(builder.fadd(builder.fadd(p[0], p[1]), p[2]), p[3])
-                two = builder.fadd(builder.fadd(builder.fadd(p[4], p[5]), p[6]), p[7])
-                builder.store(
-                    builder.fadd(builder.load(acc[half]), builder.fadd(one, two)), acc[half]
-                )
+                block = _eight_sum(builder, p)
+                builder.store(builder.fadd(builder.load(acc[half]), block), acc[half])
         for half in range(2):
             builder.store(builder.load(acc[half]), h_at[half], align=8)
         return context.get_dummy_value()

@@ -1402,6 +1402,7 @@ def _vehicle_history(track, history, slot):
     ring, t_re, t_im, hist = history
     n_lanes = hist.shape[1]
     n_vec = n_lanes - n_lanes % VECTOR_WIDTH  # the lanes the vectors take, four at a time
+    n_eight = n_lanes - n_lanes % 8  # the lanes whose heads go eight at a time
     n_ring = ring.shape[1] // 2
     hist[:, :] = 0.0
     for p in range(pair_i.shape[0]):
@@ -1432,8 +1433,7 @@ def _vehicle_history(track, history, slot):
             h[lane] = hv
         n_blocks = n_own // 8
         wts = heads[p]
-        n_eight = n_lanes - n_lanes % 8  # the lanes taken eight at a time, the whole head
-        for lane in range(0, n_eight, 8):
+        for lane in range(0, n_eight, 8):  # the whole head
             head_run8(h, lane, window, first, wts, n_blocks)
         for ib in range(n_blocks if n_eight < n_lanes else 0):
             m = 8 * ib
