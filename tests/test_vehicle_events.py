@@ -27,8 +27,10 @@ from frictionride.parameters import resolve
 # --------------------------------------------------------------------------------------------
 # 1. convergence through stick and slip
 
-#: halving steps from twice the paper's
-LADDER_S = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
+#: halving steps from four times the paper's: the three finest are the steps of the
+#: event-driven reference's tests below (section 4), whose cross functions at 80 km/h the
+#: session's cache then holds; docs/theory/vehicles.md's table goes on to 6.25e-6 s
+LADDER_S = (2e-4, 1e-4, 5e-5, 2.5e-5)
 FRICTION_KN = (1.0, 1.5, 2.5)
 
 

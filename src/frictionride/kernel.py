@@ -44,13 +44,13 @@ Friction laws (``vehicle.friction_law``) and contact laws (``contact.law``):
   wheel falls, the beam vibrates on through its history); the contact equation is solved
   by Newton (:func:`_contact`), and each loss and re-contact is located inside its step.
 
-A step is :func:`_predict`, the step of the constant and Lenoir laws with linear contact
-as if nothing switched (branch-free, so that LLVM vectorises it across lanes), and, only for
-the lanes where it reports a switch or that take the Stribeck law or Hertzian contact,
-:func:`_advance`: the prediction for the lane's laws (:func:`_predict`, or
-:func:`_predict_general` with the law functions above), then the switch (:func:`_switch_point`,
+A step is :func:`_predict`, the step as if nothing switched, taken for every lane under the
+constant and Lenoir laws with linear contact (its laws' branches folded away, branch-free,
+so that LLVM vectorises it across lanes), and, only for the lanes where it reports a switch
+or that take the Stribeck law or Hertzian contact, :func:`_advance`: the same
+:func:`_predict` under the lane's own laws, then the switch (:func:`_switch_point`,
 :func:`_after_switch`, :func:`_split_trapezoid`). These functions are the only statement of
-the model's equations in the package.
+the eighth's equations in the package.
 """
 
 from __future__ import annotations
@@ -169,93 +169,6 @@ def _limits(fs, fk, ls, lk, zr):
 
 
 @kernel(inline=True)
-def _predict(
-    zg,
-    vg,
-    ag,
-    zr,
-    vr,
-    ar,
-    s,
-    hist,
-    rn,
-    ko,
-    co,
-    fs,
-    fk,
-    kh,
-    dt,
-    cw,
-    inv_mtot,
-    inv_mu,
-    inv_denom,
-    inv_damp,
-    friction,
-    ls,
-    lk,
-):
-    """One step of one oscillator as if it neither sticks nor slips anew, under the constant
-    or the Lenoir friction law and linear contact (arguments as for :func:`_advance`,
-    without q_prev and the other laws').
-
-    Branch-free (stick and slip selected by s^2), so that a loop over lanes vectorises.
-    ``event`` is 1.0 where the step switches (stick -> slip or slip -> stick) and its result
-    must be replaced by :func:`_advance`'s; vr_s, ar_s are the slip prediction, which the
-    switch starts from.
-    """
-    slip = s * s  # 1.0 in slip, 0.0 in stick
-    zg_n = _verlet_position(zg, vg, ag, dt)
-    zr_n = _verlet_position(zr, vr, ar, dt)  # vr = ar = 0 in stick
-    q = _linear_contact(_contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom)
-    p1 = cw * q
-    fs, fk = _limits(fs, fk, ls, lk, zr_n)  # Fs and Fk themselves but under Lenoir
-    vr_s = (
-        vr + 0.5 * dt * (ar + _relative_acceleration(ko, zr_n, co, 0.0, s * fk, p1, inv_mu))
-    ) * inv_damp
-    ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * fk, p1, inv_mu)
-    f_req = _required_friction(ko, zr_n, p1)
-    ev_stick = np.float64(_exceeds(f_req, fs))
-    ev_slip = friction * np.float64(s * vr_s <= 0.0)
-    event = (1.0 - slip) * ev_stick + slip * ev_slip
-    vr_n = slip * vr_s
-    ar_n = slip * ar_s
-    ff = (1.0 - slip) * f_req - s * fk
-    ag_n = -q * inv_mtot
-    vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
-    return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s
-
-
-@kernel(inline=True)
-def _predict_lane(x, w, rn, dt):
-    """:func:`_predict` of lane ``w`` of the work array ``x``, its arguments read from it."""
-    return _predict(
-        x[ZG, w],
-        x[VG, w],
-        x[AG, w],
-        x[ZR, w],
-        x[VR, w],
-        x[AR, w],
-        x[SS, w],
-        x[HIST, w],
-        rn,
-        x[KO, w],
-        x[CO, w],
-        x[FS, w],
-        x[FK, w],
-        x[KH, w],
-        dt,
-        x[CW, w],
-        x[IMT, w],
-        x[IMU, w],
-        x[IDEN, w],
-        x[IDAMP, w],
-        x[FRIC, w],
-        x[LS, w],
-        x[LK, w],
-    )
-
-
-@kernel(inline=True)
 def _kinetic(fs_z, fk_z, speed, law, vs, dex):
     """Kinetic friction force (N) at sliding speed ``speed`` = |v_rel| >= 0 (m/s) and its
     derivative in the speed (N s/m). Stribeck: Fk + (Fs - Fk) e, e = exp(-(speed/vs)^dex),
@@ -357,44 +270,68 @@ def _contact(e, kh, inv_denom, hertz, ch, d0, q0, c0):
 
 
 @kernel(inline=True)
-def _predict_general(x, w, rn, dt, c0):
-    """:func:`_predict` for any friction and contact law, lane ``w`` of the work array ``x``
-    (scalar); also returns the total compression (:func:`_contact`) and whether the
-    Newton solves of the contact and of the slip velocity missed (1.0) or settled."""
+def _predict(x, w, rn, dt, c0, general):
+    """One step of lane ``w`` of the work array ``x`` as if it neither sticks nor slips anew.
+
+    ``general`` False (a constant of the caller's code): the constant or the Lenoir friction
+    law and linear contact, whatever the lane's laws; the laws' branches then fold away and
+    the step is branch-free (stick and slip selected by s^2), so that a loop over the lanes
+    vectorises. True: the lane's own laws, Stribeck's slip velocity and Hertz's contact
+    solved by Newton (:func:`_slip_velocity`, :func:`_contact`), the slip velocity only in
+    slip. Returns the state at step n, dQ_n and Ff_n; ``event``, 1.0 where the step
+    switches (stick -> slip or slip -> stick) and must be taken again by :func:`_advance`;
+    vr_s, ar_s, the slip prediction the switch starts from; the contact's total compression
+    (:func:`_contact`); and whether the Newton solves of the slip velocity and of the
+    contact missed (1.0) or settled."""
     zg, vg, ag, zr, vr, ar, s = x[ZG, w], x[VG, w], x[AG, w], x[ZR, w], x[VR, w], x[AR, w], x[SS, w]
-    hist, ko, co, fs, fk, kh = x[HIST, w], x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w]
-    cw, inv_mtot, inv_mu = x[CW, w], x[IMT, w], x[IMU, w]
-    inv_denom, inv_damp, friction = x[IDEN, w], x[IDAMP, w], x[FRIC, w]
-    ls, lk, law, vs, dex = x[LS, w], x[LK, w], x[LAWC, w], x[VS, w], x[DEX, w]
-    hertz, ch, d0, q0 = x[HZ, w], x[CH, w], x[D0, w], x[Q0, w]
-    slip = s * s
+    ko, co, fs, fk, kh, cw = x[KO, w], x[CO, w], x[FS, w], x[FK, w], x[KH, w], x[CW, w]
+    inv_mu, inv_damp, friction, ls, lk = x[IMU, w], x[IDAMP, w], x[FRIC, w], x[LS, w], x[LK, w]
+    law = x[LAWC, w] if general else CONSTANT
+    hertz = x[HZ, w] if general else 0.0
+    slip = s * s  # 1.0 in slip, 0.0 in stick
     zg_n = _verlet_position(zg, vg, ag, dt)
-    zr_n = _verlet_position(zr, vr, ar, dt)
+    zr_n = _verlet_position(zr, vr, ar, dt)  # vr = ar = 0 in stick
     q, gap, miss_c = _contact(
-        _contact_excess(zg_n, cw, zr_n, hist, rn), kh, inv_denom, hertz, ch, d0, q0, c0
+        _contact_excess(zg_n, cw, zr_n, x[HIST, w], rn),
+        kh,
+        x[IDEN, w],
+        hertz,
+        x[CH, w],
+        x[D0, w],
+        x[Q0, w],
+        c0,
     )
     p1 = cw * q
-    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)
-    vr_s = 0.0
-    ar_s = 0.0
-    f_kin = fk_z
-    miss_v = 0.0
-    if slip != 0.0:
+    fs_z, fk_z = _limits(fs, fk, ls, lk, zr_n)  # Fs and Fk themselves but under Lenoir
+    vr_s, f_kin, miss_v = 0.0, fk_z, 0.0
+    if slip != 0.0 or not general:
         vr_s, f_kin, miss_v = _slip_velocity(
-            vr, ar, dt, zr_n, s, p1, ko, co, fs_z, fk_z, law, vs, dex, inv_mu, inv_damp, True
+            vr,
+            ar,
+            dt,
+            zr_n,
+            s,
+            p1,
+            ko,
+            co,
+            fs_z,
+            fk_z,
+            law,
+            x[VS, w],
+            x[DEX, w],
+            inv_mu,
+            inv_damp,
+            True,
         )
-        ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * f_kin, p1, inv_mu)
+    ar_s = _relative_acceleration(ko, zr_n, co, vr_s, s * f_kin, p1, inv_mu)
     f_req = _required_friction(ko, zr_n, p1)
-    event = 0.0
-    if slip == 0.0:
-        if _exceeds(f_req, fs_z):
-            event = 1.0
-    elif friction != 0.0 and s * vr_s <= 0.0:
-        event = 1.0
+    ev_stick = np.float64(_exceeds(f_req, fs_z))
+    ev_slip = friction * np.float64(s * vr_s <= 0.0)
+    event = (1.0 - slip) * ev_stick + slip * ev_slip
     vr_n = slip * vr_s
     ar_n = slip * ar_s
     ff = (1.0 - slip) * f_req - s * f_kin
-    ag_n = -q * inv_mtot
+    ag_n = -q * x[IMT, w]
     vg_n = _trapezoid_velocity(vg, ag, ag_n, dt)
     return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, vr_s, ar_s, gap, miss_v, miss_c
 
@@ -514,15 +451,9 @@ def _advance(x, w, rn, dt, c0):
     compression (m; Hertz only, else 0), and whether a Newton solve of the slip velocity,
     or of the contact, missed in the step (1.0) or settled.
     """
-    if x[GEN, w] != 0.0:
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s, gap, miss_v, miss_c = (
-            _predict_general(x, w, rn, dt, c0)
-        )
-    else:
-        miss_v = 0.0
-        miss_c = 0.0
-        gap = 0.0
-        zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s = _predict_lane(x, w, rn, dt)
+    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, ar_s, gap, miss_v, miss_c = _predict(
+        x, w, rn, dt, c0, x[GEN, w] != 0.0
+    )
     if event == 0.0:
         return zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, x[SS, w], q, ff, 0.0, gap, miss_v, miss_c
     u, ar_before, h, a_start, zr_n, s = _switch_point(x, w, ar_s, q, dt)
@@ -1054,6 +985,86 @@ def _record(series, x, n, c0):
     series[STICK, n] = 1.0 if x[SS, 0] == 0.0 else 0.0
 
 
+@kernel(inline=True)
+def _chunk_start(
+    x, acc, lin, series, r0, v0, zr0, first, n_lead, n_lanes, n_w, n_full, ac_out, stick_out, dq_out
+):
+    """A chunk's sample 0, at rest (a = 0 and dQ = 0: the work array's step rows are still
+    zero), into the outputs where they hold it (``first`` 0), lane 0's series where they are
+    recorded, and the section's sums where it starts there (``n_lead`` 0)."""
+    if first == 0:
+        for w in range(n_lanes):
+            ac_out[w, 0] = 0.0
+            stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
+            dq_out[w, 0] = 0.0
+    if series.shape[1] > 0:
+        _record_start(series, x, r0, v0, zr0)
+    if n_lead == 0:
+        _section_step(acc, lin, x, n_w, 0, n_full)
+
+
+@kernel(nrt=False)
+def _chunk_switches(x, n_lanes, rn, dt, c0, n, n_lead, a2_sum, lost, counts_out):
+    """Step n again for the lanes whose prediction switches (or that take the scalar step
+    every time): :func:`_advance`, its unsettled solves counted, its switch and its split
+    trapezoid, its loss of contact counted where the section holds step n."""
+    for w in range(n_lanes):
+        if x[EV, w] != 0.0:
+            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap, miss_v, miss_c = _advance(
+                x, w, rn, dt, c0
+            )
+            if miss_v != 0.0:
+                _count_unsettled(counts_out, w, 0, n)
+            if miss_c != 0.0:
+                _count_unsettled(counts_out, w, 1, n)
+            _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
+            if n > n_lead:
+                # a stick -> slip transition between two samples of the section
+                if x[SS, w] == 0.0 and s_n != 0.0:
+                    x[A_SLIP, w] += 1.0  # the running sums' row
+                a2_sum[w] += a2
+                if x[HZ, w] != 0.0:
+                    count_loss(lost, w, x[GAP, w], gap)
+            x[SS, w] = s_n
+            x[GAP, w] = gap
+
+
+@kernel(inline=True)
+def _chunk_commit(x, ring, n_w, n_lanes, n_ring, slot):
+    """Step n becomes the state, and its dQ enters the history's ring (both its slots)."""
+    for w in range(n_w):
+        x[ZG, w] = x[NZG, w]
+        x[VG, w] = x[NVG, w]
+        x[AG, w] = x[NAG, w]
+        x[ZR, w] = x[NZR, w]
+        x[VR, w] = x[NVR, w]
+        x[AR, w] = x[NAR, w]
+    for w in range(n_lanes):
+        if PER_LANE_SUMS:
+            ring[w, slot] = x[NQ, w]
+            ring[w, slot + n_ring] = x[NQ, w]
+        else:
+            ring[slot, w] = x[NQ, w]
+            ring[slot + n_ring, w] = x[NQ, w]
+
+
+@kernel(inline=True)
+def _chunk_outputs(x, acc, lin, n, first, n_lead, n_w, n_lanes, n_full, ac_out, stick_out, dq_out):
+    """Step n into the outputs where they hold it, and into the section's sums where the
+    section holds it (else only its car body acceleration, for the filter)."""
+    if n >= first:
+        i = n - first
+        for w in range(n_lanes):
+            ac_out[w, i] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
+            stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
+            dq_out[w, i] = x[NQ, w]
+    if n >= n_lead:
+        _section_step(acc, lin, x, n_w, n - n_lead, n_full)
+    else:
+        for w in range(n_w):
+            acc[A_AC, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
+
+
 @kernel
 def _run_chunk(
     head,
@@ -1089,29 +1100,34 @@ def _run_chunk(
     ring, terms, coef, tail, n_terms = _chunk_history(poles, residues, n_lanes, n_head)
     n_ring = n_head + 1
     first = n_steps + 1 - ac_out.shape[1]  # the first step the outputs hold
-    if first == 0:
-        for w in range(n_lanes):
-            ac_out[w, 0] = 0.0
-            stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
-            dq_out[w, 0] = 0.0
-    if record:
-        _record_start(series, x, r[0], v0, zr0)
     a2_sum = np.zeros(n_lanes)
     lost = np.zeros((n_lanes, 3))
     # the section's running sums (STATS_FIELDS) and the anti-alias filter's outputs under
     # way (a row for each output the current sample can reach, and one to spare; nothing
     # reaches them from before the run: the filter's zero padding)
-    n_section = n_steps + 1 - n_lead
-    n_full = (n_section // 4) * 4
+    n_full = ((n_steps + 1 - n_lead) // 4) * 4
     acc = x  # the running sums' rows (A_*) are the work array's
     lin = np.zeros((LANE_WIDTH, 3))
-    half = fir.shape[0] // 2
     n_dec = dec_out.shape[1]
-    n_pend, phase, k_hi, row_hi = _filter_start(half, down)
+    n_pend, phase, k_hi, row_hi = _filter_start(fir.shape[0] // 2, down)
     pend = np.zeros((n_pend, LANE_WIDTH))
-    # sample 0: at rest, a = 0 and dQ = 0 (the work array's step rows are still zero)
-    if n_lead == 0:
-        _section_step(acc, lin, x, n_w, 0, n_full)
+    _chunk_start(
+        x,
+        acc,
+        lin,
+        series,
+        r[0],
+        v0,
+        zr0,
+        first,
+        n_lead,
+        n_lanes,
+        n_w,
+        n_full,
+        ac_out,
+        stick_out,
+        dq_out,
+    )
     if n_dec > 0:
         _filter_sample(
             pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
@@ -1129,58 +1145,20 @@ def _run_chunk(
         rn = r[n]
         for w in range(n_w):
             x[QP, w] = x[NQ, w]
-            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _ = _predict_lane(x, w, rn, dt)
+            zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff, event, _, _, _, _, _ = _predict(
+                x, w, rn, dt, c0, False
+            )
             _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
             x[EV, w] = event + x[GEN, w]  # the other laws take the scalar step every time
         events = 0.0
         for w in range(n_lanes):  # padding lanes are never corrected: nobody reads them
             events += x[EV, w]
         if events > 0.0:
-            for w in range(n_lanes):
-                if x[EV, w] != 0.0:
-                    zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, s_n, q, ff, a2, gap, miss_v, miss_c = (
-                        _advance(x, w, rn, dt, c0)
-                    )
-                    if miss_v != 0.0:
-                        _count_unsettled(counts_out, w, 0, n)
-                    if miss_c != 0.0:
-                        _count_unsettled(counts_out, w, 1, n)
-                    _put_step(x, w, zg_n, vg_n, ag_n, zr_n, vr_n, ar_n, q, ff)
-                    if n > n_lead:
-                        # a stick -> slip transition between two samples of the section
-                        if x[SS, w] == 0.0 and s_n != 0.0:
-                            acc[A_SLIP, w] += 1.0
-                        a2_sum[w] += a2
-                        if x[HZ, w] != 0.0:
-                            count_loss(lost, w, x[GAP, w], gap)
-                    x[SS, w] = s_n
-                    x[GAP, w] = gap
-        for w in range(n_w):
-            x[ZG, w] = x[NZG, w]
-            x[VG, w] = x[NVG, w]
-            x[AG, w] = x[NAG, w]
-            x[ZR, w] = x[NZR, w]
-            x[VR, w] = x[NVR, w]
-            x[AR, w] = x[NAR, w]
-        for w in range(n_lanes):
-            if PER_LANE_SUMS:
-                ring[w, slot] = x[NQ, w]
-                ring[w, slot + n_ring] = x[NQ, w]
-            else:
-                ring[slot, w] = x[NQ, w]
-                ring[slot + n_ring, w] = x[NQ, w]
-
-        if n >= first:
-            i = n - first
-            for w in range(n_lanes):
-                ac_out[w, i] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
-                stick_out[w, i] = 1 if x[SS, w] == 0.0 else 0
-                dq_out[w, i] = x[NQ, w]
-        if n >= n_lead:
-            _section_step(acc, lin, x, n_w, n - n_lead, n_full)
-        else:
-            for w in range(n_w):
-                acc[A_AC, w] = _carbody_acceleration(x[AG, w], x[CC, w], x[AR, w])
+            _chunk_switches(x, n_lanes, rn, dt, c0, n, n_lead, a2_sum, lost, counts_out)
+        _chunk_commit(x, ring, n_w, n_lanes, n_ring, slot)
+        _chunk_outputs(
+            x, acc, lin, n, first, n_lead, n_w, n_lanes, n_full, ac_out, stick_out, dq_out
+        )
         if n_dec > 0:
             phase, k_hi, row_hi = _filter_next(phase, k_hi, row_hi, down, n_pend)
             _filter_sample(
@@ -1191,7 +1169,7 @@ def _run_chunk(
     _filter_tail(
         pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n_steps
     )
-    _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
+    _section_stats_out(acc, lin, n_steps + 1 - n_lead - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
         for j in range(3):
