@@ -987,17 +987,32 @@ def _record(series, x, n, c0):
 
 @kernel(inline=True)
 def _chunk_start(
-    x, acc, lin, series, r0, v0, zr0, first, n_lead, n_lanes, n_w, n_full, ac_out, stick_out, dq_out
+    x,
+    acc,
+    lin,
+    series,
+    record,
+    r0,
+    v0,
+    zr0,
+    first,
+    n_lead,
+    n_lanes,
+    n_w,
+    n_full,
+    ac_out,
+    stick_out,
+    dq_out,
 ):
     """A chunk's sample 0, at rest (a = 0 and dQ = 0: the work array's step rows are still
     zero), into the outputs where they hold it (``first`` 0), lane 0's series where they are
-    recorded, and the section's sums where it starts there (``n_lead`` 0)."""
+    recorded (``record``), and the section's sums where it starts there (``n_lead`` 0)."""
     if first == 0:
         for w in range(n_lanes):
             ac_out[w, 0] = 0.0
             stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
             dq_out[w, 0] = 0.0
-    if series.shape[1] > 0:
+    if record:
         _record_start(series, x, r0, v0, zr0)
     if n_lead == 0:
         _section_step(acc, lin, x, n_w, 0, n_full)
@@ -1105,7 +1120,8 @@ def _run_chunk(
     # the section's running sums (STATS_FIELDS) and the anti-alias filter's outputs under
     # way (a row for each output the current sample can reach, and one to spare; nothing
     # reaches them from before the run: the filter's zero padding)
-    n_full = ((n_steps + 1 - n_lead) // 4) * 4
+    n_section = n_steps + 1 - n_lead
+    n_full = (n_section // 4) * 4
     acc = x  # the running sums' rows (A_*) are the work array's
     lin = np.zeros((LANE_WIDTH, 3))
     n_dec = dec_out.shape[1]
@@ -1116,6 +1132,7 @@ def _run_chunk(
         acc,
         lin,
         series,
+        record,
         r[0],
         v0,
         zr0,
@@ -1169,7 +1186,7 @@ def _run_chunk(
     _filter_tail(
         pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n_steps
     )
-    _section_stats_out(acc, lin, n_steps + 1 - n_lead - n_full, stats_out, n_lanes)
+    _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
     for w in range(n_lanes):
         a2_out[w] = a2_sum[w]
         for j in range(3):
