@@ -314,3 +314,70 @@ def test_the_small_solver_is_the_elimination_bit_for_bit(n):
         kernel._solve_small(a.copy(), got, n)
         assert got.tobytes() == _eliminate(a, b).tobytes()
         np.testing.assert_allclose(got, np.linalg.solve(a, b), rtol=1e-8 * np.linalg.cond(a))
+
+
+def _factor_blocks(wk, n, m, nc, lane):
+    """The stuck set's factors of one lane, read back from the prediction's work array."""
+    blocks = {}
+    for name, k in (("sel", kernel.P_SEL), ("g", kernel.P_G), ("lower", kernel.P_L),
+                    ("upper", kernel.P_U), ("place", kernel.P_PLACE)):  # fmt: skip
+        first = kernel._prow.py_func(k, n, m, nc)
+        rows = first + np.arange(m * m)
+        blocks[name] = wk[rows * kernel.ROW_LANES + lane].reshape(m, m)
+    return blocks
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_the_stuck_factors_give_the_small_solvers_bits(m):
+    """kernel._stuck_factors, the factors by which the vehicle step's prediction across the
+    lanes holds the stuck elements: applied as it applies them (each row's right side in the
+    pivots' order, the multipliers, back substitution, the forces' places) they give, bit for
+    bit, the forces the elimination written out in plain Python gives for the stuck rows'
+    system, Sum_f W[e, f] phi_f = base_e for stuck e with the slipping phi_f given; every
+    slipping element's place is empty. Matrices over five binades that need pivots, every
+    stuck set of m elements."""
+    rng = np.random.default_rng(70 + m)
+    n, nc, lane = 3, 2, 5
+    shape = ((0,) * n, (0,) * m, (0,) * nc, (0,))
+    rows = kernel.predict_rows(n, m, nc)
+    small = np.zeros((m, 2 * m))
+    order = np.zeros(2 * m, dtype=np.int64)
+    for pattern in range(2**m):
+        stuck = [(pattern >> e) & 1 == 1 for e in range(m)]
+        for _ in range(10):
+            g = rng.standard_normal((m, m)) * 10.0 ** rng.integers(-2, 3, (m, m))
+            s = np.where(stuck, 0.0, rng.choice([-1.0, 1.0], m))
+            base = rng.standard_normal(m)
+            slip = s * rng.random(m) * 1e3  # the slipping forces (0 where stuck)
+            wk = np.full(rows * kernel.ROW_LANES, np.nan)
+            kernel._stuck_factors(shape, wk, lane, g, s, True, small, order)
+            f = _factor_blocks(wk, n, m, nc, lane)
+            b = [0.0] * m
+            for k in range(m):
+                acc = 0.0
+                for e in range(m):
+                    acc += f["sel"][k, e] * base[e]
+                for e in range(m):
+                    acc -= f["g"][k, e] * slip[e]
+                b[k] = acc
+            for c in range(m):
+                for r in range(c + 1, m):
+                    b[r] -= f["lower"][r, c] * b[c]
+            for c in range(m - 1, -1, -1):
+                acc = b[c]
+                for cc in range(c + 1, m):
+                    acc -= f["upper"][c, cc] * b[cc]
+                b[c] = acc / f["upper"][c, c]
+            got = np.array([sum(f["place"][e, k] * b[k] for k in range(m)) for e in range(m)])
+            held = [e for e in range(m) if stuck[e]]
+            if held:
+                rhs = []
+                for e in held:
+                    acc = base[e]
+                    for j in range(m):
+                        if not stuck[j]:
+                            acc -= g[e, j] * slip[j]
+                    rhs.append(acc)
+                want = _eliminate(g[np.ix_(held, held)], rhs)
+                assert got[held].tobytes() == want.tobytes()
+            assert not np.any(f["place"][[e for e in range(m) if not stuck[e]]])

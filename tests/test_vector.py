@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from numba.core.errors import TypingError
 
-from frictionride._vector import WIDTH, head_block4, head_run8, tail_block4
+from frictionride import _vector as vec
+from frictionride._vector import ROW_LANES, WIDTH, head_block4, head_run8, tail_block4
 
 
 @numba.njit(cache=False)
@@ -108,3 +109,74 @@ def test_arrays_the_vectors_cannot_read_are_refused_when_compiled():
     window = np.zeros((20, 16))[:, ::2]
     with pytest.raises(TypingError, match="window: a C-contiguous 2-d float64 array"):
         _heads(np.zeros(8), window, 1, np.zeros(8))
+
+
+@numba.njit(cache=False)
+def _row_ops(wk, h):
+    """Every row operation once, on rows 0-9 into rows 10-27 (the order of _ROW_CASES)."""
+    vec.row_axpy(wk, 10, 0, 1, h)
+    vec.row_verlet(wk, 11, 0, 1, 2, h, 0.5 * h * h)
+    vec.row_trapezoid(wk, 12, 0, 1, 2, h)
+    vec.row_sub2(wk, 13, 0, 1, 2)
+    vec.row_mul(wk, 14, 0, 1)
+    vec.row_mul3(wk, 15, 0, 1, 2)
+    vec.row_dot2(wk, 16, 0, 1, 2, 3)
+    vec.row_div(wk, 17, 0, 1)
+    vec.row_one_minus(wk, 18, 0)
+    vec.row_limit(wk, 19, 0, 1, 2)
+    vec.row_select(wk, 20, 3, 0, 1)
+    vec.row_madd(wk, 21, -1, 0, 2, 1, 2, 4)  # rows 0, 2, 4, 6 against 1, 3, 5, 7
+    vec.row_madd(wk, 22, 9, 0, 1, 4, 1, 3)
+    vec.row_msub(wk, 23, 9, 0, 2, 1, 2, 4)
+    vec.row_msub(wk, 24, -1, 7, 1, 8, 1, 0)  # no terms: 0
+    wk[25 * 8 : 26 * 8] = wk[9 * 8 : 10 * 8]
+    vec.row_switch_flag(wk, 25, 25, 0, 1, 2, 3, 4, 5)
+
+
+def _row_cases(r, h):
+    """The row operations, one lane at a time in plain Python: each lane's value."""
+    return [
+        r[0] + h * r[1],
+        (r[0] + h * r[1]) + (0.5 * h * h) * r[2],
+        r[0] + h * (r[1] + r[2]),
+        (r[0] - r[1]) - r[2],
+        r[0] * r[1],
+        (r[0] * r[1]) * r[2],
+        r[0] * r[1] + r[2] * r[3],
+        r[0] / r[1] if r[1] != 0.0 else np.float64(r[0]) / np.float64(r[1]),
+        1.0 - r[0],
+        max(0.0, r[0] + r[1] * r[2]),
+        r[0] if r[3] != 0.0 else r[1],
+        (((0.0 + r[0] * r[1]) + r[2] * r[3]) + r[4] * r[5]) + r[6] * r[7],
+        ((r[9] + r[0] * r[4]) + r[1] * r[5]) + r[2] * r[6],
+        (((r[9] - r[0] * r[1]) - r[2] * r[3]) - r[4] * r[5]) - r[6] * r[7],
+        0.0,
+        1.0 if ((abs(r[0]) > r[1]) if r[4] != 0.0 else (r[2] * r[3] <= 0.0)) and r[5] != 0.0
+        else r[9],
+    ]  # fmt: skip
+
+
+def test_the_row_operations_lane_by_lane():
+    """The vehicle step's row operations, eight lanes at once, against each lane's value in
+    plain Python, bit for bit (a NaN where Python has one, of whatever sign): values over
+    five binades, with zeros of both signs, NaN and infinities among them (Python's
+    max(0.0, x) for the limits: 0 for NaN and -0)."""
+    rng = np.random.default_rng(3)
+    specials = np.array([0.0, -0.0, np.nan, np.inf, -np.inf, 1.0, -1.0])
+    h = 1.0e-4
+    for trial in range(40):
+        wk = np.zeros(30 * ROW_LANES)
+        vals = rng.standard_normal((10, ROW_LANES)) * 10.0 ** rng.integers(-2, 3, (10, 8))
+        if trial % 2:
+            mask = rng.random((10, ROW_LANES)) < 0.3
+            vals[mask] = rng.choice(specials, mask.sum())
+        wk[: 10 * ROW_LANES] = vals.ravel()
+        with np.errstate(all="ignore"):
+            _row_ops(wk, h)
+            got = wk.reshape(30, ROW_LANES)[10:26]
+            for lane in range(ROW_LANES):
+                want = np.array(_row_cases([float(x) for x in vals[:, lane]], h))
+                # bit for bit, NaN apart: IEEE leaves a NaN's sign and payload to the CPU
+                nan = np.isnan(want)
+                assert np.array_equal(np.isnan(got[:, lane]), nan), lane
+                assert got[~nan, lane].tobytes() == want[~nan].tobytes(), lane

@@ -1,4 +1,4 @@
-"""Explicit vector arithmetic for the kernels: four lanes at once, in the order written.
+"""Explicit vector arithmetic for the kernels: four or eight lanes at once, in the order written.
 
 numba leaves LLVM's SLP vectoriser off, and LLVM's loop vectoriser does not take the vehicle
 kernel's loops across its few lanes (a trip count known only at run time, and short), so
@@ -29,16 +29,16 @@ def _c_array(ty, ndim, name, dtype=types.float64):
         raise TypingError(f"{name}: a C-contiguous {ndim}-d {dtype} array, not {ty}")
 
 
-def _vector_type():
-    return ir.VectorType(ir.DoubleType(), WIDTH)
+def _vector_type(width=WIDTH):
+    return ir.VectorType(ir.DoubleType(), width)
 
 
-def _splat(builder, x):
-    """A vector of four copies of the double x."""
-    vec = _vector_type()
+def _splat(builder, x, width=WIDTH):
+    """A vector of ``width`` (four) copies of the double x."""
+    vec = _vector_type(width)
     i32 = ir.IntType(32)
     undef = ir.Constant(vec, ir.Undefined)
-    broadcast = ir.Constant(ir.VectorType(i32, WIDTH), [0] * WIDTH)
+    broadcast = ir.Constant(ir.VectorType(i32, width), [0] * width)
     return builder.shuffle_vector(
         builder.insert_element(undef, x, ir.Constant(i32, 0)), undef, broadcast
     )
@@ -200,4 +200,219 @@ def tail_block4(typingctx, h, lane, t_re, t_im, p, poles, residues, n_terms, ent
     return sig, codegen
 
 
-__all__ = ["WIDTH", "head_block4", "head_run8", "tail_block4"]
+# The vehicle step's rows (:func:`frictionride.kernel._vehicle_predict_rows`): a work array of
+# rows ROW_LANES lanes long, 1-d, C-contiguous float64; each operation below computes one row,
+# wk[d * ROW_LANES : (d + 1) * ROW_LANES], from others (row indices d, x, y, ...), every lane by
+# the IEEE operations written, in the order written. Eight lanes are one 512-bit vector, or
+# two 256-bit ones where the CPU has no wider (the same bits).
+
+#: The lanes of one row.
+ROW_LANES = 8
+
+
+def _row_type():
+    return _vector_type(ROW_LANES)
+
+
+def _row_at(builder, data, row):
+    """A vector pointer to row ``row`` of a work array's data."""
+    at = builder.gep(data, [builder.mul(row, ir.Constant(row.type, ROW_LANES))])
+    return builder.bitcast(at, _row_type().as_pointer())
+
+
+def _rowwise(wk, rows, scalars, body):
+    """The signature and code of a row operation: row d of wk = body(builder, the rows'
+    vectors, the scalars' splats), with the row indices then the scalars after (wk, d)."""
+    _c_array(wk, 1, "wk")
+    for ty in rows:
+        if not isinstance(ty, types.Integer):
+            raise TypingError(f"the rows are integers, not {ty}")
+    for ty in scalars:
+        if not isinstance(ty, types.Float):
+            raise TypingError(f"the scalars are floats, not {ty}")
+    n_rows = len(rows)
+    sig = types.void(wk, types.intp, *(types.intp,) * n_rows, *(types.float64,) * len(scalars))
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        vals = [builder.load(_row_at(builder, ary.data, r), align=8) for r in args[2 : 2 + n_rows]]
+        scal = [_splat(builder, x, ROW_LANES) for x in args[2 + n_rows :]]
+        builder.store(body(builder, vals, scal), _row_at(builder, ary.data, args[1]), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def _zeros(value=0.0):
+    return ir.Constant(_row_type(), [value] * ROW_LANES)
+
+
+@intrinsic
+def row_axpy(typingctx, wk, d, x, y, c):
+    """Row d = x + c y."""
+    return _rowwise(wk, (x, y), (c,), lambda b, v, s: b.fadd(v[0], b.fmul(s[0], v[1])))
+
+
+@intrinsic
+def row_verlet(typingctx, wk, d, z, v, a, h, hh):
+    """Row d = (z + h v) + hh a (velocity Verlet's position, hh = 0.5 h h)."""
+    return _rowwise(
+        wk,
+        (z, v, a),
+        (h, hh),
+        lambda b, v, s: b.fadd(b.fadd(v[0], b.fmul(s[0], v[1])), b.fmul(s[1], v[2])),
+    )
+
+
+@intrinsic
+def row_trapezoid(typingctx, wk, d, v, a0, a1, c):
+    """Row d = v + c (a0 + a1) (the trapezoid's velocity, c = 0.5 h)."""
+    return _rowwise(
+        wk, (v, a0, a1), (c,), lambda b, v, s: b.fadd(v[0], b.fmul(s[0], b.fadd(v[1], v[2])))
+    )
+
+
+@intrinsic
+def row_sub2(typingctx, wk, d, x, y, z):
+    """Row d = (x - y) - z."""
+    return _rowwise(wk, (x, y, z), (), lambda b, v, s: b.fsub(b.fsub(v[0], v[1]), v[2]))
+
+
+@intrinsic
+def row_mul(typingctx, wk, d, x, y):
+    """Row d = x y."""
+    return _rowwise(wk, (x, y), (), lambda b, v, s: b.fmul(v[0], v[1]))
+
+
+@intrinsic
+def row_mul3(typingctx, wk, d, x, y, z):
+    """Row d = (x y) z."""
+    return _rowwise(wk, (x, y, z), (), lambda b, v, s: b.fmul(b.fmul(v[0], v[1]), v[2]))
+
+
+@intrinsic
+def row_dot2(typingctx, wk, d, x, y, z, u):
+    """Row d = x y + z u."""
+    return _rowwise(
+        wk, (x, y, z, u), (), lambda b, v, s: b.fadd(b.fmul(v[0], v[1]), b.fmul(v[2], v[3]))
+    )
+
+
+@intrinsic
+def row_div(typingctx, wk, d, x, y):
+    """Row d = x / y."""
+    return _rowwise(wk, (x, y), (), lambda b, v, s: b.fdiv(v[0], v[1]))
+
+
+@intrinsic
+def row_one_minus(typingctx, wk, d, x):
+    """Row d = 1 - x."""
+    return _rowwise(wk, (x,), (), lambda b, v, s: b.fsub(_zeros(1.0), v[0]))
+
+
+def _limit(b, v, s):
+    x = b.fadd(v[0], b.fmul(v[1], v[2]))
+    return b.select(b.fcmp_ordered(">", x, _zeros()), x, _zeros())
+
+
+@intrinsic
+def row_limit(typingctx, wk, d, f, slope, z):
+    """Row d = max(0, f + slope z), as Python's max(0.0, x) (0 for NaN and -0)."""
+    return _rowwise(wk, (f, slope, z), (), _limit)
+
+
+@intrinsic
+def row_select(typingctx, wk, d, cond, x, y):
+    """Row d = x where cond != 0 (NaN included), else y."""
+    return _rowwise(
+        wk,
+        (cond, x, y),
+        (),
+        lambda b, v, s: b.select(b.fcmp_unordered("!=", v[0], _zeros()), v[1], v[2]),
+    )
+
+
+def _switch_flag(b, v, s):
+    flag, force, limit, sign, rate, stuck, friction = v
+    fabs = cgutils.get_or_insert_function(
+        b.module, ir.FunctionType(_row_type(), [_row_type()]), f"llvm.fabs.v{ROW_LANES}f64"
+    )
+    over = b.fcmp_ordered(">", b.call(fabs, [force]), limit)
+    rest = b.fcmp_ordered("<=", b.fmul(sign, rate), _zeros())
+    hit = b.select(b.fcmp_unordered("!=", stuck, _zeros()), over, rest)
+    hit = b.and_(hit, b.fcmp_unordered("!=", friction, _zeros()))
+    return b.select(hit, _zeros(1.0), flag)
+
+
+@intrinsic
+def row_switch_flag(typingctx, wk, d, flag, force, limit, sign, rate, stuck, friction):
+    """Row d = 1 where an element with friction (friction != 0) switches, else flag: stuck
+    (stuck != 0) with |force| > limit, or slipping with sign rate <= 0."""
+    return _rowwise(wk, (flag, force, limit, sign, rate, stuck, friction), (), _switch_flag)
+
+
+def _fold(wk, d, init, a0, sa, b0, sb, n, subtract):
+    _c_array(wk, 1, "wk")
+    for ty in (d, init, a0, sa, b0, sb, n):
+        if not isinstance(ty, types.Integer):
+            raise TypingError(f"the rows, strides and count are integers, not {ty}")
+    sig = types.void(wk, *(types.intp,) * 7)
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        d_v, init_v, a0_v, sa_v, b0_v, sb_v, n_v = args[1:]
+        intp = d_v.type
+        none = builder.icmp_signed("<", init_v, ir.Constant(intp, 0))
+        start = builder.load(_row_at(builder, ary.data, builder.select(none, d_v, init_v)), align=8)
+        acc = cgutils.alloca_once_value(builder, builder.select(none, _zeros(), start))
+        with cgutils.for_range(builder, n_v, intp=intp) as loop:
+            k = loop.index
+            x = builder.load(
+                _row_at(builder, ary.data, builder.add(a0_v, builder.mul(k, sa_v))), align=8
+            )
+            y = builder.load(
+                _row_at(builder, ary.data, builder.add(b0_v, builder.mul(k, sb_v))), align=8
+            )
+            p = builder.fmul(x, y)
+            cur = builder.load(acc)
+            builder.store(builder.fsub(cur, p) if subtract else builder.fadd(cur, p), acc)
+        builder.store(builder.load(acc), _row_at(builder, ary.data, d_v), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def row_madd(typingctx, wk, d, init, a0, sa, b0, sb, n):
+    """Row d = s + x_0 y_0 + ... + x_(n-1) y_(n-1), added in this order, with x_k row a0 + k
+    sa, y_k row b0 + k sb and s row init (0.0 where init < 0)."""
+    return _fold(wk, d, init, a0, sa, b0, sb, n, False)
+
+
+@intrinsic
+def row_msub(typingctx, wk, d, init, a0, sa, b0, sb, n):
+    """Row d = s - x_0 y_0 - ... - x_(n-1) y_(n-1), taken in this order (:func:`row_madd`)."""
+    return _fold(wk, d, init, a0, sa, b0, sb, n, True)
+
+
+__all__ = [
+    "ROW_LANES",
+    "WIDTH",
+    "head_block4",
+    "head_run8",
+    "row_axpy",
+    "row_div",
+    "row_dot2",
+    "row_limit",
+    "row_madd",
+    "row_msub",
+    "row_mul",
+    "row_mul3",
+    "row_one_minus",
+    "row_select",
+    "row_sub2",
+    "row_switch_flag",
+    "row_trapezoid",
+    "row_verlet",
+    "tail_block4",
+]

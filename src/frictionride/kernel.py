@@ -58,7 +58,27 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import FASTMATH_MODE, kernel
-from ._vector import WIDTH as VECTOR_WIDTH, head_block4, head_run8, tail_block4
+from ._vector import (
+    ROW_LANES,
+    WIDTH as VECTOR_WIDTH,
+    head_block4,
+    head_run8,
+    row_axpy,
+    row_div,
+    row_dot2,
+    row_limit,
+    row_madd,
+    row_msub,
+    row_mul,
+    row_mul3,
+    row_one_minus,
+    row_select,
+    row_sub2,
+    row_switch_flag,
+    row_trapezoid,
+    row_verlet,
+    tail_block4,
+)
 
 #: Rows of the kernel's output array, one per series.
 SERIES = (
@@ -1325,29 +1345,51 @@ CKH, CHZ, CQ0 = range(len(CONTACT_FIELDS))
 VEHICLE_SUMS_VERSION = "lanes-8-events-3"
 
 
+@kernel(inline=True)
+def _pivot_row(a, col, n):
+    """Partial pivoting's row for column col of a[:n, :n]: the row at or below col with
+    the largest |a[row, col]|, the first of equals."""
+    piv = col
+    big = abs(a[col, col])
+    for row in range(col + 1, n):
+        if abs(a[row, col]) > big:
+            big = abs(a[row, col])
+            piv = row
+    return piv
+
+
+@kernel(inline=True)
+def _swap_rows(a, i, j, width):
+    """Rows i and j of a exchanged over their first ``width`` columns."""
+    for cc in range(width):
+        tmp = a[i, cc]
+        a[i, cc] = a[j, cc]
+        a[j, cc] = tmp
+
+
+@kernel(inline=True)
+def _take_off(a, row, col, n):
+    """Elimination's step: row ``row`` of a[:n, :n] less f times the pivot row col, from
+    column col on, f = a[row, col] / a[col, col]; returns f."""
+    f = a[row, col] / a[col, col]
+    for cc in range(col, n):
+        a[row, cc] -= f * a[col, cc]
+    return f
+
+
 @kernel(nrt=False)
 def _solve_small(a, b, n):
     """Solve a[:n, :n] x = b[:n] by Gaussian elimination with partial pivoting, in place:
     x is left in b[:n] (a is overwritten). For the few stuck friction elements of a step."""
     for col in range(n):
-        piv = col
-        big = abs(a[col, col])
-        for row in range(col + 1, n):
-            if abs(a[row, col]) > big:
-                big = abs(a[row, col])
-                piv = row
+        piv = _pivot_row(a, col, n)
         if piv != col:
-            for cc in range(n):
-                tmp = a[col, cc]
-                a[col, cc] = a[piv, cc]
-                a[piv, cc] = tmp
+            _swap_rows(a, col, piv, n)
             tmp = b[col]
             b[col] = b[piv]
             b[piv] = tmp
         for row in range(col + 1, n):
-            f = a[row, col] / a[col, col]
-            for cc in range(col, n):
-                a[row, cc] -= f * a[col, cc]
+            f = _take_off(a, row, col, n)
             b[row] -= f * b[col]
     for col in range(n - 1, -1, -1):
         acc = b[col]
@@ -2144,10 +2186,27 @@ def run_vehicle_lanes(
     stick_sums_out[lane, e] element e's samples that stick and its stick -> slip
     transitions; counts_out[lane] (:data:`COUNT_FIELDS`, then the first step of each); and
     for lane 0, where coords_out is not 0 wide, the coordinates, the rail's deflection under
-    every wheel (m) and the friction forces (N) at every step."""
+    every wheel (m) and the friction forces (N) at every step.
+
+    The prediction across the lanes (:func:`_vehicle_predict_rows`) holds ROW_LANES lanes:
+    more are run ROW_LANES at a time, with the same bits (the lanes are independent)."""
     n_lanes = elements.shape[0]
     # the sizes, constants of the compiled kernel (:func:`vehicle_shape`)
     n, n_el, n_c, n_o = len(shape[0]), len(shape[1]), len(shape[2]), len(shape[3])
+    if n_lanes > ROW_LANES:
+        for lo in range(0, n_lanes, ROW_LANES):
+            part = slice(lo, lo + ROW_LANES)
+            rec = slice(None) if lo == 0 else slice(0, 0)  # lane 0's recorded series
+            run_vehicle_lanes(
+                shape, heads, head_len, term_len, c0s, poles, residues, pair_i, pair_j, r,
+                q_start, v_start, brows, prows, orows, elements[part], contacts[part],
+                a_inv[part], ymat[part], wmat[part], mbt[part], bmb[part], mass[part],
+                damp[part], dt, n_lead, acc_out[part], dq_out[part], gap_out[part],
+                stick_out[part], a2_out[part], coords_out[:, rec], w_out[:, rec],
+                ff_out[:, rec], fir, down, dec_out[lo * n_o : (lo + ROW_LANES) * n_o],
+                sums_out[part], loss_out[part], stick_sums_out[part], counts_out[part],
+            )  # fmt: skip
+        return
     n_pairs = pair_i.shape[0]
     n_ring = heads.shape[1] + 1
     n_steps = r.shape[1] - 1
@@ -2164,13 +2223,16 @@ def run_vehicle_lanes(
         np.zeros((n_pairs, n_terms, n_lanes)),
         np.empty((n_c, n_lanes)),
     )
+    mats = _vehicle_matrices(a_inv, ymat, wmat)
+    state = (q, v, a, s, phi, fresh, dq, passes)
+    setup = (c0mat, coupled, coef, direct, lin_inv)
     _vehicle_steps(
         shape,
         (heads, head_len, term_len, poles, residues, pair_i, pair_j, r),
         (brows, prows, orows, elements, contacts, mbt, bmb, mass, damp),
-        (c0mat, coupled, coef, direct, lin_inv),
-        _vehicle_matrices(a_inv, ymat, wmat),
-        (q, v, a, s, phi, fresh, dq, passes),
+        setup,
+        mats,
+        state,
         *_vehicle_scratch(n, n_el, n_c, n_o),
         history,
         _vehicle_streams(n_lanes, n_el, n_c, n_o, n_steps + 1 - n_lead, fir, down),
@@ -2178,6 +2240,7 @@ def run_vehicle_lanes(
         n_lead,
         (acc_out, dq_out, gap_out, stick_out, a2_out, coords_out, w_out, ff_out),
         (fir, down, dec_out, sums_out, loss_out, stick_sums_out, counts_out),
+        _vehicle_prediction(shape, mats, setup, elements, contacts, brows, prows, state),
     )
 
 
@@ -2449,6 +2512,332 @@ def _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run):
             ff_out[e, step] = -phi[0, e]
 
 
+# The vehicle step predicted across the lanes. Each step is first taken for every lane at
+# once, eight lanes to a row (:func:`_vehicle_predict_rows`), in the states it starts in. A
+# lane whose friction law and contacts allow it (the constant and Lenoir laws, linear
+# contacts, no element broken away at the step's start) and in which no element switches
+# takes that prediction as its step: it has the bits of the step taken one lane at a time
+# (the same operations in the same order; the stuck elements' holds by the factors of their
+# system that :func:`_solve_small` would make, :func:`_stuck_factors`). The other lanes'
+# steps are taken one at a time (the loop in :func:`_vehicle_steps`). The prediction's work
+# array holds everything it reads and writes, so that its rows are one array's, at offsets
+# LLVM sees as distinct.
+
+#: The blocks of the prediction's work array, in order, with their lengths in rows over n
+#: coordinates, m elements and c contacts: the lanes' step matrices (A^-1, Y, W), the
+#: contacts' (I + K_H C0)^-1, 1/(1 + kH c0) and kH, the elements' k, c, Fs, Fk, Lenoir slopes
+#: and friction flags, the element and contact rows over the coordinates; the stuck set's
+#: factors (the rows each takes, the slipping elements' weights, the multipliers, the upper
+#: triangle, where each stuck element's force is found), the stick flags, the signs s,
+#: whether the lane can be predicted; the state (q, v, a), the history and the profile under
+#: the wheels; the prediction (q, v, a at the step's end, dQ, the friction forces, the
+#: switch flag); the step's intermediates.
+PREDICT_BLOCKS = (
+    ("a_inv", "nn"), ("y", "nm"), ("w", "mm"), ("lin_inv", "cc"), ("inv_denom", "c"),
+    ("kh", "c"), ("k", "m"), ("c", "m"), ("fs", "m"), ("fk", "m"), ("ls", "m"), ("lk", "m"),
+    ("friction", "m"), ("brows", "nm"), ("prows", "cn"), ("sel", "mm"), ("g", "mm"),
+    ("lower", "mm"), ("upper", "mm"), ("place", "mm"), ("stuck", "m"), ("s", "m"),
+    ("ok", "1"), ("q", "n"), ("v", "n"), ("a", "n"), ("hist", "c"), ("r", "c"),
+    ("q_new", "n"), ("v_new", "n"), ("a_new", "n"), ("dq", "c"), ("phi", "m"), ("flag", "1"),
+    ("vs", "n"), ("e0", "c"), ("kh_e", "c"), ("defl", "m"), ("rate", "m"), ("fs_z", "m"),
+    ("fk_z", "m"), ("phi_slip", "m"), ("spring", "m"), ("rhs", "n"), ("a_free", "n"),
+    ("ra_free", "m"), ("hold", "m"), ("ra_end", "m"), ("rate_end", "m"),
+)  # fmt: skip
+(P_A, P_Y, P_W, P_LI, P_ID, P_KH, P_K, P_C, P_FS, P_FK, P_LS, P_LK, P_FR, P_BR, P_PR, P_SEL,
+ P_G, P_L, P_U, P_PLACE, P_STK, P_S, P_OK, P_Q, P_V, P_AC, P_H, P_R, P_QN, P_VN, P_AN, P_DQ,
+ P_PHI, P_FLAG, P_VS, P_E0, P_KE, P_D, P_RT, P_FSZ, P_FKZ, P_PS, P_SPR, P_RHS, P_AF, P_RA,
+ P_HOLD, P_RAE, P_RTE) = range(len(PREDICT_BLOCKS))  # fmt: skip
+_PREDICT_TERMS = ("nn", "nm", "mm", "cc", "cn", "n", "m", "c", "1")
+
+
+def _predict_offsets():
+    """Each block's first row, then the rows in all, as coefficients of _PREDICT_TERMS."""
+    first = []
+    at = [0] * len(_PREDICT_TERMS)
+    for _, size in PREDICT_BLOCKS + (("end", "1"),):
+        first.append(tuple(at))
+        at[_PREDICT_TERMS.index(size)] += 1
+    return tuple(first)
+
+
+#: The coefficients of :func:`_prow`: block k's first row, and (the last) the rows in all.
+PREDICT_OFFSETS = _predict_offsets()
+
+
+@kernel(inline=True)
+def _prow(k, n, m, nc):
+    """The first row of block k of :data:`PREDICT_BLOCKS` (k = its length: the rows in all)
+    for n coordinates, m elements and nc contacts; a constant where they are."""
+    t = PREDICT_OFFSETS[k]
+    return (
+        t[0] * n * n + t[1] * n * m + t[2] * m * m + t[3] * nc * nc + t[4] * nc * n
+        + t[5] * n + t[6] * m + t[7] * nc + t[8]
+    )  # fmt: skip
+
+
+def predict_rows(n, m, nc):
+    """The rows of the prediction's work array for n coordinates, m elements, nc contacts."""
+    return _prow.py_func(len(PREDICT_BLOCKS), n, m, nc)
+
+
+@kernel(inline=True)
+def _vehicle_predict_rows(wk, n, m, nc, h, coupled):
+    """Every lane's step of h predicted in the states it starts in, no element switching, as
+    :func:`_lane_contacts`, :func:`_lane_free` and :func:`_lane_friction` take it one lane at
+    a time (the constant and Lenoir laws, linear contacts; ``coupled``: the track couples
+    the wheels), eight lanes in each row operation (:mod:`frictionride._vector`): q, v, a at
+    its end, the contact and friction forces, and the flag, 1 where the lane cannot be
+    predicted or an element switches in the step (a stuck one's force past its static
+    limit, a slipping one's rate at rest or reversed)."""
+    o_a, o_y, o_w = _prow(P_A, n, m, nc), _prow(P_Y, n, m, nc), _prow(P_W, n, m, nc)
+    o_li, o_id, o_kh = _prow(P_LI, n, m, nc), _prow(P_ID, n, m, nc), _prow(P_KH, n, m, nc)
+    o_k, o_c = _prow(P_K, n, m, nc), _prow(P_C, n, m, nc)
+    o_fs, o_fk = _prow(P_FS, n, m, nc), _prow(P_FK, n, m, nc)
+    o_ls, o_lk, o_fr = _prow(P_LS, n, m, nc), _prow(P_LK, n, m, nc), _prow(P_FR, n, m, nc)
+    o_br, o_pr = _prow(P_BR, n, m, nc), _prow(P_PR, n, m, nc)
+    o_sel, o_g = _prow(P_SEL, n, m, nc), _prow(P_G, n, m, nc)
+    o_l, o_u, o_place = _prow(P_L, n, m, nc), _prow(P_U, n, m, nc), _prow(P_PLACE, n, m, nc)
+    o_stk, o_s, o_ok = _prow(P_STK, n, m, nc), _prow(P_S, n, m, nc), _prow(P_OK, n, m, nc)
+    o_q, o_v, o_ac = _prow(P_Q, n, m, nc), _prow(P_V, n, m, nc), _prow(P_AC, n, m, nc)
+    o_h, o_r = _prow(P_H, n, m, nc), _prow(P_R, n, m, nc)
+    o_qn, o_vn, o_an = _prow(P_QN, n, m, nc), _prow(P_VN, n, m, nc), _prow(P_AN, n, m, nc)
+    o_dq, o_phi, o_flag = _prow(P_DQ, n, m, nc), _prow(P_PHI, n, m, nc), _prow(P_FLAG, n, m, nc)
+    o_vs, o_e0, o_ke = _prow(P_VS, n, m, nc), _prow(P_E0, n, m, nc), _prow(P_KE, n, m, nc)
+    o_d, o_rt = _prow(P_D, n, m, nc), _prow(P_RT, n, m, nc)
+    o_fsz, o_fkz, o_ps = _prow(P_FSZ, n, m, nc), _prow(P_FKZ, n, m, nc), _prow(P_PS, n, m, nc)
+    o_spr, o_rhs, o_af = _prow(P_SPR, n, m, nc), _prow(P_RHS, n, m, nc), _prow(P_AF, n, m, nc)
+    o_ra, o_hold = _prow(P_RA, n, m, nc), _prow(P_HOLD, n, m, nc)
+    o_rae, o_rte = _prow(P_RAE, n, m, nc), _prow(P_RTE, n, m, nc)
+    half = 0.5 * h
+    # velocity Verlet's positions (_verlet_position) and the dampers' known half
+    for x in range(n):
+        row_verlet(wk, o_qn + x, o_q + x, o_v + x, o_ac + x, h, 0.5 * h * h)
+        row_axpy(wk, o_vs + x, o_v + x, o_ac + x, half)
+    # the contacts (_contact_excess's e, then linear contacts: directly, or _linear_contact)
+    for i in range(nc):
+        row_madd(wk, o_e0 + i, -1, o_pr + i * n, 1, o_qn, 1, n)
+        row_sub2(wk, o_e0 + i, o_e0 + i, o_h + i, o_r + i)
+    if coupled:
+        for j in range(nc):
+            row_mul(wk, o_ke + j, o_kh + j, o_e0 + j)
+        for i in range(nc):
+            row_madd(wk, o_dq + i, -1, o_li + i * nc, 1, o_ke, 1, nc)
+    else:
+        for i in range(nc):
+            row_mul3(wk, o_dq + i, o_kh + i, o_e0 + i, o_id + i)
+    # the elements' deflections and rates, their limits (_limits), slipping forces (_kinetic)
+    for e in range(m):
+        row_madd(wk, o_d + e, -1, o_br + e * n, 1, o_qn, 1, n)
+        row_madd(wk, o_rt + e, -1, o_br + e * n, 1, o_vs, 1, n)
+        row_limit(wk, o_fsz + e, o_fs + e, o_ls + e, o_d + e)
+        row_limit(wk, o_fkz + e, o_fk + e, o_lk + e, o_d + e)
+        row_mul(wk, o_ps + e, o_s + e, o_fkz + e)
+        row_dot2(wk, o_spr + e, o_k + e, o_d + e, o_c + e, o_rt + e)
+    # the accelerations under no friction, the elements' with them
+    for x in range(n):
+        row_msub(wk, o_rhs + x, -1, o_br + x, n, o_spr, 1, m)
+        row_msub(wk, o_rhs + x, o_rhs + x, o_pr + x, n, o_dq, 1, nc)
+    for x in range(n):
+        row_madd(wk, o_af + x, -1, o_a + x * n, 1, o_rhs, 1, n)
+    for e in range(m):
+        row_madd(wk, o_ra + e, -1, o_br + e * n, 1, o_af, 1, n)
+    # the stuck elements' holds (_hold_stuck) by their set's factors: each row's right side
+    # (in the pivots' order), the multipliers, the back substitution, the forces' places
+    for k in range(m):
+        row_madd(wk, o_hold + k, -1, o_sel + k * m, 1, o_ra, 1, m)
+        row_msub(wk, o_hold + k, o_hold + k, o_g + k * m, 1, o_ps, 1, m)
+    for c in range(m):
+        for r in range(c + 1, m):
+            row_msub(wk, o_hold + r, o_hold + r, o_l + r * m + c, 1, o_hold + c, 1, 1)
+    for c in range(m - 1, -1, -1):
+        row_msub(wk, o_hold + c, o_hold + c, o_u + c * m + c + 1, 1, o_hold + c + 1, 1, m - 1 - c)
+        row_div(wk, o_hold + c, o_hold + c, o_u + c * m + c)
+    for e in range(m):
+        row_madd(wk, o_phi + e, -1, o_place + e * m, 1, o_hold, 1, m)
+        row_select(wk, o_phi + e, o_stk + e, o_phi + e, o_ps + e)
+    # the elements' rates at the step's end, and the switches (_lane_first_switch)
+    row_one_minus(wk, o_flag, o_ok)
+    for e in range(m):
+        row_msub(wk, o_rae + e, o_ra + e, o_w + e * m, 1, o_phi, 1, m)
+        row_axpy(wk, o_rte + e, o_rt + e, o_rae + e, half)
+        row_switch_flag(
+            wk, o_flag, o_flag, o_phi + e, o_fsz + e, o_s + e, o_rte + e, o_stk + e, o_fr + e
+        )
+    # the accelerations and velocities at the step's end (_trapezoid_velocity)
+    for x in range(n):
+        row_msub(wk, o_an + x, o_af + x, o_y + x * m, 1, o_phi, 1, m)
+        row_trapezoid(wk, o_vn + x, o_v + x, o_ac + x, o_an + x, half)
+
+
+@kernel(nrt=False)
+def _vehicle_predict(shape, wk, hist, r, step, h, coupled):
+    """Every lane's step predicted at once (:func:`_vehicle_predict_rows`), the history
+    hist[i, lane] and the profile r[i, step] under each wheel copied in first."""
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    o_h, o_r = _prow(P_H, n, m, nc), _prow(P_R, n, m, nc)
+    for lane in range(hist.shape[1]):
+        for i in range(nc):
+            wk[(o_h + i) * ROW_LANES + lane] = hist[i, lane]
+            wk[(o_r + i) * ROW_LANES + lane] = r[i, step]
+    _vehicle_predict_rows(wk, n, m, nc, h, coupled)
+
+
+@kernel(nrt=False)
+def _predict_follow(shape, wk, lane, state, g, small, order):
+    """After lane ``lane``'s step taken one lane at a time: its state into the prediction's
+    rows, and its stuck set's factors made again (``g``: its W), with whether its next step
+    can be predicted (no element broken away at its start)."""
+    q, v, a, s, phi, fresh, dq, passes = state
+    _predict_state(shape, wk, lane, q, v, a)
+    ok = True
+    for e in range(len(shape[1])):
+        ok = ok and fresh[lane, e] == 0.0
+    _stuck_factors(shape, wk, lane, g, s[lane], ok, small, order)
+
+
+@kernel(nrt=False)
+def _stuck_factors(shape, wk, lane, g, s, ok, small, order):
+    """Lane ``lane``'s stuck set, factored for the prediction (``g`` = the lane's W, ``s``
+    its elements' stick (0) or slip signs, ``ok`` whether it can be predicted): the pivots,
+    multipliers and upper triangle that :func:`_solve_small` makes of the stuck elements'
+    system (the same comparisons and operations, so that applying them gives its bits), as
+    m rows, the rows past the stuck ones' the identity; each row's stuck element, the
+    slipping elements' weights in it, and where each stuck element's force comes out.
+    small (m, 2m) and order (2m, int) are scratch."""
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    o_sel, o_g = _prow(P_SEL, n, m, nc), _prow(P_G, n, m, nc)
+    o_l, o_u, o_place = _prow(P_L, n, m, nc), _prow(P_U, n, m, nc), _prow(P_PLACE, n, m, nc)
+    o_stk, o_s, o_ok = _prow(P_STK, n, m, nc), _prow(P_S, n, m, nc), _prow(P_OK, n, m, nc)
+    n_s = 0
+    for e in range(m):
+        if s[e] == 0.0:
+            order[n_s] = e
+            n_s += 1
+        wk[(o_stk + e) * ROW_LANES + lane] = 1.0 if s[e] == 0.0 else 0.0
+        wk[(o_s + e) * ROW_LANES + lane] = s[e]
+    wk[o_ok * ROW_LANES + lane] = 1.0 if ok else 0.0
+    # small[:, :m] the system as _solve_small eliminates it, small[:, m:] the multipliers;
+    # order[m + k]: the stuck row that the pivots bring to row k
+    for row in range(n_s):
+        order[m + row] = row
+        for cc in range(n_s):
+            small[row, cc] = g[order[row], order[cc]]
+            small[row, m + cc] = 0.0
+    for col in range(n_s):
+        piv = _pivot_row(small, col, n_s)
+        if piv != col:
+            _swap_rows(small, col, piv, 2 * m)
+            k = order[m + col]
+            order[m + col] = order[m + piv]
+            order[m + piv] = k
+        for row in range(col + 1, n_s):
+            small[row, m + col] = _take_off(small, row, col, n_s)
+    for k in range(m):
+        src = order[order[m + k]] if k < n_s else -1
+        for e in range(m):
+            at = k * m + e
+            wk[(o_sel + at) * ROW_LANES + lane] = 1.0 if e == src else 0.0
+            wk[(o_g + at) * ROW_LANES + lane] = g[src, e] if k < n_s and s[e] != 0.0 else 0.0
+            wk[(o_l + at) * ROW_LANES + lane] = small[k, m + e] if k < n_s and e < k else 0.0
+            if k < n_s:
+                wk[(o_u + at) * ROW_LANES + lane] = small[k, e] if k <= e < n_s else 0.0
+            else:
+                wk[(o_u + at) * ROW_LANES + lane] = 1.0 if e == k else 0.0
+            wk[(o_place + at) * ROW_LANES + lane] = 0.0
+    for k in range(n_s):
+        wk[(o_place + order[k] * m + k) * ROW_LANES + lane] = 1.0
+
+
+@kernel(nrt=False)
+def _predict_setup(shape, wk, mats_a, mats_y, mats_w, lin_inv, coef, contacts, elements, model):
+    """The prediction's constants, every lane's (``model``: the element, contact rows)."""
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    brows, prows = model
+    o_a, o_y, o_w = _prow(P_A, n, m, nc), _prow(P_Y, n, m, nc), _prow(P_W, n, m, nc)
+    o_li, o_id, o_kh = _prow(P_LI, n, m, nc), _prow(P_ID, n, m, nc), _prow(P_KH, n, m, nc)
+    o_el, o_br, o_pr = _prow(P_K, n, m, nc), _prow(P_BR, n, m, nc), _prow(P_PR, n, m, nc)
+    fields = (EK, EC, EFS, EFK, ELS, ELK, EFRIC)  # the blocks k .. friction, in order
+    for t in range(elements.shape[0]):
+        for x in range(n):
+            for y in range(n):
+                wk[(o_a + x * n + y) * ROW_LANES + t] = mats_a[t, x, y]
+            for e in range(m):
+                wk[(o_y + x * m + e) * ROW_LANES + t] = mats_y[t, x, e]
+        for e in range(m):
+            for f in range(m):
+                wk[(o_w + e * m + f) * ROW_LANES + t] = mats_w[t, e, f]
+            for j in range(len(fields)):
+                wk[(o_el + j * m + e) * ROW_LANES + t] = elements[t, e, fields[j]]
+            for x in range(n):
+                wk[(o_br + e * n + x) * ROW_LANES + t] = brows[e, x]
+        for i in range(nc):
+            for j in range(nc):
+                wk[(o_li + i * nc + j) * ROW_LANES + t] = lin_inv[t, i, j]
+            wk[(o_id + i) * ROW_LANES + t] = coef[t, i, 0]
+            wk[(o_kh + i) * ROW_LANES + t] = contacts[t, i, CKH]
+            for x in range(n):
+                wk[(o_pr + i * n + x) * ROW_LANES + t] = prows[i, x]
+
+
+@kernel(inline=True)
+def _predict_state(shape, wk, lane, q, v, a):
+    """Lane ``lane``'s state into the prediction's rows."""
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    o_q, o_v, o_ac = _prow(P_Q, n, m, nc), _prow(P_V, n, m, nc), _prow(P_AC, n, m, nc)
+    for x in range(n):
+        wk[(o_q + x) * ROW_LANES + lane] = q[lane, x]
+        wk[(o_v + x) * ROW_LANES + lane] = v[lane, x]
+        wk[(o_ac + x) * ROW_LANES + lane] = a[lane, x]
+
+
+@kernel(inline=True)
+def _predict_commit(shape, wk, lane, state):
+    """Lane ``lane``'s predicted step as its step: the state, the contact and friction
+    forces."""
+    q, v, a, dq, phi = state[0], state[1], state[2], state[6], state[4]
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    o_q, o_v, o_ac = _prow(P_Q, n, m, nc), _prow(P_V, n, m, nc), _prow(P_AC, n, m, nc)
+    o_qn, o_vn, o_an = _prow(P_QN, n, m, nc), _prow(P_VN, n, m, nc), _prow(P_AN, n, m, nc)
+    o_dq, o_phi = _prow(P_DQ, n, m, nc), _prow(P_PHI, n, m, nc)
+    for x in range(n):
+        qx = wk[(o_qn + x) * ROW_LANES + lane]
+        vx = wk[(o_vn + x) * ROW_LANES + lane]
+        ax = wk[(o_an + x) * ROW_LANES + lane]
+        q[lane, x] = wk[(o_q + x) * ROW_LANES + lane] = qx
+        v[lane, x] = wk[(o_v + x) * ROW_LANES + lane] = vx
+        a[lane, x] = wk[(o_ac + x) * ROW_LANES + lane] = ax
+    for i in range(nc):
+        dq[lane, i] = wk[(o_dq + i) * ROW_LANES + lane]
+    for e in range(m):
+        phi[lane, e] = wk[(o_phi + e) * ROW_LANES + lane]
+
+
+def _vehicle_prediction(shape, mats, setup, elements, contacts, brows, prows, state):
+    """The prediction's work array for every lane (:func:`_vehicle_predict_rows`), its
+    scratch, which lanes can ever be predicted (the constant and Lenoir laws, every contact
+    linear) and whether any can."""
+    n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
+    n_lanes = elements.shape[0]
+    q, v, a, s, phi, fresh, dq, passes = state
+    wk = np.zeros(predict_rows(n, m, nc) * ROW_LANES)
+    _predict_setup(
+        shape, wk, mats[0], mats[1], mats[2], setup[4], setup[2], contacts, elements,
+        (brows, prows),
+    )  # fmt: skip
+    small = np.zeros((m, 2 * m))
+    order = np.zeros(2 * m, dtype=np.int64)
+    able = (passes == 1) & np.all(contacts[:, :, CHZ] == 0.0, axis=1)
+    rows = _prow.py_func
+    wk[rows(P_FLAG, n, m, nc) * ROW_LANES :][:ROW_LANES] = 1.0  # none predicted yet
+    for lane in range(n_lanes):
+        for x, block in enumerate((q, v, a)):
+            first = rows((P_Q, P_V, P_AC)[x], n, m, nc)
+            wk[(first + np.arange(n)) * ROW_LANES + lane] = block[lane]
+        ok = able[lane] and not np.any(fresh[lane] != 0.0)
+        _stuck_factors(shape, wk, lane, mats[2][lane], s[lane], ok, small, order)
+    return wk, small, order, able, bool(able.any())
+
+
 @kernel(nrt=False)
 def _vehicle_steps(
     shape,
@@ -2465,12 +2854,18 @@ def _vehicle_steps(
     n_lead,
     blocks,
     outs,
+    pred,
 ):
     """The steps of :func:`run_vehicle_lanes`, after its set-up, and the run's totals: the
-    arrays it made, passed in tuples. Compiled without numba's reference counting (it makes
-    no array), so the views and the arrays passed to functions here cost nothing.
+    arrays it made, passed in tuples (``pred``: :func:`_vehicle_prediction`'s). Compiled
+    without numba's reference counting (it makes no array), so the views and the arrays
+    passed to functions here cost nothing.
 
-    Each lane's step is taken in the states it starts in first; where a switch falls in it
+    Every lane's step is first predicted at once (:func:`_vehicle_predict`); a lane whose
+    prediction stands takes it (:func:`_predict_commit`). The others' steps are taken one
+    lane at a time, and their state then copied into the prediction's rows
+    (:func:`_predict_follow`). Such a step is taken in the states it starts in first; where
+    a switch falls in it
     (:func:`_lane_first_switch`), the step is taken to there (:func:`_lane_switch`) and its
     rest again from it in the new states, until a rest switches nothing (or EVENTS_CAP
     switches, counted). That loop is written here rather than in a function of its own:
@@ -2485,19 +2880,27 @@ def _vehicle_steps(
     n_steps = r.shape[1] - 1
     n_blk = blocks[0].shape[2]
     run = (shape, model, setup, mats, state, scratch, scratch2, history, blocks)
+    wk, small, order, able, any_able = pred
+    o_flag = _prow(P_FLAG, len(shape[0]), n_el, len(shape[2]))
     slot = 0
     col = 0  # step % n_blk
     for step in range(1, n_steps + 1):
         slot = slot + 1 if slot + 1 < n_ring else 0
         col = col + 1 if col + 1 < n_blk else 0
         _vehicle_history(track, history, slot)
+        if any_able:
+            _vehicle_predict(shape, wk, hist, r, step, dt, setup[1])
         for lane in range(n_lanes):
+            done = 0.0  # the fraction of the step behind
+            n_ev = 0
+            if wk[o_flag * ROW_LANES + lane] == 0.0:  # predicted, and nothing switched
+                _predict_commit(shape, wk, lane, state)
+                _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
+                continue
             for e in range(n_el):
                 phi0[e] = phi[lane, e]
             mi = lane  # the matrices of the step (or of its rest)
             h = dt
-            done = 0.0  # the fraction of the step behind
-            n_ev = 0
             at_end = False
             while True:
                 _lane_contacts(
@@ -2518,6 +2921,8 @@ def _vehicle_steps(
                 if at_end:
                     break
             _lane_finish(lane, h, at_end, shape, model, state, scratch)
+            if able[lane]:
+                _predict_follow(shape, wk, lane, state, mats[2][lane], small, order)
             _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
         if col == n_blk - 1 or step == n_steps:
             _vehicle_sink(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
