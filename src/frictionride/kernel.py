@@ -2895,34 +2895,43 @@ def _vehicle_steps(
             n_ev = 0
             if wk[o_flag * ROW_LANES + lane] == 0.0:  # predicted, and nothing switched
                 _predict_commit(shape, wk, lane, state)
-                _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
-                continue
-            for e in range(n_el):
-                phi0[e] = phi[lane, e]
-            mi = lane  # the matrices of the step (or of its rest)
-            h = dt
-            at_end = False
-            while True:
-                _lane_contacts(
-                    lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out
-                )
-                _lane_free(lane, h, mi, shape, model, mats, state, scratch)
-                _lane_friction(
-                    lane, step, h, mi, shape, model, mats, state, scratch, scratch2[0], counts_out
-                )
-                first, th = _lane_first_switch(lane, h, shape, model, state, scratch)
-                if first < 0:
-                    break
-                if n_ev == EVENTS_CAP:
-                    _count_unsettled(counts_out, lane, 0, step)
-                    break
-                done, h, mi, at_end = _lane_switch(lane, first, th, h, mi, done, n_ev, dt, run)
-                n_ev += 1
-                if at_end:
-                    break
-            _lane_finish(lane, h, at_end, shape, model, state, scratch)
-            if able[lane]:
-                _predict_follow(shape, wk, lane, state, mats[2][lane], small, order)
+            else:
+                for e in range(n_el):
+                    phi0[e] = phi[lane, e]
+                mi = lane  # the matrices of the step (or of its rest)
+                h = dt
+                at_end = False
+                while True:
+                    _lane_contacts(
+                        lane, step, h, shape, model, setup, state, scratch, hist, r, counts_out
+                    )
+                    _lane_free(lane, h, mi, shape, model, mats, state, scratch)
+                    _lane_friction(
+                        lane,
+                        step,
+                        h,
+                        mi,
+                        shape,
+                        model,
+                        mats,
+                        state,
+                        scratch,
+                        scratch2[0],
+                        counts_out,
+                    )
+                    first, th = _lane_first_switch(lane, h, shape, model, state, scratch)
+                    if first < 0:
+                        break
+                    if n_ev == EVENTS_CAP:
+                        _count_unsettled(counts_out, lane, 0, step)
+                        break
+                    done, h, mi, at_end = _lane_switch(lane, first, th, h, mi, done, n_ev, dt, run)
+                    n_ev += 1
+                    if at_end:
+                        break
+                _lane_finish(lane, h, at_end, shape, model, state, scratch)
+                if able[lane]:
+                    _predict_follow(shape, wk, lane, state, mats[2][lane], small, order)
             _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
         if col == n_blk - 1 or step == n_steps:
             _vehicle_sink(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
