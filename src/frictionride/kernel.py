@@ -2683,13 +2683,14 @@ def _vehicle_predict(shape, wk, hist, r, step, h, coupled):
 
 
 @kernel(nrt=False)
-def _predict_follow(shape, wk, lane, state, g, small, order):
-    """After lane ``lane``'s step taken one lane at a time: its state into the prediction's
-    rows, and its stuck set's factors made again (``g``: its W), with whether its next step
-    can be predicted (no element broken away at its start)."""
+def _predict_follow(shape, wk, lane, state, g, able, small, order):
+    """Lane ``lane``'s state into the prediction's rows, and its stuck set's factors made
+    (``g``: its W), with whether its next step can be predicted: the lane can ever be
+    (``able``) and no element broke away at the step's start. At the run's start, and
+    after each step taken one lane at a time."""
     q, v, a, s, phi, fresh, dq, passes = state
     _predict_state(shape, wk, lane, q, v, a)
-    ok = True
+    ok = able
     for e in range(len(shape[1])):
         ok = ok and fresh[lane, e] == 0.0
     _stuck_factors(shape, wk, lane, g, s[lane], ok, small, order)
@@ -2817,8 +2818,6 @@ def _vehicle_prediction(shape, mats, setup, elements, contacts, brows, prows, st
     scratch, which lanes can ever be predicted (the constant and Lenoir laws, every contact
     linear) and whether any can."""
     n, m, nc = len(shape[0]), len(shape[1]), len(shape[2])
-    n_lanes = elements.shape[0]
-    q, v, a, s, phi, fresh, dq, passes = state
     wk = np.zeros(predict_rows(n, m, nc) * ROW_LANES)
     _predict_setup(
         shape, wk, mats[0], mats[1], mats[2], setup[4], setup[2], contacts, elements,
@@ -2826,15 +2825,10 @@ def _vehicle_prediction(shape, mats, setup, elements, contacts, brows, prows, st
     )  # fmt: skip
     small = np.zeros((m, 2 * m))
     order = np.zeros(2 * m, dtype=np.int64)
-    able = (passes == 1) & np.all(contacts[:, :, CHZ] == 0.0, axis=1)
-    rows = _prow.py_func
-    wk[rows(P_FLAG, n, m, nc) * ROW_LANES :][:ROW_LANES] = 1.0  # none predicted yet
-    for lane in range(n_lanes):
-        for x, block in enumerate((q, v, a)):
-            first = rows((P_Q, P_V, P_AC)[x], n, m, nc)
-            wk[(first + np.arange(n)) * ROW_LANES + lane] = block[lane]
-        ok = able[lane] and not np.any(fresh[lane] != 0.0)
-        _stuck_factors(shape, wk, lane, mats[2][lane], s[lane], ok, small, order)
+    able = (state[7] == 1) & np.all(contacts[:, :, CHZ] == 0.0, axis=1)  # passes, contacts
+    wk[_prow.py_func(P_FLAG, n, m, nc) * ROW_LANES :][:ROW_LANES] = 1.0  # none predicted yet
+    for lane in range(elements.shape[0]):
+        _predict_follow(shape, wk, lane, state, mats[2][lane], bool(able[lane]), small, order)
     return wk, small, order, able, bool(able.any())
 
 
@@ -2931,7 +2925,7 @@ def _vehicle_steps(
                         break
                 _lane_finish(lane, h, at_end, shape, model, state, scratch)
                 if able[lane]:
-                    _predict_follow(shape, wk, lane, state, mats[2][lane], small, order)
+                    _predict_follow(shape, wk, lane, state, mats[2][lane], able[lane], small, order)
             _lane_outputs(lane, step, col, slot, done, n_ev, n_lead, run)
         if col == n_blk - 1 or step == n_steps:
             _vehicle_sink(shape, model[4], step - col, col + 1, n_lead, blocks, stream, outs)
