@@ -13,7 +13,9 @@ frictionride.kernel.run_vehicle_lanes) against independent references.
 """
 
 import math
+import sys
 
+import numba
 import numpy as np
 import pytest
 
@@ -764,3 +766,31 @@ def test_a_vehicle_shape_needs_rows_over_the_same_coordinates():
     assert [len(t) for t in token] == [4, 2, 2, 1]
     with pytest.raises(ValueError, match="same coordinates"):
         kernel_mod.vehicle_shape(m.element_rows(), m.contact_rows()[:, :3], m.output_rows())
+
+
+def test_no_kernel_is_compiled_once_per_constant_it_is_called_with():
+    """numba types a Python int constant as a literal, and a compiled function called with
+    one is compiled for that value: the prediction's row offsets (kernel._prow, called with
+    each block's index) were compiled 49 times per vehicle, about a third of the vehicle
+    kernel's compilation. After runs of the paper's eighth, a bogie and a wagon no compiled
+    function of the package has a literal among its argument types, neither in this process
+    nor in numba's disk cache (a function called only from compiled code is loaded with its
+    caller, not on its own: its signatures are read from its cache index, numba's
+    ``IndexDataCacheFile._load_index``, an internal)."""
+    for preset in ("paper", "bogie", "wagon"):
+        short = {"run.distance_m": 2.0, "run.lead_in_m": 0.5}
+        (task,) = sweep.plan(spec_mod.SweepSpec("s", preset, short, {"static_friction_kn": [1.0]}))
+        sweep.compute_group(task)
+    seen, literal = 0, []
+    for name, module in list(sys.modules.items()):
+        if not name.startswith("frictionride"):
+            continue
+        for attr, obj in vars(module).items():
+            if isinstance(obj, numba.core.dispatcher.Dispatcher):
+                cached = [key[0] for key in obj._cache._cache_file._load_index()]
+                for sig in [*obj.overloads, *cached]:
+                    seen += 1
+                    if any(isinstance(t, numba.types.Literal) for t in sig):
+                        literal.append(f"{name}.{attr}{sig}")
+    assert seen > 20, "the runs compiled or loaded no kernel"
+    assert not literal, literal

@@ -2546,7 +2546,10 @@ PREDICT_BLOCKS = (
 (P_A, P_Y, P_W, P_LI, P_ID, P_KH, P_K, P_C, P_FS, P_FK, P_LS, P_LK, P_FR, P_BR, P_PR, P_SEL,
  P_G, P_L, P_U, P_PLACE, P_STK, P_S, P_OK, P_Q, P_V, P_AC, P_H, P_R, P_QN, P_VN, P_AN, P_DQ,
  P_PHI, P_FLAG, P_VS, P_E0, P_KE, P_D, P_RT, P_FSZ, P_FKZ, P_PS, P_SPR, P_RHS, P_AF, P_RA,
- P_HOLD, P_RAE, P_RTE) = range(len(PREDICT_BLOCKS))  # fmt: skip
+ P_HOLD, P_RAE, P_RTE) = (np.int64(k) for k in range(len(PREDICT_BLOCKS)))  # fmt: skip
+# The block indices are numpy integers: numba types a global Python int as a literal, and
+# compiles a function called with one once for that value (_prow 49 times per vehicle shape,
+# a third of the vehicle kernel's compilation; tests/test_vehicles.py checks none is).
 _PREDICT_TERMS = ("nn", "nm", "mm", "cc", "cn", "n", "m", "c", "1")
 
 
@@ -2564,10 +2567,12 @@ def _predict_offsets():
 PREDICT_OFFSETS = _predict_offsets()
 
 
-@kernel(inline=True)
+@kernel(nrt=False)
 def _prow(k, n, m, nc):
     """The first row of block k of :data:`PREDICT_BLOCKS` (k = its length: the rows in all)
-    for n coordinates, m elements and nc contacts; a constant where they are."""
+    for n coordinates, m elements and nc contacts. Not inlined by numba (its inlining copies
+    the function's IR at each of some 80 calls): LLVM inlines it, and where k, n, m and nc
+    are constants so is the row."""
     t = PREDICT_OFFSETS[k]
     return (
         t[0] * n * n + t[1] * n * m + t[2] * m * m + t[3] * nc * nc + t[4] * nc * n

@@ -475,6 +475,9 @@ CROSS_ALGORITHM_VERSION = "cross-hat-1"
 #: where what is left is below ~ 1/(6 u^3) ~ 1e-15.
 _LINEAR_TAIL_SPAN = 2000.0
 _LINEAR_TAIL_CAP = 6.0e4
+#: the terms k = 0, 1, -1 of H, as numpy integers: numba types a Python int constant as a
+#: literal and compiles _hat_term_tail once for each value it is called with
+_K0, _K1, _KM1 = np.int64(0), np.int64(1), np.int64(-1)
 
 
 @kernel(parallel=True)
@@ -624,11 +627,11 @@ def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, 
         u += h
     # the tails of the terms of H that carry W in their phase
     for sgn in (1.0, -1.0):
-        total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, 0, first)
+        total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, _K0, first)
         if not first:
-            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, 1, first)
+            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, _K1, first)
         if m_index >= 2:
-            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, -1, first)
+            total += _hat_term_tail(u_cut, q, cs, cv, inv_m, sdt, sgn, _KM1, first)
     if m_index <= 1:
         # the linear-phase term: panels to U2, then by parts (or nothing, if it barely turns)
         clin = abs(cs - cv)
@@ -655,7 +658,7 @@ def _hat_scaled_integral(q, cs, cv, m_index, sdt, u_min, phase_per_panel, x_gl, 
             u += h
         if clin * u_end >= _LINEAR_TAIL_SPAN:
             for sgn in (1.0, -1.0):
-                total += _hat_term_tail(u_end, q, cs, cv, 1.0, sdt, sgn, -1, first)
+                total += _hat_term_tail(u_end, q, cs, cv, 1.0, sdt, sgn, _KM1, first)
     return total
 
 
