@@ -102,8 +102,8 @@ MUTANTS = [
     Mutant(
         "vehicle_hertz_loss_unlocated",
         KERNEL,
-        "                if hertz and contacts[lane, i, CHZ] != 0.0:",
-        "                if False:",
+        "    if hertz and contacts[lane, i, CHZ] != 0.0:",
+        "    if False:",
         (VEHICLE_EVENTS, VEHICLE_STREAMED),
         why="a Hertzian wheel's losses read from Q0 + dQ (0 in flight), not its compression",
     ),
@@ -494,10 +494,36 @@ MUTANTS = [
     Mutant(
         "vehicle_sink_rest_in_partials",
         KERNEL,
-        "        sums[k, V_R0 + j - n_full] = value",
-        "        sums[k, V_T0] += value",
+        "        sums[k, V_R0 + j_lo + c - c_lo - n_full] = values[c]",
+        "        sums[k, V_T0] += values[c]",
         (VEHICLE_STREAMED,),
         why="a vehicle section's last n % 4 samples lost from its sums of squares",
+    ),
+    Mutant(
+        "vehicle_sink_loss_edge_unseen",
+        KERNEL,
+        "        out |= j_lo > 0 and g[i, 1 - (j_lo & 1)] <= 0.0",
+        "        out |= False",
+        (f"{VEHICLE_STREAMED}::test_a_vehicles_metrics_do_not_depend_on_the_block",),
+        why="a wheel out of contact at a block's last sample and back in the next block: "
+        "the return's fraction of the step lost",
+    ),
+    Mutant(
+        "vehicle_sink_stick_carry_lost",
+        KERNEL,
+        "    prev = esum[row, 2]",
+        "    prev = 0.0",
+        (f"{VEHICLE_STREAMED}::test_a_vehicles_metrics_do_not_depend_on_the_block",),
+        why="an element's stick -> slip transition across two blocks not counted",
+    ),
+    Mutant(
+        "vehicle_sink_partials_misaligned",
+        KERNEL,
+        "    while col < c_mid and (j_lo + col - c_lo) & 3 != 0:",
+        "    while col < c_mid and (j_lo + col - c_lo) & 3 == 4:",
+        (f"{VEHICLE_STREAMED}::test_a_vehicles_metrics_do_not_depend_on_the_block",),
+        why="a block that starts at a section sample not a multiple of 4: its samples four at "
+        "a time into the wrong partials (the sums' bits)",
     ),
     Mutant(
         "vehicle_filter_tail_dropped",

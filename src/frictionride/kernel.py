@@ -1006,36 +1006,50 @@ def _record(series, x, n, c0):
 
 
 @kernel(inline=True)
-def _chunk_start(
-    x,
-    acc,
-    lin,
-    series,
-    record,
-    r0,
-    v0,
-    zr0,
-    first,
-    n_lead,
-    n_lanes,
-    n_w,
-    n_full,
-    ac_out,
-    stick_out,
-    dq_out,
-):
+def _chunk_start(x, lin, series, r0, v0, zr0, first, n_lead, n_full, ac_out, stick_out, dq_out):
     """A chunk's sample 0, at rest (a = 0 and dQ = 0: the work array's step rows are still
     zero), into the outputs where they hold it (``first`` 0), lane 0's series where they are
-    recorded (``record``), and the section's sums where it starts there (``n_lead`` 0)."""
+    recorded (``series`` not 0 wide), and the section's sums (the work array's A_* rows, and
+    ``lin``) where it starts there (``n_lead`` 0)."""
+    n_lanes = ac_out.shape[0]
+    n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
     if first == 0:
         for w in range(n_lanes):
             ac_out[w, 0] = 0.0
             stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
             dq_out[w, 0] = 0.0
-    if record:
+    if series.shape[1] > 0:
         _record_start(series, x, r0, v0, zr0)
     if n_lead == 0:
-        _section_step(acc, lin, x, n_w, 0, n_full)
+        _section_step(x, lin, x, n_w, 0, n_full)
+
+
+@kernel(inline=True)
+def _chunk_sums(n_steps, n_lead, n_lanes, fir, down):
+    """A chunk's section, and its sums' arrays beside the work array's A_* rows: the switch
+    corrections, the losses of contact (:func:`_chunk_switches`, :func:`count_loss`), the
+    loss counted from the sums, and the anti-alias filter's outputs under way (a row for each
+    output the current sample can reach, and one to spare; nothing reaches them from before
+    the run: the filter's zero padding) and its place (:func:`_filter_start`)."""
+    n_section = n_steps + 1 - n_lead
+    n_pend, phase, k_hi, row_hi = _filter_start(fir.shape[0] // 2, down)
+    a2_sum = np.zeros(n_lanes)
+    lost = np.zeros((n_lanes, 3))
+    lin = np.zeros((LANE_WIDTH, 3))
+    pend = np.zeros((n_pend, LANE_WIDTH))
+    return n_section, (n_section // 4) * 4, a2_sum, lost, lin, pend, n_pend, phase, k_hi, row_hi
+
+
+@kernel(inline=True)
+def _chunk_end(x, lin, n_section, n_full, a2_sum, lost, stats_out, a2_out, loss_out):
+    """The chunk's totals into its outputs: the section's running sums
+    (:func:`_section_stats_out`), the switch corrections and the losses of contact."""
+    n_lanes = stats_out.shape[0]
+    _section_stats_out(x, lin, n_section - n_full, stats_out, n_lanes)
+    for w in range(n_lanes):
+        a2_out[w] = a2_sum[w]
+        for j in range(3):
+            loss_out[w, j] = lost[w, j]
 
 
 @kernel(nrt=False)
@@ -1135,36 +1149,11 @@ def _run_chunk(
     ring, terms, coef, tail, n_terms = _chunk_history(poles, residues, n_lanes, n_head)
     n_ring = n_head + 1
     first = n_steps + 1 - ac_out.shape[1]  # the first step the outputs hold
-    a2_sum = np.zeros(n_lanes)
-    lost = np.zeros((n_lanes, 3))
-    # the section's running sums (STATS_FIELDS) and the anti-alias filter's outputs under
-    # way (a row for each output the current sample can reach, and one to spare; nothing
-    # reaches them from before the run: the filter's zero padding)
-    n_section = n_steps + 1 - n_lead
-    n_full = (n_section // 4) * 4
-    acc = x  # the running sums' rows (A_*) are the work array's
-    lin = np.zeros((LANE_WIDTH, 3))
+    sums = _chunk_sums(n_steps, n_lead, n_lanes, fir, down)
+    n_section, n_full, a2_sum, lost, lin, pend, n_pend, phase, k_hi, row_hi = sums
+    acc = x  # the section's running sums (STATS_FIELDS): the work array's rows A_*
     n_dec = dec_out.shape[1]
-    n_pend, phase, k_hi, row_hi = _filter_start(fir.shape[0] // 2, down)
-    pend = np.zeros((n_pend, LANE_WIDTH))
-    _chunk_start(
-        x,
-        acc,
-        lin,
-        series,
-        record,
-        r[0],
-        v0,
-        zr0,
-        first,
-        n_lead,
-        n_lanes,
-        n_w,
-        n_full,
-        ac_out,
-        stick_out,
-        dq_out,
-    )
+    _chunk_start(x, lin, series, r[0], v0, zr0, first, n_lead, n_full, ac_out, stick_out, dq_out)
     if n_dec > 0:
         _filter_sample(
             pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
@@ -1206,11 +1195,7 @@ def _run_chunk(
     _filter_tail(
         pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes, n_steps
     )
-    _section_stats_out(acc, lin, n_section - n_full, stats_out, n_lanes)
-    for w in range(n_lanes):
-        a2_out[w] = a2_sum[w]
-        for j in range(3):
-            loss_out[w, j] = lost[w, j]
+    _chunk_end(x, lin, n_section, n_full, a2_sum, lost, stats_out, a2_out, loss_out)
 
 
 @kernel
@@ -1888,7 +1873,7 @@ def _first_outputs(
             ff_out[e, 0] = 0.0
 
 
-#: A vehicle's streamed sums, per lane and car body output or wheel (:func:`_stream_sample`):
+#: A vehicle's streamed sums, per lane and car body output or wheel (:func:`_stream_row`):
 #: the four partials of the sum and of the sum of squares (sample j of the section into
 #: partial j % 4), the last n % 4 samples, kept to be added after them (the order of
 #: :func:`frictionride.metrics._section_stats`, so that the sums have the bits of the same
@@ -1910,22 +1895,105 @@ LOSS_FIELDS = ("time_steps", "events", "samples")
 
 
 @kernel(inline=True)
-def _stream_sample(sums, k, value, j, n_full):
-    """Sample j (>= 0) of a section into the streamed sums ``sums[k]`` (V_*): ``n_full``
-    samples go into the four partials, the rest (at most three) are kept."""
-    if j == 0:
-        sums[k, V_FIRST] = value
-        sums[k, V_MAX] = value
-        sums[k, V_MIN] = value
-    if j < n_full:
-        p = j & 3
-        sums[k, V_T0 + p] += value
-        sums[k, V_S0 + p] += value * value
-    else:
-        sums[k, V_R0 + j - n_full] = value
-    sums[k, V_LAST] = value
-    sums[k, V_MAX] = max(value, sums[k, V_MAX])
-    sums[k, V_MIN] = min(value, sums[k, V_MIN])
+def _stream_partial(sums, k, value, j):
+    """Sample j of a section into partial j % 4 of the streamed sums ``sums[k]`` (V_*)."""
+    p = j & 3
+    sums[k, V_T0 + p] += value
+    sums[k, V_S0 + p] += value * value
+
+
+@kernel(inline=True)
+def _stream_row(sums, k, values, c_lo, c_hi, j_lo, n_full):
+    """Samples values[c_lo:c_hi] (c_lo < c_hi), samples j_lo.. of a section, into the
+    streamed sums ``sums[k]`` (V_*): the first ``n_full`` samples of the section go into the
+    four partials, the rest (at most three) are kept. Along the samples, four at a time
+    once j is a multiple of 4: each partial takes its samples in the order of j, as
+    sample by sample, so the sums have the same bits; the extremes after them, in the same
+    order."""
+    if j_lo == 0:
+        sums[k, V_FIRST] = values[c_lo]
+        sums[k, V_MAX] = values[c_lo]
+        sums[k, V_MIN] = values[c_lo]
+    c_mid = min(c_hi, c_lo + max(n_full - j_lo, 0))  # the samples into the partials
+    col = c_lo
+    while col < c_mid and (j_lo + col - c_lo) & 3 != 0:
+        _stream_partial(sums, k, values[col], j_lo + col - c_lo)
+        col += 1
+    t0, t1, t2, t3 = sums[k, V_T0], sums[k, V_T1], sums[k, V_T2], sums[k, V_T3]
+    s0, s1, s2, s3 = sums[k, V_S0], sums[k, V_S1], sums[k, V_S2], sums[k, V_S3]
+    while col + 4 <= c_mid:
+        a0, a1, a2, a3 = values[col], values[col + 1], values[col + 2], values[col + 3]
+        t0, t1, t2, t3 = t0 + a0, t1 + a1, t2 + a2, t3 + a3
+        s0, s1, s2, s3 = s0 + a0 * a0, s1 + a1 * a1, s2 + a2 * a2, s3 + a3 * a3
+        col += 4
+    sums[k, V_T0], sums[k, V_T1], sums[k, V_T2], sums[k, V_T3] = t0, t1, t2, t3
+    sums[k, V_S0], sums[k, V_S1], sums[k, V_S2], sums[k, V_S3] = s0, s1, s2, s3
+    while col < c_mid:
+        _stream_partial(sums, k, values[col], j_lo + col - c_lo)
+        col += 1
+    for c in range(c_mid, c_hi):
+        sums[k, V_R0 + j_lo + c - c_lo - n_full] = values[c]
+    hi, lo = sums[k, V_MAX], sums[k, V_MIN]
+    for c in range(c_lo, c_hi):
+        hi = max(values[c], hi)
+        lo = min(values[c], lo)
+    sums[k, V_MAX], sums[k, V_MIN] = hi, lo
+    sums[k, V_LAST] = values[c_hi - 1]
+
+
+@kernel(inline=True)
+def _stick_row(esum, row, flags, c_lo, c_hi):
+    """An element's stick flags flags[c_lo:c_hi], samples of the section, into esum[row]:
+    the samples that stick, the stick -> slip transitions (from the last flag, 0 before the
+    section), the last flag."""
+    prev = esum[row, 2]
+    n_stick = 0.0
+    n_slip = 0.0
+    for c in range(c_lo, c_hi):
+        flag = 1.0 if flags[c] != 0 else 0.0
+        n_stick += flag
+        n_slip += prev * (1.0 - flag)
+        prev = flag
+    esum[row, 0] += n_stick
+    esum[row, 1] += n_slip
+    esum[row, 2] = prev
+
+
+@kernel(inline=True)
+def _wheel_gap(contacts, lane, i, hertz, dq_blk, gap_blk, col):
+    """Wheel i's gap at column col of a block: its total compression under Hertzian contact
+    (m), Q0 + dQ under linear (N); in contact where > 0."""
+    if hertz and contacts[lane, i, CHZ] != 0.0:
+        return gap_blk[lane, i, col]
+    return contacts[lane, i, CQ0] + dq_blk[lane, i, col]
+
+
+@kernel(inline=True)
+def _loss_block(lost, lane, contacts, hertz, dq_blk, gap_blk, g, c_lo, c_hi, j_lo, n_c):
+    """Lane ``lane``'s loss of contact over columns c_lo:c_hi of a block, samples j_lo..
+    of the section: each wheel's (:func:`count_loss`) and the vehicle's (:func:`union_loss`),
+    from the wheels' gaps (:func:`_wheel_gap`), the last two samples in g (lane's
+    ``gpair``). Sample by sample only where a wheel is out of contact at some sample of the
+    block or at the one before; else nothing is counted, and only the last sample kept."""
+    out = False
+    for i in range(n_c):
+        out |= j_lo > 0 and g[i, 1 - (j_lo & 1)] <= 0.0
+        for col in range(c_lo, c_hi):
+            out |= _wheel_gap(contacts, lane, i, hertz, dq_blk, gap_blk, col) <= 0.0
+    if not out:
+        now = (j_lo + c_hi - 1 - c_lo) & 1
+        for i in range(n_c):
+            g[i, now] = _wheel_gap(contacts, lane, i, hertz, dq_blk, gap_blk, c_hi - 1)
+        return
+    for col in range(c_lo, c_hi):
+        j = j_lo + col - c_lo
+        now = j & 1
+        for i in range(n_c):
+            gi = _wheel_gap(contacts, lane, i, hertz, dq_blk, gap_blk, col)
+            if j > 0:
+                count_loss(lost, lane * (n_c + 1) + i, g[i, 1 - now], gi)
+            g[i, now] = gi
+        union_loss(lost, lane * (n_c + 1) + n_c, g, 1 - now, now, j == 0, n_c)
 
 
 @kernel(inline=True)
@@ -1969,7 +2037,7 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
     :func:`_filter_sample`, the filter's place in ``fstate``: phase, k_hi, its row, the
     decimation; ``cur`` the sample across the outputs, ``pend`` the outputs under way), and
     over the section (the samples from n_lead on, the first ``n_full`` of them into the
-    partials): the outputs' and wheels' sums (:func:`_stream_sample`), each wheel's and the
+    partials): the outputs' and wheels' sums (:func:`_stream_row`), each wheel's and the
     vehicle's loss of contact (:func:`count_loss`, :func:`union_loss`, from a wheel's total
     compression under Hertzian contact and Q0 + dQ under linear, the last two samples of each in ``gpair[lane]``), and every element's
     samples that stick and stick -> slip transitions (``esum``: the two, and the last flag).
@@ -1996,33 +2064,22 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
             )
         fstate[0], fstate[1], fstate[2] = phase, k_hi, row_hi
     hertz = gap_blk.shape[2] > 0
+    c_lo = max(0, n_lead - step0)  # the block's first column in the section
+    if c_lo >= n_cols:
+        return
+    j_lo = step0 + c_lo - n_lead
     for lane in range(n_lanes):
-        g = gpair[lane]
-        for col in range(n_cols):
-            j = step0 + col - n_lead
-            if j < 0:
-                continue
-            for o in range(n_o):
-                _stream_sample(sums, lane * (n_o + n_c) + o, acc_blk[lane, o, col], j, n_full)
-            now = j & 1
-            for i in range(n_c):
-                d = dq_blk[lane, i, col]
-                _stream_sample(sums, lane * (n_o + n_c) + n_o + i, d, j, n_full)
-                if hertz and contacts[lane, i, CHZ] != 0.0:
-                    gi = gap_blk[lane, i, col]
-                else:
-                    gi = contacts[lane, i, CQ0] + d
-                if j > 0:
-                    count_loss(lost, lane * (n_c + 1) + i, g[i, 1 - now], gi)
-                g[i, now] = gi
-            union_loss(lost, lane * (n_c + 1) + n_c, g, 1 - now, now, j == 0, n_c)
-            for e in range(n_el):
-                flag = 1.0 if stick_blk[lane, e, col] != 0 else 0.0
-                row = lane * n_el + e
-                esum[row, 0] += flag
-                if j > 0 and esum[row, 2] != 0.0 and flag == 0.0:
-                    esum[row, 1] += 1.0
-                esum[row, 2] = flag
+        for o in range(n_o):
+            k = lane * (n_o + n_c) + o
+            _stream_row(sums, k, acc_blk[lane, o], c_lo, n_cols, j_lo, n_full)
+        for i in range(n_c):
+            k = lane * (n_o + n_c) + n_o + i
+            _stream_row(sums, k, dq_blk[lane, i], c_lo, n_cols, j_lo, n_full)
+        _loss_block(
+            lost, lane, contacts, hertz, dq_blk, gap_blk, gpair[lane], c_lo, n_cols, j_lo, n_c
+        )
+        for e in range(n_el):
+            _stick_row(esum, lane * n_el + e, stick_blk[lane, e], c_lo, n_cols)
 
 
 # run_vehicle_lanes makes the run's arrays (:func:`_contact_setup`, :func:`_vehicle_start`,
