@@ -1902,14 +1902,14 @@ def _stream_partial(sums, k, value, j):
     sums[k, V_S0 + p] += value * value
 
 
-@kernel(inline=True)
+@kernel(nrt=False)
 def _stream_row(sums, k, values, c_lo, c_hi, j_lo, n_full):
     """Samples values[c_lo:c_hi] (c_lo < c_hi), samples j_lo.. of a section, into the
     streamed sums ``sums[k]`` (V_*): the first ``n_full`` samples of the section go into the
     four partials, the rest (at most three) are kept. Along the samples, four at a time
     once j is a multiple of 4: each partial takes its samples in the order of j, as
     sample by sample, so the sums have the same bits; the extremes after them, in the same
-    order."""
+    order. Not inlined: called a few times a block, compiled once for every vehicle shape."""
     if j_lo == 0:
         sums[k, V_FIRST] = values[c_lo]
         sums[k, V_MAX] = values[c_lo]
@@ -1941,7 +1941,7 @@ def _stream_row(sums, k, values, c_lo, c_hi, j_lo, n_full):
     sums[k, V_LAST] = values[c_hi - 1]
 
 
-@kernel(inline=True)
+@kernel(nrt=False)
 def _stick_row(esum, row, flags, c_lo, c_hi):
     """An element's stick flags flags[c_lo:c_hi], samples of the section, into esum[row]:
     the samples that stick, the stick -> slip transitions (from the last flag, 0 before the
@@ -1968,13 +1968,16 @@ def _wheel_gap(contacts, lane, i, hertz, dq_blk, gap_blk, col):
     return contacts[lane, i, CQ0] + dq_blk[lane, i, col]
 
 
-@kernel(inline=True)
-def _loss_block(lost, lane, contacts, hertz, dq_blk, gap_blk, g, c_lo, c_hi, j_lo, n_c):
+@kernel(nrt=False)
+def _loss_block(lost, lane, contacts, hertz, dq_blk, gap_blk, g, c_lo, c_hi, j_lo):
     """Lane ``lane``'s loss of contact over columns c_lo:c_hi of a block, samples j_lo..
     of the section: each wheel's (:func:`count_loss`) and the vehicle's (:func:`union_loss`),
     from the wheels' gaps (:func:`_wheel_gap`), the last two samples in g (lane's
     ``gpair``). Sample by sample only where a wheel is out of contact at some sample of the
-    block or at the one before; else nothing is counted, and only the last sample kept."""
+    block or at the one before; else nothing is counted, and only the last sample kept.
+    Like :func:`_stream_row` and :func:`_stick_row`, compiled once for every vehicle shape
+    (its number of wheels read from ``g``, not a constant of the compiled code)."""
+    n_c = g.shape[0]
     out = False
     for i in range(n_c):
         out |= j_lo > 0 and g[i, 1 - (j_lo & 1)] <= 0.0
@@ -2075,9 +2078,7 @@ def _vehicle_sink(shape, contacts, step0, n_cols, n_lead, blocks, stream, outs):
         for i in range(n_c):
             k = lane * (n_o + n_c) + n_o + i
             _stream_row(sums, k, dq_blk[lane, i], c_lo, n_cols, j_lo, n_full)
-        _loss_block(
-            lost, lane, contacts, hertz, dq_blk, gap_blk, gpair[lane], c_lo, n_cols, j_lo, n_c
-        )
+        _loss_block(lost, lane, contacts, hertz, dq_blk, gap_blk, gpair[lane], c_lo, n_cols, j_lo)
         for e in range(n_el):
             _stick_row(esum, lane * n_el + e, stick_blk[lane, e], c_lo, n_cols)
 
