@@ -1006,19 +1006,19 @@ def _record(series, x, n, c0):
 
 
 @kernel(inline=True)
-def _chunk_start(x, lin, series, r0, v0, zr0, first, n_lead, n_full, ac_out, stick_out, dq_out):
+def _chunk_start(x, lin, series, record, r0, v0, zr0, first, n_lead, n_w, n_full, outs):
     """A chunk's sample 0, at rest (a = 0 and dQ = 0: the work array's step rows are still
-    zero), into the outputs where they hold it (``first`` 0), lane 0's series where they are
-    recorded (``series`` not 0 wide), and the section's sums (the work array's A_* rows, and
-    ``lin``) where it starts there (``n_lead`` 0)."""
+    zero), into the outputs ``outs`` (ac_out, stick_out, dq_out) where they hold it
+    (``first`` 0), lane 0's series where they are recorded (``record``), and the section's
+    sums (the work array's A_* rows, and ``lin``) where it starts there (``n_lead`` 0)."""
+    ac_out, stick_out, dq_out = outs
     n_lanes = ac_out.shape[0]
-    n_w = ((n_lanes + LANE_GRAIN - 1) // LANE_GRAIN) * LANE_GRAIN
     if first == 0:
         for w in range(n_lanes):
             ac_out[w, 0] = 0.0
             stick_out[w, 0] = 1 if x[SS, w] == 0.0 else 0
             dq_out[w, 0] = 0.0
-    if series.shape[1] > 0:
+    if record:
         _record_start(series, x, r0, v0, zr0)
     if n_lead == 0:
         _section_step(x, lin, x, n_w, 0, n_full)
@@ -1153,7 +1153,8 @@ def _run_chunk(
     n_section, n_full, a2_sum, lost, lin, pend, n_pend, phase, k_hi, row_hi = sums
     acc = x  # the section's running sums (STATS_FIELDS): the work array's rows A_*
     n_dec = dec_out.shape[1]
-    _chunk_start(x, lin, series, r[0], v0, zr0, first, n_lead, n_full, ac_out, stick_out, dq_out)
+    outs = (ac_out, stick_out, dq_out)
+    _chunk_start(x, lin, series, record, r[0], v0, zr0, first, n_lead, n_w, n_full, outs)
     if n_dec > 0:
         _filter_sample(
             pend, acc, A_AC, fir, dec_out, phase, k_hi, row_hi, down, n_dec, n_w, n_lanes
